@@ -1,0 +1,1 @@
+//! The simulated elastic arm (issue 3). Placeholder until that issue lands.
