@@ -1,0 +1,89 @@
+//! # phasemp-core
+//!
+//! Movement primitives with multiple phase parameters: adapt one
+//! demonstrated movement to a new velocity at a point of interest by
+//! optimizing the phase (its rate at several points, its duration) and the
+//! amplitude with reward-weighted regression. This crate is the math of the
+//! paper, exact to the project's SPEC: bases, phase, fit, resampling,
+//! crossings, metrics, reward, RWR with an ask/tell interface, and
+//! ideal-tracking rollouts.
+//!
+//! Fit a primitive to a demonstration and ask for twice its speed where
+//! joint 1 passes 0.5:
+//!
+//! ```
+//! use nalgebra::DMatrix;
+//! use phasemp_core::prelude::*;
+//! let (t0, dt) = (200, 0.01);
+//! let demo = DMatrix::from_fn(t0, 1, |t, _| (t as f64 / (t0 - 1) as f64 * 3.0).sin());
+//! let primitive = Primitive::fit(&demo, &FitSettings::default()).unwrap().primitive;
+//! let target = Target::velocity_ratio(&demo, dt, 0, 0.5, 2.0).unwrap();
+//! let param = MultiPhaseSettings::default().check(primitive, dt, t0).unwrap();
+//! let variance = [vec![10.0; 8], vec![1000.0, 0.1]].concat();
+//! let settings = RwrSettings::new(param.initial_mean(), variance, 30, 1).with_bounds(param.bounds());
+//! let (mut rwr, rollout) = (settings.check().unwrap(), IdealRollout::new(param, target, 10.0).unwrap());
+//! optimize(&mut rwr, &rollout, 40, |_, _| std::ops::ControlFlow::Continue(())).unwrap();
+//! assert!(rollout.evaluate(&rwr.projected_mean()).reward > 0.5);
+//! ```
+//!
+//! Conventions: sample indices are 0-based in code (`t = 0..T`, SPEC's
+//! `t = 1..T`); trajectories are `nalgebra::DMatrix` with one row per sample
+//! and one column per joint; times are seconds, angles radians.
+
+pub mod basis;
+pub mod crossing;
+pub mod driver;
+pub mod metrics;
+pub mod params;
+pub mod phase;
+pub mod primitive;
+pub mod reward;
+pub mod rollout;
+pub mod rwr;
+pub mod spline;
+
+/// Every error of this crate, for callers that handle them alike.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// See [`basis::BasisError`].
+    #[error(transparent)]
+    Basis(#[from] basis::BasisError),
+    /// See [`phase::PhaseError`].
+    #[error(transparent)]
+    Phase(#[from] phase::PhaseError),
+    /// See [`primitive::PrimitiveError`].
+    #[error(transparent)]
+    Primitive(#[from] primitive::PrimitiveError),
+    /// See [`spline::SplineError`].
+    #[error(transparent)]
+    Spline(#[from] spline::SplineError),
+    /// See [`crossing::CrossingError`].
+    #[error(transparent)]
+    Crossing(#[from] crossing::CrossingError),
+    /// See [`reward::RewardError`].
+    #[error(transparent)]
+    Reward(#[from] reward::RewardError),
+    /// See [`params::ParamError`].
+    #[error(transparent)]
+    Param(#[from] params::ParamError),
+    /// See [`rwr::RwrError`].
+    #[error(transparent)]
+    Rwr(#[from] rwr::RwrError),
+}
+
+/// The items most programs need.
+pub mod prelude {
+    pub use crate::basis::{GaussianBasis, PHASE_RANGE, phase_rate_basis, shape_basis};
+    pub use crate::crossing::{Crossing, first_crossing, velocities};
+    pub use crate::driver::{IterationReport, optimize, step};
+    pub use crate::metrics::{Comparison, Timed, TrajectoryMetrics, compare};
+    pub use crate::params::{
+        MultiPhase, MultiPhaseSettings, Parameterization, ShapeOnly, UniformPhase, UniformPhaseSettings,
+    };
+    pub use crate::phase::{phase, uniform_phase};
+    pub use crate::primitive::{Fit, FitSettings, Primitive};
+    pub use crate::reward::{Target, reward};
+    pub use crate::rollout::{Evaluator, IdealRollout, Outcome, Status};
+    pub use crate::rwr::{Bounds, IterationStats, Rwr, RwrSettings};
+    pub use crate::spline::{NaturalCubicSpline, Sampled, compress, decompress};
+}

@@ -1,0 +1,179 @@
+//! What a run reports beyond the reward (SPEC section 3): crossing, duration,
+//! peak speeds near and far from the crossing, path deviation and mean
+//! squared acceleration, for the original and the optimized trajectory.
+
+use crate::crossing::{CrossingError, check_dt, check_target, first_crossing, velocities};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// Half-width of the window around the crossing that counts as "near", s.
+pub const DEFAULT_HALF_WINDOW: f64 = 0.5;
+
+/// A trajectory with its time step: `positions` is `T x D`, sample `t` at `t * dt`.
+#[derive(Debug, Clone, Copy)]
+pub struct Timed<'a> {
+    /// Positions, one row a sample.
+    pub positions: &'a DMatrix<f64>,
+    /// Time step in seconds.
+    pub dt: f64,
+}
+
+/// The SPEC section 3 metrics of one trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryMetrics {
+    /// Time of the first crossing, s (`None`: never crosses).
+    pub crossing_time: Option<f64>,
+    /// Velocity of every joint at the crossing, rad/s.
+    pub crossing_velocity: Option<Vec<f64>>,
+    /// Duration `(T-1) dt`, s.
+    pub duration: f64,
+    /// Per joint, the largest `|qdot|` within the window around the crossing.
+    pub peak_speed_near: Option<Vec<f64>>,
+    /// Per joint, the largest `|qdot|` outside that window (whole trajectory without a crossing).
+    pub peak_speed_far: Vec<f64>,
+    /// Largest distance from a point of this path to the reference path,
+    /// in joint space, independent of timing (0 for the reference itself).
+    pub path_deviation: f64,
+    /// Mean over samples of `||qddot||^2` (second differences), rad^2/s^4.
+    pub mean_sq_accel: f64,
+}
+
+/// Metrics of the original and the optimized trajectory side by side.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Metrics of the original trajectory.
+    pub original: TrajectoryMetrics,
+    /// Metrics of the optimized trajectory (path deviation to the original).
+    pub optimized: TrajectoryMetrics,
+    /// Per joint, optimized over original peak speed near the crossing.
+    pub peak_speed_near_ratio: Option<Vec<f64>>,
+    /// Per joint, optimized over original peak speed far from the crossing.
+    pub peak_speed_far_ratio: Vec<f64>,
+}
+
+/// The metrics of `trajectory` for the crossing of `joint` through
+/// `position`, with path deviation measured against `reference`.
+pub fn trajectory_metrics(
+    trajectory: Timed,
+    reference: &DMatrix<f64>,
+    joint: usize,
+    position: f64,
+    half_window: f64,
+) -> Result<TrajectoryMetrics, CrossingError> {
+    check_dt(trajectory.dt)?;
+    check_target(joint, trajectory.positions.ncols(), position)?;
+    let crossing = first_crossing(trajectory.positions, trajectory.dt, joint, position)?;
+    let speeds = velocities(trajectory.positions, trajectory.dt)?;
+    let crossing_time = crossing.as_ref().map(|c| c.time);
+    let (near, far) = peak_speeds(&speeds, trajectory.dt, crossing_time, half_window);
+    Ok(TrajectoryMetrics {
+        crossing_time,
+        crossing_velocity: crossing.map(|c| c.velocity.as_slice().to_vec()),
+        duration: (trajectory.positions.nrows() - 1) as f64 * trajectory.dt,
+        peak_speed_near: near,
+        peak_speed_far: far,
+        path_deviation: path_deviation(trajectory.positions, reference),
+        mean_sq_accel: mean_squared_acceleration(trajectory.positions, trajectory.dt),
+    })
+}
+
+/// Metrics of both trajectories and the peak-speed ratios.
+pub fn compare(
+    original: Timed,
+    optimized: Timed,
+    joint: usize,
+    position: f64,
+    half_window: f64,
+) -> Result<Comparison, CrossingError> {
+    let before = trajectory_metrics(original, original.positions, joint, position, half_window)?;
+    let after = trajectory_metrics(optimized, original.positions, joint, position, half_window)?;
+    let ratio = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x / y).collect::<Vec<_>>();
+    let near = match (&after.peak_speed_near, &before.peak_speed_near) {
+        (Some(a), Some(b)) => Some(ratio(a, b)),
+        _ => None,
+    };
+    let far = ratio(&after.peak_speed_far, &before.peak_speed_far);
+    Ok(Comparison {
+        original: before,
+        optimized: after,
+        peak_speed_near_ratio: near,
+        peak_speed_far_ratio: far,
+    })
+}
+
+/// Per-joint peak `|qdot|` inside (`|t - t_c| <= half_window`) and outside
+/// the window; velocity sample `t` is at time `t * dt` like the crossing.
+pub fn peak_speeds(
+    speeds: &DMatrix<f64>,
+    dt: f64,
+    crossing_time: Option<f64>,
+    half_window: f64,
+) -> (Option<Vec<f64>>, Vec<f64>) {
+    let joints = speeds.ncols();
+    let mut near = vec![0.0f64; joints];
+    let mut far = vec![0.0f64; joints];
+    for t in 0..speeds.nrows() {
+        let is_near = crossing_time.is_some_and(|tc| (t as f64 * dt - tc).abs() <= half_window);
+        let peaks = if is_near { &mut near } else { &mut far };
+        for (d, peak) in peaks.iter_mut().enumerate() {
+            *peak = peak.max(speeds[(t, d)].abs());
+        }
+    }
+    (crossing_time.map(|_| near), far)
+}
+
+/// Largest distance from a point of `path` to the polyline through
+/// `reference` (both `T x D`, any lengths): the directed Hausdorff distance
+/// of the sampled path to the reference curve, independent of timing.
+pub fn path_deviation(path: &DMatrix<f64>, reference: &DMatrix<f64>) -> f64 {
+    let pts = rows_of(path);
+    let reference = rows_of(reference);
+    pts.iter().map(|p| distance_to_polyline(p, &reference)).fold(0.0, f64::max)
+}
+
+fn rows_of(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+fn distance_to_polyline(p: &[f64], polyline: &[Vec<f64>]) -> f64 {
+    if polyline.len() == 1 {
+        return squared_distance(p, &polyline[0]).sqrt();
+    }
+    polyline
+        .windows(2)
+        .map(|seg| squared_distance_to_segment(p, &seg[0], &seg[1]))
+        .fold(f64::INFINITY, f64::min)
+        .sqrt()
+}
+
+fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+fn squared_distance_to_segment(p: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    let (mut ab_ab, mut ap_ab) = (0.0, 0.0);
+    for ((pi, ai), bi) in p.iter().zip(a).zip(b) {
+        ab_ab += (bi - ai) * (bi - ai);
+        ap_ab += (pi - ai) * (bi - ai);
+    }
+    let s = if ab_ab > 0.0 { (ap_ab / ab_ab).clamp(0.0, 1.0) } else { 0.0 };
+    p.iter()
+        .zip(a)
+        .zip(b)
+        .map(|((pi, ai), bi)| {
+            let d = pi - (ai + s * (bi - ai));
+            d * d
+        })
+        .sum()
+}
+
+/// Mean over `t` of `||(q_{t+2} - 2 q_{t+1} + q_t) / dt^2||^2` (0 for fewer than 3 samples).
+pub fn mean_squared_acceleration(trajectory: &DMatrix<f64>, dt: f64) -> f64 {
+    let t = trajectory.nrows();
+    if t < 3 {
+        return 0.0;
+    }
+    let acc =
+        (trajectory.rows(2, t - 2) - trajectory.rows(1, t - 2) * 2.0 + trajectory.rows(0, t - 2)) / (dt * dt);
+    acc.norm_squared() / (t - 2) as f64
+}

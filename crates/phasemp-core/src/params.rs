@@ -1,0 +1,495 @@
+//! Parameter modes (SPEC 2.7): what `theta` means and how it becomes a
+//! trajectory. The paper's main mode is [`MultiPhase`]
+//! (`theta = [alpha_2..alpha_M, T, lambda]`); the two baselines of Sec. V-A
+//! are [`UniformPhase`] (`theta = [T]`) and [`ShapeOnly`] (`theta = w`).
+
+use crate::basis::BasisError;
+use crate::crossing::{Crossing, CrossingError, check_dt, check_target, crosses};
+use crate::phase::{PhaseError, PhaseWorkspace, uniform_phase};
+use crate::primitive::{Primitive, PrimitiveError};
+use crate::rwr::Bounds;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors from building a parameter mode or mapping `theta`.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ParamError {
+    /// `theta` had the wrong length.
+    #[error("theta has {got} entries, expected {expected} ({names})")]
+    ThetaLength {
+        /// Entries given.
+        got: usize,
+        /// Entries expected.
+        expected: usize,
+        /// The expected parameter names.
+        names: String,
+    },
+    /// The number of time steps was not a finite number >= 2.
+    #[error("number of time steps T is {0}, expected a finite number >= 2")]
+    BadSteps(f64),
+    /// A setting out of range.
+    #[error("{what} is {value}, expected {expected}")]
+    BadSetting {
+        /// The setting.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// The phase could not be computed.
+    #[error(transparent)]
+    Phase(#[from] PhaseError),
+    /// The trajectory could not be computed.
+    #[error(transparent)]
+    Primitive(#[from] PrimitiveError),
+    /// The crossing could not be computed.
+    #[error(transparent)]
+    Crossing(#[from] CrossingError),
+}
+
+impl From<BasisError> for ParamError {
+    fn from(e: BasisError) -> Self {
+        Self::Phase(e.into())
+    }
+}
+
+/// What `theta` means: a map from parameters to a trajectory sampled at the
+/// fixed step `dt` of the demonstration, with the bounds of its feasible set.
+pub trait Parameterization: Send + Sync {
+    /// Names of the entries of `theta`.
+    fn names(&self) -> Vec<String>;
+
+    /// Lower/upper bounds and integrality of `theta` (SPEC 2.7 projection).
+    fn bounds(&self) -> Bounds;
+
+    /// The `theta` that reproduces the demonstration (the paper's `mu_0`).
+    fn initial_mean(&self) -> Vec<f64>;
+
+    /// The time step of the samples, s.
+    fn dt(&self) -> f64;
+
+    /// Number of joints `D`.
+    fn joints(&self) -> usize;
+
+    /// The normalized phase `z_t`, `t = 1..T`.
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError>;
+
+    /// The trajectory, `T x D`.
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError>;
+
+    /// The first crossing of `joint` through `position`; implementations
+    /// may compute only the samples the answer needs.
+    fn first_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+    ) -> Result<Option<Crossing>, ParamError> {
+        let q = self.trajectory(theta)?;
+        Ok(crate::crossing::first_crossing(&q, self.dt(), joint, position)?)
+    }
+
+    /// Number of parameters.
+    fn dim(&self) -> usize {
+        self.names().len()
+    }
+}
+
+/// Settings of the multi-phase mode; [`MultiPhaseSettings::check`] builds it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MultiPhaseSettings {
+    /// Number of phase basis functions `M` (paper: 9).
+    pub m: usize,
+    /// Phase-rate variance factor, `h_phi = k_phi * T` (paper: 1).
+    pub k_phi: f64,
+    /// Smallest `alpha_m` of the feasible set (default 1e-3).
+    pub alpha_min: f64,
+    /// Smallest `T` (default `max(M+1, 10)`).
+    pub t_min: Option<usize>,
+    /// Largest `T` (default `20 * T0`).
+    pub t_max: Option<usize>,
+    /// Smallest amplitude (default 1e-3).
+    pub lambda_min: f64,
+    /// Largest amplitude (default 1e3).
+    pub lambda_max: f64,
+}
+
+impl Default for MultiPhaseSettings {
+    fn default() -> Self {
+        Self {
+            m: 9,
+            k_phi: 1.0,
+            alpha_min: 1e-3,
+            t_min: None,
+            t_max: None,
+            lambda_min: 1e-3,
+            lambda_max: 1e3,
+        }
+    }
+}
+
+impl MultiPhaseSettings {
+    /// The multi-phase mode for `primitive`, fitted on `t0` samples at step `dt`.
+    pub fn check(&self, primitive: Primitive, dt: f64, t0: usize) -> Result<MultiPhase, ParamError> {
+        check_dt(dt)?;
+        if self.m == 0 {
+            return Err(BasisError::NoFunctions.into());
+        }
+        positive("k_phi", self.k_phi)?;
+        positive("alpha_min", self.alpha_min)?;
+        positive("lambda_min", self.lambda_min)?;
+        if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
+            return Err(ParamError::BadSetting {
+                what: "lambda_max",
+                value: self.lambda_max,
+                expected: "finite and >= lambda_min",
+            });
+        }
+        let steps = StepRange::new(self.t_min.unwrap_or((self.m + 1).max(10)), self.t_max, t0)?;
+        Ok(MultiPhase { primitive, dt, t0, m: self.m, k_phi: self.k_phi, settings: self.clone(), steps })
+    }
+}
+
+/// The paper's main mode: `theta = [alpha_2..alpha_M, T, lambda]`, `alpha_1 = 1`.
+#[derive(Debug, Clone)]
+pub struct MultiPhase {
+    primitive: Primitive,
+    dt: f64,
+    t0: usize,
+    m: usize,
+    k_phi: f64,
+    settings: MultiPhaseSettings,
+    steps: StepRange,
+}
+
+/// The meaning of a multi-phase `theta`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiPhaseTheta {
+    /// All `M` phase weights, `alpha_1 = 1` first.
+    pub alpha: Vec<f64>,
+    /// Number of time steps.
+    pub steps: usize,
+    /// Amplitude.
+    pub lambda: f64,
+}
+
+impl MultiPhase {
+    /// Splits `theta` into phase weights, `T` (rounded) and amplitude.
+    pub fn unpack(&self, theta: &[f64]) -> Result<MultiPhaseTheta, ParamError> {
+        self.check_len(theta)?;
+        let mut alpha = Vec::with_capacity(self.m);
+        alpha.push(1.0);
+        alpha.extend_from_slice(&theta[..self.m - 1]);
+        Ok(MultiPhaseTheta { alpha, steps: steps_of(theta[self.m - 1])?, lambda: theta[self.m] })
+    }
+
+    /// The primitive whose timing this mode changes.
+    pub fn primitive(&self) -> &Primitive {
+        &self.primitive
+    }
+
+    /// Number of phase basis functions `M`.
+    pub fn m(&self) -> usize {
+        self.m
+    }
+
+    /// The phase-rate variance factor `k_phi`.
+    pub fn k_phi(&self) -> f64 {
+        self.k_phi
+    }
+
+    fn check_len(&self, theta: &[f64]) -> Result<(), ParamError> {
+        check_theta_len(theta, self.m + 1, || self.names())
+    }
+
+    fn phase_and_amplitude(&self, theta: &[f64]) -> Result<(Vec<f64>, f64), ParamError> {
+        let t = self.unpack(theta)?;
+        let mut z = Vec::new();
+        PhaseWorkspace::default().phase_into(&t.alpha, t.steps, self.k_phi, &mut z)?;
+        Ok((z, t.lambda))
+    }
+}
+
+impl Parameterization for MultiPhase {
+    fn names(&self) -> Vec<String> {
+        let mut names: Vec<String> = (2..=self.m).map(|m| format!("alpha_{m}")).collect();
+        names.push("T".into());
+        names.push("lambda".into());
+        names
+    }
+
+    fn bounds(&self) -> Bounds {
+        let s = &self.settings;
+        let mut bounds = Bounds::unbounded(self.m + 1);
+        for i in 0..self.m - 1 {
+            bounds.lower[i] = s.alpha_min;
+        }
+        self.steps.apply(&mut bounds, self.m - 1);
+        bounds.lower[self.m] = s.lambda_min;
+        bounds.upper[self.m] = s.lambda_max;
+        bounds
+    }
+
+    fn initial_mean(&self) -> Vec<f64> {
+        let mut mean = vec![1.0; self.m + 1];
+        mean[self.m - 1] = self.t0 as f64;
+        mean
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn joints(&self) -> usize {
+        self.primitive.joints()
+    }
+
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
+        Ok(self.phase_and_amplitude(theta)?.0)
+    }
+
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        let (z, lambda) = self.phase_and_amplitude(theta)?;
+        Ok(self.primitive.trajectory(&z, lambda)?)
+    }
+
+    fn first_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+    ) -> Result<Option<Crossing>, ParamError> {
+        let (z, lambda) = self.phase_and_amplitude(theta)?;
+        crossing_on_phase(&self.primitive, &z, lambda, self.dt, joint, position)
+    }
+}
+
+/// Settings of the uniform-phase baseline (Fig. 4): `theta = [T]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UniformPhaseSettings {
+    /// Smallest `T` (default 10).
+    pub t_min: Option<usize>,
+    /// Largest `T` (default `20 * T0`).
+    pub t_max: Option<usize>,
+}
+
+impl UniformPhaseSettings {
+    /// The uniform-phase mode for `primitive`, fitted on `t0` samples at step `dt`.
+    pub fn check(&self, primitive: Primitive, dt: f64, t0: usize) -> Result<UniformPhase, ParamError> {
+        check_dt(dt)?;
+        let steps = StepRange::new(self.t_min.unwrap_or(10), self.t_max, t0)?;
+        Ok(UniformPhase { primitive, dt, t0, steps })
+    }
+}
+
+/// The uniform-phase baseline: `z_t = Z (t-1)/(T-1)`, amplitude 1, `theta = [T]`.
+#[derive(Debug, Clone)]
+pub struct UniformPhase {
+    primitive: Primitive,
+    dt: f64,
+    t0: usize,
+    steps: StepRange,
+}
+
+impl UniformPhase {
+    fn z(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
+        check_theta_len(theta, 1, || self.names())?;
+        Ok(uniform_phase(steps_of(theta[0])?)?)
+    }
+}
+
+impl Parameterization for UniformPhase {
+    fn names(&self) -> Vec<String> {
+        vec!["T".into()]
+    }
+
+    fn bounds(&self) -> Bounds {
+        let mut bounds = Bounds::unbounded(1);
+        self.steps.apply(&mut bounds, 0);
+        bounds
+    }
+
+    fn initial_mean(&self) -> Vec<f64> {
+        vec![self.t0 as f64]
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn joints(&self) -> usize {
+        self.primitive.joints()
+    }
+
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
+        self.z(theta)
+    }
+
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        Ok(self.primitive.trajectory(&self.z(theta)?, 1.0)?)
+    }
+
+    fn first_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+    ) -> Result<Option<Crossing>, ParamError> {
+        crossing_on_phase(&self.primitive, &self.z(theta)?, 1.0, self.dt, joint, position)
+    }
+}
+
+/// The shape-only baseline (Fig. 3): `theta` = every shape weight, joint by
+/// joint (`w[1,1]..w[N,1], w[1,2], ...`); uniform phase of `T0` samples.
+#[derive(Debug, Clone)]
+pub struct ShapeOnly {
+    primitive: Primitive,
+    dt: f64,
+    psi: DMatrix<f64>,
+}
+
+impl ShapeOnly {
+    /// The shape-only mode for `primitive` on `t0` samples at step `dt`.
+    pub fn new(primitive: Primitive, dt: f64, t0: usize) -> Result<Self, ParamError> {
+        check_dt(dt)?;
+        let psi = primitive.basis().matrix(&uniform_phase(t0)?)?;
+        Ok(Self { primitive, dt, psi })
+    }
+
+    fn weights(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        let (n, d) = self.primitive.weights().shape();
+        check_theta_len(theta, n * d, || self.names())?;
+        if let Some(v) = theta.iter().find(|v| !v.is_finite()) {
+            return Err(ParamError::BadSetting { what: "shape weight", value: *v, expected: "finite" });
+        }
+        Ok(DMatrix::from_column_slice(n, d, theta))
+    }
+}
+
+impl Parameterization for ShapeOnly {
+    fn names(&self) -> Vec<String> {
+        let (n, d) = self.primitive.weights().shape();
+        (0..d).flat_map(|j| (0..n).map(move |i| format!("w[{},{}]", i + 1, j + 1))).collect()
+    }
+
+    fn bounds(&self) -> Bounds {
+        Bounds::unbounded(self.primitive.weights().len())
+    }
+
+    fn initial_mean(&self) -> Vec<f64> {
+        self.primitive.weights().as_slice().to_vec()
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn joints(&self) -> usize {
+        self.primitive.joints()
+    }
+
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
+        self.weights(theta)?;
+        Ok(uniform_phase(self.psi.nrows())?)
+    }
+
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        Ok(&self.psi * self.weights(theta)?)
+    }
+}
+
+/// Allowed range of `T`.
+#[derive(Debug, Clone, Copy)]
+struct StepRange {
+    min: usize,
+    max: usize,
+}
+
+impl StepRange {
+    fn new(min: usize, max: Option<usize>, t0: usize) -> Result<Self, ParamError> {
+        if t0 < 2 {
+            return Err(ParamError::BadSteps(t0 as f64));
+        }
+        let max = max.unwrap_or(20 * t0);
+        if min < 2 {
+            return Err(ParamError::BadSetting { what: "t_min", value: min as f64, expected: ">= 2" });
+        }
+        if max < min {
+            return Err(ParamError::BadSetting { what: "t_max", value: max as f64, expected: ">= t_min" });
+        }
+        Ok(Self { min, max })
+    }
+
+    fn apply(&self, bounds: &mut Bounds, index: usize) {
+        bounds.lower[index] = self.min as f64;
+        bounds.upper[index] = self.max as f64;
+        bounds.integer[index] = true;
+    }
+}
+
+fn positive(what: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::BadSetting { what, value, expected: "finite and > 0" })
+    }
+}
+
+fn check_theta_len(
+    theta: &[f64],
+    expected: usize,
+    names: impl Fn() -> Vec<String>,
+) -> Result<(), ParamError> {
+    if theta.len() == expected {
+        Ok(())
+    } else {
+        Err(ParamError::ThetaLength { got: theta.len(), expected, names: names().join(", ") })
+    }
+}
+
+/// `T` from its (possibly unprojected) parameter value: rounded, at least 2.
+fn steps_of(value: f64) -> Result<usize, ParamError> {
+    let t = value.round();
+    if t.is_finite() && t >= 2.0 && t <= u32::MAX as f64 {
+        Ok(t as usize)
+    } else {
+        Err(ParamError::BadSteps(value))
+    }
+}
+
+/// The first crossing of `lambda * Psi(z) w`, evaluating only the crossing
+/// joint until it crosses and then every joint at the two samples that the
+/// velocity needs. Bit-identical to the crossing of the full trajectory,
+/// since both evaluate each sample with the same arithmetic.
+fn crossing_on_phase(
+    primitive: &Primitive,
+    z: &[f64],
+    lambda: f64,
+    dt: f64,
+    joint: usize,
+    position: f64,
+) -> Result<Option<Crossing>, ParamError> {
+    check_target(joint, primitive.joints(), position)?;
+    if !lambda.is_finite() {
+        return Err(PrimitiveError::BadAmplitude(lambda).into());
+    }
+    let mut row = vec![0.0; primitive.basis().len()];
+    let mut previous = primitive.joint_position(z[0], lambda, joint, &mut row);
+    for t in 0..z.len() - 1 {
+        let next = primitive.joint_position(z[t + 1], lambda, joint, &mut row);
+        if crosses(previous, next, position) {
+            let d = primitive.joints();
+            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
+            primitive.position_into(z[t], lambda, &mut row, &mut a);
+            primitive.position_into(z[t + 1], lambda, &mut row, &mut b);
+            let velocity = DVector::from_iterator(d, a.iter().zip(&b).map(|(a, b)| (b - a) / dt));
+            return Ok(Some(Crossing { index: t, time: t as f64 * dt, velocity }));
+        }
+        previous = next;
+    }
+    Ok(None)
+}

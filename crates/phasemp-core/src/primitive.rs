@@ -1,0 +1,238 @@
+//! The movement primitive: shape weights over the shape basis (eqs. 1-2) and
+//! their least-squares fit to a demonstration (eq. 3).
+
+use crate::basis::{BasisError, GaussianBasis};
+use crate::phase::uniform_phase;
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors from fitting or evaluating a primitive.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PrimitiveError {
+    /// The shape basis could not be built.
+    #[error(transparent)]
+    Basis(#[from] BasisError),
+    /// The demonstration had fewer samples than basis functions.
+    #[error("demonstration has {samples} samples, fewer than the {basis} shape basis functions")]
+    TooFewSamples {
+        /// Samples in the demonstration.
+        samples: usize,
+        /// Basis functions requested.
+        basis: usize,
+    },
+    /// The demonstration had no joints.
+    #[error("demonstration has no joints (0 columns)")]
+    NoJoints,
+    /// A demonstration value was NaN or infinite.
+    #[error("demonstration sample {sample}, joint {joint} is {value}, expected a finite number")]
+    NonFinite {
+        /// 0-based sample index.
+        sample: usize,
+        /// 0-based joint index.
+        joint: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The ridge parameter was negative or not finite.
+    #[error("ridge must be finite and >= 0, got {0}")]
+    BadRidge(f64),
+    /// The weight matrix did not match the basis.
+    #[error("weights have {rows} rows, expected one per basis function ({basis})")]
+    WeightShape {
+        /// Rows given.
+        rows: usize,
+        /// Basis functions.
+        basis: usize,
+    },
+    /// The amplitude was not finite.
+    #[error("amplitude lambda must be finite, got {0}")]
+    BadAmplitude(f64),
+    /// The least-squares solve failed.
+    #[error("least-squares solve failed: {0}")]
+    Solve(String),
+}
+
+/// Settings of the fit (eq. 3). Defaults are the paper's: `N = 20`,
+/// `h_psi = 100`, ordinary least squares.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FitSettings {
+    /// Number of shape basis functions `N`.
+    pub n: usize,
+    /// Variance `h_psi` of the shape basis, in phase units.
+    pub variance: f64,
+    /// Ridge penalty on `||w||^2`; 0 is the paper's ordinary least squares.
+    pub ridge: f64,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        Self { n: 20, variance: 100.0, ridge: 0.0 }
+    }
+}
+
+/// A movement primitive: shape weights `w` (`N x D`) on a shape basis.
+/// The trajectory at phases `z` is `lambda * Psi(z) w` (eq. 1-2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Primitive {
+    basis: GaussianBasis,
+    weights: DMatrix<f64>,
+}
+
+/// A fitted primitive and what the fit tells about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    /// The primitive.
+    pub primitive: Primitive,
+    /// Numerical rank of the (ridge-augmented) basis matrix.
+    pub rank: usize,
+    /// Root-mean-square residual over all samples and joints.
+    pub rms_residual: f64,
+}
+
+impl Primitive {
+    /// A primitive from weights (`N x D`) on `basis`.
+    pub fn new(basis: GaussianBasis, weights: DMatrix<f64>) -> Result<Self, PrimitiveError> {
+        if weights.nrows() != basis.len() {
+            return Err(PrimitiveError::WeightShape { rows: weights.nrows(), basis: basis.len() });
+        }
+        if weights.ncols() == 0 {
+            return Err(PrimitiveError::NoJoints);
+        }
+        check_finite(&weights)?;
+        Ok(Self { basis, weights })
+    }
+
+    /// Fits shape weights to `demo` (`T x D`, one row a sample) on the
+    /// uniform phase of its `T` samples (SPEC 2.3).
+    ///
+    /// The solve is an SVD of `[Psi; sqrt(ridge) I]`: singular values below
+    /// `max(T, N) * eps * s_max` are dropped, which gives the minimum-norm
+    /// solution of a rank-deficient system rather than NaN.
+    pub fn fit(demo: &DMatrix<f64>, settings: &FitSettings) -> Result<Fit, PrimitiveError> {
+        let basis = GaussianBasis::shape(settings.n, settings.variance)?;
+        check_demo(demo, settings)?;
+        let z = uniform_phase(demo.nrows()).map_err(|e| PrimitiveError::Solve(e.to_string()))?;
+        let psi = basis.matrix(&z)?;
+        let (weights, rank) = least_squares(&psi, demo, settings.ridge)?;
+        let residual = &psi * &weights - demo;
+        let rms_residual = (residual.norm_squared() / residual.len() as f64).sqrt();
+        let primitive = Self { basis, weights };
+        Ok(Fit { primitive, rank, rms_residual })
+    }
+
+    /// The shape weights, `N x D`.
+    pub fn weights(&self) -> &DMatrix<f64> {
+        &self.weights
+    }
+
+    /// The shape basis.
+    pub fn basis(&self) -> &GaussianBasis {
+        &self.basis
+    }
+
+    /// Number of joints `D`.
+    pub fn joints(&self) -> usize {
+        self.weights.ncols()
+    }
+
+    /// The same primitive with other weights (same shape required).
+    pub fn with_weights(&self, weights: DMatrix<f64>) -> Result<Self, PrimitiveError> {
+        Self::new(self.basis.clone(), weights)
+    }
+
+    /// The trajectory `lambda * Psi(z) w`: `len(z) x D`.
+    pub fn trajectory(&self, z: &[f64], lambda: f64) -> Result<DMatrix<f64>, PrimitiveError> {
+        if !lambda.is_finite() {
+            return Err(PrimitiveError::BadAmplitude(lambda));
+        }
+        if let Some(index) = z.iter().position(|v| !v.is_finite()) {
+            return Err(BasisError::BadPoint { index, value: z[index] }.into());
+        }
+        let d = self.joints();
+        let mut q = DMatrix::zeros(z.len(), d);
+        let (mut row, mut out) = (vec![0.0; self.basis.len()], vec![0.0; d]);
+        for (t, &zt) in z.iter().enumerate() {
+            self.position_into(zt, lambda, &mut row, &mut out);
+            q.row_mut(t).copy_from_slice(&out);
+        }
+        Ok(q)
+    }
+
+    /// Position of every joint at phase `z` into `out` (length `D`), using
+    /// `row` (length `N`) as scratch. No validation: hot path.
+    pub(crate) fn position_into(&self, z: f64, lambda: f64, row: &mut [f64], out: &mut [f64]) {
+        let sum = self.basis.unnormalized_row(z, row);
+        for (d, o) in out.iter_mut().enumerate() {
+            *o = self.weighted(row, sum, lambda, d);
+        }
+    }
+
+    /// Position of one joint at phase `z`, with the arithmetic of
+    /// [`Primitive::position_into`] (so that both agree to the bit).
+    pub(crate) fn joint_position(&self, z: f64, lambda: f64, joint: usize, row: &mut [f64]) -> f64 {
+        let sum = self.basis.unnormalized_row(z, row);
+        self.weighted(row, sum, lambda, joint)
+    }
+
+    /// `lambda * sum_n b_n w_n,d / sum_n b_n` for an unnormalized row `b`:
+    /// one division instead of normalizing the row first.
+    fn weighted(&self, row: &[f64], sum: f64, lambda: f64, joint: usize) -> f64 {
+        let column = self.weights.column(joint);
+        let dot: f64 = row.iter().zip(column.iter()).map(|(b, w)| b * w).sum();
+        lambda * dot / sum
+    }
+}
+
+fn check_demo(demo: &DMatrix<f64>, settings: &FitSettings) -> Result<(), PrimitiveError> {
+    if demo.ncols() == 0 {
+        return Err(PrimitiveError::NoJoints);
+    }
+    if demo.nrows() < settings.n.max(2) {
+        return Err(PrimitiveError::TooFewSamples { samples: demo.nrows(), basis: settings.n });
+    }
+    if !(settings.ridge.is_finite() && settings.ridge >= 0.0) {
+        return Err(PrimitiveError::BadRidge(settings.ridge));
+    }
+    check_finite(demo)
+}
+
+fn check_finite(m: &DMatrix<f64>) -> Result<(), PrimitiveError> {
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            let value = m[(i, j)];
+            if !value.is_finite() {
+                return Err(PrimitiveError::NonFinite { sample: i, joint: j, value });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves `min ||A x - b||^2 + ridge ||x||^2` column by column; returns the
+/// solution and the numerical rank.
+fn least_squares(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    ridge: f64,
+) -> Result<(DMatrix<f64>, usize), PrimitiveError> {
+    let (a, b) = if ridge > 0.0 { ridge_augmented(a, b, ridge) } else { (a.clone(), b.clone()) };
+    let size = a.nrows().max(a.ncols()) as f64;
+    let svd = a.svd(true, true);
+    let s_max = svd.singular_values.max();
+    let tol = size * f64::EPSILON * s_max;
+    let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
+    let x = svd.solve(&b, tol).map_err(|e| PrimitiveError::Solve(e.to_string()))?;
+    Ok((x, rank))
+}
+
+fn ridge_augmented(a: &DMatrix<f64>, b: &DMatrix<f64>, ridge: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (rows, n) = a.shape();
+    let mut aa = DMatrix::zeros(rows + n, n);
+    aa.rows_mut(0, rows).copy_from(a);
+    aa.rows_mut(rows, n).fill_diagonal(ridge.sqrt());
+    let mut bb = DMatrix::zeros(rows + n, b.ncols());
+    bb.rows_mut(0, rows).copy_from(b);
+    (aa, bb)
+}

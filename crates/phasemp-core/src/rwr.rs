@@ -1,0 +1,480 @@
+//! Reward-weighted regression with an ask/tell interface (eqs. 9-11, SPEC 2.7).
+//!
+//! ```
+//! use phasemp_core::rwr::{Bounds, RwrSettings};
+//! // Maximize exp(-(x - 3)^2) over one parameter.
+//! let settings = RwrSettings::new(vec![0.0], vec![4.0], 20, 7);
+//! let mut rwr = settings.check().unwrap();
+//! for _ in 0..30 {
+//!     let samples = rwr.ask().unwrap();
+//!     let rewards: Vec<f64> =
+//!         samples.row_iter().map(|th| (-(th[0] - 3.0).powi(2)).exp()).collect();
+//!     rwr.tell(&rewards, None).unwrap();
+//! }
+//! assert!((rwr.mean()[0] - 3.0).abs() < 0.1);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors from configuring or driving the optimizer.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RwrError {
+    /// Settings with mismatched lengths.
+    #[error("{what} has {got} entries, expected {expected} (one per parameter)")]
+    Length {
+        /// Which setting.
+        what: &'static str,
+        /// Entries given.
+        got: usize,
+        /// Parameters.
+        expected: usize,
+    },
+    /// No parameters.
+    #[error("the parameter vector is empty")]
+    NoParameters,
+    /// Zero samples per iteration.
+    #[error("samples per iteration must be at least 1, got 0")]
+    NoSamples,
+    /// A setting value out of range.
+    #[error("{what}[{index}] is {value}, expected {expected}")]
+    BadValue {
+        /// Which setting.
+        what: &'static str,
+        /// 0-based entry.
+        index: usize,
+        /// The value.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// `tell` before `ask`.
+    #[error("tell() called without a pending ask()")]
+    NotAsked,
+    /// Wrong number of rewards.
+    #[error("got {got} rewards for {expected} samples")]
+    RewardCount {
+        /// Rewards given.
+        got: usize,
+        /// Samples asked.
+        expected: usize,
+    },
+    /// A reward that is negative, NaN or infinite.
+    #[error("reward {index} is {value}, expected a finite number >= 0")]
+    BadReward {
+        /// 0-based sample (or `samples` for the mean's reward).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The covariance could not be made positive definite.
+    #[error("covariance is not positive definite even with jitter {jitter:e}")]
+    Covariance {
+        /// Largest jitter tried.
+        jitter: f64,
+    },
+}
+
+/// Box bounds and integrality of each parameter; the projection of SPEC 2.7.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    /// Lower bounds (`-inf` allowed).
+    #[serde(with = "infinity_as_text")]
+    pub lower: Vec<f64>,
+    /// Upper bounds (`+inf` allowed).
+    #[serde(with = "infinity_as_text")]
+    pub upper: Vec<f64>,
+    /// Parameters rounded to an integer before clamping.
+    pub integer: Vec<bool>,
+}
+
+impl Bounds {
+    /// No bounds on `p` real parameters.
+    pub fn unbounded(p: usize) -> Self {
+        Self { lower: vec![f64::NEG_INFINITY; p], upper: vec![f64::INFINITY; p], integer: vec![false; p] }
+    }
+
+    /// Projects `theta` in place: integers rounded, then clamped into `[lower, upper]`.
+    pub fn project(&self, theta: &mut [f64]) {
+        for (i, v) in theta.iter_mut().enumerate() {
+            if self.integer[i] {
+                *v = v.round();
+            }
+            *v = v.clamp(self.lower[i], self.upper[i]);
+        }
+    }
+
+    fn check(&self, p: usize) -> Result<(), RwrError> {
+        check_len("lower", self.lower.len(), p)?;
+        check_len("upper", self.upper.len(), p)?;
+        check_len("integer", self.integer.len(), p)?;
+        for i in 0..p {
+            let (lo, hi) = (self.lower[i], self.upper[i]);
+            if lo.is_nan() || lo == f64::INFINITY {
+                return Err(bad("lower", i, lo, "a number or -inf"));
+            }
+            if hi.is_nan() || hi == f64::NEG_INFINITY || hi < lo {
+                return Err(bad("upper", i, hi, "a number or +inf, >= the lower bound"));
+            }
+            if self.integer[i] && lo.is_finite() && hi.is_finite() && lo.ceil() > hi.floor() {
+                return Err(bad("upper", i, hi, "an integer range holding at least one integer"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Unchecked optimizer settings; [`RwrSettings::check`] turns them into an [`Rwr`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RwrSettings {
+    /// Initial mean `mu_0`.
+    pub mean: Vec<f64>,
+    /// Diagonal of the initial covariance `Sigma_0` (variances).
+    pub variance: Vec<f64>,
+    /// Samples `S` per iteration.
+    pub samples: usize,
+    /// Seed of the sampling generator.
+    pub seed: u64,
+    /// Feasible set; `None` means unbounded.
+    pub bounds: Option<Bounds>,
+    /// Added to the covariance diagonal after each update (default 0).
+    pub min_variance: f64,
+}
+
+impl RwrSettings {
+    /// Settings with a diagonal initial covariance, no bounds, no minimum variance.
+    pub fn new(mean: Vec<f64>, variance: Vec<f64>, samples: usize, seed: u64) -> Self {
+        Self { mean, variance, samples, seed, bounds: None, min_variance: 0.0 }
+    }
+
+    /// The same settings with bounds.
+    pub fn with_bounds(mut self, bounds: Bounds) -> Self {
+        self.bounds = Some(bounds);
+        self
+    }
+
+    /// Validates the settings and starts the optimizer.
+    pub fn check(self) -> Result<Rwr, RwrError> {
+        let p = self.mean.len();
+        if p == 0 {
+            return Err(RwrError::NoParameters);
+        }
+        if self.samples == 0 {
+            return Err(RwrError::NoSamples);
+        }
+        check_len("variance", self.variance.len(), p)?;
+        for (i, &m) in self.mean.iter().enumerate() {
+            if !m.is_finite() {
+                return Err(bad("mean", i, m, "a finite number"));
+            }
+        }
+        for (i, &v) in self.variance.iter().enumerate() {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad("variance", i, v, "a finite number >= 0"));
+            }
+        }
+        if !(self.min_variance.is_finite() && self.min_variance >= 0.0) {
+            return Err(bad("min_variance", 0, self.min_variance, "a finite number >= 0"));
+        }
+        let bounds = self.bounds.clone().unwrap_or_else(|| Bounds::unbounded(p));
+        bounds.check(p)?;
+        Ok(Rwr {
+            mean: DVector::from_vec(self.mean),
+            cov: DMatrix::from_diagonal(&DVector::from_vec(self.variance)),
+            samples: self.samples,
+            seed: self.seed,
+            bounds,
+            min_variance: self.min_variance,
+            rng: ChaCha8Rng::seed_from_u64(self.seed),
+            iteration: 0,
+            pending: None,
+            pending_jitter: 0.0,
+            history: Vec::new(),
+            best: None,
+        })
+    }
+}
+
+/// Statistics of one completed iteration (Fig. 7 and SPEC 2.7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationStats {
+    /// 0-based index of the iteration.
+    pub iteration: usize,
+    /// Mean of the sample rewards `R_i`.
+    pub mean_reward: f64,
+    /// Population standard deviation of `R_i`.
+    pub std_reward: f64,
+    /// Largest `R_i`.
+    pub max_reward: f64,
+    /// Samples whose reward was exactly 0 (no crossing, non-finite, failed).
+    pub zero_rewards: usize,
+    /// Reward of the (projected) policy mean that generated the samples, if evaluated.
+    pub policy_mean_reward: Option<f64>,
+    /// False when every reward was 0 and the policy was left unchanged.
+    pub updated: bool,
+    /// Jitter added to the covariance diagonal to sample this iteration.
+    pub jitter: f64,
+    /// Best sample reward seen so far, this iteration included.
+    pub best_reward: f64,
+}
+
+/// The best sample seen so far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Best {
+    /// Its projected parameters.
+    pub theta: Vec<f64>,
+    /// Its reward.
+    pub reward: f64,
+    /// The iteration it came from.
+    pub iteration: usize,
+}
+
+/// The optimizer: a Gaussian policy `N(mu, Sigma)` updated by eqs. (10)-(11).
+///
+/// Its whole state, random generator included, serializes with serde, so a
+/// run can stop after any `ask` or `tell` and resume bit-identically.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Rwr {
+    mean: DVector<f64>,
+    cov: DMatrix<f64>,
+    samples: usize,
+    seed: u64,
+    bounds: Bounds,
+    min_variance: f64,
+    rng: ChaCha8Rng,
+    iteration: usize,
+    pending: Option<DMatrix<f64>>,
+    pending_jitter: f64,
+    history: Vec<IterationStats>,
+    best: Option<Best>,
+}
+
+impl Rwr {
+    /// The projected samples `theta_i` of this iteration, `S x P`.
+    ///
+    /// Asking again before `tell` returns the same samples, so a process that
+    /// stopped between the two can resume without drawing new ones.
+    pub fn ask(&mut self) -> Result<DMatrix<f64>, RwrError> {
+        if let Some(pending) = &self.pending {
+            return Ok(pending.clone());
+        }
+        let (factor, jitter) = cholesky_with_jitter(&self.cov)?;
+        let p = self.mean.len();
+        let mut samples = DMatrix::zeros(self.samples, p);
+        let mut eps = DVector::zeros(p);
+        for i in 0..self.samples {
+            eps.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut self.rng));
+            let mut theta: Vec<f64> = (&self.mean + &factor * &eps).iter().copied().collect();
+            self.bounds.project(&mut theta);
+            samples.row_mut(i).copy_from_slice(&theta);
+        }
+        self.pending = Some(samples.clone());
+        self.pending_jitter = jitter;
+        Ok(samples)
+    }
+
+    /// Updates the policy with the rewards of the pending samples and
+    /// returns the iteration's statistics. `mean_reward` is the reward of
+    /// [`Rwr::projected_mean`] if the caller evaluated it (it is only reported).
+    ///
+    /// Rewards must be finite and >= 0; on error nothing changes and the
+    /// same samples stay pending. If all rewards are 0 the policy is left
+    /// unchanged (reported as `updated: false`).
+    pub fn tell(&mut self, rewards: &[f64], mean_reward: Option<f64>) -> Result<IterationStats, RwrError> {
+        let samples = self.pending.as_ref().ok_or(RwrError::NotAsked)?;
+        if rewards.len() != samples.nrows() {
+            return Err(RwrError::RewardCount { got: rewards.len(), expected: samples.nrows() });
+        }
+        check_rewards(rewards, mean_reward)?;
+        let samples = self.pending.take().expect("checked above");
+        let total: f64 = rewards.iter().sum();
+        let updated = total > 0.0;
+        if updated {
+            self.update(&samples, rewards, total);
+        }
+        self.record_best(&samples, rewards);
+        let stats = self.stats(rewards, mean_reward, updated);
+        self.history.push(stats.clone());
+        self.iteration += 1;
+        Ok(stats)
+    }
+
+    /// Eqs. (10) and (11), the covariance around the previous mean.
+    fn update(&mut self, samples: &DMatrix<f64>, rewards: &[f64], total: f64) {
+        let p = self.mean.len();
+        let mut mean = DVector::zeros(p);
+        let mut cov = DMatrix::zeros(p, p);
+        for (i, &r) in rewards.iter().enumerate() {
+            let theta = samples.row(i).transpose();
+            mean.axpy(r / total, &theta, 1.0);
+            let diff = theta - &self.mean;
+            cov.ger(r / total, &diff, &diff, 1.0);
+        }
+        cov = (&cov + cov.transpose()) * 0.5;
+        for i in 0..p {
+            cov[(i, i)] += self.min_variance;
+        }
+        self.mean = mean;
+        self.cov = cov;
+    }
+
+    fn record_best(&mut self, samples: &DMatrix<f64>, rewards: &[f64]) {
+        let (i, &r) = rewards
+            .iter()
+            .enumerate()
+            .fold((0, &rewards[0]), |acc, cur| if cur.1 > acc.1 { cur } else { acc });
+        if self.best.as_ref().is_none_or(|b| r > b.reward) {
+            let theta = samples.row(i).iter().copied().collect();
+            self.best = Some(Best { theta, reward: r, iteration: self.iteration });
+        }
+    }
+
+    fn stats(&self, rewards: &[f64], policy_mean_reward: Option<f64>, updated: bool) -> IterationStats {
+        let n = rewards.len() as f64;
+        let mean = rewards.iter().sum::<f64>() / n;
+        let var = rewards.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n;
+        IterationStats {
+            iteration: self.iteration,
+            mean_reward: mean,
+            std_reward: var.sqrt(),
+            max_reward: rewards.iter().copied().fold(0.0, f64::max),
+            zero_rewards: rewards.iter().filter(|r| **r == 0.0).count(),
+            policy_mean_reward,
+            updated,
+            jitter: self.pending_jitter,
+            best_reward: self.best.as_ref().map_or(0.0, |b| b.reward),
+        }
+    }
+
+    /// The policy mean `mu`.
+    pub fn mean(&self) -> &DVector<f64> {
+        &self.mean
+    }
+
+    /// The policy mean projected onto the feasible set (what evaluating `mu` means).
+    pub fn projected_mean(&self) -> Vec<f64> {
+        let mut theta: Vec<f64> = self.mean.iter().copied().collect();
+        self.bounds.project(&mut theta);
+        theta
+    }
+
+    /// The policy covariance `Sigma`.
+    pub fn cov(&self) -> &DMatrix<f64> {
+        &self.cov
+    }
+
+    /// Completed iterations.
+    pub fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// Samples per iteration.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// The seed the generator started from.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The feasible set.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// Samples asked and not yet told, if any.
+    pub fn pending(&self) -> Option<&DMatrix<f64>> {
+        self.pending.as_ref()
+    }
+
+    /// Statistics of every completed iteration.
+    pub fn history(&self) -> &[IterationStats] {
+        &self.history
+    }
+
+    /// The best sample so far.
+    pub fn best(&self) -> Option<&Best> {
+        self.best.as_ref()
+    }
+}
+
+fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrError> {
+    let all = rewards.iter().copied().chain(mean_reward);
+    match all.enumerate().find(|(_, r)| !(r.is_finite() && *r >= 0.0)) {
+        Some((index, value)) => Err(RwrError::BadReward { index, value }),
+        None => Ok(()),
+    }
+}
+
+/// Lower Cholesky factor of `cov`, adding `jitter * I` (from 1e-12 of the
+/// mean diagonal, growing tenfold) until it is positive definite. A
+/// covariance collapsed onto one sample by eq. (11) is the common case.
+fn cholesky_with_jitter(cov: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RwrError> {
+    if let Some(c) = cov.clone().cholesky() {
+        return Ok((c.l(), 0.0));
+    }
+    let p = cov.nrows();
+    let scale = (cov.trace() / p as f64).abs().max(1e-300);
+    let mut jitter = 1e-12 * scale;
+    while jitter <= 1e3 * scale.max(1.0) {
+        let shifted = cov + DMatrix::identity(p, p) * jitter;
+        if let Some(c) = shifted.cholesky() {
+            return Ok((c.l(), jitter));
+        }
+        jitter *= 10.0;
+    }
+    Err(RwrError::Covariance { jitter })
+}
+
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), RwrError> {
+    if got == expected { Ok(()) } else { Err(RwrError::Length { what, got, expected }) }
+}
+
+fn bad(what: &'static str, index: usize, value: f64, expected: &'static str) -> RwrError {
+    RwrError::BadValue { what, index, value, expected }
+}
+
+/// JSON has no infinities: an unbounded entry is written as the string
+/// `"inf"` or `"-inf"` and read back as that infinity.
+mod infinity_as_text {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(untagged)]
+    enum Item {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let items: Vec<Item> = v
+            .iter()
+            .map(|&x| match x {
+                f64::INFINITY => Item::Text("inf".into()),
+                f64::NEG_INFINITY => Item::Text("-inf".into()),
+                x => Item::Number(x),
+            })
+            .collect();
+        items.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Vec::<Item>::deserialize(d)?
+            .into_iter()
+            .map(|item| match item {
+                Item::Number(x) => Ok(x),
+                Item::Text(t) if t == "inf" => Ok(f64::INFINITY),
+                Item::Text(t) if t == "-inf" => Ok(f64::NEG_INFINITY),
+                Item::Text(t) => Err(serde::de::Error::custom(format!(
+                    "expected a number, \"inf\" or \"-inf\", got \"{t}\""
+                ))),
+            })
+            .collect()
+    }
+}
