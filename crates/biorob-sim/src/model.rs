@@ -1,0 +1,585 @@
+//! The arm's model file: an MJCF document read by both Rapier (through
+//! `rapier3d-mjcf`) and MuJoCo.
+//!
+//! The physical structure and every physical number come from the standard
+//! MJCF elements; what the *controller* believes (its gravity, spring and
+//! stiction estimates, gains and rates) comes from the file's `<custom>`
+//! section. See `data/biorob.xml` for the layout this module expects.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Matrix3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
+use rapier3d_mjcf::mjcf_rs::model::{BodyId, Model};
+use rapier3d_mjcf::mjcf_rs::{self, body::JointType};
+use rapier3d_mjcf::{MjcfLoaderOptions, MjcfRobot};
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+use crate::gravity::{GravityModel, JointFrame, MassPoint};
+
+/// Number of joints of the arm.
+pub const NJ: usize = 4;
+
+/// One value per joint.
+pub type Joints = [f64; NJ];
+
+/// The path of the model shipped with the project, `data/biorob.xml` at
+/// the repository root.
+pub fn default_model_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/biorob.xml")
+}
+
+/// Physical parameters of one series-elastic joint, as read from the file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointParams {
+    /// Unit rotation axis in the rotor body's frame.
+    pub axis: [f64; 3],
+    /// Reflected rotor inertia (`armature` of `motor<i>`), kg m^2.
+    pub armature: f64,
+    /// Motor viscous friction (`damping` of `motor<i>`), N m s/rad.
+    pub motor_damping: f64,
+    /// Motor Coulomb friction (`frictionloss` of `motor<i>`), N m.
+    pub motor_friction: f64,
+    /// Series spring stiffness (`stiffness` of `spring<i>`), N m/rad.
+    pub stiffness: f64,
+    /// Spring damping (`damping` of `spring<i>`), N m s/rad.
+    pub spring_damping: f64,
+    /// Motor-side hard stops (`range` of `motor<i>`), rad.
+    pub motor_range: [f64; 2],
+    /// Spring deflection stops (`range` of `spring<i>`), rad.
+    pub spring_range: [f64; 2],
+    /// Torque limit (`ctrlrange` of the motor actuator on `motor<i>`), N m.
+    pub max_torque: f64,
+}
+
+/// What the controller knows and how it is tuned (the file's `<custom>`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerParams {
+    /// Control loop rate, Hz (`ctrl_rate_hz`).
+    pub ctrl_rate_hz: f64,
+    /// Sensor / recording rate, Hz (`sensor_rate_hz`).
+    pub sensor_rate_hz: f64,
+    /// PD gain on the motor angle, N m/rad (`kp_motor`).
+    pub kp_motor: Joints,
+    /// Damping on the motor velocity, N m s/rad (`kd_motor`).
+    pub kd_motor: Joints,
+    /// PD gain on the link angle, N m/rad (`kp_link`).
+    pub kp_link: Joints,
+    /// PD gain on the link velocity error, N m s/rad (`kd_link`).
+    pub kd_link: Joints,
+    /// Spring stiffness the controller assumes, N m/rad (`est_spring_stiffness`).
+    pub est_spring_stiffness: Joints,
+    /// Stiction feed-forward torque, N m (`est_stiction`).
+    pub est_stiction: Joints,
+    /// Desired speeds below this count as zero in `sign(qdot_des)`, rad/s
+    /// (`stiction_deadband`).
+    pub stiction_deadband: f64,
+    /// Lower link-angle limits the controller enforces on the desired
+    /// trajectory, rad (`q_min`).
+    pub q_min: Joints,
+    /// Upper link-angle limits, rad (`q_max`).
+    pub q_max: Joints,
+}
+
+/// A loaded, validated arm model.
+#[derive(Clone, Debug)]
+pub struct ArmModel {
+    path: PathBuf,
+    /// Physics time step (`<option timestep>`), s.
+    pub timestep: f64,
+    /// Gravity vector (`<option gravity>`), m/s^2.
+    pub gravity: [f64; 3],
+    /// Per-joint physical parameters.
+    pub joints: [JointParams; NJ],
+    /// The controller's parameters.
+    pub controller: ControllerParams,
+    truth: GravityModel,
+    estimate: GravityModel,
+    pub(crate) robot: MjcfRobot,
+}
+
+impl ArmModel {
+    /// Loads the model shipped with the project ([`default_model_path`]).
+    pub fn load_default() -> Result<Self, SimError> {
+        Self::from_file(default_model_path())
+    }
+
+    /// Loads and validates a model file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
+        let path = path.as_ref();
+        let xml = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_str_at(&xml, path)
+    }
+
+    /// Parses a model from MJCF text; `path` names it in error messages and
+    /// anchors `<include>` resolution.
+    pub fn from_str_at(xml: &str, path: &Path) -> Result<Self, SimError> {
+        let base = path.parent().unwrap_or(Path::new("."));
+        let model = Model::from_str(xml, base).map_err(|e| SimError::model(path, e.to_string()))?;
+        let custom = Custom::parse(xml, path)?;
+        let chain = Chain::find(&model, path)?;
+        let joints = chain.joint_params(&model, path)?;
+        let controller = custom.controller(path)?;
+        validate_controller(&controller, model.option.timestep, path)?;
+        let truth = chain.gravity_model(&model, None, path)?;
+        let est = (custom.names("est_body_names", path)?, custom.numeric("est_body_mass", None, path)?);
+        let estimate = chain.gravity_model(&model, Some(est), path)?;
+        let opts = MjcfLoaderOptions {
+            make_roots_fixed: true,
+            create_colliders_from_collision_shapes: false,
+            rigid_body_blueprint: rapier3d::prelude::RigidBodyBuilder::dynamic().can_sleep(false),
+            ..Default::default()
+        };
+        let robot = MjcfRobot::from_model(&model, opts, base);
+        Ok(ArmModel {
+            path: path.to_path_buf(),
+            timestep: model.option.timestep,
+            gravity: model.option.gravity,
+            joints,
+            controller,
+            truth,
+            estimate,
+            robot,
+        })
+    }
+
+    /// The file this model was read from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Holding torque of the true (simulated) gravity at link angles `q`:
+    /// the joint torque that keeps the arm static, N m.
+    pub fn gravity_torque_true(&self, q: &Joints) -> Joints {
+        self.truth.holding_torque(q, &self.gravity)
+    }
+
+    /// The controller's estimate of the holding torque at `q`, N m.
+    pub fn gravity_torque_estimate(&self, q: &Joints) -> Joints {
+        self.estimate.holding_torque(q, &self.gravity)
+    }
+
+    /// Moment of inertia about joint `j`'s axis of everything distal to the
+    /// spring of joint `j` (the link side), at link angles `q`, kg m^2.
+    pub fn link_inertia_about_joint(&self, j: usize, q: &Joints) -> f64 {
+        self.truth.inertia_about_joint(j, q)
+    }
+}
+
+fn validate_controller(c: &ControllerParams, dt: f64, path: &Path) -> Result<(), SimError> {
+    let bad = |m: String| Err(SimError::model(path, m));
+    if !(dt.is_finite() && dt > 0.0) {
+        return bad(format!("<option timestep> must be positive, got {dt}"));
+    }
+    if !(c.ctrl_rate_hz.is_finite() && c.ctrl_rate_hz > 0.0) {
+        return bad("custom numeric ctrl_rate_hz must be positive".into());
+    }
+    let steps = 1.0 / (c.ctrl_rate_hz * dt);
+    if steps < 0.999 || (steps - steps.round()).abs() > 1e-6 {
+        return bad(format!(
+            "control period 1/ctrl_rate_hz must be a whole number of timesteps (got {steps})"
+        ));
+    }
+    if !(c.sensor_rate_hz.is_finite() && c.sensor_rate_hz > 0.0) {
+        return bad("custom numeric sensor_rate_hz must be positive".into());
+    }
+    for j in 0..NJ {
+        if !(c.kp_motor[j] > 0.0) {
+            return bad(format!("custom numeric kp_motor[{j}] must be positive"));
+        }
+        if !(c.est_spring_stiffness[j] > 0.0) {
+            return bad(format!("custom numeric est_spring_stiffness[{j}] must be positive"));
+        }
+        if !(c.q_min[j] < c.q_max[j]) {
+            return bad(format!("custom numeric q_min[{j}] must be below q_max[{j}]"));
+        }
+    }
+    Ok(())
+}
+
+/// The `<custom>` section, read with a plain XML parser (MJCF loaders skip it).
+struct Custom {
+    numeric: Vec<(String, Vec<f64>)>,
+    text: Vec<(String, String)>,
+}
+
+impl Custom {
+    fn parse(xml: &str, path: &Path) -> Result<Self, SimError> {
+        let doc = roxmltree::Document::parse(xml).map_err(|e| SimError::model(path, e.to_string()))?;
+        let mut out = Custom {
+            numeric: Vec::new(),
+            text: Vec::new(),
+        };
+        let customs = doc.descendants().filter(|n| n.has_tag_name("custom"));
+        for node in customs.flat_map(|c| c.children()).filter(|n| n.is_element()) {
+            let name = node.attribute("name").unwrap_or("").to_string();
+            let data = node.attribute("data").unwrap_or("");
+            match node.tag_name().name() {
+                "numeric" => out.numeric.push((name.clone(), parse_numbers(data, &name, path)?)),
+                "text" => out.text.push((name, data.to_string())),
+                _ => {}
+            }
+        }
+        Ok(out)
+    }
+
+    fn numeric(&self, name: &str, len: Option<usize>, path: &Path) -> Result<Vec<f64>, SimError> {
+        let Some((_, v)) = self.numeric.iter().find(|(n, _)| n == name) else {
+            return Err(SimError::model(path, format!("missing <custom><numeric name=\"{name}\">")));
+        };
+        if let Some(len) = len
+            && v.len() != len
+        {
+            return Err(SimError::model(
+                path,
+                format!("custom numeric {name} needs {len} values, has {}", v.len()),
+            ));
+        }
+        Ok(v.clone())
+    }
+
+    fn joints(&self, name: &str, path: &Path) -> Result<Joints, SimError> {
+        let v = self.numeric(name, Some(NJ), path)?;
+        Ok([v[0], v[1], v[2], v[3]])
+    }
+
+    fn scalar(&self, name: &str, path: &Path) -> Result<f64, SimError> {
+        Ok(self.numeric(name, Some(1), path)?[0])
+    }
+
+    fn names(&self, name: &str, path: &Path) -> Result<Vec<String>, SimError> {
+        let Some((_, v)) = self.text.iter().find(|(n, _)| n == name) else {
+            return Err(SimError::model(path, format!("missing <custom><text name=\"{name}\">")));
+        };
+        Ok(v.split_whitespace().map(str::to_string).collect())
+    }
+
+    fn controller(&self, path: &Path) -> Result<ControllerParams, SimError> {
+        Ok(ControllerParams {
+            ctrl_rate_hz: self.scalar("ctrl_rate_hz", path)?,
+            sensor_rate_hz: self.scalar("sensor_rate_hz", path)?,
+            kp_motor: self.joints("kp_motor", path)?,
+            kd_motor: self.joints("kd_motor", path)?,
+            kp_link: self.joints("kp_link", path)?,
+            kd_link: self.joints("kd_link", path)?,
+            est_spring_stiffness: self.joints("est_spring_stiffness", path)?,
+            est_stiction: self.joints("est_stiction", path)?,
+            stiction_deadband: self.scalar("stiction_deadband", path)?,
+            q_min: self.joints("q_min", path)?,
+            q_max: self.joints("q_max", path)?,
+        })
+    }
+}
+
+fn parse_numbers(data: &str, name: &str, path: &Path) -> Result<Vec<f64>, SimError> {
+    data.split_whitespace()
+        .map(|s| match s.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(SimError::model(
+                path,
+                format!("custom numeric {name}: `{s}` is not a finite number"),
+            )),
+        })
+        .collect()
+}
+
+/// The MJCF bodies of the four rotor/link pairs.
+struct Chain {
+    rotor: [BodyId; NJ],
+    link: [BodyId; NJ],
+}
+
+impl Chain {
+    fn find(model: &Model, path: &Path) -> Result<Self, SimError> {
+        let mut rotor = [0; NJ];
+        let mut link = [0; NJ];
+        for j in 0..NJ {
+            rotor[j] = body_with_joint(model, &format!("motor{}", j + 1), path)?;
+            link[j] = body_with_joint(model, &format!("spring{}", j + 1), path)?;
+            if model.bodies[link[j]].parent != Some(rotor[j]) {
+                return Err(SimError::model(
+                    path,
+                    format!("the body of joint spring{0} must be the child of the body of motor{0}", j + 1),
+                ));
+            }
+            if j > 0 && moving_ancestor(model, rotor[j]) != Some(link[j - 1]) {
+                return Err(SimError::model(
+                    path,
+                    format!("the body of joint motor{} must hang from the body of spring{}", j + 1, j),
+                ));
+            }
+        }
+        if moving_ancestor(model, rotor[0]).is_some() {
+            return Err(SimError::model(path, "the body of motor1 must be fixed to the world"));
+        }
+        for (id, entry) in model.bodies_iter() {
+            let ours = rotor.contains(&id) || link.contains(&id);
+            if !ours && !entry.body.joints.is_empty() {
+                return Err(SimError::model(
+                    path,
+                    format!("body {:?} has a joint that is not part of the arm", entry.body.name),
+                ));
+            }
+        }
+        Ok(Chain { rotor, link })
+    }
+
+    fn joint_params(&self, model: &Model, path: &Path) -> Result<[JointParams; NJ], SimError> {
+        let mut out = Vec::with_capacity(NJ);
+        for j in 0..NJ {
+            let m = &model.bodies[self.rotor[j]].body.joints[0];
+            let s = &model.bodies[self.link[j]].body.joints[0];
+            let name = |p: &str| format!("{p}{}", j + 1);
+            check_coaxial(model, self.link[j], m, s, j, path)?;
+            let motor_range = joint_range(m.range, &name("motor"), path)?;
+            let spring_range = joint_range(s.range, &name("spring"), path)?;
+            let params = JointParams {
+                axis: normalized(m.axis),
+                armature: nonneg(m.armature, &name("motor"), "armature", path)?,
+                motor_damping: nonneg(m.damping, &name("motor"), "damping", path)?,
+                motor_friction: nonneg(m.frictionloss, &name("motor"), "frictionloss", path)?,
+                stiffness: positive(s.stiffness, &name("spring"), "stiffness", path)?,
+                spring_damping: nonneg(s.damping, &name("spring"), "damping", path)?,
+                motor_range,
+                spring_range,
+                max_torque: max_torque(model, &name("motor"), path)?,
+            };
+            if m.stiffness != 0.0 || s.armature != 0.0 || s.frictionloss != 0.0 {
+                return Err(SimError::model(
+                    path,
+                    format!("motor{0} must have no stiffness, spring{0} no armature or frictionloss", j + 1),
+                ));
+            }
+            out.push(params);
+        }
+        Ok(out.try_into().expect("NJ joints"))
+    }
+
+    /// Kinematics and masses for gravity; `estimate` replaces the masses of
+    /// the named bodies (all others are left out, as the controller knows
+    /// only those).
+    fn gravity_model(
+        &self,
+        model: &Model,
+        estimate: Option<(Vec<String>, Vec<f64>)>,
+        path: &Path,
+    ) -> Result<GravityModel, SimError> {
+        let frames = self.frames(model);
+        let mut points = Vec::new();
+        for (id, entry) in model.bodies_iter() {
+            let Some(inertial) = &entry.body.inertial else { continue };
+            let (link, pose) = self.attachment(model, id);
+            let frame = pose * pose_from(&inertial.pose);
+            let inertia = frame.rotation.to_rotation_matrix().into_inner()
+                * inertia_matrix(&inertial.inertia)
+                * frame.rotation.to_rotation_matrix().into_inner().transpose();
+            let com = Point3::from(frame.translation.vector);
+            let name = entry.body.name.clone().unwrap_or_default();
+            points.push(MassPoint { link, com, mass: inertial.mass, inertia, name });
+        }
+        if let Some((names, masses)) = estimate {
+            if names.len() != masses.len() {
+                return Err(SimError::model(path, "est_body_names and est_body_mass differ in length"));
+            }
+            let mut est = Vec::new();
+            for (n, m) in names.iter().zip(masses) {
+                let Some(p) = points.iter().find(|p| &p.name == n) else {
+                    return Err(SimError::model(path, format!("est_body_names: no body with an <inertial> named {n}")));
+                };
+                est.push(MassPoint { mass: m, ..p.clone() });
+            }
+            points = est;
+        }
+        Ok(GravityModel::new(frames, points))
+    }
+
+    fn frames(&self, model: &Model) -> [JointFrame; NJ] {
+        std::array::from_fn(|j| {
+            let rotor = &model.bodies[self.rotor[j]].body;
+            let (_, base) = if j == 0 {
+                (None, fixed_pose_in_world(model, self.rotor[0]))
+            } else {
+                (Some(j - 1), pose_in_link(model, self.rotor[j], self.link[j - 1]))
+            };
+            let m = &rotor.joints[0];
+            JointFrame {
+                offset: base,
+                axis: Unit::new_normalize(vec3_arr(normalized(m.axis))),
+                pivot: Point3::from(vec3_arr(m.pos)),
+            }
+        })
+    }
+
+    /// Which link a joint-free body moves with, and its pose in that link's
+    /// frame (rotor bodies are attached to their own link: their centre of
+    /// mass sits on the joint axis, so this is exact for them too).
+    fn attachment(&self, model: &Model, id: BodyId) -> (Option<usize>, Isometry3<f64>) {
+        let mut pose = Isometry3::identity();
+        let mut cur = id;
+        loop {
+            if let Some(j) = self.link.iter().position(|&l| l == cur) {
+                return (Some(j), pose);
+            }
+            if let Some(j) = self.rotor.iter().position(|&r| r == cur) {
+                return (Some(j), pose);
+            }
+            pose = body_pose(model, cur) * pose;
+            match model.bodies[cur].parent {
+                Some(p) if p != 0 => cur = p,
+                _ => return (None, pose),
+            }
+        }
+    }
+}
+
+fn body_with_joint(model: &Model, name: &str, path: &Path) -> Result<BodyId, SimError> {
+    for (id, entry) in model.bodies_iter() {
+        let joints = &entry.body.joints;
+        if joints.iter().any(|j| j.name.as_deref() == Some(name)) {
+            if joints.len() != 1 || joints[0].type_ != JointType::Hinge {
+                return Err(SimError::model(path, format!("joint {name} must be the only joint of its body, a hinge")));
+            }
+            return Ok(id);
+        }
+    }
+    Err(SimError::model(path, format!("missing hinge joint named {name}")))
+}
+
+/// The nearest ancestor of `id` that has a joint, if any.
+fn moving_ancestor(model: &Model, id: BodyId) -> Option<BodyId> {
+    let mut cur = model.bodies[id].parent?;
+    loop {
+        if cur == 0 {
+            return None;
+        }
+        if !model.bodies[cur].body.joints.is_empty() {
+            return Some(cur);
+        }
+        cur = model.bodies[cur].parent?;
+    }
+}
+
+fn check_coaxial(
+    model: &Model,
+    link: BodyId,
+    m: &mjcf_rs::body::Joint,
+    s: &mjcf_rs::body::Joint,
+    j: usize,
+    path: &Path,
+) -> Result<(), SimError> {
+    let pose = body_pose(model, link);
+    let same_frame = pose.translation.vector.norm() < 1e-9 && pose.rotation.angle() < 1e-9;
+    let same_axis = (vec3_arr(normalized(m.axis)) - vec3_arr(normalized(s.axis))).norm() < 1e-9;
+    let same_pos = (vec3_arr(m.pos) - vec3_arr(s.pos)).norm() < 1e-9;
+    if same_frame && same_axis && same_pos {
+        Ok(())
+    } else {
+        Err(SimError::model(
+            path,
+            format!("spring{0} must be coaxial with motor{0} (link body at the rotor body's origin, same axis and pos)", j + 1),
+        ))
+    }
+}
+
+fn joint_range(range: Option<[f64; 2]>, name: &str, path: &Path) -> Result<[f64; 2], SimError> {
+    match range {
+        Some([a, b]) if a.is_finite() && b.is_finite() && a < b => Ok([a, b]),
+        _ => Err(SimError::model(path, format!("joint {name} needs a range lo < hi"))),
+    }
+}
+
+fn nonneg(x: f64, joint: &str, field: &str, path: &Path) -> Result<f64, SimError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::model(path, format!("joint {joint}: {field} must be >= 0, got {x}")))
+    }
+}
+
+fn positive(x: f64, joint: &str, field: &str, path: &Path) -> Result<f64, SimError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::model(path, format!("joint {joint}: {field} must be > 0, got {x}")))
+    }
+}
+
+fn max_torque(model: &Model, joint: &str, path: &Path) -> Result<f64, SimError> {
+    let act = model.actuators.iter().find(|a| a.joint.as_deref() == Some(joint));
+    let Some(act) = act else {
+        return Err(SimError::model(path, format!("no <motor> actuator on joint {joint}")));
+    };
+    match act.ctrl_range {
+        Some([lo, hi]) if hi > 0.0 && (lo + hi).abs() < 1e-12 => Ok(hi),
+        _ => Err(SimError::model(
+            path,
+            format!("actuator on joint {joint} needs a symmetric ctrlrange -max max"),
+        )),
+    }
+}
+
+fn normalized(a: [f64; 3]) -> [f64; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if n > 0.0 { [a[0] / n, a[1] / n, a[2] / n] } else { [0.0, 0.0, 1.0] }
+}
+
+fn vec3_arr(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn vec3(v: mjcf_rs::glam::DVec3) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+/// A body's pose in its parent's frame, as nalgebra.
+fn body_pose(model: &Model, id: BodyId) -> Isometry3<f64> {
+    pose_from(&model.bodies[id].body.pose)
+}
+
+fn inertia_matrix(spec: &mjcf_rs::body::InertiaSpec) -> Matrix3<f64> {
+    use mjcf_rs::body::InertiaSpec;
+    match spec {
+        InertiaSpec::Diagonal(d) => Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2])),
+        InertiaSpec::Full(f) => Matrix3::new(f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2]),
+    }
+}
+
+fn pose_from(p: &mjcf_rs::Pose) -> Isometry3<f64> {
+    let r = p.rotation;
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(r.w, r.x, r.y, r.z));
+    Isometry3::from_parts(Translation3::from(vec3(p.translation)), q)
+}
+
+/// Pose of a body in the world when it and its ancestors have no joint
+/// (its own joint is applied separately).
+fn fixed_pose_in_world(model: &Model, id: BodyId) -> Isometry3<f64> {
+    let mut pose = body_pose(model, id);
+    let mut cur = model.bodies[id].parent;
+    while let Some(p) = cur {
+        if p == 0 {
+            break;
+        }
+        pose = body_pose(model, p) * pose;
+        cur = model.bodies[p].parent;
+    }
+    pose
+}
+
+/// Pose of rotor body `id` in the frame of link body `link` (an ancestor
+/// reached through joint-free bodies only).
+fn pose_in_link(model: &Model, id: BodyId, link: BodyId) -> Isometry3<f64> {
+    let mut pose = body_pose(model, id);
+    let mut cur = model.bodies[id].parent;
+    while let Some(p) = cur {
+        if p == link {
+            break;
+        }
+        pose = body_pose(model, p) * pose;
+        cur = model.bodies[p].parent;
+    }
+    pose
+}
