@@ -1,19 +1,19 @@
 use biorob_sim::*;
 fn main() {
     let m = ArmModel::load_default().unwrap();
-    let q = [0.0, 0.5, 0.6, 0.3];
-    println!("g_true {:?}\ng_est {:?}", m.gravity_torque_true(&q), m.gravity_torque_estimate(&q));
-    println!("I1 {}", m.link_inertia_about_joint(0, &q));
-    let g = m.gravity_torque_true(&q);
-    let theta: Joints = std::array::from_fn(|j| q[j] + g[j] / m.joints[j].stiffness);
-    let mut arm = Arm::new(&m, &SolverSettings::default()).unwrap();
-    arm.set_state(&ArmState::at_rest(q, theta));
-    println!("state0 {:?}", arm.state());
-    for j in 0..4 { arm.set_drive(j, MotorDrive::Locked); }
+    let demo = demonstration(&DemoConfig::default()).unwrap();
     let t0 = std::time::Instant::now();
-    for _ in 0..1000 { arm.step(); }
-    println!("locked 1s: {:?} ({:?}/step)", arm.state(), t0.elapsed() / 1000);
-    arm.set_state(&ArmState::at_rest(q, theta));
-    for j in 0..4 { arm.set_drive(j, MotorDrive::Off); }
-    for i in 0..300 { arm.step(); if i % 100 == 99 { println!("off {:?}", arm.state().q); } }
+    let ex = track(&m, &demo, &TrackOptions::default()).unwrap();
+    println!("took {:?} n {}", t0.elapsed(), ex.len());
+    let mut se = [0.0; 4]; let mut mx = [0.0f64; 4];
+    for i in 0..ex.len() { for j in 0..4 { let e = ex.link[i][j] - ex.desired[i][j]; se[j] += e*e; mx[j] = mx[j].max(e.abs()); } }
+    println!("rms {:?}", se.map(|s| (s / ex.len() as f64).sqrt()));
+    println!("max {:?}", mx);
+    println!("status {:?}", ex.status);
+    let cd = first_crossing(demo.positions(), 0, 0.1).unwrap();
+    let ce = ex.crossing(0, 0.1).unwrap();
+    println!("crossing desired {} exec {} vel_d {} vel_e {:?}", cd, ce, (demo.positions()[cd+1][0]-demo.positions()[cd][0])*480.0, ex.velocity(ce));
+    let tmax = ex.torque.iter().fold([0.0f64;4], |a, t| std::array::from_fn(|j| a[j].max(t[j].abs())));
+    println!("max torque {:?}", tmax);
+    for k in (0..ex.len()).step_by(240) { println!("{:.2} d {:?} q {:?} tau {:?}", ex.time[k], ex.desired[k].map(|x| (x*1000.0).round()/1000.0), ex.link[k].map(|x| (x*1000.0).round()/1000.0), ex.torque[k].map(|x| (x*100.0).round()/100.0)); }
 }

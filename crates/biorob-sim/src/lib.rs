@@ -2,12 +2,35 @@
 //! its PD controller with gravity and stiction compensation, trajectory
 //! tracking, and the synthetic putt demonstration with its "original
 //! trajectory" (SPEC section 5).
+//!
+//! Trajectories are `Vec<[f64; 4]>` (one `[f64; 4]` of joint values per
+//! sample, joint order 1..4) at a stated rate.
+//!
+//! ```no_run
+//! use biorob_sim::{ArmModel, DemoConfig, TrackOptions, demonstration, track};
+//! let model = ArmModel::load_default()?;
+//! let demo = demonstration(&DemoConfig::default())?;
+//! let executed = track(&model, &demo, &TrackOptions::default())?;
+//! assert_eq!(executed.link.len(), 5959);
+//! # Ok::<(), biorob_sim::SimError>(())
+//! ```
 
 pub mod arm;
+pub mod controller;
+pub mod demo;
+pub mod desired;
 pub mod error;
 mod gravity;
 pub mod model;
+pub mod track;
 
 pub use arm::{Arm, ArmState, MotorDrive, SolverSettings};
+pub use controller::Compensation;
+pub use demo::{DemoConfig, demonstration, original_trajectory};
+pub use desired::DesiredTrajectory;
 pub use error::SimError;
 pub use model::{ArmModel, ControllerParams, JointParams, Joints, NJ, default_model_path};
+pub use track::{
+    Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles, first_crossing,
+    track, track_until,
+};
