@@ -57,11 +57,39 @@ pub enum BasisError {
 /// assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12);
 /// ```
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "BasisSpec", into = "BasisSpec")]
 pub struct GaussianBasis {
     first: f64,
     spacing: f64,
     count: usize,
     variance: f64,
+    /// `exp(-s^2/h)`: how the ratio of neighbouring Gaussians changes per center.
+    step: f64,
+    /// `s^2 / (2h)`.
+    half: f64,
+}
+
+/// The serialized form of a basis: just what defines it.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BasisSpec {
+    first: f64,
+    spacing: f64,
+    count: usize,
+    variance: f64,
+}
+
+impl TryFrom<BasisSpec> for GaussianBasis {
+    type Error = BasisError;
+    fn try_from(s: BasisSpec) -> Result<Self, BasisError> {
+        Self::new(s.first, s.spacing, s.count, s.variance)
+    }
+}
+
+impl From<GaussianBasis> for BasisSpec {
+    fn from(b: GaussianBasis) -> Self {
+        Self { first: b.first, spacing: b.spacing, count: b.count, variance: b.variance }
+    }
 }
 
 impl GaussianBasis {
@@ -76,7 +104,8 @@ impl GaussianBasis {
         if !(first.is_finite() && spacing.is_finite()) {
             return Err(BasisError::BadCenters { first, spacing });
         }
-        Ok(Self { first, spacing, count, variance })
+        let ratio = spacing * spacing / variance;
+        Ok(Self { first, spacing, count, variance, step: (-ratio).exp(), half: ratio / 2.0 })
     }
 
     /// The shape basis of SPEC 2.2: `n` centers `(k-1) Z/(n-1)` over the
@@ -123,44 +152,46 @@ impl GaussianBasis {
     /// `x` must be finite (the matrix builders check this); the row is
     /// finite for any finite `x`, however far from the centers.
     pub fn row(&self, x: f64, out: &mut [f64]) {
-        let sum = self.unnormalized_row(x, out);
+        debug_assert_eq!(out.len(), self.count);
+        let mut sum = 0.0;
+        self.for_each_unnormalized(x, |k, b| {
+            out[k] = b;
+            sum += b;
+        });
         let inv = 1.0 / sum;
         out.iter_mut().for_each(|v| *v *= inv);
     }
 
-    /// Unnormalized values scaled so that the largest is exactly 1; returns
-    /// their sum (>= 1). Both `row` and the fused evaluations build on this.
-    pub(crate) fn unnormalized_row(&self, x: f64, out: &mut [f64]) -> f64 {
-        debug_assert_eq!(out.len(), self.count);
+    /// Calls `f(k, b_k)` for every function with its unnormalized value
+    /// scaled so that the largest (the nearest center's) is exactly 1: first
+    /// the nearest center, then upwards, then downwards. Every evaluation in
+    /// the crate goes through this one order, so that sums agree to the bit.
+    ///
+    /// Upwards `b_{k+1} = b_k r_k` with `r_k = exp(s (x - c_k)/h - s^2/(2h))`
+    /// and `r_{k+1} = r_k exp(-s^2/h)`; downwards likewise with
+    /// `r'_{k*} = exp(-s^2/h) / r_{k*}`: one `exp` a row. Away from the
+    /// nearest center every factor is below 1, so nothing overflows.
+    #[inline]
+    pub(crate) fn for_each_unnormalized(&self, x: f64, mut f: impl FnMut(usize, f64)) {
         let k_star = self.nearest_center(x);
-        out[k_star] = 1.0;
+        f(k_star, 1.0);
         if self.count == 1 {
-            return 1.0;
+            return;
         }
-        let (s, h) = (self.spacing, self.variance);
-        let step = (-s * s / h).exp();
-        let offset = (x - self.center(k_star)) * s / h;
-        let half = s * s / (2.0 * h);
-        let mut sum = 1.0;
-        // Upward: b_{k+1} = b_k * r_k with r_k = exp(s (x - c_k)/h - s^2/(2h)).
-        let mut ratio = (offset - half).exp();
-        let mut value = 1.0;
-        for slot in out[k_star + 1..].iter_mut() {
+        let offset = (x - self.center(k_star)) * self.spacing / self.variance;
+        let up = (offset - self.half).exp();
+        let (mut ratio, mut value) = (up, 1.0);
+        for k in k_star + 1..self.count {
             value *= ratio;
-            ratio *= step;
-            *slot = value;
-            sum += value;
+            ratio *= self.step;
+            f(k, value);
         }
-        // Downward: b_{k-1} = b_k * r'_k with r'_k = exp(-s (x - c_k)/h - s^2/(2h)).
-        let mut ratio = (-offset - half).exp();
-        let mut value = 1.0;
-        for slot in out[..k_star].iter_mut().rev() {
+        let (mut ratio, mut value) = (self.step / up, 1.0);
+        for k in (0..k_star).rev() {
             value *= ratio;
-            ratio *= step;
-            *slot = value;
-            sum += value;
+            ratio *= self.step;
+            f(k, value);
         }
-        sum
     }
 
     fn nearest_center(&self, x: f64) -> usize {

@@ -40,6 +40,7 @@ pub mod primitive;
 pub mod reward;
 pub mod rollout;
 pub mod rwr;
+mod screen;
 pub mod spline;
 
 /// Every error of this crate, for callers that handle them alike.

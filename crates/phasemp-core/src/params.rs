@@ -5,9 +5,10 @@
 
 use crate::basis::BasisError;
 use crate::crossing::{Crossing, CrossingError, check_dt, check_target, crosses};
-use crate::phase::{PhaseError, PhaseWorkspace, uniform_phase};
+use crate::phase::{PhaseCache, PhaseError, uniform_phase};
 use crate::primitive::{Primitive, PrimitiveError};
 use crate::rwr::Bounds;
+use crate::screen::{Screen, Side};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -149,7 +150,10 @@ impl MultiPhaseSettings {
             });
         }
         let steps = StepRange::new(self.t_min.unwrap_or((self.m + 1).max(10)), self.t_max, t0)?;
-        Ok(MultiPhase { primitive, dt, t0, m: self.m, k_phi: self.k_phi, settings: self.clone(), steps })
+        let cache = PhaseCache::new(self.m, self.k_phi, PHASE_CACHE_CAPACITY);
+        let screen = Screen::new(&primitive);
+        let (m, k_phi, settings) = (self.m, self.k_phi, self.clone());
+        Ok(MultiPhase { primitive, dt, t0, m, k_phi, settings, steps, cache, screen })
     }
 }
 
@@ -163,7 +167,13 @@ pub struct MultiPhase {
     k_phi: f64,
     settings: MultiPhaseSettings,
     steps: StepRange,
+    cache: PhaseCache,
+    screen: Screen,
 }
+
+/// Matrix elements of phase-rate bases a [`MultiPhase`] keeps: 32 MiB, about
+/// 900 distinct `T` around 500.
+const PHASE_CACHE_CAPACITY: usize = 1 << 22;
 
 /// The meaning of a multi-phase `theta`.
 #[derive(Debug, Clone, PartialEq)]
@@ -207,9 +217,7 @@ impl MultiPhase {
 
     fn phase_and_amplitude(&self, theta: &[f64]) -> Result<(Vec<f64>, f64), ParamError> {
         let t = self.unpack(theta)?;
-        let mut z = Vec::new();
-        PhaseWorkspace::default().phase_into(&t.alpha, t.steps, self.k_phi, &mut z)?;
-        Ok((z, t.lambda))
+        Ok((self.cache.phase(&t.alpha, t.steps)?, t.lambda))
     }
 }
 
@@ -263,7 +271,7 @@ impl Parameterization for MultiPhase {
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
         let (z, lambda) = self.phase_and_amplitude(theta)?;
-        crossing_on_phase(&self.primitive, &z, lambda, self.dt, joint, position)
+        crossing_on_phase(&self.primitive, &self.screen, &z, lambda, self.dt, joint, position)
     }
 }
 
@@ -282,7 +290,8 @@ impl UniformPhaseSettings {
     pub fn check(&self, primitive: Primitive, dt: f64, t0: usize) -> Result<UniformPhase, ParamError> {
         check_dt(dt)?;
         let steps = StepRange::new(self.t_min.unwrap_or(10), self.t_max, t0)?;
-        Ok(UniformPhase { primitive, dt, t0, steps })
+        let screen = Screen::new(&primitive);
+        Ok(UniformPhase { primitive, dt, t0, steps, screen })
     }
 }
 
@@ -293,6 +302,7 @@ pub struct UniformPhase {
     dt: f64,
     t0: usize,
     steps: StepRange,
+    screen: Screen,
 }
 
 impl UniformPhase {
@@ -339,7 +349,7 @@ impl Parameterization for UniformPhase {
         joint: usize,
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
-        crossing_on_phase(&self.primitive, &self.z(theta)?, 1.0, self.dt, joint, position)
+        crossing_on_phase(&self.primitive, &self.screen, &self.z(theta)?, 1.0, self.dt, joint, position)
     }
 }
 
@@ -461,12 +471,14 @@ fn steps_of(value: f64) -> Result<usize, ParamError> {
     }
 }
 
-/// The first crossing of `lambda * Psi(z) w`, evaluating only the crossing
-/// joint until it crosses and then every joint at the two samples that the
-/// velocity needs. Bit-identical to the crossing of the full trajectory,
-/// since both evaluate each sample with the same arithmetic.
+/// The first crossing of `lambda * Psi(z) w`, with the same result as
+/// [`crate::crossing::first_crossing`] of the full trajectory: the crossing
+/// joint is evaluated only where `screen` cannot tell which side of
+/// `position` it is on, and every joint only at the two samples the velocity
+/// needs (with the arithmetic of [`Primitive::trajectory`]).
 fn crossing_on_phase(
     primitive: &Primitive,
+    screen: &Screen,
     z: &[f64],
     lambda: f64,
     dt: f64,
@@ -477,19 +489,46 @@ fn crossing_on_phase(
     if !lambda.is_finite() {
         return Err(PrimitiveError::BadAmplitude(lambda).into());
     }
-    let mut row = vec![0.0; primitive.basis().len()];
-    let mut previous = primitive.joint_position(z[0], lambda, joint, &mut row);
+    let mut sample = |t: usize| Sample::new(primitive, screen, z[t], lambda, joint, position);
+    let mut previous = sample(0);
     for t in 0..z.len() - 1 {
-        let next = primitive.joint_position(z[t + 1], lambda, joint, &mut row);
-        if crosses(previous, next, position) {
+        let mut next = sample(t + 1);
+        if previous.may_cross(&next) && crosses(previous.exact(), next.exact(), position) {
             let d = primitive.joints();
             let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
-            primitive.position_into(z[t], lambda, &mut row, &mut a);
-            primitive.position_into(z[t + 1], lambda, &mut row, &mut b);
+            primitive.position_into(z[t], lambda, &mut a);
+            primitive.position_into(z[t + 1], lambda, &mut b);
             let velocity = DVector::from_iterator(d, a.iter().zip(&b).map(|(a, b)| (b - a) / dt));
             return Ok(Some(Crossing { index: t, time: t as f64 * dt, velocity }));
         }
         previous = next;
     }
     Ok(None)
+}
+
+/// One sample of the crossing joint: the side the screen certifies, and the
+/// exact position once something needed it.
+struct Sample<'a> {
+    primitive: &'a Primitive,
+    z: f64,
+    lambda: f64,
+    joint: usize,
+    side: Side,
+    exact: Option<f64>,
+}
+
+impl<'a> Sample<'a> {
+    fn new(primitive: &'a Primitive, screen: &Screen, z: f64, lambda: f64, joint: usize, p: f64) -> Self {
+        let side = screen.side(joint, z, lambda, p);
+        Self { primitive, z, lambda, joint, side, exact: None }
+    }
+
+    /// False only when both samples are certified strictly on the same side.
+    fn may_cross(&self, next: &Sample) -> bool {
+        self.side == Side::Unknown || self.side != next.side
+    }
+
+    fn exact(&mut self) -> f64 {
+        *self.exact.get_or_insert_with(|| self.primitive.joint_position(self.z, self.lambda, self.joint))
+    }
 }

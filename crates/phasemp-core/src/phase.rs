@@ -1,7 +1,10 @@
 //! The phase: the multi-parameter phase of eqs. (4)-(6) and the uniform
 //! (single-parameter) phase (SPEC 2.4).
 
-use crate::basis::{BasisError, GaussianBasis, PHASE_RANGE};
+use crate::basis::{BasisError, PHASE_RANGE, phase_rate_basis};
+use nalgebra::DMatrix;
+use std::collections::HashMap;
+use std::sync::{Arc, RwLock};
 use thiserror::Error;
 
 /// Errors from computing a phase.
@@ -18,6 +21,14 @@ pub enum PhaseError {
         /// Its value.
         value: f64,
     },
+    /// The number of weights did not match the basis.
+    #[error("{got} phase weights for {expected} phase basis functions")]
+    AlphaLength {
+        /// Weights given.
+        got: usize,
+        /// Basis functions.
+        expected: usize,
+    },
     /// The time step was not a finite number > 0.
     #[error("time step dt must be finite and > 0, got {0}")]
     BadTimeStep(f64),
@@ -28,9 +39,8 @@ pub enum PhaseError {
 /// `k_phi`, Euler-integrated from `z_1 = 0` with step `dt`, normalized so that
 /// the last sample is exactly `Z = 100`.
 ///
-/// `dt` cancels in the normalization, so the integration runs in units of
-/// `dt` and the result does not depend on it (bit for bit); it is still
-/// validated, since it is part of the model.
+/// `dt` cancels in the normalization, so the result does not depend on it
+/// (bit for bit); it is still validated, since it is part of the model.
 ///
 /// ```
 /// let z = phasemp_core::phase::phase(&[1.0, 1.0, 1.0], 5, 0.01, 1.0).unwrap();
@@ -43,17 +53,17 @@ pub fn phase(alpha: &[f64], t_steps: usize, dt: f64, k_phi: f64) -> Result<Vec<f
     if !(dt.is_finite() && dt > 0.0) {
         return Err(PhaseError::BadTimeStep(dt));
     }
-    let mut z = Vec::new();
-    PhaseWorkspace::default().phase_into(alpha, t_steps, k_phi, &mut z)?;
-    Ok(z)
+    let basis = phase_rate_basis(t_steps, alpha.len(), k_phi)?;
+    check_alpha(alpha)?;
+    Ok(phase_from_basis(&basis, alpha))
 }
 
 /// The phase rate `zdot_t = sum_m phi_m(t) alpha_m` at `t = 1..T-1` (eq. 4).
 pub fn phase_rate(alpha: &[f64], t_steps: usize, k_phi: f64) -> Result<Vec<f64>, PhaseError> {
-    let basis = GaussianBasis::phase_rate(t_steps, alpha.len(), k_phi)?;
+    let basis = phase_rate_basis(t_steps, alpha.len(), k_phi)?;
     check_alpha(alpha)?;
     let mut rate = vec![0.0; t_steps - 1];
-    PhaseWorkspace::default().rate_into(&basis, alpha, &mut rate);
+    accumulate_rate(&basis, alpha, &mut rate);
     Ok(rate)
 }
 
@@ -68,110 +78,95 @@ pub fn uniform_phase(t_steps: usize) -> Result<Vec<f64>, PhaseError> {
     Ok(z)
 }
 
-fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
+/// Checks that every phase weight is finite and > 0.
+pub fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
     match alpha.iter().position(|a| !(a.is_finite() && *a > 0.0)) {
         Some(index) => Err(PhaseError::BadAlpha { index, value: alpha[index] }),
         None => Ok(()),
     }
 }
 
-/// Scratch buffers for computing phases repeatedly without allocating
-/// (one per thread in a rollout loop).
-#[derive(Debug, Default, Clone)]
-pub struct PhaseWorkspace {
-    values: Vec<f64>,
-    ratios: Vec<f64>,
+/// The phase from a phase-rate basis matrix `Phi` (`(T-1) x M`) and checked
+/// weights: `zdot = Phi alpha`, integrated and normalized.
+///
+/// The Euler step `dt` cancels in the normalization (6), so the integration
+/// runs in units of `dt`: the result does not depend on it, bit for bit.
+fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Vec<f64> {
+    let mut z = vec![0.0; basis.nrows() + 1];
+    accumulate_rate(basis, alpha, &mut z[1..]);
+    for i in 1..z.len() {
+        z[i] += z[i - 1];
+    }
+    let last = z.len() - 1;
+    let scale = PHASE_RANGE / z[last];
+    z.iter_mut().for_each(|v| *v *= scale);
+    z[last] = PHASE_RANGE;
+    z
 }
 
-impl PhaseWorkspace {
-    /// Computes the normalized phase of `t_steps` samples into `z`.
-    pub fn phase_into(
-        &mut self,
-        alpha: &[f64],
-        t_steps: usize,
-        k_phi: f64,
-        z: &mut Vec<f64>,
-    ) -> Result<(), PhaseError> {
-        let basis = GaussianBasis::phase_rate(t_steps, alpha.len(), k_phi)?;
-        check_alpha(alpha)?;
-        z.clear();
-        z.resize(t_steps, 0.0);
-        self.rate_into(&basis, alpha, &mut z[1..]);
-        integrate_and_normalize(z);
-        Ok(())
-    }
-
-    /// Writes `zdot_t` for `t = 1..T-1` into `rate` (length `T-1`).
-    ///
-    /// Rows of the phase-rate basis are not built one by one (two `exp`
-    /// calls a row would dominate a rollout). Along `t` each unnormalized
-    /// Gaussian obeys `b(t+1) = b(t) r(t)`, `r(t+1) = r(t) exp(-1/h)`, so a
-    /// block of rows costs a few multiplications per function. Every block
-    /// restarts from an exactly evaluated row, which bounds both the rounding
-    /// drift (~1e-12 relative) and the dynamic range inside the block.
-    fn rate_into(&mut self, basis: &GaussianBasis, alpha: &[f64], rate: &mut [f64]) {
-        let m = basis.len();
-        let t_steps = rate.len() + 1;
-        let h = basis.variance();
-        let block = recurrence_block_len(h, t_steps);
-        self.values.resize(m, 0.0);
-        self.ratios.resize(m, 0.0);
-        let decay = (-1.0 / h).exp();
-        let spacing_factor = if m > 1 { ((basis.center(1) - basis.center(0)) / h).exp() } else { 1.0 };
-        let mut start = 1;
-        while start < t_steps {
-            let end = (start + block).min(t_steps);
-            let t0 = start as f64;
-            basis.unnormalized_row(t0, &mut self.values);
-            // r_k(t0) = exp(-(2 (t0 - c_k) + 1) / (2h)), and r_{k+1}/r_k = exp(s/h).
-            let mut r = (-(2.0 * (t0 - basis.center(0)) + 1.0) / (2.0 * h)).exp();
-            for ratio in self.ratios.iter_mut() {
-                *ratio = r;
-                r *= spacing_factor;
-            }
-            for t in start..end {
-                let (mut num, mut den) = (0.0, 0.0);
-                for (b, a) in self.values.iter().zip(alpha) {
-                    num += b * a;
-                    den += b;
-                }
-                rate[t - 1] = num / den;
-                if t + 1 < end {
-                    for (b, r) in self.values.iter_mut().zip(self.ratios.iter_mut()) {
-                        *b *= *r;
-                        *r *= decay;
-                    }
-                }
-            }
-            start = end;
+/// `rate += Phi alpha`, column by column (contiguous in memory, so it vectorizes).
+fn accumulate_rate(basis: &DMatrix<f64>, alpha: &[f64], rate: &mut [f64]) {
+    let rows = basis.nrows();
+    for (column, a) in basis.as_slice().chunks_exact(rows).zip(alpha) {
+        for (r, phi) in rate.iter_mut().zip(column) {
+            *r += a * phi;
         }
     }
 }
 
-/// Rows per exactly-restarted block of the rate recurrence. Inside a block an
-/// unnormalized Gaussian changes by at most `exp(len * T/h)` relative to the
-/// row's largest value at the block start; keeping that below `exp(300)`
-/// rules out overflow, and 128 rows bound the accumulated rounding.
-fn recurrence_block_len(h: f64, t_steps: usize) -> usize {
-    let safe = (300.0 * h / t_steps as f64).floor();
-    if safe >= 128.0 {
-        128
-    } else if safe >= 1.0 {
-        safe as usize
-    } else {
-        1
+/// Phase-rate basis matrices by `T`, for one `M` and `k_phi`.
+///
+/// `Phi` depends only on `T`, and rollouts revisit the same few hundred
+/// values of `T`, so caching it turns the phase from ~T exponentials into
+/// one matrix-vector product. Cached and fresh matrices are computed the
+/// same way, so results do not depend on what is cached (nor on threads).
+#[derive(Debug)]
+pub struct PhaseCache {
+    m: usize,
+    k_phi: f64,
+    capacity: usize,
+    bases: RwLock<Stored>,
+}
+
+#[derive(Debug, Default)]
+struct Stored {
+    bases: HashMap<usize, Arc<DMatrix<f64>>>,
+    elements: usize,
+}
+
+impl PhaseCache {
+    /// Matrices of bases with `m` functions and variance factor `k_phi`,
+    /// keeping at most `capacity` matrix elements (8 bytes each) in all.
+    pub fn new(m: usize, k_phi: f64, capacity: usize) -> Self {
+        Self { m, k_phi, capacity, bases: RwLock::new(Stored::default()) }
+    }
+
+    /// `Phi` for `t_steps` samples.
+    pub fn basis(&self, t_steps: usize) -> Result<Arc<DMatrix<f64>>, PhaseError> {
+        if let Some(b) = self.bases.read().unwrap_or_else(|e| e.into_inner()).bases.get(&t_steps) {
+            return Ok(Arc::clone(b));
+        }
+        let basis = Arc::new(phase_rate_basis(t_steps, self.m, self.k_phi)?);
+        let mut stored = self.bases.write().unwrap_or_else(|e| e.into_inner());
+        if stored.elements + basis.len() <= self.capacity {
+            stored.elements += basis.len();
+            stored.bases.insert(t_steps, Arc::clone(&basis));
+        }
+        Ok(basis)
+    }
+
+    /// The phase for weights `alpha` (length `M`) and `t_steps` samples.
+    pub fn phase(&self, alpha: &[f64], t_steps: usize) -> Result<Vec<f64>, PhaseError> {
+        if alpha.len() != self.m {
+            return Err(PhaseError::AlphaLength { got: alpha.len(), expected: self.m });
+        }
+        check_alpha(alpha)?;
+        Ok(phase_from_basis(self.basis(t_steps)?.as_ref(), alpha))
     }
 }
 
-/// Euler integration in units of `dt` (which cancels) and normalization (6).
-/// Expects `z[0] = 0` and `z[1..]` holding the rates.
-fn integrate_and_normalize(z: &mut [f64]) {
-    let n = z.len();
-    z[0] = 0.0;
-    for i in 1..n {
-        z[i] += z[i - 1];
+impl Clone for PhaseCache {
+    fn clone(&self) -> Self {
+        Self::new(self.m, self.k_phi, self.capacity)
     }
-    let scale = PHASE_RANGE / z[n - 1];
-    z.iter_mut().for_each(|v| *v *= scale);
-    z[n - 1] = PHASE_RANGE;
 }

@@ -152,35 +152,39 @@ impl Primitive {
         }
         let d = self.joints();
         let mut q = DMatrix::zeros(z.len(), d);
-        let (mut row, mut out) = (vec![0.0; self.basis.len()], vec![0.0; d]);
+        let mut out = vec![0.0; d];
         for (t, &zt) in z.iter().enumerate() {
-            self.position_into(zt, lambda, &mut row, &mut out);
+            self.position_into(zt, lambda, &mut out);
             q.row_mut(t).copy_from_slice(&out);
         }
         Ok(q)
     }
 
-    /// Position of every joint at phase `z` into `out` (length `D`), using
-    /// `row` (length `N`) as scratch. No validation: hot path.
-    pub(crate) fn position_into(&self, z: f64, lambda: f64, row: &mut [f64], out: &mut [f64]) {
-        let sum = self.basis.unnormalized_row(z, row);
-        for (d, o) in out.iter_mut().enumerate() {
-            *o = self.weighted(row, sum, lambda, d);
-        }
+    /// Position of every joint at phase `z` into `out` (length `D`). No
+    /// validation: hot path.
+    pub(crate) fn position_into(&self, z: f64, lambda: f64, out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        let mut sum = 0.0;
+        let w = &self.weights;
+        self.basis.for_each_unnormalized(z, |k, b| {
+            sum += b;
+            for (d, o) in out.iter_mut().enumerate() {
+                *o += b * w[(k, d)];
+            }
+        });
+        out.iter_mut().for_each(|o| *o = lambda * *o / sum);
     }
 
     /// Position of one joint at phase `z`, with the arithmetic of
     /// [`Primitive::position_into`] (so that both agree to the bit).
-    pub(crate) fn joint_position(&self, z: f64, lambda: f64, joint: usize, row: &mut [f64]) -> f64 {
-        let sum = self.basis.unnormalized_row(z, row);
-        self.weighted(row, sum, lambda, joint)
-    }
-
-    /// `lambda * sum_n b_n w_n,d / sum_n b_n` for an unnormalized row `b`:
-    /// one division instead of normalizing the row first.
-    fn weighted(&self, row: &[f64], sum: f64, lambda: f64, joint: usize) -> f64 {
-        let column = self.weights.column(joint);
-        let dot: f64 = row.iter().zip(column.iter()).map(|(b, w)| b * w).sum();
+    pub(crate) fn joint_position(&self, z: f64, lambda: f64, joint: usize) -> f64 {
+        let (mut dot, mut sum) = (0.0, 0.0);
+        let n = self.basis.len();
+        let column = &self.weights.as_slice()[joint * n..(joint + 1) * n];
+        self.basis.for_each_unnormalized(z, |k, b| {
+            sum += b;
+            dot += b * column[k];
+        });
         lambda * dot / sum
     }
 }

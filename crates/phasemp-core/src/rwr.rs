@@ -1,14 +1,14 @@
 //! Reward-weighted regression with an ask/tell interface (eqs. 9-11, SPEC 2.7).
 //!
 //! ```
-//! use phasemp_core::rwr::{Bounds, RwrSettings};
-//! // Maximize exp(-(x - 3)^2) over one parameter.
+//! use phasemp_core::rwr::RwrSettings;
+//! // Maximize exp(-10 |x - 3|) over one parameter (the shape of eq. 7).
 //! let settings = RwrSettings::new(vec![0.0], vec![4.0], 20, 7);
 //! let mut rwr = settings.check().unwrap();
 //! for _ in 0..30 {
 //!     let samples = rwr.ask().unwrap();
 //!     let rewards: Vec<f64> =
-//!         samples.row_iter().map(|th| (-(th[0] - 3.0).powi(2)).exp()).collect();
+//!         samples.row_iter().map(|th| (-10.0 * (th[0] - 3.0).abs()).exp()).collect();
 //!     rwr.tell(&rewards, None).unwrap();
 //! }
 //! assert!((rwr.mean()[0] - 3.0).abs() < 0.1);
