@@ -26,9 +26,14 @@ pub enum ParamError {
         /// The expected parameter names.
         names: String,
     },
-    /// The number of time steps was not a finite number >= 2.
-    #[error("number of time steps T is {0}, expected a finite number >= 2")]
-    BadSteps(f64),
+    /// The number of time steps was not a finite number in `[2, t_max]`.
+    #[error("number of time steps T is {value}, expected a number from 2 to t_max = {max}")]
+    BadSteps {
+        /// The value given.
+        value: f64,
+        /// The largest allowed.
+        max: usize,
+    },
     /// A setting out of range.
     #[error("{what} is {value}, expected {expected}")]
     BadSetting {
@@ -193,7 +198,8 @@ impl MultiPhase {
         let mut alpha = Vec::with_capacity(self.m);
         alpha.push(1.0);
         alpha.extend_from_slice(&theta[..self.m - 1]);
-        Ok(MultiPhaseTheta { alpha, steps: steps_of(theta[self.m - 1])?, lambda: theta[self.m] })
+        let steps = self.steps.steps_of(theta[self.m - 1])?;
+        Ok(MultiPhaseTheta { alpha, steps, lambda: theta[self.m] })
     }
 
     /// The primitive whose timing this mode changes.
@@ -308,7 +314,7 @@ pub struct UniformPhase {
 impl UniformPhase {
     fn z(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
         check_theta_len(theta, 1, || self.names())?;
-        Ok(uniform_phase(steps_of(theta[0])?)?)
+        Ok(uniform_phase(self.steps.steps_of(theta[0])?)?)
     }
 }
 
@@ -422,7 +428,7 @@ struct StepRange {
 impl StepRange {
     fn new(min: usize, max: Option<usize>, t0: usize) -> Result<Self, ParamError> {
         if t0 < 2 {
-            return Err(ParamError::BadSteps(t0 as f64));
+            return Err(ParamError::BadSetting { what: "T0", value: t0 as f64, expected: ">= 2" });
         }
         let max = max.unwrap_or(20 * t0);
         if min < 2 {
@@ -432,6 +438,17 @@ impl StepRange {
             return Err(ParamError::BadSetting { what: "t_max", value: max as f64, expected: ">= t_min" });
         }
         Ok(Self { min, max })
+    }
+
+    /// `T` from its (possibly unprojected) parameter value: rounded, from 2
+    /// up to the largest allowed (which also bounds the memory a rollout takes).
+    fn steps_of(&self, value: f64) -> Result<usize, ParamError> {
+        let t = value.round();
+        if t.is_finite() && t >= 2.0 && t <= self.max as f64 {
+            Ok(t as usize)
+        } else {
+            Err(ParamError::BadSteps { value, max: self.max })
+        }
     }
 
     fn apply(&self, bounds: &mut Bounds, index: usize) {
@@ -461,16 +478,6 @@ fn check_theta_len(
     }
 }
 
-/// `T` from its (possibly unprojected) parameter value: rounded, at least 2.
-fn steps_of(value: f64) -> Result<usize, ParamError> {
-    let t = value.round();
-    if t.is_finite() && t >= 2.0 && t <= u32::MAX as f64 {
-        Ok(t as usize)
-    } else {
-        Err(ParamError::BadSteps(value))
-    }
-}
-
 /// The first crossing of `lambda * Psi(z) w`, with the same result as
 /// [`crate::crossing::first_crossing`] of the full trajectory: the crossing
 /// joint is evaluated only where `screen` cannot tell which side of
@@ -489,7 +496,7 @@ fn crossing_on_phase(
     if !lambda.is_finite() {
         return Err(PrimitiveError::BadAmplitude(lambda).into());
     }
-    let mut sample = |t: usize| Sample::new(primitive, screen, z[t], lambda, joint, position);
+    let sample = |t: usize| Sample::new(primitive, screen, z[t], lambda, joint, position);
     let mut previous = sample(0);
     for t in 0..z.len() - 1 {
         let mut next = sample(t + 1);

@@ -98,13 +98,15 @@ impl Bounds {
         Self { lower: vec![f64::NEG_INFINITY; p], upper: vec![f64::INFINITY; p], integer: vec![false; p] }
     }
 
-    /// Projects `theta` in place: integers rounded, then clamped into `[lower, upper]`.
+    /// Projects `theta` in place: integers rounded, then clamped into
+    /// `[lower, upper]` (entries beyond the bounds' length are left alone).
     pub fn project(&self, theta: &mut [f64]) {
-        for (i, v) in theta.iter_mut().enumerate() {
-            if self.integer[i] {
+        let bounds = self.lower.iter().zip(&self.upper).zip(&self.integer);
+        for (v, ((lo, hi), integer)) in theta.iter_mut().zip(bounds) {
+            if *integer {
                 *v = v.round();
             }
-            *v = v.clamp(self.lower[i], self.upper[i]);
+            *v = v.max(*lo).min(*hi);
         }
     }
 
@@ -168,11 +170,7 @@ impl RwrSettings {
             return Err(RwrError::NoSamples);
         }
         check_len("variance", self.variance.len(), p)?;
-        for (i, &m) in self.mean.iter().enumerate() {
-            if !m.is_finite() {
-                return Err(bad("mean", i, m, "a finite number"));
-            }
-        }
+        check_all_finite("mean", &self.mean)?;
         for (i, &v) in self.variance.iter().enumerate() {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad("variance", i, v, "a finite number >= 0"));
@@ -238,7 +236,10 @@ pub struct Best {
 ///
 /// Its whole state, random generator included, serializes with serde, so a
 /// run can stop after any `ask` or `tell` and resume bit-identically.
+/// A saved state is checked when it is read back (dimensions, finiteness),
+/// so a corrupt or hand-edited checkpoint gives an error, not a panic later.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RwrState")]
 pub struct Rwr {
     mean: DVector<f64>,
     cov: DMatrix<f64>,
@@ -252,6 +253,72 @@ pub struct Rwr {
     pending_jitter: f64,
     history: Vec<IterationStats>,
     best: Option<Best>,
+}
+
+/// The serialized form of [`Rwr`], before its checks.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RwrState {
+    mean: DVector<f64>,
+    cov: DMatrix<f64>,
+    samples: usize,
+    seed: u64,
+    bounds: Bounds,
+    min_variance: f64,
+    rng: ChaCha8Rng,
+    iteration: usize,
+    pending: Option<DMatrix<f64>>,
+    pending_jitter: f64,
+    history: Vec<IterationStats>,
+    best: Option<Best>,
+}
+
+impl TryFrom<RwrState> for Rwr {
+    type Error = RwrError;
+
+    fn try_from(s: RwrState) -> Result<Self, RwrError> {
+        let p = s.mean.len();
+        if p == 0 {
+            return Err(RwrError::NoParameters);
+        }
+        if s.samples == 0 {
+            return Err(RwrError::NoSamples);
+        }
+        check_len("covariance rows", s.cov.nrows(), p)?;
+        check_len("covariance columns", s.cov.ncols(), p)?;
+        s.bounds.check(p)?;
+        check_all_finite("mean", s.mean.as_slice())?;
+        check_all_finite("covariance", s.cov.as_slice())?;
+        if let Some(pending) = &s.pending {
+            check_len("pending sample rows", pending.nrows(), s.samples)?;
+            check_len("pending sample columns", pending.ncols(), p)?;
+            check_all_finite("pending samples", pending.as_slice())?;
+        }
+        if let Some(best) = &s.best {
+            check_len("best theta", best.theta.len(), p)?;
+        }
+        Ok(Self {
+            mean: s.mean,
+            cov: s.cov,
+            samples: s.samples,
+            seed: s.seed,
+            bounds: s.bounds,
+            min_variance: s.min_variance,
+            rng: s.rng,
+            iteration: s.iteration,
+            pending: s.pending,
+            pending_jitter: s.pending_jitter,
+            history: s.history,
+            best: s.best,
+        })
+    }
+}
+
+fn check_all_finite(what: &'static str, values: &[f64]) -> Result<(), RwrError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(bad(what, index, values[index], "a finite number")),
+        None => Ok(()),
+    }
 }
 
 impl Rwr {

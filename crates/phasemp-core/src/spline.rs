@@ -215,6 +215,10 @@ fn second_derivatives(x: &[f64], y: &DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
+/// The most samples `compress` and `decompress` produce: a guard against
+/// a rate or length that would exhaust memory.
+pub const MAX_SAMPLES: usize = 100_000_000;
+
 /// A trajectory sampled at a fixed step: `positions` is `T x D`, sample `t`
 /// (0-based) at time `t * dt`.
 #[derive(Debug, Clone, PartialEq)]
@@ -230,8 +234,8 @@ pub struct Sampled {
 /// `dt = (n-1)/rate / (t0-1)`.
 pub fn compress(recording: &DMatrix<f64>, rate: f64, t0: usize) -> Result<Sampled, SplineError> {
     check_rate(rate)?;
-    if t0 < 2 {
-        return Err(SplineError::BadArgument { what: "T0", expected: "at least 2", value: t0 as f64 });
+    if !(2..=MAX_SAMPLES).contains(&t0) {
+        return Err(SplineError::BadArgument { what: "T0", expected: "from 2 to 10^8", value: t0 as f64 });
     }
     let n = recording.nrows();
     let times: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
@@ -256,7 +260,15 @@ pub fn decompress(samples: &Sampled, rate: f64) -> Result<DMatrix<f64>, SplineEr
     let spline = NaturalCubicSpline::new(&knots, &samples.positions)?;
     let duration = knots[t - 1];
     // A relative slack so that an exact multiple of 1/rate is not lost to rounding.
-    let count = (duration * rate * (1.0 + 1e-12)).floor() as usize + 1;
+    let count = (duration * rate * (1.0 + 1e-12)).floor() + 1.0;
+    if count > MAX_SAMPLES as f64 {
+        return Err(SplineError::BadArgument {
+            what: "decompressed samples",
+            expected: "at most 10^8",
+            value: count,
+        });
+    }
+    let count = count as usize;
     let times: Vec<f64> = (0..count).map(|k| (k as f64 / rate).min(duration)).collect();
     spline.eval(&times)
 }
