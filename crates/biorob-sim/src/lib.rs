@@ -20,6 +20,7 @@ pub mod controller;
 pub mod demo;
 pub mod desired;
 pub mod error;
+mod fuse;
 mod gravity;
 pub mod model;
 pub mod track;

@@ -134,7 +134,9 @@ impl ArmModel {
             rigid_body_blueprint: rapier3d::prelude::RigidBodyBuilder::dynamic().can_sleep(false),
             ..Default::default()
         };
-        let robot = MjcfRobot::from_model(&model, opts, base);
+        let mut fused = model.clone();
+        crate::fuse::fuse_static_leaves(&mut fused);
+        let robot = MjcfRobot::from_model(&fused, opts, base);
         Ok(ArmModel {
             path: path.to_path_buf(),
             timestep: model.option.timestep,

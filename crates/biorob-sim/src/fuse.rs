@@ -1,0 +1,132 @@
+//! Folding joint-free leaf bodies (the putter) into the moving body they
+//! are welded to, like MuJoCo's `fusestatic`. The physics is unchanged
+//! (same total mass, centre of mass and inertia), but the Rapier multibody
+//! gets fewer links, and its per-step cost grows with the link count.
+
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use rapier3d_mjcf::mjcf_rs::body::{Inertial, InertiaSpec};
+use rapier3d_mjcf::mjcf_rs::model::{BodyEntry, Model};
+use rapier3d_mjcf::mjcf_rs::{self, glam};
+
+/// Removes every body without a joint whose descendants have no joint
+/// either and which hangs (through joint-free bodies) from a moving body,
+/// folding its inertia into that body. Other model parts do not refer to
+/// these bodies in the arm's file (no geoms, sites, sensors or contacts
+/// are carried over, so the caller must only use this on such bodies).
+pub(crate) fn fuse_static_leaves(model: &mut Model) {
+    let n = model.bodies.len();
+    let removable: Vec<bool> = (0..n).map(|id| is_fusable(model, id)).collect();
+    for id in (0..n).rev() {
+        if removable[id] {
+            fold_into_parent(model, id);
+        }
+    }
+    let mut remap = vec![usize::MAX; n];
+    let mut kept: Vec<BodyEntry> = Vec::with_capacity(n);
+    for (id, entry) in model.bodies.iter().enumerate() {
+        if !removable[id] {
+            remap[id] = kept.len();
+            kept.push(entry.clone());
+        }
+    }
+    for e in &mut kept {
+        e.parent = e.parent.map(|p| remap[p]);
+    }
+    model.bodies = kept;
+}
+
+fn is_fusable(model: &Model, id: usize) -> bool {
+    if id == 0 || !model.bodies[id].body.joints.is_empty() || has_jointed_descendant(model, id) {
+        return false;
+    }
+    let body = &model.bodies[id].body;
+    if !body.geoms.is_empty() || !body.sites.is_empty() {
+        return false;
+    }
+    let mut cur = model.bodies[id].parent;
+    while let Some(p) = cur {
+        if p == 0 {
+            return false;
+        }
+        if !model.bodies[p].body.joints.is_empty() {
+            return true;
+        }
+        cur = model.bodies[p].parent;
+    }
+    false
+}
+
+fn has_jointed_descendant(model: &Model, id: usize) -> bool {
+    model
+        .bodies
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.parent == Some(id))
+        .any(|(c, e)| !e.body.joints.is_empty() || has_jointed_descendant(model, c))
+}
+
+/// Adds body `id`'s inertial (moved by its pose) to its parent's.
+fn fold_into_parent(model: &mut Model, id: usize) {
+    let Some(parent) = model.bodies[id].parent else { return };
+    let pose = iso(&model.bodies[id].body.pose);
+    let Some(child) = model.bodies[id].body.inertial.clone() else { return };
+    let child = MassFrame::from_inertial(&child, &pose);
+    let merged = match &model.bodies[parent].body.inertial {
+        Some(p) => MassFrame::from_inertial(p, &Isometry3::identity()).merge(&child),
+        None => child,
+    };
+    model.bodies[parent].body.inertial = Some(merged.into_inertial());
+}
+
+/// Mass, centre of mass and inertia about the centre of mass, all in one frame.
+struct MassFrame {
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+impl MassFrame {
+    fn from_inertial(i: &Inertial, pose: &Isometry3<f64>) -> Self {
+        let frame = pose * iso(&i.pose);
+        let r = frame.rotation.to_rotation_matrix().into_inner();
+        let local = match &i.inertia {
+            InertiaSpec::Diagonal(d) => Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2])),
+            InertiaSpec::Full(f) => Matrix3::new(f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2]),
+        };
+        MassFrame {
+            mass: i.mass,
+            com: frame.translation.vector,
+            inertia: r * local * r.transpose(),
+        }
+    }
+
+    fn merge(&self, o: &MassFrame) -> MassFrame {
+        let mass = self.mass + o.mass;
+        if mass <= 0.0 {
+            return MassFrame { mass: 0.0, com: self.com, inertia: self.inertia + o.inertia };
+        }
+        let com = (self.com * self.mass + o.com * o.mass) / mass;
+        let shift = |m: f64, c: Vector3<f64>| {
+            let d = c - com;
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m
+        };
+        let inertia = self.inertia + shift(self.mass, self.com) + o.inertia + shift(o.mass, o.com);
+        MassFrame { mass, com, inertia }
+    }
+
+    fn into_inertial(self) -> Inertial {
+        let i = &self.inertia;
+        Inertial {
+            pose: mjcf_rs::Pose::from_translation(glam::DVec3::new(self.com.x, self.com.y, self.com.z)),
+            mass: self.mass,
+            inertia: InertiaSpec::Full([i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]]),
+        }
+    }
+}
+
+fn iso(p: &mjcf_rs::Pose) -> Isometry3<f64> {
+    let r = p.rotation;
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(r.w, r.x, r.y, r.z));
+    let t = p.translation;
+    Isometry3::from_parts(Translation3::new(t.x, t.y, t.z), q)
+}
