@@ -1,19 +1,25 @@
 use biorob_sim::*;
+fn report(m: &ArmModel, ex: &Executed) {
+    let mut mn = [f64::MAX; 4]; let mut mx = [f64::MIN; 4]; let mut tm = [0.0f64;4]; let mut th = [(f64::MAX, f64::MIN);4];
+    for i in 0..ex.len() { for j in 0..4 { mn[j] = mn[j].min(ex.link[i][j]); mx[j] = mx[j].max(ex.link[i][j]); tm[j] = tm[j].max(ex.torque[i][j].abs()); th[j].0 = th[j].0.min(ex.motor[i][j]); th[j].1 = th[j].1.max(ex.motor[i][j]); } }
+    println!("q min {:?}\nq max {:?}\ntheta {:?}\ntau max {:?}\nstatus {:?} flagged {}", mn, mx, th, tm, ex.status, ex.status.flagged());
+    let _ = m;
+}
 fn main() {
     let m = ArmModel::load_default().unwrap();
+    let addr = [0.0, 0.5, 0.6, 0.3];
+    let mut pos = vec![addr; 240];
+    pos.extend(vec![[2.0, 2.5, 2.6, 2.3]; 960]);
+    let d = DesiredTrajectory::new(480.0, pos).unwrap();
+    let ex = track(&m, &d, &TrackOptions::default()).unwrap();
+    report(&m, &ex);
+    let mut pos = vec![addr; 240];
+    pos.extend(vec![[-2.0, -1.5, -1.4, -1.7]; 960]);
+    let d = DesiredTrajectory::new(480.0, pos).unwrap();
+    let ex = track(&m, &d, &TrackOptions::default()).unwrap();
+    report(&m, &ex);
     let demo = demonstration(&DemoConfig::default()).unwrap();
-    let t0 = std::time::Instant::now();
-    let ex = track(&m, &demo, &TrackOptions::default()).unwrap();
-    println!("took {:?} n {}", t0.elapsed(), ex.len());
-    let mut se = [0.0; 4]; let mut mx = [0.0f64; 4];
-    for i in 0..ex.len() { for j in 0..4 { let e = ex.link[i][j] - ex.desired[i][j]; se[j] += e*e; mx[j] = mx[j].max(e.abs()); } }
-    println!("rms {:?}", se.map(|s| (s / ex.len() as f64).sqrt()));
-    println!("max {:?}", mx);
-    println!("status {:?}", ex.status);
-    let cd = first_crossing(demo.positions(), 0, 0.1).unwrap();
-    let ce = ex.crossing(0, 0.1).unwrap();
-    println!("crossing desired {} exec {} vel_d {} vel_e {:?}", cd, ce, (demo.positions()[cd+1][0]-demo.positions()[cd][0])*480.0, ex.velocity(ce));
-    let tmax = ex.torque.iter().fold([0.0f64;4], |a, t| std::array::from_fn(|j| a[j].max(t[j].abs())));
-    println!("max torque {:?}", tmax);
-    for k in (0..ex.len()).step_by(240) { println!("{:.2} d {:?} q {:?} tau {:?}", ex.time[k], ex.desired[k].map(|x| (x*1000.0).round()/1000.0), ex.link[k].map(|x| (x*1000.0).round()/1000.0), ex.torque[k].map(|x| (x*100.0).round()/100.0)); }
+    let fast = DesiredTrajectory::new(48000.0, demo.positions().to_vec()).unwrap();
+    let ex = track(&m, &fast, &TrackOptions { extra_time: 1.0, ..Default::default() }).unwrap();
+    report(&m, &ex);
 }

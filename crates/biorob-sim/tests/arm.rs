@@ -1,0 +1,248 @@
+//! Behaviour of the simulated arm and its controller (issue 3, "Must show").
+
+use biorob_sim::{
+    Arm, ArmModel, ArmState, Compensation, DemoConfig, DesiredTrajectory, Executed, InitialState, Joints, MotorDrive,
+    NJ, SimError, SolverSettings, StopCondition, TrackOptions, demonstration, equilibrium_motor_angles, first_crossing,
+    original_trajectory, track,
+};
+
+const RATE: f64 = 480.0;
+
+fn model() -> ArmModel {
+    ArmModel::load_default().expect("shipped model loads")
+}
+
+fn address() -> Joints {
+    let a = DemoConfig::default().address;
+    [0.0, a[0], a[1], a[2]]
+}
+
+/// Largest |q - q_des| per joint over the samples from `from` on.
+fn max_error(ex: &Executed, from: usize) -> Joints {
+    let mut e = [0.0f64; NJ];
+    for (q, d) in ex.link[from..].iter().zip(&ex.desired[from..]) {
+        for j in 0..NJ {
+            e[j] = e[j].max((q[j] - d[j]).abs());
+        }
+    }
+    e
+}
+
+fn rms_error(ex: &Executed) -> Joints {
+    let mut s = [0.0; NJ];
+    for (q, d) in ex.link.iter().zip(&ex.desired) {
+        for j in 0..NJ {
+            s[j] += (q[j] - d[j]).powi(2);
+        }
+    }
+    s.map(|x| (x / ex.len() as f64).sqrt())
+}
+
+/// Holds the address pose for 5 s, starting at rest with unloaded springs
+/// (not an equilibrium: gravity is not yet balanced), and returns the
+/// steady-state error (worst over the last second).
+fn hold_error(model: &ArmModel, gravity: bool) -> Joints {
+    let q = address();
+    let desired = DesiredTrajectory::new(RATE, vec![q; 5 * RATE as usize + 1]).unwrap();
+    let opts = TrackOptions {
+        initial: InitialState::AtRest { q, theta: Some(q) },
+        compensation: Compensation { gravity, stiction: true },
+        ..Default::default()
+    };
+    let ex = track(model, &desired, &opts).unwrap();
+    assert!(!ex.status.flagged(), "{:?}", ex.status);
+    max_error(&ex, 4 * RATE as usize)
+}
+
+#[test]
+fn holding_the_address_pose_needs_gravity_compensation() {
+    let m = model();
+    let with = hold_error(&m, true);
+    let without = hold_error(&m, false);
+    eprintln!("hold error with compensation {with:?}, without gravity compensation {without:?}");
+    for j in 0..NJ {
+        assert!(with[j] < 0.005, "joint {} error {} with compensation", j + 1, with[j]);
+    }
+    // Joint 1 yaws about the vertical: gravity does not load it. Every
+    // pitch joint is visibly worse without compensation.
+    for j in 1..NJ {
+        assert!(without[j] > 2.0 * with[j] && without[j] > 0.005, "joint {}: {without:?} vs {with:?}", j + 1);
+    }
+}
+
+/// Period of the spring deflection `q - theta` of joint `j` from its
+/// zero crossings (same direction), s.
+fn period(samples: &[f64], dt: f64) -> f64 {
+    let ups: Vec<f64> = samples
+        .windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[0] < 0.0 && w[1] >= 0.0)
+        .map(|(i, w)| (i as f64 + w[0] / (w[0] - w[1])) * dt)
+        .collect();
+    assert!(ups.len() >= 3, "too few oscillations");
+    (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64
+}
+
+#[test]
+fn spring_coupled_joint_with_locked_rotor_oscillates_at_sqrt_k_over_i() {
+    let m = model();
+    let q = address();
+    let theta = equilibrium_motor_angles(&m, &q);
+    let mut start = q;
+    start[0] += 0.05;
+    let mut arm = Arm::new(&m, &SolverSettings::default()).unwrap();
+    arm.set_state(&ArmState::at_rest(start, theta));
+    for j in 0..NJ {
+        arm.set_drive(j, MotorDrive::Locked);
+    }
+    let mut deflection = Vec::new();
+    for _ in 0..2000 {
+        arm.step();
+        let s = arm.state();
+        deflection.push(s.q[0] - s.theta[0]);
+        assert!(s.thetadot[0].abs() < 1e-9, "rotor must stay locked");
+    }
+    let omega = 2.0 * std::f64::consts::PI / period(&deflection, arm.timestep());
+    let inertia = m.link_inertia_about_joint(0, &q);
+    let expected = (m.joints[0].stiffness / inertia).sqrt();
+    eprintln!("omega {omega} rad/s, sqrt(k/I) {expected} rad/s");
+    assert!((omega / expected - 1.0).abs() < 0.05, "omega {omega} vs sqrt(k/I) {expected}");
+}
+
+#[test]
+fn tracking_the_default_demonstration_is_close_and_lags() {
+    let m = model();
+    let ex = original_trajectory(&m, &DemoConfig::default()).unwrap();
+    assert_eq!(ex.len(), 5959);
+    assert_eq!(ex.rate_hz, 480.0);
+    assert!(!ex.status.flagged(), "{:?}", ex.status);
+    let rms = rms_error(&ex);
+    eprintln!("tracking RMS error {rms:?}");
+    for j in 0..NJ {
+        assert!(rms[j] < 0.03, "joint {} RMS error {}", j + 1, rms[j]);
+    }
+    let desired = first_crossing(&ex.desired, 0, 0.1).unwrap();
+    let executed = ex.crossing(0, 0.1).unwrap();
+    eprintln!("crossing of 0.1 rad: desired sample {desired}, executed {executed}");
+    assert!(executed > desired, "executed crossing {executed} vs desired {desired}");
+    // The elastic arm does not simply copy the demonstration.
+    assert!(rms.iter().all(|&e| e > 1e-4));
+}
+
+fn assert_extreme_rollout_is_flagged_not_broken(m: &ArmModel, ex: &Executed, n: usize) {
+    assert!(!ex.status.non_finite);
+    assert_eq!(ex.len(), n);
+    assert!(ex.status.flagged());
+    let all = ex.link.iter().chain(&ex.motor).chain(&ex.torque);
+    assert!(all.flatten().all(|x| x.is_finite()));
+    for j in 0..NJ {
+        let p = &m.joints[j];
+        let tau_max = ex.torque.iter().map(|t| t[j].abs()).fold(0.0, f64::max);
+        assert!(tau_max <= p.max_torque + 1e-9, "joint {} torque {tau_max}", j + 1);
+        let tol = 0.01;
+        for (q, th) in ex.link.iter().zip(&ex.motor) {
+            assert!(th[j] >= p.motor_range[0] - tol && th[j] <= p.motor_range[1] + tol, "motor {} at {}", j + 1, th[j]);
+            let phi = q[j] - th[j];
+            assert!(phi >= p.spring_range[0] - tol && phi <= p.spring_range[1] + tol, "spring {} at {phi}", j + 1);
+        }
+    }
+    assert!(ex.status.saturated_ticks.iter().any(|&n| n > 0));
+    let saturated = (0..NJ).any(|j| ex.torque.iter().any(|t| t[j].abs() >= m.joints[j].max_torque - 1e-9));
+    assert!(saturated, "some torque must reach its limit");
+}
+
+#[test]
+fn a_two_radian_step_saturates_without_blowing_up() {
+    let m = model();
+    let q = address();
+    let mut pos = vec![q; 240];
+    pos.extend(vec![q.map(|x| x + 2.0); 960]);
+    let d = DesiredTrajectory::new(RATE, pos).unwrap();
+    let ex = track(&m, &d, &TrackOptions::default()).unwrap();
+    assert_extreme_rollout_is_flagged_not_broken(&m, &ex, 1200);
+    assert!(ex.status.desired_clamped_ticks[1] > 0, "2.5 rad is outside joint 2's range");
+}
+
+#[test]
+fn a_hundred_times_faster_putt_saturates_without_blowing_up() {
+    let m = model();
+    let demo = demonstration(&DemoConfig::default()).unwrap();
+    let fast = DesiredTrajectory::new(100.0 * RATE, demo.positions().to_vec()).unwrap();
+    let opts = TrackOptions {
+        extra_time: 1.0,
+        ..Default::default()
+    };
+    let ex = track(&m, &fast, &opts).unwrap();
+    let n = ((fast.duration() + 1.0) * RATE + 1e-9).floor() as usize + 1;
+    assert_extreme_rollout_is_flagged_not_broken(&m, &ex, n);
+}
+
+fn bits(ex: &Executed) -> Vec<u64> {
+    let arrays = ex.link.iter().chain(&ex.motor).chain(&ex.torque);
+    arrays.flatten().map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn same_seed_and_inputs_give_bit_identical_output_and_early_stop_is_a_prefix() {
+    let m = model();
+    let a = demonstration(&DemoConfig::default()).unwrap();
+    let b = demonstration(&DemoConfig::default()).unwrap();
+    let stop = StopCondition::AfterCrossing {
+        joint: 0,
+        position: 0.1,
+        extra_samples: 5,
+    };
+    let opts = TrackOptions { stop, ..Default::default() };
+    let ra = track(&m, &a, &opts).unwrap();
+    let rb = track(&m, &b, &opts).unwrap();
+    assert_eq!(bits(&ra), bits(&rb));
+    assert_eq!(ra, rb);
+    assert!(ra.status.stopped_early);
+    let c = ra.crossing(0, 0.1).unwrap();
+    assert_eq!(ra.len(), c + 2 + 5);
+    // Stopping early changes nothing before the stop.
+    let full = track(&m, &a, &TrackOptions { stop: StopCondition::AtTime(8.0), ..Default::default() }).unwrap();
+    assert_eq!(full.link[..ra.len()], ra.link[..]);
+    assert_eq!(full.torque[..ra.len()], ra.torque[..]);
+}
+
+#[test]
+fn bad_model_files_give_errors_naming_file_and_field() {
+    let path = biorob_sim::default_model_path();
+    let xml = std::fs::read_to_string(&path).unwrap();
+    let missing = ArmModel::from_file("/nonexistent/arm.xml").unwrap_err();
+    assert!(matches!(missing, SimError::Io { .. }) && missing.to_string().contains("/nonexistent/arm.xml"));
+    let cases = [
+        (xml.replace("name=\"kp_motor\" data=\"", "name=\"kp_motor\" data=\"x "), "kp_motor"),
+        (xml.replace("<numeric name=\"kd_link\"", "<numeric name=\"kd_link_renamed\""), "kd_link"),
+        (xml.replace("name=\"spring3\"", "name=\"springy\""), "spring3"),
+        (xml.replace("stiffness=\"30\"", "stiffness=\"-30\""), "stiffness"),
+        (xml.replace("ctrlrange=\"-10 10\"", "ctrlrange=\"-10 12\""), "ctrlrange"),
+        (xml.replace("<mujoco", "<mujoco><broken"), "arm.xml"),
+    ];
+    for (text, field) in cases {
+        let err = ArmModel::from_str_at(&text, std::path::Path::new("/tmp/arm.xml")).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("/tmp/arm.xml") && msg.contains(field), "{msg}");
+    }
+}
+
+#[test]
+fn bad_tracking_input_is_an_error_not_a_panic() {
+    let m = model();
+    let d = DesiredTrajectory::new(RATE, vec![address(); 10]).unwrap();
+    let bad_stop = TrackOptions {
+        stop: StopCondition::AfterCrossing {
+            joint: 7,
+            position: 0.0,
+            extra_samples: 0,
+        },
+        ..Default::default()
+    };
+    assert!(track(&m, &d, &bad_stop).is_err());
+    let bad_time = TrackOptions {
+        extra_time: f64::NAN,
+        ..Default::default()
+    };
+    assert!(track(&m, &d, &bad_time).is_err());
+}
