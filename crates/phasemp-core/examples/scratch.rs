@@ -1,4 +1,4 @@
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/core/common.rs"]
 mod common;
 use phasemp_core::prelude::*;
 

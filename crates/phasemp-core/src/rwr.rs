@@ -71,6 +71,9 @@ pub enum RwrError {
         /// The value.
         value: f64,
     },
+    /// A saved state could not be read.
+    #[error("invalid optimizer state: {0}")]
+    State(String),
     /// The covariance could not be made positive definite.
     #[error("covariance is not positive definite even with jitter {jitter:e}")]
     Covariance {
@@ -235,7 +238,9 @@ pub struct Best {
 /// The optimizer: a Gaussian policy `N(mu, Sigma)` updated by eqs. (10)-(11).
 ///
 /// Its whole state, random generator included, serializes with serde, so a
-/// run can stop after any `ask` or `tell` and resume bit-identically.
+/// run can stop after any `ask` or `tell` and resume bit-identically
+/// ([`Rwr::to_json`] / [`Rwr::from_json`]; with serde_json directly, enable
+/// its `float_roundtrip` feature, or floats may come back 1 ulp off).
 /// A saved state is checked when it is read back (dimensions, finiteness),
 /// so a corrupt or hand-edited checkpoint gives an error, not a panic later.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -469,6 +474,18 @@ impl Rwr {
     pub fn best(&self) -> Option<&Best> {
         self.best.as_ref()
     }
+
+    /// The whole state as JSON, for a checkpoint. Every number round-trips
+    /// exactly, so [`Rwr::from_json`] resumes bit-identically.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("the state holds only finite numbers and strings")
+    }
+
+    /// The optimizer saved by [`Rwr::to_json`]; a corrupt or inconsistent
+    /// state is an error that says what is wrong.
+    pub fn from_json(json: &str) -> Result<Self, RwrError> {
+        serde_json::from_str(json).map_err(|e| RwrError::State(e.to_string()))
+    }
 }
 
 fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrError> {
@@ -480,18 +497,18 @@ fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrErr
 }
 
 /// Lower Cholesky factor of `cov`, adding `jitter * I` (from 1e-12 of the
-/// mean diagonal, growing tenfold) until it is positive definite. A
+/// largest variance, growing tenfold) until it is positive definite. A
 /// covariance collapsed onto one sample by eq. (11) is the common case.
 fn cholesky_with_jitter(cov: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RwrError> {
     if let Some(c) = cov.clone().cholesky() {
         return Ok((c.l(), 0.0));
     }
     let p = cov.nrows();
-    let scale = (cov.trace() / p as f64).abs().max(1e-300);
+    let largest = cov.diagonal().amax();
+    let scale = if largest > 0.0 && largest.is_finite() { largest } else { 1.0 };
     let mut jitter = 1e-12 * scale;
-    while jitter <= 1e3 * scale.max(1.0) {
-        let shifted = cov + DMatrix::identity(p, p) * jitter;
-        if let Some(c) = shifted.cholesky() {
+    while jitter <= scale {
+        if let Some(c) = (cov + DMatrix::identity(p, p) * jitter).cholesky() {
             return Ok((c.l(), jitter));
         }
         jitter *= 10.0;

@@ -1,0 +1,73 @@
+use crate::common::{direct_row, max_abs_diff};
+use phasemp_core::basis::{BasisError, GaussianBasis, phase_rate_basis, shape_basis};
+
+#[test]
+fn shape_basis_matches_the_direct_formula() {
+    let centers: Vec<f64> = (0..20).map(|k| k as f64 * 100.0 / 19.0).collect();
+    let z: Vec<f64> = (0..=400).map(|i| -50.0 + i as f64 * 0.5).collect();
+    let psi = shape_basis(&z, 20, 100.0).unwrap();
+    assert_eq!(psi.shape(), (z.len(), 20));
+    for (i, &x) in z.iter().enumerate() {
+        let row: Vec<f64> = psi.row(i).iter().copied().collect();
+        assert!(max_abs_diff(&row, &direct_row(x, &centers, 100.0)) < 1e-13, "x = {x}");
+    }
+}
+
+#[test]
+fn rows_sum_to_one_and_stay_finite_far_from_all_centers() {
+    let basis = GaussianBasis::shape(20, 1.0).unwrap();
+    let mut row = vec![0.0; 20];
+    for x in [-1e12, -1e6, -3.0, 0.0, 37.3, 100.0, 250.0, 1e6, 1e12] {
+        basis.row(x, &mut row);
+        assert!(row.iter().all(|v| v.is_finite() && *v >= 0.0), "x = {x}: {row:?}");
+        assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-14, "x = {x}");
+    }
+    // Far below the first center everything sits on the first function.
+    basis.row(-1e6, &mut row);
+    assert_eq!(row[0], 1.0);
+    basis.row(1e6, &mut row);
+    assert_eq!(row[19], 1.0);
+}
+
+#[test]
+fn a_basis_is_symmetric_about_the_middle_of_its_centers() {
+    let basis = GaussianBasis::shape(7, 80.0).unwrap();
+    let (mut a, mut b) = (vec![0.0; 7], vec![0.0; 7]);
+    for x in [3.0, 17.5, 42.0] {
+        basis.row(x, &mut a);
+        basis.row(100.0 - x, &mut b);
+        for k in 0..7 {
+            assert!((a[k] - b[6 - k]).abs() < 1e-14);
+        }
+    }
+}
+
+#[test]
+fn phase_rate_basis_uses_time_steps_and_variance_k_phi_t() {
+    let (t, m, k_phi) = (120, 5, 1.5);
+    let phi = phase_rate_basis(t, m, k_phi).unwrap();
+    assert_eq!(phi.shape(), (t - 1, m));
+    let centers: Vec<f64> = (0..m).map(|k| k as f64 * t as f64 / (m - 1) as f64).collect();
+    for step in 1..t {
+        let row: Vec<f64> = phi.row(step - 1).iter().copied().collect();
+        let expected = direct_row(step as f64, &centers, k_phi * t as f64);
+        assert!(max_abs_diff(&row, &expected) < 1e-13, "t = {step}");
+    }
+}
+
+#[test]
+fn one_phase_function_is_a_constant_rate() {
+    let phi = phase_rate_basis(50, 1, 1.0).unwrap();
+    assert!(phi.iter().all(|v| *v == 1.0));
+}
+
+#[test]
+fn bad_basis_parameters_are_rejected() {
+    assert_eq!(shape_basis(&[1.0], 0, 100.0), Err(BasisError::NoFunctions));
+    assert_eq!(shape_basis(&[1.0], 3, 0.0), Err(BasisError::BadVariance(0.0)));
+    assert_eq!(shape_basis(&[1.0], 3, -2.0), Err(BasisError::BadVariance(-2.0)));
+    assert!(matches!(shape_basis(&[1.0], 3, f64::NAN), Err(BasisError::BadVariance(_))));
+    assert!(matches!(shape_basis(&[1.0, f64::NAN], 3, 1.0), Err(BasisError::BadPoint { index: 1, .. })));
+    assert_eq!(phase_rate_basis(1, 3, 1.0), Err(BasisError::TooFewSteps(1)));
+    assert_eq!(phase_rate_basis(10, 3, 0.0), Err(BasisError::BadVarianceFactor(0.0)));
+}

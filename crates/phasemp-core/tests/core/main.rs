@@ -1,0 +1,15 @@
+//! Integration tests of phasemp-core against SPEC.md: its invariants,
+//! closed-form cases and independent re-implementations of its formulas.
+
+mod common;
+
+mod basis;
+mod crossing;
+mod experiment;
+mod fit;
+mod metrics;
+mod params;
+mod phase;
+mod robustness;
+mod rwr;
+mod spline;

@@ -1,0 +1,137 @@
+use crate::common::{max_abs_diff, paper_setup};
+use phasemp_core::crossing::first_crossing;
+use phasemp_core::params::{
+    MultiPhaseSettings, ParamError, Parameterization, ShapeOnly, UniformPhaseSettings,
+};
+use phasemp_core::phase::uniform_phase;
+use rand::{RngExt, SeedableRng};
+
+#[test]
+fn multi_phase_has_the_papers_parameters_and_bounds() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let names = mp.names();
+    assert_eq!(names.len(), 10);
+    assert_eq!((names[0].as_str(), names[7].as_str()), ("alpha_2", "alpha_9"));
+    assert_eq!((names[8].as_str(), names[9].as_str()), ("T", "lambda"));
+    assert_eq!(mp.initial_mean(), vec![1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 500.0, 1.0]);
+    let b = mp.bounds();
+    assert!(b.lower[..8].iter().all(|v| *v == 1e-3) && b.upper[..8].iter().all(|v| v.is_infinite()));
+    assert_eq!((b.lower[8], b.upper[8], b.integer[8]), (10.0, 10000.0, true));
+    assert_eq!((b.lower[9], b.upper[9]), (1e-3, 1e3));
+    let unpacked = mp.unpack(&[2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3.0, 612.4, 0.8]).unwrap();
+    assert_eq!(unpacked.alpha, vec![1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3.0]);
+    assert_eq!((unpacked.steps, unpacked.lambda), (612, 0.8));
+}
+
+#[test]
+fn the_initial_mean_reproduces_the_fitted_movement() {
+    let s = paper_setup();
+    let original = s.primitive.trajectory(&uniform_phase(s.t0).unwrap(), 1.0).unwrap();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    assert!((mp.trajectory(&mp.initial_mean()).unwrap() - &original).amax() < 1e-9);
+    let up = UniformPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    assert_eq!(up.trajectory(&up.initial_mean()).unwrap(), original);
+    let so = ShapeOnly::new(s.primitive.clone(), s.dt, s.t0).unwrap();
+    assert!((so.trajectory(&so.initial_mean()).unwrap() - &original).amax() < 1e-9);
+    assert_eq!(so.names().len(), 80);
+    assert_eq!(so.names()[20], "w[1,2]");
+}
+
+#[test]
+fn amplitude_and_duration_do_what_they_say() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let mut theta = mp.initial_mean();
+    let base = mp.trajectory(&theta).unwrap();
+    theta[9] = 1.7;
+    assert!((mp.trajectory(&theta).unwrap() - &base * 1.7).amax() < 1e-12);
+    theta[8] = 731.0;
+    assert_eq!(mp.trajectory(&theta).unwrap().nrows(), 731);
+    assert_eq!(mp.phase(&theta).unwrap().len(), 731);
+}
+
+#[test]
+fn halving_t_of_the_uniform_phase_doubles_the_speed() {
+    let s = paper_setup();
+    let up = UniformPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let slow = up.first_crossing(&[500.0], 0, 0.1).unwrap().unwrap();
+    let fast = up.first_crossing(&[250.0], 0, 0.1).unwrap().unwrap();
+    // z advances 100/249 per step instead of 100/499: about twice the speed.
+    let ratio = fast.velocity[0] / slow.velocity[0];
+    assert!((ratio - 499.0 / 249.0).abs() < 0.05, "{ratio}");
+    assert!((fast.time / slow.time - 0.5).abs() < 0.02);
+}
+
+/// The screened scan of a rollout must find exactly the crossing of the
+/// full trajectory, including positions the movement only grazes.
+#[test]
+fn fast_crossings_equal_crossings_of_the_full_trajectory() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let up = UniformPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+    let original = mp.trajectory(&mp.initial_mean()).unwrap();
+    let extremes = [original.column(0).max(), original.column(0).min(), original[(0, 0)]];
+    for i in 0..400 {
+        let mut theta: Vec<f64> = (0..8).map(|_| rng.random_range(0.001..12.0)).collect();
+        theta.push(rng.random_range(20.0..1500.0f64).round());
+        theta.push(rng.random_range(0.2..2.0));
+        let joint = i % 4;
+        let q = mp.trajectory(&theta).unwrap();
+        let position = if i % 5 == 0 {
+            extremes[i % 3] * theta[9] * rng.random_range(0.999..1.001)
+        } else {
+            rng.random_range(q.column(joint).min()..=q.column(joint).max())
+        };
+        let expected = first_crossing(&q, s.dt, joint, position).unwrap();
+        assert_eq!(mp.first_crossing(&theta, joint, position).unwrap(), expected, "theta {theta:?}");
+        let t = [theta[8]];
+        let expected = first_crossing(&up.trajectory(&t).unwrap(), s.dt, joint, position).unwrap();
+        assert_eq!(up.first_crossing(&t, joint, position).unwrap(), expected);
+    }
+}
+
+#[test]
+fn trajectories_agree_with_an_independent_evaluation() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let theta = [2.0, 0.5, 1.0, 3.0, 1.0, 0.2, 1.0, 4.0, 420.0, 1.1];
+    let alpha = [vec![1.0], theta[..8].to_vec()].concat();
+    let z = crate::common::direct_phase(&alpha, 420, s.dt, 1.0);
+    assert!(max_abs_diff(&mp.phase(&theta).unwrap(), &z) < 1e-9);
+    let centers: Vec<f64> = (0..20).map(|k| k as f64 * 100.0 / 19.0).collect();
+    let q = mp.trajectory(&theta).unwrap();
+    let w = s.primitive.weights();
+    for t in [0, 1, 200, 419] {
+        let row = crate::common::direct_row(z[t], &centers, 100.0);
+        for d in 0..4 {
+            let expected: f64 = 1.1 * row.iter().enumerate().map(|(n, p)| p * w[(n, d)]).sum::<f64>();
+            // The weights are large (~1e4) and cancel: compare at the scale they set.
+            assert!((q[(t, d)] - expected).abs() < 1e-9 * w.amax().max(1.0), "t {t} d {d}");
+        }
+    }
+}
+
+#[test]
+fn bad_thetas_are_errors() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let mut theta = mp.initial_mean();
+    assert!(matches!(mp.trajectory(&theta[..5]), Err(ParamError::ThetaLength { got: 5, expected: 10, .. })));
+    theta[3] = 0.0;
+    assert!(matches!(mp.trajectory(&theta), Err(ParamError::Phase(_))));
+    theta[3] = 1.0;
+    for t in [1.0, f64::NAN, 1e9] {
+        theta[8] = t;
+        assert!(matches!(mp.trajectory(&theta), Err(ParamError::BadSteps { .. })), "T = {t}");
+    }
+    theta[8] = 500.0;
+    theta[9] = f64::INFINITY;
+    assert!(mp.first_crossing(&theta, 0, 0.1).is_err());
+    let bad = MultiPhaseSettings { m: 0, ..Default::default() };
+    assert!(bad.check(s.primitive.clone(), s.dt, s.t0).is_err());
+    let bad = MultiPhaseSettings { t_min: Some(100), t_max: Some(50), ..Default::default() };
+    assert!(bad.check(s.primitive.clone(), s.dt, s.t0).is_err());
+    assert!(MultiPhaseSettings::default().check(s.primitive.clone(), -1.0, s.t0).is_err());
+}

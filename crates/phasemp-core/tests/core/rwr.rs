@@ -1,0 +1,201 @@
+use nalgebra::{DMatrix, DVector};
+use phasemp_core::driver::optimize;
+use phasemp_core::rollout::{Evaluator, Outcome, Status};
+use phasemp_core::rwr::{Bounds, Rwr, RwrError, RwrSettings};
+use std::ops::ControlFlow;
+
+fn rwr(mean: Vec<f64>, variance: Vec<f64>, samples: usize, seed: u64) -> Rwr {
+    RwrSettings::new(mean, variance, samples, seed).check().unwrap()
+}
+
+/// Reward `exp(-10 ||theta - center||)`, the shape of eq. (7).
+struct Peak(Vec<f64>);
+
+impl Evaluator for Peak {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
+        let d: f64 = theta.iter().zip(&self.0).map(|(a, b)| (a - b) * (a - b)).sum();
+        Outcome { reward: (-10.0 * d.sqrt()).exp(), status: Status::Crossed, crossing: None }
+    }
+}
+
+#[test]
+fn the_update_is_equations_10_and_11_with_the_previous_mean() {
+    let mut opt = rwr(vec![1.0, -2.0], vec![0.5, 2.0], 6, 3);
+    let samples = opt.ask().unwrap();
+    let rewards = [0.1, 0.0, 0.7, 0.3, 0.05, 0.2];
+    let mu = opt.mean().clone();
+    opt.tell(&rewards, None).unwrap();
+    let total: f64 = rewards.iter().sum();
+    let mut mean = DVector::zeros(2);
+    let mut cov = DMatrix::zeros(2, 2);
+    for (i, r) in rewards.iter().enumerate() {
+        let th = samples.row(i).transpose();
+        mean += &th * (*r / total);
+        let d = &th - &mu;
+        cov += &d * d.transpose() * (*r / total);
+    }
+    assert!((opt.mean() - mean).amax() < 1e-14);
+    assert!((opt.cov() - cov).amax() < 1e-14);
+    assert_eq!(opt.iteration(), 1);
+}
+
+#[test]
+fn samples_follow_the_policy() {
+    let mut opt = rwr(vec![3.0, -1.0], vec![4.0, 0.25], 20000, 11);
+    let s = opt.ask().unwrap();
+    let mean = s.row_mean();
+    assert!((mean[0] - 3.0).abs() < 0.05 && (mean[1] + 1.0).abs() < 0.02, "{mean}");
+    let var = s.row_variance();
+    assert!((var[0] - 4.0).abs() < 0.15 && (var[1] - 0.25).abs() < 0.01, "{var}");
+}
+
+#[test]
+fn samples_are_projected_onto_the_feasible_set() {
+    let bounds =
+        Bounds { lower: vec![0.5, 10.0], upper: vec![f64::INFINITY, 20.0], integer: vec![false, true] };
+    let mut opt =
+        RwrSettings::new(vec![0.5, 15.0], vec![1.0, 100.0], 500, 5).with_bounds(bounds).check().unwrap();
+    let s = opt.ask().unwrap();
+    assert!(s.column(0).iter().all(|v| *v >= 0.5));
+    assert!(s.column(1).iter().all(|v| (10.0..=20.0).contains(v) && v.fract() == 0.0));
+    assert!(s.column(0).iter().any(|v| *v == 0.5) && s.column(1).iter().any(|v| *v == 20.0));
+}
+
+#[test]
+fn ask_is_idempotent_until_tell() {
+    let mut opt = rwr(vec![0.0], vec![1.0], 4, 1);
+    let a = opt.ask().unwrap();
+    assert_eq!(opt.ask().unwrap(), a);
+    opt.tell(&[1.0, 0.0, 0.0, 0.0], None).unwrap();
+    assert_ne!(opt.ask().unwrap(), a);
+}
+
+#[test]
+fn all_zero_rewards_leave_the_policy_unchanged() {
+    let mut opt = rwr(vec![1.0, 2.0], vec![1.0, 1.0], 5, 2);
+    opt.ask().unwrap();
+    let (mean, cov) = (opt.mean().clone(), opt.cov().clone());
+    let stats = opt.tell(&[0.0; 5], Some(0.0)).unwrap();
+    assert!(!stats.updated);
+    assert_eq!(stats.zero_rewards, 5);
+    assert_eq!((opt.mean(), opt.cov()), (&mean, &cov));
+    assert_eq!(opt.iteration(), 1);
+}
+
+#[test]
+fn bad_rewards_are_errors_and_keep_the_samples_pending() {
+    let mut opt = rwr(vec![0.0], vec![1.0], 3, 9);
+    assert_eq!(opt.tell(&[1.0, 1.0, 1.0], None), Err(RwrError::NotAsked));
+    let samples = opt.ask().unwrap();
+    assert_eq!(opt.tell(&[1.0], None), Err(RwrError::RewardCount { got: 1, expected: 3 }));
+    assert!(matches!(opt.tell(&[1.0, -0.1, 0.0], None), Err(RwrError::BadReward { index: 1, .. })));
+    assert!(matches!(opt.tell(&[1.0, f64::NAN, 0.0], None), Err(RwrError::BadReward { index: 1, .. })));
+    assert!(matches!(opt.tell(&[1.0, f64::INFINITY, 0.0], None), Err(RwrError::BadReward { .. })));
+    assert!(matches!(opt.tell(&[1.0, 1.0, 0.0], Some(-1.0)), Err(RwrError::BadReward { index: 3, .. })));
+    assert_eq!(opt.pending(), Some(&samples));
+    assert_eq!(opt.iteration(), 0);
+    opt.tell(&[1.0, 0.5, 0.0], Some(0.2)).unwrap();
+}
+
+#[test]
+fn a_collapsed_covariance_gets_jitter_not_a_panic() {
+    // Zero variance is singular; so is the rank-one covariance left after
+    // all reward lands on one sample.
+    let mut opt = rwr(vec![1.0, 1.0], vec![0.0, 0.0], 4, 1);
+    let s = opt.ask().unwrap();
+    assert!(s.iter().all(|v| (v - 1.0).abs() < 1e-4));
+    let stats = opt.tell(&[1.0, 0.0, 0.0, 0.0], None).unwrap();
+    assert!(stats.jitter > 0.0);
+    let mut opt = rwr(vec![0.0, 0.0, 0.0], vec![1.0, 1.0, 1.0], 5, 1);
+    opt.ask().unwrap();
+    opt.tell(&[0.0, 0.0, 1.0, 0.0, 0.0], None).unwrap();
+    opt.ask().unwrap();
+    assert!(opt.tell(&[1.0; 5], None).unwrap().jitter > 0.0);
+}
+
+#[test]
+fn invalid_settings_are_rejected() {
+    let check = |s: RwrSettings| s.check().unwrap_err();
+    assert_eq!(check(RwrSettings::new(vec![], vec![], 1, 0)), RwrError::NoParameters);
+    assert_eq!(check(RwrSettings::new(vec![0.0], vec![1.0], 0, 0)), RwrError::NoSamples);
+    assert!(matches!(check(RwrSettings::new(vec![0.0], vec![1.0, 2.0], 1, 0)), RwrError::Length { .. }));
+    assert!(matches!(check(RwrSettings::new(vec![f64::NAN], vec![1.0], 1, 0)), RwrError::BadValue { .. }));
+    assert!(matches!(check(RwrSettings::new(vec![0.0], vec![-1.0], 1, 0)), RwrError::BadValue { .. }));
+    let inverted = Bounds { lower: vec![1.0], upper: vec![0.0], integer: vec![false] };
+    assert!(matches!(
+        check(RwrSettings::new(vec![0.0], vec![1.0], 1, 0).with_bounds(inverted)),
+        RwrError::BadValue { .. }
+    ));
+    let no_integer = Bounds { lower: vec![0.2], upper: vec![0.8], integer: vec![true] };
+    assert!(matches!(
+        check(RwrSettings::new(vec![0.5], vec![1.0], 1, 0).with_bounds(no_integer)),
+        RwrError::BadValue { .. }
+    ));
+}
+
+#[test]
+fn converges_on_a_peaked_reward() {
+    let mut opt = rwr(vec![0.0, 0.0], vec![4.0, 4.0], 40, 21);
+    optimize(&mut opt, &Peak(vec![1.5, -0.5]), 40, |_, _| ControlFlow::Continue(())).unwrap();
+    assert!((opt.mean()[0] - 1.5).abs() < 0.05 && (opt.mean()[1] + 0.5).abs() < 0.05, "{}", opt.mean());
+    let best = opt.best().unwrap();
+    assert!(best.reward > 0.5 && opt.history().len() == 40);
+    assert!(opt.history().iter().all(|h| h.policy_mean_reward.is_some()));
+}
+
+#[test]
+fn a_saved_state_resumes_bit_identically() {
+    let peak = Peak(vec![1.0, 2.0, 3.0]);
+    let run = |stop_after: Option<usize>| {
+        let mut opt = rwr(vec![0.0; 3], vec![2.0; 3], 15, 77);
+        if let Some(k) = stop_after {
+            optimize(&mut opt, &peak, k, |_, _| ControlFlow::Continue(())).unwrap();
+            // Save between ask and tell too: the pending samples must survive.
+            opt.ask().unwrap();
+            opt = Rwr::from_json(&opt.to_json()).unwrap();
+        }
+        optimize(&mut opt, &peak, 12, |_, _| ControlFlow::Continue(())).unwrap();
+        opt
+    };
+    let straight = run(None);
+    let resumed = run(Some(5));
+    assert_eq!(straight, resumed);
+    assert_eq!(straight.to_json(), resumed.to_json());
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let peak = Peak(vec![1.0, -1.0]);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 33, 5);
+            optimize(&mut opt, &peak, 10, |_, _| ControlFlow::Continue(())).unwrap();
+            opt
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(4));
+}
+
+#[test]
+fn a_corrupt_state_is_an_error_not_a_panic() {
+    let mut opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 3, 5);
+    opt.ask().unwrap();
+    let json: serde_json::Value = serde_json::to_value(&opt).unwrap();
+    let mut wrong_mean = json.clone();
+    wrong_mean["mean"] = serde_json::json!([[0.0, 0.0, 0.0], 3, 1]);
+    assert!(serde_json::from_value::<Rwr>(wrong_mean).is_err());
+    let mut unknown = json.clone();
+    unknown["surprise"] = serde_json::json!(1);
+    assert!(serde_json::from_value::<Rwr>(unknown).is_err());
+    assert!(matches!(Rwr::from_json("{\"mean\": 1}"), Err(RwrError::State(_))));
+    // Infinite bounds survive the JSON round trip.
+    let bounded = RwrSettings::new(vec![1.0], vec![1.0], 2, 0)
+        .with_bounds(Bounds { lower: vec![0.5], upper: vec![f64::INFINITY], integer: vec![false] })
+        .check()
+        .unwrap();
+    let back: Rwr = serde_json::from_str(&serde_json::to_string(&bounded).unwrap()).unwrap();
+    assert_eq!(back.bounds().upper[0], f64::INFINITY);
+}
