@@ -10,7 +10,8 @@
   Coulomb friction = `frictionloss`, motor-side hard stops = `range`), then the
   link body turned relative to the rotor by hinge `spring<i>` (deflection
   phi_i = q_i - theta_i; series spring `stiffness` k_i integrated implicitly,
-  spring damping `damping`, deflection stops `range`). The link angle is
+  spring damping `damping`, deflection stops `range`). The link-side end
+  stops are the fixed tendons q<i> below. The link angle is
   q_i = theta_i + phi_i and the spring torque on the link is k_i (theta_i - q_i).
   Joint 1 yaws about +z, joints 2-4 pitch about +y. With all angles zero the
   column (link 1) points up and links 2-4 plus the putter point along +x; a
@@ -22,13 +23,16 @@
   Actuators: one torque motor per rotor joint, saturated at the joint's max
   torque (`ctrlrange`, N m).
 
-  <custom> holds what the controller knows (its own estimates, which may
-  differ from the simulated truth above) and its gains and rates:
+  <custom> holds the penalty constants of the link stops in biorob-sim
+  (link_stop_stiffness, link_stop_damping; see <tendon>) and what the
+  controller knows (its own estimates, which may differ from the simulated
+  truth above) and its gains and rates:
     ctrl_rate_hz, sensor_rate_hz   control loop and sensor/log rates
     kp_motor, kd_motor             PD on the motor angle (N m/rad, N m s/rad)
     kp_link, kd_link               PD on the link angle (N m/rad, N m s/rad)
     est_spring_stiffness           k_i used for the spring pre-deflection g/k
     est_stiction                   tau_s,i, stiction feed-forward (N m)
+    stiction_deadband              |qdot_des| below this counts as 0 in sign()
     est_body_mass                  masses of the bodies named in
                                    est_body_names, used with this file's
                                    centres of mass for the gravity estimate
@@ -81,6 +85,19 @@
     </body>
   </worldbody>
 
+  <!-- Link-side end stops (the joint ranges of SPEC section 4): the link
+       angle q_i = motor<i> + spring<i> is limited through a fixed tendon.
+       MuJoCo applies it as its (soft) tendon limit; biorob-sim, whose Rapier
+       multibody cannot limit a sum of two joint coordinates, applies a
+       penalty stop torque between link i-1 and link i with the stiffness
+       and damping of <custom> link_stop_stiffness / link_stop_damping. -->
+  <tendon>
+    <fixed name="q1" limited="true" range="-2.9 2.9"><joint joint="motor1" coef="1"/><joint joint="spring1" coef="1"/></fixed>
+    <fixed name="q2" limited="true" range="-1.7 1.7"><joint joint="motor2" coef="1"/><joint joint="spring2" coef="1"/></fixed>
+    <fixed name="q3" limited="true" range="-2.4 2.4"><joint joint="motor3" coef="1"/><joint joint="spring3" coef="1"/></fixed>
+    <fixed name="q4" limited="true" range="-1.9 1.9"><joint joint="motor4" coef="1"/><joint joint="spring4" coef="1"/></fixed>
+  </tendon>
+
   <actuator>
     <motor name="tau1" joint="motor1" ctrlrange="-20 20"/>
     <motor name="tau2" joint="motor2" ctrlrange="-20 20"/>
@@ -89,6 +106,9 @@
   </actuator>
 
   <custom>
+    <!-- penalty link stops in biorob-sim (N m/rad, N m s/rad) -->
+    <numeric name="link_stop_stiffness" data="2000"/>
+    <numeric name="link_stop_damping" data="20"/>
     <numeric name="ctrl_rate_hz" data="1000"/>
     <numeric name="sensor_rate_hz" data="480"/>
     <numeric name="kp_motor" data="150 150 80 40"/>

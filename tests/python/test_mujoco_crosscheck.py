@@ -82,20 +82,52 @@ def custom(m):
     return num, txt
 
 
-def test_release_from_rest_agrees():
-    rust = rust_csv("release")
+@pytest.fixture(scope="module")
+def release_csv():
+    return rust_csv("release")
+
+
+def release_error(rust, adjust=None):
+    """Max |q_mujoco - q_rapier| per joint over the release."""
     q_rust = stack(rust, "q")
     arm = Arm()
+    if adjust:
+        adjust(arm.m)
     arm.set_state(q_rust[0], stack(rust, "theta")[0])
     q_mj = []
     for _ in range(len(q_rust)):
         q_mj.append(arm.state()[0])
         mujoco.mj_step(arm.m, arm.d)
-    err = np.abs(np.array(q_mj) - q_rust).max(axis=0)
+    return np.abs(np.array(q_mj) - q_rust).max(axis=0)
+
+
+def test_release_from_rest_agrees(release_csv):
+    q_rust = stack(release_csv, "q")
+    err = release_error(release_csv)
     moved = np.abs(q_rust[-1] - q_rust[0])
     print("release: max |q_mujoco - q_rapier| per joint", err, "motion", moved)
     assert moved.max() > 0.1, "the release must move the arm noticeably"
     assert err.max() < 0.01
+
+
+def rapier_like(m):
+    """The two known integrator differences, made equal on the MuJoCo side:
+    Rapier integrates the joint springs by backward Euler (an extra damping
+    of k * dt on top of MuJoCo's explicit spring) and solves dry friction
+    as a nearly rigid constraint (MuJoCo's default solref is 0.02 s; 2 dt
+    is the stiffest it accepts)."""
+    for j in range(NJ):
+        jid = m.joint(f"spring{j + 1}").id
+        m.dof_damping[m.jnt_dofadr[jid]] += m.jnt_stiffness[jid] * m.opt.timestep
+    m.dof_solref[:] = [2 * m.opt.timestep, 1.0]
+
+
+def test_release_difference_is_the_spring_integrator_and_friction_softness(release_csv):
+    base = release_error(release_csv)
+    adjusted = release_error(release_csv, rapier_like)
+    print("release: max error as is", base, "with Rapier's spring and friction", adjusted)
+    assert adjusted.max() < 0.001
+    assert adjusted.max() < base.max() / 3
 
 
 class Controller:

@@ -104,6 +104,7 @@ pub struct Arm {
     /// Generalized-coordinate indices of the rotor and spring DoFs.
     motor_dof: [usize; NJ],
     spring_dof: [usize; NJ],
+    stops: LinkStops,
     steps: u64,
 }
 
@@ -169,9 +170,11 @@ impl Arm {
             spring_link,
             motor_dof: [0; NJ],
             spring_dof: [0; NJ],
+            stops: LinkStops::default(),
             steps: 0,
         };
         arm.setup_dofs(model);
+        arm.stops = LinkStops::new(model, &arm);
         Ok(arm)
     }
 
@@ -295,6 +298,7 @@ impl Arm {
 
     /// Advances the physics by one time step.
     pub fn step(&mut self) {
+        self.apply_link_stops();
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -311,6 +315,69 @@ impl Arm {
             &(),
         );
         self.steps += 1;
+    }
+}
+
+/// Link-side end stops as penalty torques between link `j-1` and link `j`
+/// (Rapier's multibody cannot limit the sum `q = theta + phi` of two joint
+/// coordinates). Explicit but stable at the file's stiffness: it acts on
+/// the link-side inertia (>= 0.1 kg m^2), not on the light rotor.
+#[derive(Clone, Debug, Default)]
+struct LinkStops {
+    range: [[f64; 2]; NJ],
+    stiffness: f64,
+    damping: f64,
+    link_body: Vec<RigidBodyHandle>,
+    parent_body: Vec<Option<RigidBodyHandle>>,
+    axis: Vec<Vector>,
+}
+
+impl LinkStops {
+    fn new(model: &ArmModel, arm: &Arm) -> Self {
+        let mb = arm.multibody();
+        let body = |l: usize| mb.link(l).expect("link").rigid_body_handle();
+        let link_body: Vec<_> = arm.spring_link.iter().map(|&l| body(l)).collect();
+        let parent_body = (0..NJ).map(|j| (j > 0).then(|| link_body[j - 1])).collect();
+        let axis = model.joints.iter().map(|p| Vector::new(p.axis[0] as Real, p.axis[1] as Real, p.axis[2] as Real));
+        LinkStops {
+            range: std::array::from_fn(|j| model.joints[j].link_range),
+            stiffness: model.link_stop_stiffness,
+            damping: model.link_stop_damping,
+            link_body,
+            parent_body,
+            axis: axis.collect(),
+        }
+    }
+
+    /// Penalty torque on joint `j` at link angle `q` and rate `qdot`.
+    fn torque(&self, j: usize, q: f64, qdot: f64) -> f64 {
+        let [lo, hi] = self.range[j];
+        if q > hi {
+            (-self.stiffness * (q - hi) - self.damping * qdot).min(0.0)
+        } else if q < lo {
+            (self.stiffness * (lo - q) - self.damping * qdot).max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+impl Arm {
+    fn apply_link_stops(&mut self) {
+        let s = self.state();
+        for j in 0..NJ {
+            let tau = self.stops.torque(j, s.q[j], s.qdot[j]);
+            let link = &mut self.bodies[self.stops.link_body[j]];
+            link.reset_torques(false);
+            if tau == 0.0 {
+                continue;
+            }
+            let axis = *link.rotation() * self.stops.axis[j] * tau as Real;
+            link.add_torque(axis, true);
+            if let Some(p) = self.stops.parent_body[j] {
+                self.bodies[p].add_torque(-axis, true);
+            }
+        }
     }
 }
 

@@ -48,6 +48,9 @@ pub struct JointParams {
     pub motor_range: [f64; 2],
     /// Spring deflection stops (`range` of `spring<i>`), rad.
     pub spring_range: [f64; 2],
+    /// Link-side end stops (`range` of the fixed tendon `q<i>` =
+    /// `motor<i>` + `spring<i>`), rad.
+    pub link_range: [f64; 2],
     /// Torque limit (`ctrlrange` of the motor actuator on `motor<i>`), N m.
     pub max_torque: f64,
 }
@@ -92,6 +95,10 @@ pub struct ArmModel {
     pub gravity: [f64; 3],
     /// Per-joint physical parameters.
     pub joints: [JointParams; NJ],
+    /// Stiffness of the penalty link stops, N m/rad (`link_stop_stiffness`).
+    pub link_stop_stiffness: f64,
+    /// Damping of the penalty link stops, N m s/rad (`link_stop_damping`).
+    pub link_stop_damping: f64,
     /// The controller's parameters.
     pub controller: ControllerParams,
     truth: GravityModel,
@@ -122,7 +129,12 @@ impl ArmModel {
         let model = Model::from_str(xml, base).map_err(|e| SimError::model(path, e.to_string()))?;
         let custom = Custom::parse(xml, path)?;
         let chain = Chain::find(&model, path)?;
-        let joints = chain.joint_params(&model, path)?;
+        let mut joints = chain.joint_params(&model, path)?;
+        for (j, r) in link_ranges(xml, path)?.into_iter().enumerate() {
+            joints[j].link_range = r;
+        }
+        let link_stop_stiffness = nonneg(custom.scalar("link_stop_stiffness", path)?, "(custom)", "link_stop_stiffness", path)?;
+        let link_stop_damping = nonneg(custom.scalar("link_stop_damping", path)?, "(custom)", "link_stop_damping", path)?;
         let controller = custom.controller(path)?;
         validate_controller(&controller, model.option.timestep, path)?;
         let truth = chain.gravity_model(&model, None, path)?;
@@ -136,12 +148,17 @@ impl ArmModel {
         };
         let mut fused = model.clone();
         crate::fuse::fuse_static_leaves(&mut fused);
+        // `Arm` applies the link stops itself; the loader would turn the
+        // fixed tendons into joint couplings.
+        fused.tendons.clear();
         let robot = MjcfRobot::from_model(&fused, opts, base);
         Ok(ArmModel {
             path: path.to_path_buf(),
             timestep: model.option.timestep,
             gravity: model.option.gravity,
             joints,
+            link_stop_stiffness,
+            link_stop_damping,
             controller,
             truth,
             estimate,
@@ -277,6 +294,36 @@ impl Custom {
     }
 }
 
+/// Ranges of the fixed tendons `q1..q4` (each `motor<i>` + `spring<i>`).
+fn link_ranges(xml: &str, path: &Path) -> Result<[[f64; 2]; NJ], SimError> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| SimError::model(path, e.to_string()))?;
+    let mut out = [[0.0; 2]; NJ];
+    for (j, r) in out.iter_mut().enumerate() {
+        let name = format!("q{}", j + 1);
+        let err = |m: &str| SimError::model(path, format!("tendon {name}: {m}"));
+        let node = doc
+            .descendants()
+            .find(|n| n.has_tag_name("fixed") && n.attribute("name") == Some(name.as_str()))
+            .ok_or_else(|| err("missing <tendon><fixed> (the link-side end stops)"))?;
+        let mut terms: Vec<(String, f64)> = Vec::new();
+        for t in node.children().filter(|n| n.has_tag_name("joint")) {
+            let coef = t.attribute("coef").unwrap_or("1").parse::<f64>().map_err(|_| err("bad coef"))?;
+            terms.push((t.attribute("joint").unwrap_or("").to_string(), coef));
+        }
+        terms.sort_by(|a, b| a.0.cmp(&b.0));
+        let want = vec![(format!("motor{}", j + 1), 1.0), (format!("spring{}", j + 1), 1.0)];
+        if terms != want || node.attribute("limited") != Some("true") {
+            return Err(err("must be limited=\"true\" with joints motor<i> and spring<i>, each coef 1"));
+        }
+        let range = parse_numbers(node.attribute("range").unwrap_or(""), &name, path)?;
+        match range[..] {
+            [lo, hi] if lo < hi => *r = [lo, hi],
+            _ => return Err(err("range must be two numbers lo < hi")),
+        }
+    }
+    Ok(out)
+}
+
 fn parse_numbers(data: &str, name: &str, path: &Path) -> Result<Vec<f64>, SimError> {
     data.split_whitespace()
         .map(|s| match s.parse::<f64>() {
@@ -348,6 +395,7 @@ impl Chain {
                 spring_damping: nonneg(s.damping, &name("spring"), "damping", path)?,
                 motor_range,
                 spring_range,
+                link_range: [f64::NEG_INFINITY, f64::INFINITY],
                 max_torque: max_torque(model, &name("motor"), path)?,
             };
             if m.stiffness != 0.0 || s.armature != 0.0 || s.frictionloss != 0.0 {

@@ -84,6 +84,8 @@ pub struct TrackStatus {
     pub motor_stop_steps: [usize; NJ],
     /// Physics steps ending at or past a spring deflection stop, per joint.
     pub spring_stop_steps: [usize; NJ],
+    /// Physics steps ending past a link-side end stop, per joint.
+    pub link_stop_steps: [usize; NJ],
     /// Ticks at which the desired link angle was outside the controller's
     /// range and was clamped, per joint.
     pub desired_clamped_ticks: [usize; NJ],
@@ -102,6 +104,7 @@ impl TrackStatus {
             || any(&self.saturated_ticks)
             || any(&self.motor_stop_steps)
             || any(&self.spring_stop_steps)
+            || any(&self.link_stop_steps)
             || any(&self.desired_clamped_ticks)
     }
 }
@@ -291,6 +294,8 @@ impl<'a> Rollout<'a> {
             let at = |x: f64, r: [f64; 2]| x <= r[0] + MARGIN || x >= r[1] - MARGIN;
             self.out.status.motor_stop_steps[j] += at(s.theta[j], p.motor_range) as usize;
             self.out.status.spring_stop_steps[j] += at(phi, p.spring_range) as usize;
+            let past = s.q[j] < p.link_range[0] || s.q[j] > p.link_range[1];
+            self.out.status.link_stop_steps[j] += past as usize;
         }
     }
 

@@ -140,7 +140,11 @@ fn assert_extreme_rollout_is_flagged_not_broken(m: &ArmModel, ex: &Executed, n: 
         let tau_max = ex.torque.iter().map(|t| t[j].abs()).fold(0.0, f64::max);
         assert!(tau_max <= p.max_torque + 1e-9, "joint {} torque {tau_max}", j + 1);
         let tol = 0.01;
+        // The link stops are penalty torques: a small penetration is expected.
+        let link_tol = 0.1;
         for (q, th) in ex.link.iter().zip(&ex.motor) {
+            let [lo, hi] = p.link_range;
+            assert!(q[j] >= lo - link_tol && q[j] <= hi + link_tol, "link {} at {}", j + 1, q[j]);
             assert!(th[j] >= p.motor_range[0] - tol && th[j] <= p.motor_range[1] + tol, "motor {} at {}", j + 1, th[j]);
             let phi = q[j] - th[j];
             assert!(phi >= p.spring_range[0] - tol && phi <= p.spring_range[1] + tol, "spring {} at {phi}", j + 1);
