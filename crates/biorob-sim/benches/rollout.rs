@@ -10,11 +10,7 @@ fn rollouts(c: &mut Criterion) {
     let demo = demonstration(&DemoConfig::default()).expect("demo");
     let full = TrackOptions::default();
     let early = TrackOptions {
-        stop: StopCondition::AfterCrossing {
-            joint: 0,
-            position: 0.1,
-            extra_samples: 1,
-        },
+        stop: StopCondition::AfterCrossing { joint: 0, position: 0.1, extra_samples: 1 },
         ..Default::default()
     };
     let mut g = c.benchmark_group("track");

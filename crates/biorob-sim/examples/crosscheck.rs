@@ -14,7 +14,8 @@ use std::fmt::Write as _;
 use std::process::ExitCode;
 
 use biorob_sim::{
-    Arm, ArmModel, ArmState, DemoConfig, Joints, MotorDrive, NJ, SolverSettings, TrackOptions, demonstration, track,
+    Arm, ArmModel, ArmState, DemoConfig, Joints, MotorDrive, NJ, SolverSettings, TrackOptions, demonstration,
+    track,
 };
 
 /// Link and motor angles of the release experiment (joint 1's spring is

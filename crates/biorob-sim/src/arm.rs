@@ -23,10 +23,7 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings {
-            substeps: 1,
-            pgs_iterations: 4,
-        }
+        SolverSettings { substeps: 1, pgs_iterations: 4 }
     }
 }
 
@@ -46,18 +43,12 @@ pub struct ArmState {
 impl ArmState {
     /// At rest with the given link and motor angles.
     pub fn at_rest(q: Joints, theta: Joints) -> Self {
-        ArmState {
-            q,
-            theta,
-            ..Default::default()
-        }
+        ArmState { q, theta, ..Default::default() }
     }
 
     /// True when every entry is finite.
     pub fn is_finite(&self) -> bool {
-        [self.q, self.qdot, self.theta, self.thetadot]
-            .iter()
-            .all(|a| a.iter().all(|x| x.is_finite()))
+        [self.q, self.qdot, self.theta, self.thetadot].iter().all(|a| a.iter().all(|x| x.is_finite()))
     }
 }
 
@@ -127,8 +118,9 @@ impl Arm {
         );
         let find = |name: &str| -> Result<MultibodyJointHandle, SimError> {
             let idx = model.robot.joints.iter().position(|j| j.name.as_deref() == Some(name));
-            idx.and_then(|i| handles.joints[i].joint)
-                .ok_or_else(|| SimError::model(model.path(), format!("joint {name} missing from the Rapier multibody")))
+            idx.and_then(|i| handles.joints[i].joint).ok_or_else(|| {
+                SimError::model(model.path(), format!("joint {name} missing from the Rapier multibody"))
+            })
         };
         let mut motor_link = [0; NJ];
         let mut spring_link = [0; NJ];
@@ -223,7 +215,7 @@ impl Arm {
         let (md, sd) = (self.motor_dof, self.spring_dof);
         let mb = self.multibody_mut();
         let n = mb.ndofs();
-        let mut disp = vec![0.0 as Real; n];
+        let mut disp = vec![0.0; n];
         for j in 0..NJ {
             disp[md[j]] = state.theta[j] as Real;
             disp[sd[j]] = (state.q[j] - state.theta[j]) as Real;
@@ -283,12 +275,7 @@ impl Arm {
                 data.set_motor(JointAxis::AngX, theta as Real, 0.0, 0.0, 0.0);
                 data.set_motor_max_force(JointAxis::AngX, Real::MAX);
             }
-            MotorDrive::Pd {
-                target,
-                kp,
-                kd,
-                max_torque,
-            } => {
+            MotorDrive::Pd { target, kp, kd, max_torque } => {
                 data.set_motor(JointAxis::AngX, target as Real, 0.0, kp as Real, kd as Real);
                 data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
                 data.set_motor_max_force(JointAxis::AngX, max_torque as Real);
@@ -338,7 +325,8 @@ impl LinkStops {
         let body = |l: usize| mb.link(l).expect("link").rigid_body_handle();
         let link_body: Vec<_> = arm.spring_link.iter().map(|&l| body(l)).collect();
         let parent_body = (0..NJ).map(|j| (j > 0).then(|| link_body[j - 1])).collect();
-        let axis = model.joints.iter().map(|p| Vector::new(p.axis[0] as Real, p.axis[1] as Real, p.axis[2] as Real));
+        let axis =
+            model.joints.iter().map(|p| Vector::new(p.axis[0] as Real, p.axis[1] as Real, p.axis[2] as Real));
         LinkStops {
             range: std::array::from_fn(|j| model.joints[j].link_range),
             stiffness: model.link_stop_stiffness,

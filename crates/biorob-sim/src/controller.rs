@@ -29,10 +29,7 @@ pub struct Compensation {
 
 impl Default for Compensation {
     fn default() -> Self {
-        Compensation {
-            gravity: true,
-            stiction: true,
-        }
+        Compensation { gravity: true, stiction: true }
     }
 }
 
@@ -69,19 +66,12 @@ impl<'a> Controller<'a> {
     pub fn command(&self, q_des: &Joints, qdot_des: &Joints, s: &ArmState) -> Command {
         let c = &self.model.controller;
         let (q_d, clamped) = self.clamp_desired(q_des);
-        let g = if self.comp.gravity {
-            self.model.gravity_torque_estimate(&q_d)
-        } else {
-            [0.0; NJ]
-        };
+        let g = if self.comp.gravity { self.model.gravity_torque_estimate(&q_d) } else { [0.0; NJ] };
         let target = std::array::from_fn(|j| {
             let theta_des = q_d[j] + g[j] / c.est_spring_stiffness[j];
             let qd = if clamped[j] { 0.0 } else { qdot_des[j] };
-            let stiction = if self.comp.stiction {
-                c.est_stiction[j] * dead_sign(qd, c.stiction_deadband)
-            } else {
-                0.0
-            };
+            let stiction =
+                if self.comp.stiction { c.est_stiction[j] * dead_sign(qd, c.stiction_deadband) } else { 0.0 };
             let u_ff = c.kp_link[j] * (q_d[j] - s.q[j]) + c.kd_link[j] * (qd - s.qdot[j]) + g[j] + stiction;
             theta_des + u_ff / c.kp_motor[j]
         });
@@ -102,12 +92,21 @@ impl<'a> Controller<'a> {
     /// The torque the implicit motor applied over a step that ended in
     /// state `s` (its force law evaluated at the end of the step).
     pub fn applied_torque(&self, cmd: &Command, s: &ArmState) -> Joints {
-        let c = &self.model.controller;
+        let raw = self.raw_torque(cmd, s);
         std::array::from_fn(|j| {
-            let max = self.model.joints[j].max_torque;
-            let tau = c.kp_motor[j] * (cmd.target[j] - s.theta[j]) - c.kd_motor[j] * s.thetadot[j];
-            tau.clamp(-max, max)
+            raw[j].clamp(-self.model.joints[j].max_torque, self.model.joints[j].max_torque)
         })
+    }
+
+    /// Which motors were at their torque limit over a step ending in `s`.
+    pub fn saturated(&self, cmd: &Command, s: &ArmState) -> [bool; NJ] {
+        let raw = self.raw_torque(cmd, s);
+        std::array::from_fn(|j| raw[j].abs() >= self.model.joints[j].max_torque)
+    }
+
+    fn raw_torque(&self, cmd: &Command, s: &ArmState) -> Joints {
+        let c = &self.model.controller;
+        std::array::from_fn(|j| c.kp_motor[j] * (cmd.target[j] - s.theta[j]) - c.kd_motor[j] * s.thetadot[j])
     }
 }
 

@@ -32,11 +32,7 @@ impl DesiredTrajectory {
             return Err(SimError::InvalidInput(format!("desired sample {i} is not finite")));
         }
         let slopes = catmull_rom_slopes(&positions);
-        Ok(DesiredTrajectory {
-            rate_hz,
-            positions,
-            slopes,
-        })
+        Ok(DesiredTrajectory { rate_hz, positions, slopes })
     }
 
     /// Sample rate, Hz.
@@ -58,7 +54,7 @@ impl DesiredTrajectory {
     pub fn at(&self, t: f64) -> (Joints, Joints) {
         let last = self.positions.len() - 1;
         let s = t * self.rate_hz;
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return (self.positions[0], [0.0; NJ]);
         }
         if s >= last as f64 {
@@ -71,9 +67,8 @@ impl DesiredTrajectory {
         let (h00, h10, h01, h11) = hermite(u);
         let (d00, d10, d01, d11) = hermite_derivative(u);
         let pos = std::array::from_fn(|j| h00 * p0[j] + h10 * m0[j] + h01 * p1[j] + h11 * m1[j]);
-        let vel = std::array::from_fn(|j| {
-            (d00 * p0[j] + d10 * m0[j] + d01 * p1[j] + d11 * m1[j]) * self.rate_hz
-        });
+        let vel =
+            std::array::from_fn(|j| (d00 * p0[j] + d10 * m0[j] + d01 * p1[j] + d11 * m1[j]) * self.rate_hz);
         (pos, vel)
     }
 }

@@ -28,9 +28,6 @@ pub enum SimError {
 
 impl SimError {
     pub(crate) fn model(path: &std::path::Path, message: impl Into<String>) -> Self {
-        SimError::Model {
-            path: path.to_path_buf(),
-            message: message.into(),
-        }
+        SimError::Model { path: path.to_path_buf(), message: message.into() }
     }
 }

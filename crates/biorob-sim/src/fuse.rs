@@ -4,7 +4,7 @@
 //! gets fewer links, and its per-step cost grows with the link count.
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use rapier3d_mjcf::mjcf_rs::body::{Inertial, InertiaSpec};
+use rapier3d_mjcf::mjcf_rs::body::{InertiaSpec, Inertial};
 use rapier3d_mjcf::mjcf_rs::model::{BodyEntry, Model};
 use rapier3d_mjcf::mjcf_rs::{self, glam};
 
@@ -93,11 +93,7 @@ impl MassFrame {
             InertiaSpec::Diagonal(d) => Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2])),
             InertiaSpec::Full(f) => Matrix3::new(f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2]),
         };
-        MassFrame {
-            mass: i.mass,
-            com: frame.translation.vector,
-            inertia: r * local * r.transpose(),
-        }
+        MassFrame { mass: i.mass, com: frame.translation.vector, inertia: r * local * r.transpose() }
     }
 
     fn merge(&self, o: &MassFrame) -> MassFrame {

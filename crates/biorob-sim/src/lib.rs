@@ -32,6 +32,6 @@ pub use desired::DesiredTrajectory;
 pub use error::SimError;
 pub use model::{ArmModel, ControllerParams, JointParams, Joints, NJ, default_model_path};
 pub use track::{
-    Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles, first_crossing,
-    track, track_until,
+    Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles,
+    first_crossing, track, track_until,
 };

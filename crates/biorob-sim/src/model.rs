@@ -115,10 +115,8 @@ impl ArmModel {
     /// Loads and validates a model file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let xml = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let xml = std::fs::read_to_string(path)
+            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
         Self::from_str_at(&xml, path)
     }
 
@@ -133,8 +131,10 @@ impl ArmModel {
         for (j, r) in link_ranges(xml, path)?.into_iter().enumerate() {
             joints[j].link_range = r;
         }
-        let link_stop_stiffness = nonneg(custom.scalar("link_stop_stiffness", path)?, "(custom)", "link_stop_stiffness", path)?;
-        let link_stop_damping = nonneg(custom.scalar("link_stop_damping", path)?, "(custom)", "link_stop_damping", path)?;
+        let link_stop_stiffness =
+            nonneg(custom.scalar("link_stop_stiffness", path)?, "(custom)", "link_stop_stiffness", path)?;
+        let link_stop_damping =
+            nonneg(custom.scalar("link_stop_damping", path)?, "(custom)", "link_stop_damping", path)?;
         let controller = custom.controller(path)?;
         validate_controller(&controller, model.option.timestep, path)?;
         let truth = chain.gravity_model(&model, None, path)?;
@@ -207,13 +207,13 @@ fn validate_controller(c: &ControllerParams, dt: f64, path: &Path) -> Result<(),
         return bad("custom numeric sensor_rate_hz must be positive".into());
     }
     for j in 0..NJ {
-        if !(c.kp_motor[j] > 0.0) {
+        if c.kp_motor[j].is_nan() || c.kp_motor[j] <= 0.0 {
             return bad(format!("custom numeric kp_motor[{j}] must be positive"));
         }
-        if !(c.est_spring_stiffness[j] > 0.0) {
+        if c.est_spring_stiffness[j].is_nan() || c.est_spring_stiffness[j] <= 0.0 {
             return bad(format!("custom numeric est_spring_stiffness[{j}] must be positive"));
         }
-        if !(c.q_min[j] < c.q_max[j]) {
+        if c.q_min[j] >= c.q_max[j] {
             return bad(format!("custom numeric q_min[{j}] must be below q_max[{j}]"));
         }
     }
@@ -229,10 +229,7 @@ struct Custom {
 impl Custom {
     fn parse(xml: &str, path: &Path) -> Result<Self, SimError> {
         let doc = roxmltree::Document::parse(xml).map_err(|e| SimError::model(path, e.to_string()))?;
-        let mut out = Custom {
-            numeric: Vec::new(),
-            text: Vec::new(),
-        };
+        let mut out = Custom { numeric: Vec::new(), text: Vec::new() };
         let customs = doc.descendants().filter(|n| n.has_tag_name("custom"));
         for node in customs.flat_map(|c| c.children()).filter(|n| n.is_element()) {
             let name = node.attribute("name").unwrap_or("").to_string();
@@ -328,10 +325,7 @@ fn parse_numbers(data: &str, name: &str, path: &Path) -> Result<Vec<f64>, SimErr
     data.split_whitespace()
         .map(|s| match s.parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
-            _ => Err(SimError::model(
-                path,
-                format!("custom numeric {name}: `{s}` is not a finite number"),
-            )),
+            _ => Err(SimError::model(path, format!("custom numeric {name}: `{s}` is not a finite number"))),
         })
         .collect()
 }
@@ -438,7 +432,10 @@ impl Chain {
             let mut est = Vec::new();
             for (n, m) in names.iter().zip(masses) {
                 let Some(p) = points.iter().find(|p| &p.name == n) else {
-                    return Err(SimError::model(path, format!("est_body_names: no body with an <inertial> named {n}")));
+                    return Err(SimError::model(
+                        path,
+                        format!("est_body_names: no body with an <inertial> named {n}"),
+                    ));
                 };
                 est.push(MassPoint { mass: m, ..p.clone() });
             }
@@ -491,7 +488,10 @@ fn body_with_joint(model: &Model, name: &str, path: &Path) -> Result<BodyId, Sim
         let joints = &entry.body.joints;
         if joints.iter().any(|j| j.name.as_deref() == Some(name)) {
             if joints.len() != 1 || joints[0].type_ != JointType::Hinge {
-                return Err(SimError::model(path, format!("joint {name} must be the only joint of its body, a hinge")));
+                return Err(SimError::model(
+                    path,
+                    format!("joint {name} must be the only joint of its body, a hinge"),
+                ));
             }
             return Ok(id);
         }
@@ -530,7 +530,10 @@ fn check_coaxial(
     } else {
         Err(SimError::model(
             path,
-            format!("spring{0} must be coaxial with motor{0} (link body at the rotor body's origin, same axis and pos)", j + 1),
+            format!(
+                "spring{0} must be coaxial with motor{0} (link body at the rotor body's origin, same axis and pos)",
+                j + 1
+            ),
         ))
     }
 }

@@ -74,12 +74,12 @@ impl Default for TrackOptions {
     }
 }
 
-/// What went wrong or was limited during a rollout. Counts are in control
-/// ticks (or physics steps for the stops) so they can be compared.
+/// What went wrong or was limited during a rollout (counts of control
+/// ticks or physics steps, per joint).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrackStatus {
-    /// Ticks at which the motor torque was at its limit, per joint.
-    pub saturated_ticks: [usize; NJ],
+    /// Physics steps over which the motor torque was at its limit, per joint.
+    pub saturated_steps: [usize; NJ],
     /// Physics steps ending at or past a motor-side hard stop, per joint.
     pub motor_stop_steps: [usize; NJ],
     /// Physics steps ending at or past a spring deflection stop, per joint.
@@ -101,7 +101,7 @@ impl TrackStatus {
     pub fn flagged(&self) -> bool {
         let any = |a: &[usize; NJ]| a.iter().any(|&n| n > 0);
         self.non_finite
-            || any(&self.saturated_ticks)
+            || any(&self.saturated_steps)
             || any(&self.motor_stop_steps)
             || any(&self.spring_stop_steps)
             || any(&self.link_stop_steps)
@@ -172,7 +172,11 @@ pub fn first_crossing(q: &[Joints], j: usize, p: f64) -> Option<usize> {
 /// Tracks `desired` with the arm of `model`, returning the executed
 /// trajectory at the sensor rate. Deterministic: the same inputs give
 /// bit-identical output.
-pub fn track(model: &ArmModel, desired: &DesiredTrajectory, opts: &TrackOptions) -> Result<Executed, SimError> {
+pub fn track(
+    model: &ArmModel,
+    desired: &DesiredTrajectory,
+    opts: &TrackOptions,
+) -> Result<Executed, SimError> {
     track_until(model, desired, opts, |_| false)
 }
 
@@ -202,7 +206,11 @@ struct Rollout<'a> {
 }
 
 impl<'a> Rollout<'a> {
-    fn new(model: &'a ArmModel, desired: &'a DesiredTrajectory, opts: &'a TrackOptions) -> Result<Self, SimError> {
+    fn new(
+        model: &'a ArmModel,
+        desired: &'a DesiredTrajectory,
+        opts: &'a TrackOptions,
+    ) -> Result<Self, SimError> {
         validate_options(opts)?;
         let c = &model.controller;
         let steps_per_tick = (1.0 / (c.ctrl_rate_hz * model.timestep)).round() as u64;
@@ -211,21 +219,8 @@ impl<'a> Rollout<'a> {
         let mut arm = Arm::new(model, &opts.solver)?;
         let ctrl = Controller::new(model, opts.compensation);
         arm.set_state(&initial_state(model, &ctrl, desired, &opts.initial));
-        let out = Executed {
-            rate_hz: c.sensor_rate_hz,
-            ..Default::default()
-        };
-        Ok(Rollout {
-            model,
-            desired,
-            opts,
-            arm,
-            ctrl,
-            out,
-            steps_per_tick,
-            n_samples,
-            crossing: None,
-        })
+        let out = Executed { rate_hz: c.sensor_rate_hz, ..Default::default() };
+        Ok(Rollout { model, desired, opts, arm, ctrl, out, steps_per_tick, n_samples, crossing: None })
     }
 
     fn run(&mut self, stop: &mut impl FnMut(&Executed) -> bool) {
@@ -249,6 +244,9 @@ impl<'a> Rollout<'a> {
             }
             self.check_stops(&next);
             let torque = self.ctrl.applied_torque(&cmd, &next);
+            for (n, sat) in self.out.status.saturated_steps.iter_mut().zip(self.ctrl.saturated(&cmd, &next)) {
+                *n += sat as usize;
+            }
             let (t0, t1) = ((step - 1) as f64 * dt, step as f64 * dt);
             while self.out.len() < self.n_samples {
                 let t = self.out.len() as f64 / rate;
@@ -275,14 +273,6 @@ impl<'a> Rollout<'a> {
             self.arm.set_drive(j, self.ctrl.drive(j, &cmd));
             self.out.status.desired_clamped_ticks[j] += cmd.clamped[j] as usize;
         }
-        let torque = self.ctrl.applied_torque(&cmd, s);
-        for j in 0..NJ {
-            let max = self.model.joints[j].max_torque;
-            let unclamped = self.model.controller.kp_motor[j] * (cmd.target[j] - s.theta[j])
-                - self.model.controller.kd_motor[j] * s.thetadot[j];
-            let sat = unclamped.abs() >= max || torque[j].abs() >= max * (1.0 - 1e-9);
-            self.out.status.saturated_ticks[j] += sat as usize;
-        }
         cmd
     }
 
@@ -304,11 +294,7 @@ impl<'a> Rollout<'a> {
         let built_in = match self.opts.stop {
             StopCondition::Never => false,
             StopCondition::AtTime(t) => self.out.time[n - 1] >= t,
-            StopCondition::AfterCrossing {
-                joint,
-                position,
-                extra_samples,
-            } => {
+            StopCondition::AfterCrossing { joint, position, extra_samples } => {
                 if self.crossing.is_none() && n >= 2 {
                     let w = &self.out.link[n - 2..];
                     if first_crossing(w, joint, position).is_some() {
@@ -349,7 +335,12 @@ pub fn equilibrium_motor_angles(model: &ArmModel, q: &Joints) -> Joints {
     std::array::from_fn(|j| q[j] + g[j] / model.joints[j].stiffness)
 }
 
-fn initial_state(model: &ArmModel, ctrl: &Controller, desired: &DesiredTrajectory, init: &InitialState) -> ArmState {
+fn initial_state(
+    model: &ArmModel,
+    ctrl: &Controller,
+    desired: &DesiredTrajectory,
+    init: &InitialState,
+) -> ArmState {
     let (q, theta) = match init {
         InitialState::DesiredStart => (ctrl.clamp_desired(&desired.positions()[0]).0, None),
         InitialState::AtRest { q, theta } => (*q, *theta),

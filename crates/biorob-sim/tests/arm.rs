@@ -1,9 +1,9 @@
 //! Behaviour of the simulated arm and its controller (issue 3, "Must show").
 
 use biorob_sim::{
-    Arm, ArmModel, ArmState, Compensation, DemoConfig, DesiredTrajectory, Executed, InitialState, Joints, MotorDrive,
-    NJ, SimError, SolverSettings, StopCondition, TrackOptions, demonstration, equilibrium_motor_angles, first_crossing,
-    original_trajectory, track,
+    Arm, ArmModel, ArmState, Compensation, DemoConfig, DesiredTrajectory, Executed, InitialState, Joints,
+    MotorDrive, NJ, SimError, SolverSettings, StopCondition, TrackOptions, demonstration,
+    equilibrium_motor_angles, first_crossing, original_trajectory, track,
 };
 
 const RATE: f64 = 480.0;
@@ -60,8 +60,8 @@ fn holding_the_address_pose_needs_gravity_compensation() {
     let with = hold_error(&m, true);
     let without = hold_error(&m, false);
     eprintln!("hold error with compensation {with:?}, without gravity compensation {without:?}");
-    for j in 0..NJ {
-        assert!(with[j] < 0.005, "joint {} error {} with compensation", j + 1, with[j]);
+    for (j, e) in with.iter().enumerate() {
+        assert!(*e < 0.005, "joint {} error {e} with compensation", j + 1);
     }
     // Joint 1 yaws about the vertical: gravity does not load it. Every
     // pitch joint is visibly worse without compensation.
@@ -118,8 +118,8 @@ fn tracking_the_default_demonstration_is_close_and_lags() {
     assert!(!ex.status.flagged(), "{:?}", ex.status);
     let rms = rms_error(&ex);
     eprintln!("tracking RMS error {rms:?}");
-    for j in 0..NJ {
-        assert!(rms[j] < 0.03, "joint {} RMS error {}", j + 1, rms[j]);
+    for (j, e) in rms.iter().enumerate() {
+        assert!(*e < 0.03, "joint {} RMS error {e}", j + 1);
     }
     let desired = first_crossing(&ex.desired, 0, 0.1).unwrap();
     let executed = ex.crossing(0, 0.1).unwrap();
@@ -145,12 +145,21 @@ fn assert_extreme_rollout_is_flagged_not_broken(m: &ArmModel, ex: &Executed, n: 
         for (q, th) in ex.link.iter().zip(&ex.motor) {
             let [lo, hi] = p.link_range;
             assert!(q[j] >= lo - link_tol && q[j] <= hi + link_tol, "link {} at {}", j + 1, q[j]);
-            assert!(th[j] >= p.motor_range[0] - tol && th[j] <= p.motor_range[1] + tol, "motor {} at {}", j + 1, th[j]);
+            assert!(
+                th[j] >= p.motor_range[0] - tol && th[j] <= p.motor_range[1] + tol,
+                "motor {} at {}",
+                j + 1,
+                th[j]
+            );
             let phi = q[j] - th[j];
-            assert!(phi >= p.spring_range[0] - tol && phi <= p.spring_range[1] + tol, "spring {} at {phi}", j + 1);
+            assert!(
+                phi >= p.spring_range[0] - tol && phi <= p.spring_range[1] + tol,
+                "spring {} at {phi}",
+                j + 1
+            );
         }
     }
-    assert!(ex.status.saturated_ticks.iter().any(|&n| n > 0));
+    assert!(ex.status.saturated_steps.iter().any(|&n| n > 0));
     let saturated = (0..NJ).any(|j| ex.torque.iter().any(|t| t[j].abs() >= m.joints[j].max_torque - 1e-9));
     assert!(saturated, "some torque must reach its limit");
 }
@@ -172,10 +181,7 @@ fn a_hundred_times_faster_putt_saturates_without_blowing_up() {
     let m = model();
     let demo = demonstration(&DemoConfig::default()).unwrap();
     let fast = DesiredTrajectory::new(100.0 * RATE, demo.positions().to_vec()).unwrap();
-    let opts = TrackOptions {
-        extra_time: 1.0,
-        ..Default::default()
-    };
+    let opts = TrackOptions { extra_time: 1.0, ..Default::default() };
     let ex = track(&m, &fast, &opts).unwrap();
     let n = ((fast.duration() + 1.0) * RATE + 1e-9).floor() as usize + 1;
     assert_extreme_rollout_is_flagged_not_broken(&m, &ex, n);
@@ -191,11 +197,7 @@ fn same_seed_and_inputs_give_bit_identical_output_and_early_stop_is_a_prefix() {
     let m = model();
     let a = demonstration(&DemoConfig::default()).unwrap();
     let b = demonstration(&DemoConfig::default()).unwrap();
-    let stop = StopCondition::AfterCrossing {
-        joint: 0,
-        position: 0.1,
-        extra_samples: 5,
-    };
+    let stop = StopCondition::AfterCrossing { joint: 0, position: 0.1, extra_samples: 5 };
     let opts = TrackOptions { stop, ..Default::default() };
     let ra = track(&m, &a, &opts).unwrap();
     let rb = track(&m, &b, &opts).unwrap();
@@ -205,7 +207,8 @@ fn same_seed_and_inputs_give_bit_identical_output_and_early_stop_is_a_prefix() {
     let c = ra.crossing(0, 0.1).unwrap();
     assert_eq!(ra.len(), c + 2 + 5);
     // Stopping early changes nothing before the stop.
-    let full = track(&m, &a, &TrackOptions { stop: StopCondition::AtTime(8.0), ..Default::default() }).unwrap();
+    let full =
+        track(&m, &a, &TrackOptions { stop: StopCondition::AtTime(8.0), ..Default::default() }).unwrap();
     assert_eq!(full.link[..ra.len()], ra.link[..]);
     assert_eq!(full.torque[..ra.len()], ra.torque[..]);
 }
@@ -236,17 +239,10 @@ fn bad_tracking_input_is_an_error_not_a_panic() {
     let m = model();
     let d = DesiredTrajectory::new(RATE, vec![address(); 10]).unwrap();
     let bad_stop = TrackOptions {
-        stop: StopCondition::AfterCrossing {
-            joint: 7,
-            position: 0.0,
-            extra_samples: 0,
-        },
+        stop: StopCondition::AfterCrossing { joint: 7, position: 0.0, extra_samples: 0 },
         ..Default::default()
     };
     assert!(track(&m, &d, &bad_stop).is_err());
-    let bad_time = TrackOptions {
-        extra_time: f64::NAN,
-        ..Default::default()
-    };
+    let bad_time = TrackOptions { extra_time: f64::NAN, ..Default::default() };
     assert!(track(&m, &d, &bad_time).is_err());
 }
