@@ -15,6 +15,8 @@
 //! # Ok::<(), biorob_sim::SimError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod arm;
 pub mod controller;
 pub mod demo;
