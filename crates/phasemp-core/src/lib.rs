@@ -30,6 +30,8 @@
 //! `t = 1..T`); trajectories are `nalgebra::DMatrix` with one row per sample
 //! and one column per joint; times are seconds, angles radians.
 
+#![warn(missing_docs)]
+
 pub mod basis;
 pub mod crossing;
 pub mod driver;
