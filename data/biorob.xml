@@ -38,6 +38,8 @@
                                    centres of mass for the gravity estimate
     q_min, q_max                   link-angle range (rad); the controller
                                    clamps desired link angles into it
+  The estimates are deliberately a few percent off the truth, as identified
+  parameters would be.
 -->
 <mujoco model="biorob_putter">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
@@ -115,11 +117,11 @@
     <numeric name="kd_motor" data="2.0 2.0 1.5 1.0"/>
     <numeric name="kp_link" data="30 30 15 5"/>
     <numeric name="kd_link" data="8 8 5 3"/>
-    <numeric name="est_spring_stiffness" data="60 60 30 10"/>
-    <numeric name="est_stiction" data="0.2 0.2 0.2 0.2"/>
+    <numeric name="est_spring_stiffness" data="59 61 29.5 10.2"/>
+    <numeric name="est_stiction" data="0.18 0.18 0.18 0.18"/>
     <numeric name="stiction_deadband" data="0.01"/>
     <text name="est_body_names" data="link1 link2 link3 link4 putter_shaft putter_head"/>
-    <numeric name="est_body_mass" data="0.60 0.50 0.35 0.25 0.05 0.25"/>
+    <numeric name="est_body_mass" data="0.60 0.51 0.34 0.255 0.05 0.245"/>
     <numeric name="q_min" data="-2.9 -1.7 -2.4 -1.9"/>
     <numeric name="q_max" data="2.9 1.7 2.4 1.9"/>
   </custom>

@@ -246,3 +246,33 @@ fn bad_tracking_input_is_an_error_not_a_panic() {
     let bad_time = TrackOptions { extra_time: f64::NAN, ..Default::default() };
     assert!(track(&m, &d, &bad_time).is_err());
 }
+
+#[test]
+fn true_gravity_model_balances_the_rapier_arm() {
+    // With the rotors locked at the static-equilibrium motor angles the
+    // springs carry exactly the gravity load: nothing moves.
+    let m = model();
+    for q in [address(), [0.4, -0.3, 1.2, -0.8], [-1.0, 1.0, -0.5, 1.5]] {
+        let mut arm = Arm::new(&m, &SolverSettings::default()).unwrap();
+        arm.set_state(&ArmState::at_rest(q, equilibrium_motor_angles(&m, &q)));
+        for j in 0..NJ {
+            arm.set_drive(j, MotorDrive::Locked);
+        }
+        for _ in 0..500 {
+            arm.step();
+        }
+        let s = arm.state();
+        for j in 0..NJ {
+            assert!((s.q[j] - q[j]).abs() < 2e-4, "pose {q:?}: joint {} drifted to {}", j + 1, s.q[j]);
+        }
+    }
+}
+
+#[test]
+fn model_and_arm_can_be_shared_across_rollout_threads() {
+    fn send_sync<T: Send + Sync>() {}
+    fn send<T: Send>() {}
+    send_sync::<ArmModel>();
+    send::<Arm>();
+    send_sync::<Executed>();
+}
