@@ -11,7 +11,7 @@ fn main() -> Result<(), biorob_sim::SimError> {
         track(&model, &demo, &TrackOptions::default())?;
     }
     let per = t0.elapsed() / n as u32;
-    let steps = (demo.duration() / model.timestep).ceil();
+    let steps = (demo.duration() / model.timestep()).ceil();
     println!("{per:?} per rollout, {:.1} us per physics step", per.as_secs_f64() * 1e6 / steps);
     Ok(())
 }

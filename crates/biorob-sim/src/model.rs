@@ -89,17 +89,13 @@ pub struct ControllerParams {
 #[derive(Clone, Debug)]
 pub struct ArmModel {
     path: PathBuf,
-    /// Physics time step (`<option timestep>`), s.
-    pub timestep: f64,
-    /// Gravity vector (`<option gravity>`), m/s^2.
-    pub gravity: [f64; 3],
-    /// Per-joint physical parameters.
-    pub joints: [JointParams; NJ],
-    /// Stiffness of the penalty link stops, N m/rad (`link_stop_stiffness`).
-    pub link_stop_stiffness: f64,
-    /// Damping of the penalty link stops, N m s/rad (`link_stop_damping`).
-    pub link_stop_damping: f64,
-    /// The controller's parameters.
+    pub(crate) timestep: f64,
+    pub(crate) gravity: [f64; 3],
+    pub(crate) joints: [JointParams; NJ],
+    pub(crate) link_stop_stiffness: f64,
+    pub(crate) link_stop_damping: f64,
+    /// The controller's parameters. Unlike the physics (fixed by the file),
+    /// these may be changed in code; [`crate::track`] re-validates them.
     pub controller: ControllerParams,
     truth: GravityModel,
     estimate: GravityModel,
@@ -171,6 +167,33 @@ impl ArmModel {
         &self.path
     }
 
+    /// Physics time step (`<option timestep>`), s.
+    pub fn timestep(&self) -> f64 {
+        self.timestep
+    }
+
+    /// Gravity vector (`<option gravity>`), m/s^2.
+    pub fn gravity(&self) -> [f64; 3] {
+        self.gravity
+    }
+
+    /// Per-joint physical parameters as read from the file (read-only: the
+    /// Rapier world is built from the file).
+    pub fn joints(&self) -> &[JointParams; NJ] {
+        &self.joints
+    }
+
+    /// Stiffness (N m/rad) and damping (N m s/rad) of the penalty link stops.
+    pub fn link_stop(&self) -> (f64, f64) {
+        (self.link_stop_stiffness, self.link_stop_damping)
+    }
+
+    /// Checks [`ArmModel::controller`] (which code may have changed).
+    pub fn validate_controller(&self) -> Result<(), SimError> {
+        validate_controller(&self.controller, self.timestep, &self.path)
+            .map_err(|e| SimError::InvalidInput(e.to_string()))
+    }
+
     /// Holding torque of the true (simulated) gravity at link angles `q`:
     /// the joint torque that keeps the arm static, N m.
     pub fn gravity_torque_true(&self, q: &Joints) -> Joints {
@@ -205,6 +228,19 @@ fn validate_controller(c: &ControllerParams, dt: f64, path: &Path) -> Result<(),
     }
     if !(c.sensor_rate_hz.is_finite() && c.sensor_rate_hz > 0.0) {
         return bad("custom numeric sensor_rate_hz must be positive".into());
+    }
+    let all = [
+        c.kp_motor,
+        c.kd_motor,
+        c.kp_link,
+        c.kd_link,
+        c.est_spring_stiffness,
+        c.est_stiction,
+        c.q_min,
+        c.q_max,
+    ];
+    if all.iter().flatten().chain([&c.stiction_deadband]).any(|x| !x.is_finite()) {
+        return bad("controller parameters must be finite".into());
     }
     for j in 0..NJ {
         if c.kp_motor[j].is_nan() || c.kp_motor[j] <= 0.0 {

@@ -212,6 +212,7 @@ impl<'a> Rollout<'a> {
         opts: &'a TrackOptions,
     ) -> Result<Self, SimError> {
         validate_options(opts)?;
+        model.validate_controller()?;
         let c = &model.controller;
         let steps_per_tick = (1.0 / (c.ctrl_rate_hz * model.timestep)).round() as u64;
         let t_end = desired.duration() + opts.extra_time;

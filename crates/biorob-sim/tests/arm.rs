@@ -104,7 +104,7 @@ fn spring_coupled_joint_with_locked_rotor_oscillates_at_sqrt_k_over_i() {
     }
     let omega = 2.0 * std::f64::consts::PI / period(&deflection, arm.timestep());
     let inertia = m.link_inertia_about_joint(0, &q);
-    let expected = (m.joints[0].stiffness / inertia).sqrt();
+    let expected = (m.joints()[0].stiffness / inertia).sqrt();
     eprintln!("omega {omega} rad/s, sqrt(k/I) {expected} rad/s");
     assert!((omega / expected - 1.0).abs() < 0.05, "omega {omega} vs sqrt(k/I) {expected}");
 }
@@ -136,7 +136,7 @@ fn assert_extreme_rollout_is_flagged_not_broken(m: &ArmModel, ex: &Executed, n: 
     let all = ex.link.iter().chain(&ex.motor).chain(&ex.torque);
     assert!(all.flatten().all(|x| x.is_finite()));
     for j in 0..NJ {
-        let p = &m.joints[j];
+        let p = &m.joints()[j];
         let tau_max = ex.torque.iter().map(|t| t[j].abs()).fold(0.0, f64::max);
         assert!(tau_max <= p.max_torque + 1e-9, "joint {} torque {tau_max}", j + 1);
         let tol = 0.01;
@@ -160,7 +160,7 @@ fn assert_extreme_rollout_is_flagged_not_broken(m: &ArmModel, ex: &Executed, n: 
         }
     }
     assert!(ex.status.saturated_steps.iter().any(|&n| n > 0));
-    let saturated = (0..NJ).any(|j| ex.torque.iter().any(|t| t[j].abs() >= m.joints[j].max_torque - 1e-9));
+    let saturated = (0..NJ).any(|j| ex.torque.iter().any(|t| t[j].abs() >= m.joints()[j].max_torque - 1e-9));
     assert!(saturated, "some torque must reach its limit");
 }
 
@@ -245,6 +245,9 @@ fn bad_tracking_input_is_an_error_not_a_panic() {
     assert!(track(&m, &d, &bad_stop).is_err());
     let bad_time = TrackOptions { extra_time: f64::NAN, ..Default::default() };
     assert!(track(&m, &d, &bad_time).is_err());
+    let mut bad_gain = m.clone();
+    bad_gain.controller.kp_motor[2] = 0.0;
+    assert!(matches!(track(&bad_gain, &d, &TrackOptions::default()), Err(SimError::InvalidInput(_))));
 }
 
 #[test]
