@@ -452,6 +452,10 @@ impl Chain {
         let mut points = Vec::new();
         for (id, entry) in model.bodies_iter() {
             let Some(inertial) = &entry.body.inertial else { continue };
+            if !(inertial.mass.is_finite() && inertial.mass >= 0.0) {
+                let name = entry.body.name.as_deref().unwrap_or("?");
+                return Err(SimError::model(path, format!("body {name}: <inertial> mass must be >= 0")));
+            }
             let (link, pose) = self.attachment(model, id);
             let frame = pose * pose_from(&inertial.pose);
             let inertia = frame.rotation.to_rotation_matrix().into_inner()
@@ -473,6 +477,9 @@ impl Chain {
                         format!("est_body_names: no body with an <inertial> named {n}"),
                     ));
                 };
+                if m < 0.0 {
+                    return Err(SimError::model(path, format!("est_body_mass of {n} must be >= 0")));
+                }
                 est.push(MassPoint { mass: m, ..p.clone() });
             }
             points = est;

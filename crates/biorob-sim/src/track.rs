@@ -164,8 +164,12 @@ impl Executed {
     }
 }
 
-/// First crossing of `p` by joint `j` in `q` (SPEC 2.5), 0-based.
+/// First crossing of `p` by joint `j` in `q` (SPEC 2.5), 0-based; `None`
+/// also for a joint index out of range.
 pub fn first_crossing(q: &[Joints], j: usize, p: f64) -> Option<usize> {
+    if j >= NJ {
+        return None;
+    }
     q.windows(2).position(|w| (w[0][j] - p) * (w[1][j] - p) <= 0.0 && w[0][j] != w[1][j])
 }
 

@@ -226,6 +226,12 @@ fn bad_model_files_give_errors_naming_file_and_field() {
         (xml.replace("stiffness=\"30\"", "stiffness=\"-30\""), "stiffness"),
         (xml.replace("ctrlrange=\"-10 10\"", "ctrlrange=\"-10 12\""), "ctrlrange"),
         (xml.replace("<mujoco", "<mujoco><broken"), "arm.xml"),
+        (xml.replace("mass=\"0.35\"", "mass=\"-0.35\""), "mass"),
+        (xml.replace("<fixed name=\"q2\"", "<fixed name=\"qq2\""), "q2"),
+        (
+            xml.replace("name=\"link_stop_damping\" data=\"20\"", "name=\"link_stop_damping\" data=\"-1\""),
+            "link_stop_damping",
+        ),
     ];
     for (text, field) in cases {
         let err = ArmModel::from_str_at(&text, std::path::Path::new("/tmp/arm.xml")).unwrap_err();
