@@ -57,7 +57,7 @@ impl ArmState {
 pub enum MotorDrive {
     /// No motor torque (friction, damping and stops still act).
     Off,
-    /// Rotor held at its current velocity of zero by an unbounded motor.
+    /// Rotor held still (velocity zero) by an unbounded motor.
     Locked,
     /// Implicit PD: `clamp(kp (target - theta) - kd thetadot, +-max_torque)`,
     /// evaluated at the end of the step (Rapier's force-based motor).

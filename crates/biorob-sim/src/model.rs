@@ -127,10 +127,8 @@ impl ArmModel {
         for (j, r) in link_ranges(xml, path)?.into_iter().enumerate() {
             joints[j].link_range = r;
         }
-        let link_stop_stiffness =
-            nonneg(custom.scalar("link_stop_stiffness", path)?, "(custom)", "link_stop_stiffness", path)?;
-        let link_stop_damping =
-            nonneg(custom.scalar("link_stop_damping", path)?, "(custom)", "link_stop_damping", path)?;
+        let link_stop_stiffness = custom.nonneg_scalar("link_stop_stiffness", path)?;
+        let link_stop_damping = custom.nonneg_scalar("link_stop_damping", path)?;
         let controller = custom.controller(path)?;
         validate_controller(&controller, model.option.timestep, path)?;
         let truth = chain.gravity_model(&model, None, path)?;
@@ -301,6 +299,14 @@ impl Custom {
 
     fn scalar(&self, name: &str, path: &Path) -> Result<f64, SimError> {
         Ok(self.numeric(name, Some(1), path)?[0])
+    }
+
+    fn nonneg_scalar(&self, name: &str, path: &Path) -> Result<f64, SimError> {
+        let x = self.scalar(name, path)?;
+        if x < 0.0 {
+            return Err(SimError::model(path, format!("custom numeric {name} must be >= 0, got {x}")));
+        }
+        Ok(x)
     }
 
     fn names(&self, name: &str, path: &Path) -> Result<Vec<String>, SimError> {
