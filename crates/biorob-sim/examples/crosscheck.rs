@@ -35,7 +35,7 @@ fn main() -> ExitCode {
         None => ArmModel::load_default(),
     };
     let result = model.and_then(|m| match args[0].as_str() {
-        "release" => Ok(release(&m)),
+        "release" => release(&m),
         "track" => track_demo(&m),
         other => Err(biorob_sim::SimError::InvalidInput(format!("unknown mode {other}"))),
     });
@@ -52,11 +52,11 @@ fn main() -> ExitCode {
     }
 }
 
-fn release(model: &ArmModel) -> String {
-    let mut arm = Arm::new(model, &SolverSettings::default()).expect("arm");
-    arm.set_state(&ArmState::at_rest(RELEASE_Q, RELEASE_THETA));
+fn release(model: &ArmModel) -> Result<String, biorob_sim::SimError> {
+    let mut arm = Arm::new(model, &SolverSettings::default())?;
+    arm.set_state(&ArmState::at_rest(RELEASE_Q, RELEASE_THETA))?;
     for j in 0..NJ {
-        arm.set_drive(j, MotorDrive::Off);
+        arm.set_drive(j, MotorDrive::Off)?;
     }
     let mut csv = header(&["time", "q", "theta"]);
     let steps = (RELEASE_SECONDS / arm.timestep()).round() as usize;
@@ -65,7 +65,7 @@ fn release(model: &ArmModel) -> String {
         row(&mut csv, arm.time(), &[&s.q, &s.theta]);
         arm.step();
     }
-    csv
+    Ok(csv)
 }
 
 fn track_demo(model: &ArmModel) -> Result<String, biorob_sim::SimError> {

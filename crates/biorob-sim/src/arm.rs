@@ -210,8 +210,12 @@ impl Arm {
         self.dt
     }
 
-    /// Puts the arm in `state` (time is reset to zero).
-    pub fn set_state(&mut self, state: &ArmState) {
+    /// Puts the arm in `state` (time is reset to zero); the state must be
+    /// finite.
+    pub fn set_state(&mut self, state: &ArmState) -> Result<(), SimError> {
+        if !state.is_finite() {
+            return Err(SimError::InvalidInput("arm state must be finite".into()));
+        }
         let (md, sd) = (self.motor_dof, self.spring_dof);
         let mb = self.multibody_mut();
         let n = mb.ndofs();
@@ -238,6 +242,7 @@ impl Arm {
         mb.forward_kinematics(bodies, false);
         mb.update_rigid_bodies(bodies, false);
         self.steps = 0;
+        Ok(())
     }
 
     /// Rotor angles and spring deflections.
@@ -261,8 +266,16 @@ impl Arm {
         }
     }
 
-    /// Sets how rotor `j` is driven until changed.
-    pub fn set_drive(&mut self, j: usize, drive: MotorDrive) {
+    /// Sets how rotor `j` (0-based) is driven until changed.
+    pub fn set_drive(&mut self, j: usize, drive: MotorDrive) -> Result<(), SimError> {
+        if j >= NJ {
+            return Err(SimError::InvalidInput(format!("joint index {j} out of range")));
+        }
+        if let MotorDrive::Pd { target, kp, kd, max_torque } = drive
+            && ![target, kp, kd, max_torque].iter().all(|x| x.is_finite())
+        {
+            return Err(SimError::InvalidInput("motor drive parameters must be finite".into()));
+        }
         let link = self.motor_link[j];
         let theta = self.coords().0[j];
         let mb = self.multibody_mut();
@@ -281,6 +294,7 @@ impl Arm {
                 data.set_motor_max_force(JointAxis::AngX, max_torque as Real);
             }
         }
+        Ok(())
     }
 
     /// Advances the physics by one time step.

@@ -203,10 +203,11 @@ impl ArmModel {
         self.estimate.holding_torque(q, &self.gravity)
     }
 
-    /// Moment of inertia about joint `j`'s axis of everything distal to the
-    /// spring of joint `j` (the link side), at link angles `q`, kg m^2.
-    pub fn link_inertia_about_joint(&self, j: usize, q: &Joints) -> f64 {
-        self.truth.inertia_about_joint(j, q)
+    /// Moment of inertia about joint `j`'s axis (0-based) of everything
+    /// distal to the spring of joint `j` (the link side), at link angles
+    /// `q`, kg m^2; `None` for `j >= NJ`.
+    pub fn link_inertia_about_joint(&self, j: usize, q: &Joints) -> Option<f64> {
+        (j < NJ).then(|| self.truth.inertia_about_joint(j, q))
     }
 }
 

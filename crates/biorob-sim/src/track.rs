@@ -223,7 +223,7 @@ impl<'a> Rollout<'a> {
         let n_samples = (t_end * c.sensor_rate_hz + 1e-9).floor() as usize + 1;
         let mut arm = Arm::new(model, &opts.solver)?;
         let ctrl = Controller::new(model, opts.compensation);
-        arm.set_state(&initial_state(model, &ctrl, desired, &opts.initial));
+        arm.set_state(&initial_state(model, &ctrl, desired, &opts.initial))?;
         let out = Executed { rate_hz: c.sensor_rate_hz, ..Default::default() };
         Ok(Rollout { model, desired, opts, arm, ctrl, out, steps_per_tick, n_samples, crossing: None })
     }
@@ -275,7 +275,9 @@ impl<'a> Rollout<'a> {
         let (q_d, qd_d) = self.desired.at(t);
         let cmd = self.ctrl.command(&q_d, &qd_d, s);
         for j in 0..NJ {
-            self.arm.set_drive(j, self.ctrl.drive(j, &cmd));
+            // Targets are finite: the controller parameters were validated
+            // and the state is checked after every step.
+            let _ = self.arm.set_drive(j, self.ctrl.drive(j, &cmd));
             self.out.status.desired_clamped_ticks[j] += cmd.clamped[j] as usize;
         }
         cmd

@@ -91,9 +91,9 @@ fn spring_coupled_joint_with_locked_rotor_oscillates_at_sqrt_k_over_i() {
     let mut start = q;
     start[0] += 0.05;
     let mut arm = Arm::new(&m, &SolverSettings::default()).unwrap();
-    arm.set_state(&ArmState::at_rest(start, theta));
+    arm.set_state(&ArmState::at_rest(start, theta)).unwrap();
     for j in 0..NJ {
-        arm.set_drive(j, MotorDrive::Locked);
+        arm.set_drive(j, MotorDrive::Locked).unwrap();
     }
     let mut deflection = Vec::new();
     for _ in 0..2000 {
@@ -103,7 +103,7 @@ fn spring_coupled_joint_with_locked_rotor_oscillates_at_sqrt_k_over_i() {
         assert!(s.thetadot[0].abs() < 1e-9, "rotor must stay locked");
     }
     let omega = 2.0 * std::f64::consts::PI / period(&deflection, arm.timestep());
-    let inertia = m.link_inertia_about_joint(0, &q);
+    let inertia = m.link_inertia_about_joint(0, &q).unwrap();
     let expected = (m.joints()[0].stiffness / inertia).sqrt();
     eprintln!("omega {omega} rad/s, sqrt(k/I) {expected} rad/s");
     assert!((omega / expected - 1.0).abs() < 0.05, "omega {omega} vs sqrt(k/I) {expected}");
@@ -263,9 +263,9 @@ fn true_gravity_model_balances_the_rapier_arm() {
     let m = model();
     for q in [address(), [0.4, -0.3, 1.2, -0.8], [-1.0, 1.0, -0.5, 1.5]] {
         let mut arm = Arm::new(&m, &SolverSettings::default()).unwrap();
-        arm.set_state(&ArmState::at_rest(q, equilibrium_motor_angles(&m, &q)));
+        arm.set_state(&ArmState::at_rest(q, equilibrium_motor_angles(&m, &q))).unwrap();
         for j in 0..NJ {
-            arm.set_drive(j, MotorDrive::Locked);
+            arm.set_drive(j, MotorDrive::Locked).unwrap();
         }
         for _ in 0..500 {
             arm.step();
