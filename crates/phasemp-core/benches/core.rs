@@ -46,7 +46,8 @@ fn sec_va_experiment(c: &mut Criterion) {
     group.bench_function("multi-phase 100 x 50, one thread", |b| {
         b.iter(|| {
             // A fresh mode each time, so the phase-basis cache starts empty.
-            let param = MultiPhaseSettings::default().check(param.primitive().clone(), param.dt(), 500).unwrap();
+            let param =
+                MultiPhaseSettings::default().check(param.primitive().clone(), param.dt(), 500).unwrap();
             let settings =
                 RwrSettings::new(param.initial_mean(), variance.clone(), 50, 1).with_bounds(param.bounds());
             let mut rwr = settings.check().unwrap();

@@ -20,7 +20,10 @@ fn main() {
     let shape = ShapeOnly::new(s.primitive.clone(), s.dt, s.t0).unwrap();
     println!("Sec. V-A, ideal tracking, synthetic putt: T0 = {}, dt = {:.5} s", s.t0, s.dt);
     println!("target: joint 1 crosses 0.1 rad at 2x its original velocity; 100 iterations x 50 samples\n");
-    println!("{:<14} {:>9} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8}", "mode", "v1", "target", "reward", "far x", "near x", "path dev", "time");
+    println!(
+        "{:<14} {:>9} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8}",
+        "mode", "v1", "target", "reward", "far x", "near x", "path dev", "time"
+    );
     report("multi-phase", multi, [vec![10.0; 8], vec![1000.0, 0.1]].concat());
     report("uniform phase", uniform, vec![1000.0]);
     // The paper gives no initial variance for the weights. Rows of Psi have
@@ -42,7 +45,8 @@ fn report<P: Parameterization + Clone>(name: &str, param: P, variance: Vec<f64>)
     let theta = rwr.projected_mean();
     let outcome = rollout.evaluate(&theta);
     let optimized = param.trajectory(&theta).unwrap();
-    let c = compare(Timed { positions: &original, dt }, Timed { positions: &optimized, dt }, 0, 0.1, 0.5).unwrap();
+    let c = compare(Timed { positions: &original, dt }, Timed { positions: &optimized, dt }, 0, 0.1, 0.5)
+        .unwrap();
     let v1 = c.optimized.crossing_velocity.as_ref().map_or(f64::NAN, |v| v[0]);
     let near = c.peak_speed_near_ratio.as_ref().map_or(f64::NAN, |r| r[0]);
     println!(

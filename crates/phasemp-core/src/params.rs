@@ -103,6 +103,39 @@ pub trait Parameterization: Send + Sync {
     }
 }
 
+/// A shared mode is a mode (bindings hold modes behind `Arc<dyn ...>`).
+impl<P: Parameterization + ?Sized> Parameterization for std::sync::Arc<P> {
+    fn names(&self) -> Vec<String> {
+        (**self).names()
+    }
+    fn bounds(&self) -> Bounds {
+        (**self).bounds()
+    }
+    fn initial_mean(&self) -> Vec<f64> {
+        (**self).initial_mean()
+    }
+    fn dt(&self) -> f64 {
+        (**self).dt()
+    }
+    fn joints(&self) -> usize {
+        (**self).joints()
+    }
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, ParamError> {
+        (**self).phase(theta)
+    }
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        (**self).trajectory(theta)
+    }
+    fn first_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+    ) -> Result<Option<Crossing>, ParamError> {
+        (**self).first_crossing(theta, joint, position)
+    }
+}
+
 /// Settings of the multi-phase mode; [`MultiPhaseSettings::check`] builds it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -1,7 +1,36 @@
-//! Python bindings (issue 5). Placeholder.
+//! `phasemp_rs`: the phasemp library for Python, numpy in and out.
+//!
+//! Conventions: joint indices are 0-based; arrays are float64 with time
+//! along axis 0; every error of the library raises `PhasempError` (a
+//! `ValueError`) with the core's message. Calls that take long release the GIL.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+mod convert;
+mod functions;
+mod modes;
+mod optimizer;
+
+create_exception!(
+    phasemp_rs,
+    PhasempError,
+    PyValueError,
+    "An error reported by phasemp (bad input or a failed run)."
+);
+
+/// Any displayable error as a `PhasempError`.
+pub(crate) fn error(e: impl std::fmt::Display) -> PyErr {
+    PhasempError::new_err(e.to_string())
+}
+
 #[pymodule]
-fn phasemp_rs(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("PhasempError", m.py().get_type::<PhasempError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    functions::register(m)?;
+    modes::register(m)?;
+    optimizer::register(m)?;
     Ok(())
 }

@@ -1,0 +1,56 @@
+//! numpy <-> nalgebra at the boundary, with errors that name the argument.
+
+use crate::PhasempError;
+use nalgebra::DMatrix;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+/// `obj` as a float64 numpy array (lists and integer arrays are converted).
+fn as_float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let numpy = PyModule::import(obj.py(), "numpy")?;
+    let array = numpy
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| PhasempError::new_err(format!("{name}: expected an array of numbers ({e})")))?;
+    array.cast_into::<PyArrayDyn<f64>>().map_err(|e| PhasempError::new_err(format!("{name}: {e}")))
+}
+
+/// A 1-D array argument as a vector.
+pub fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let array = as_float_array(obj, name)?;
+    if array.ndim() != 1 {
+        return Err(PhasempError::new_err(format!(
+            "{name}: expected a 1-D array, got shape {:?}",
+            array.shape()
+        )));
+    }
+    Ok(array.readonly().as_array().iter().copied().collect())
+}
+
+/// A 2-D array argument (time along axis 0) as a matrix; a 1-D array is one column.
+pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<DMatrix<f64>> {
+    let array = as_float_array(obj, name)?;
+    let view = array.readonly();
+    let a = view.as_array();
+    match a.ndim() {
+        1 => Ok(DMatrix::from_iterator(a.len(), 1, a.iter().copied())),
+        2 => {
+            let (rows, cols) = (a.shape()[0], a.shape()[1]);
+            Ok(DMatrix::from_fn(rows, cols, |i, j| a[[i, j]]))
+        }
+        _ => Err(PhasempError::new_err(format!(
+            "{name}: expected a 2-D array (samples x joints), got shape {:?}",
+            a.shape()
+        ))),
+    }
+}
+
+/// A matrix as a 2-D numpy array.
+pub fn to_array2<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn(m.shape(), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// A vector as a 1-D numpy array.
+pub fn to_array1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    v.into_pyarray(py)
+}

@@ -1,0 +1,202 @@
+//! Parameter modes (what theta means) and ideal-tracking rollouts.
+
+use crate::convert::{matrix, to_array1, to_array2, vector};
+use crate::error;
+use crate::functions::Primitive;
+use nalgebra::DVector;
+use numpy::{PyArray1, PyArray2};
+use phasemp_core::params::{self, Parameterization};
+use phasemp_core::reward::Target;
+use phasemp_core::rollout::{Evaluator, IdealRollout, Status};
+use pyo3::prelude::*;
+use std::sync::Arc;
+
+/// What theta means: a map from parameters to a trajectory at the fixed
+/// step dt. Base class of MultiPhase, UniformPhase and ShapeOnly.
+#[pyclass(module = "phasemp_rs", subclass, frozen)]
+pub struct Mode {
+    inner: Arc<dyn Parameterization>,
+}
+
+#[pymethods]
+impl Mode {
+    /// Names of the entries of theta.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.inner.names()
+    }
+
+    /// The time step of the samples, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+
+    /// The theta that reproduces the demonstration (the paper's mu_0).
+    fn initial_mean<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_array1(py, self.inner.initial_mean())
+    }
+
+    /// (lower, upper, integer) bounds of theta.
+    fn bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Vec<bool>) {
+        let b = self.inner.bounds();
+        (to_array1(py, b.lower), to_array1(py, b.upper), b.integer)
+    }
+
+    /// The normalized phase z_1..z_T of theta.
+    fn phase<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let theta = vector(theta, "theta")?;
+        Ok(to_array1(py, self.inner.phase(&theta).map_err(error)?))
+    }
+
+    /// The trajectory of theta, (T, D).
+    fn trajectory<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let theta = vector(theta, "theta")?;
+        Ok(to_array2(py, &self.inner.trajectory(&theta).map_err(error)?))
+    }
+
+    /// The first crossing of theta's trajectory: None or (index, time, velocity).
+    #[pyo3(signature = (theta, joint = 0, position = 0.1))]
+    fn first_crossing<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        joint: usize,
+        position: f64,
+    ) -> PyResult<Option<(usize, f64, Bound<'py, PyArray1<f64>>)>> {
+        let theta = vector(theta, "theta")?;
+        let c = self.inner.first_crossing(&theta, joint, position).map_err(error)?;
+        Ok(c.map(|c| (c.index, c.time, to_array1(py, c.velocity.as_slice().to_vec()))))
+    }
+}
+
+/// The paper's mode: theta = [alpha_2..alpha_m, T, lambda], alpha_1 = 1.
+#[pyclass(module = "phasemp_rs", extends = Mode, frozen)]
+pub struct MultiPhase;
+
+#[pymethods]
+impl MultiPhase {
+    #[new]
+    #[pyo3(signature = (primitive, *, dt, m = 9, k_phi = 1.0, alpha_min = 1e-3, t_min = None, t_max = None,
+                        lambda_min = 1e-3, lambda_max = 1e3))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        primitive: &Primitive,
+        dt: f64,
+        m: usize,
+        k_phi: f64,
+        alpha_min: f64,
+        t_min: Option<usize>,
+        t_max: Option<usize>,
+        lambda_min: f64,
+        lambda_max: f64,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let settings =
+            params::MultiPhaseSettings { m, k_phi, alpha_min, t_min, t_max, lambda_min, lambda_max };
+        let mode = settings.check(primitive.inner.clone(), dt, primitive.samples).map_err(error)?;
+        Ok(PyClassInitializer::from(Mode { inner: Arc::new(mode) }).add_subclass(Self))
+    }
+}
+
+/// The uniform-phase baseline: theta = [T].
+#[pyclass(module = "phasemp_rs", extends = Mode, frozen)]
+pub struct UniformPhase;
+
+#[pymethods]
+impl UniformPhase {
+    #[new]
+    #[pyo3(signature = (primitive, *, dt, t_min = None, t_max = None))]
+    fn new(
+        primitive: &Primitive,
+        dt: f64,
+        t_min: Option<usize>,
+        t_max: Option<usize>,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let settings = params::UniformPhaseSettings { t_min, t_max };
+        let mode = settings.check(primitive.inner.clone(), dt, primitive.samples).map_err(error)?;
+        Ok(PyClassInitializer::from(Mode { inner: Arc::new(mode) }).add_subclass(Self))
+    }
+}
+
+/// The shape-only baseline: theta = every shape weight, joint by joint.
+#[pyclass(module = "phasemp_rs", extends = Mode, frozen)]
+pub struct ShapeOnly;
+
+#[pymethods]
+impl ShapeOnly {
+    #[new]
+    #[pyo3(signature = (primitive, *, dt))]
+    fn new(primitive: &Primitive, dt: f64) -> PyResult<PyClassInitializer<Self>> {
+        let mode = params::ShapeOnly::new(primitive.inner.clone(), dt, primitive.samples).map_err(error)?;
+        Ok(PyClassInitializer::from(Mode { inner: Arc::new(mode) }).add_subclass(Self))
+    }
+}
+
+fn rollout(
+    mode: &Mode,
+    target: &Bound<'_, PyAny>,
+    joint: usize,
+    position: f64,
+    beta: f64,
+) -> PyResult<IdealRollout<Arc<dyn Parameterization>>> {
+    let velocity = DVector::from_vec(vector(target, "target")?);
+    let target = Target { joint, position, velocity };
+    IdealRollout::new(Arc::clone(&mode.inner), target, beta).map_err(error)
+}
+
+/// Ideal-tracking reward of one theta (Sec. V-A): 0 if it never crosses.
+#[pyfunction]
+#[pyo3(signature = (mode, theta, target, joint = 0, position = 0.1, beta = 10.0))]
+fn ideal_reward(
+    mode: &Bound<'_, Mode>,
+    theta: &Bound<'_, PyAny>,
+    target: &Bound<'_, PyAny>,
+    joint: usize,
+    position: f64,
+    beta: f64,
+) -> PyResult<f64> {
+    let rollout = rollout(mode.get(), target, joint, position, beta)?;
+    let theta = vector(theta, "theta")?;
+    let outcome = rollout.evaluate(&theta);
+    match outcome.status {
+        Status::Failed(message) => Err(crate::PhasempError::new_err(message)),
+        _ => Ok(outcome.reward),
+    }
+}
+
+/// Ideal-tracking rewards of every row of thetas (S, P), in parallel
+/// without the GIL; failed rollouts get 0.
+#[pyfunction]
+#[pyo3(signature = (mode, thetas, target, joint = 0, position = 0.1, beta = 10.0))]
+fn ideal_rewards<'py>(
+    py: Python<'py>,
+    mode: &Bound<'py, Mode>,
+    thetas: &Bound<'py, PyAny>,
+    target: &Bound<'py, PyAny>,
+    joint: usize,
+    position: f64,
+    beta: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let rollout = rollout(mode.get(), target, joint, position, beta)?;
+    let thetas = matrix(thetas, "thetas")?;
+    let rows: Vec<Vec<f64>> = thetas.row_iter().map(|r| r.iter().copied().collect()).collect();
+    let outcomes = py.detach(|| phasemp_core::driver::evaluate_all(&rollout, &rows));
+    Ok(to_array1(py, outcomes.iter().map(|o| o.reward).collect()))
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Mode>()?;
+    m.add_class::<MultiPhase>()?;
+    m.add_class::<UniformPhase>()?;
+    m.add_class::<ShapeOnly>()?;
+    m.add_function(wrap_pyfunction!(ideal_reward, m)?)?;
+    m.add_function(wrap_pyfunction!(ideal_rewards, m)?)?;
+    Ok(())
+}
