@@ -237,7 +237,7 @@ impl<'a> Rollout<'a> {
         self.out.push(0.0, &prev, &first_torque, &self.desired.at(0.0).0);
         let mut step: u64 = 0;
         while self.out.len() < self.n_samples {
-            if step % self.steps_per_tick == 0 && step > 0 {
+            if step > 0 && step.is_multiple_of(self.steps_per_tick) {
                 cmd = self.tick(&prev, step);
             }
             self.arm.step();

@@ -285,3 +285,16 @@ fn model_and_arm_can_be_shared_across_rollout_threads() {
     send::<Arm>();
     send_sync::<Executed>();
 }
+
+#[test]
+fn configs_read_from_json_with_defaults_and_reject_unknown_fields() {
+    let cfg: DemoConfig = serde_json::from_str(r#"{"seed": 3, "tremor_rms": [0, 0, 0, 0]}"#).unwrap();
+    assert_eq!(cfg.seed, 3);
+    assert_eq!(cfg.samples, DemoConfig::default().samples);
+    assert!(serde_json::from_str::<DemoConfig>(r#"{"sead": 3}"#).is_err());
+    let opts: TrackOptions = serde_json::from_str(r#"{"stop": {"AtTime": 1.5}}"#).unwrap();
+    assert_eq!(opts.stop, StopCondition::AtTime(1.5));
+    assert_eq!(opts.initial, InitialState::DesiredStart);
+    let back: TrackOptions = serde_json::from_str(&serde_json::to_string(&opts).unwrap()).unwrap();
+    assert_eq!(back, opts);
+}
