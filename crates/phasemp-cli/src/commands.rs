@@ -1,0 +1,188 @@
+//! The commands besides `optimize`: `fit`, `report`, `compare`.
+
+use crate::atomic::{self, IoError};
+use crate::config::LoadedConfig;
+use crate::error::{Error, core};
+use crate::experiment::Demonstration;
+use crate::summary::Summary;
+use crate::trajectory::{self, Trajectory};
+use phasemp_core::prelude::*;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// Redraws the figures of a run directory from its files.
+pub fn report(dir: &Path) -> Result<(), Error> {
+    if !dir.join(crate::run::files::SUMMARY).exists() {
+        return Err(Error::Usage(format!(
+            "{} is not a finished run directory (no summary.json)",
+            dir.display()
+        )));
+    }
+    crate::figures::draw_run(dir)
+}
+
+/// What `fit` found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// Joint names.
+    pub names: Vec<String>,
+    /// Number of joints.
+    pub joints: usize,
+    /// Recording rate, Hz.
+    pub rate: f64,
+    /// Samples after resampling.
+    pub resample: usize,
+    /// Step of the resampled samples, s.
+    pub dt: f64,
+    /// Shape basis functions `N`.
+    pub n: usize,
+    /// Shape basis variance.
+    pub variance: f64,
+    /// Ridge penalty.
+    pub ridge: f64,
+    /// Numerical rank of the fit.
+    pub rank: usize,
+    /// RMS residual, rad.
+    pub rms_residual: f64,
+    /// Weights, one list of `N` per joint.
+    pub weights: Vec<Vec<f64>>,
+}
+
+/// Fits the configured primitive and writes `out/`: `primitive.json`, the
+/// reproduction at the recording's rate as `reproduction.{csv,mcap}`, and
+/// `fit.svg` (demonstration against reproduction, every joint).
+pub fn fit(loaded: &LoadedConfig, out: &Path, force: bool) -> Result<Fitted, Error> {
+    if out.exists() && !force {
+        return Err(Error::Usage(format!("{} already exists (pass --force to replace it)", out.display())));
+    }
+    let demo = Demonstration::load(loaded)?;
+    let c = &loaded.config;
+    let w = demo.fit.primitive.weights();
+    let fitted = Fitted {
+        names: demo.names().to_vec(),
+        joints: w.ncols(),
+        rate: demo.rate,
+        resample: c.demonstration.resample,
+        dt: demo.sampled.dt,
+        n: c.primitive.n,
+        variance: c.primitive.variance,
+        ridge: c.primitive.ridge,
+        rank: demo.fit.rank,
+        rms_residual: demo.fit.rms_residual,
+        weights: (0..w.ncols()).map(|j| w.column(j).iter().copied().collect()).collect(),
+    };
+    let sampled = Sampled { dt: demo.sampled.dt, positions: demo.reproduction.clone() };
+    let robot = decompress(&sampled, demo.rate).map_err(core("decompressing the reproduction"))?;
+    let reproduction = Trajectory::at_rate(fitted.names.clone(), robot, demo.rate);
+    let work = atomic::sibling(out, "partial");
+    if work.exists() {
+        std::fs::remove_dir_all(&work)
+            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
+    }
+    std::fs::create_dir_all(&work)
+        .map_err(|e| IoError::new(&work, "cannot create the output directory", e))?;
+    let written = write_fit(&work, &fitted, &demo.recording, &reproduction, &c.output.topic);
+    if let Err(e) = written.and_then(|()| Ok(atomic::publish_dir(&work, out, force)?)) {
+        let _ = std::fs::remove_dir_all(&work);
+        return Err(e);
+    }
+    Ok(fitted)
+}
+
+fn write_fit(
+    dir: &Path,
+    fitted: &Fitted,
+    demo: &Trajectory,
+    reproduction: &Trajectory,
+    topic: &str,
+) -> Result<(), Error> {
+    let json = serde_json::to_string_pretty(fitted).expect("fits serialize");
+    atomic::write_bytes(&dir.join("primitive.json"), json.as_bytes())?;
+    for ext in ["csv", "mcap"] {
+        trajectory::write(&dir.join(format!("reproduction.{ext}")), topic, reproduction)?;
+    }
+    use crate::figures::{Line, Panel};
+    let panels: Vec<Panel> = demo
+        .names
+        .iter()
+        .enumerate()
+        .map(|(d, name)| Panel {
+            title: format!("joint {} ({name}): demonstration and primitive", d + 1),
+            y_label: "position (rad)".into(),
+            lines: vec![
+                Line {
+                    label: "demonstration".into(),
+                    color: plotters::style::RGBColor(31, 119, 180),
+                    x: demo.times.clone(),
+                    y: demo.positions.column(d).iter().copied().collect(),
+                },
+                Line {
+                    label: "primitive".into(),
+                    color: plotters::style::RGBColor(214, 39, 40),
+                    x: reproduction.times.clone(),
+                    y: reproduction.positions.column(d).iter().copied().collect(),
+                },
+            ],
+            ..Panel::default()
+        })
+        .collect();
+    crate::figures::draw(&dir.join("fit.svg"), "time (s)", &panels)
+}
+
+/// A plain-text table comparing runs on the quantities of the paper's claim.
+pub fn comparison_table(dirs: &[PathBuf], summaries: &[Summary]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<28} {:<14} {:>8} {:>10} {:>10} {:>8} {:>9} {:>10} {:>10} {:>12}",
+        "run",
+        "mode",
+        "reward",
+        "v_cross",
+        "v_target",
+        "error",
+        "duration",
+        "far_ratio",
+        "path_dev",
+        "mean_sq_acc"
+    );
+    for (dir, s) in dirs.iter().zip(summaries) {
+        let j = s.target.joint - 1;
+        let o = &s.optimized;
+        let v = o
+            .metrics
+            .crossing_velocity
+            .as_ref()
+            .map(|v| format!("{:.4}", v[j]))
+            .unwrap_or_else(|| "none".into());
+        let err = o.target_error.map(|e| format!("{:.2}%", 100.0 * e)).unwrap_or_else(|| "-".into());
+        let far = s
+            .peak_speed_far_ratio
+            .get(j)
+            .copied()
+            .flatten()
+            .map(|r| format!("{r:.3}"))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "{:<28} {:<14} {:>8.4} {:>10} {:>10.4} {:>8} {:>9.3} {:>10} {:>10.4} {:>12.4}",
+            dir.display().to_string(),
+            s.mode.as_str(),
+            o.metrics.reward,
+            v,
+            s.target.velocity[j],
+            err,
+            o.metrics.duration,
+            far,
+            o.metrics.path_deviation,
+            o.metrics.mean_sq_accel
+        );
+    }
+    out
+}
+
+/// Draws the comparison figure of `runs` into `out`.
+pub fn comparison_figure(runs: &[PathBuf], out: &Path) -> Result<(), Error> {
+    crate::figures::draw_comparison(runs, out)
+}

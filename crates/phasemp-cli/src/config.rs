@@ -1,0 +1,557 @@
+//! Experiment configs (TOML). Every section and field is optional and has
+//! the documented default (the paper's Sec. V-A multi-phase experiment);
+//! unknown keys are errors. Relative paths are resolved against the
+//! directory of the config file. `experiments/reference.toml` lists every
+//! field with its default.
+//!
+//! Errors name the file, line and column of the offending value and what
+//! was expected.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A whole experiment.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// The demonstration to adapt.
+    pub demonstration: Demonstration,
+    /// The shape basis and fit (SPEC 2.2-2.3).
+    pub primitive: PrimitiveConfig,
+    /// The phase basis and feasible set (SPEC 2.4, 2.7).
+    pub phase: PhaseConfig,
+    /// The point of interest and the velocity wanted there (SPEC 2.5).
+    pub target: TargetConfig,
+    /// The reward (eq. 7).
+    pub reward: RewardConfig,
+    /// Reward-weighted regression (SPEC 2.7).
+    pub optimizer: OptimizerConfig,
+    /// How a `theta` is evaluated.
+    pub rollout: RolloutConfig,
+    /// Where results go.
+    pub output: OutputConfig,
+}
+
+/// `[demonstration]`: the recording, resampled to `resample` samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Demonstration {
+    /// MCAP or CSV file (by extension). Default
+    /// `../data/original_trajectory.mcap`: the shipped original trajectory,
+    /// seen from a config in `experiments/`.
+    pub path: PathBuf,
+    /// MCAP topic of the `sensor_msgs/msg/JointState` messages. Default `/joint_states`.
+    pub topic: String,
+    /// Joints to use, in this order; empty (the default) means all, in file order.
+    pub joints: Vec<String>,
+    /// Samples `T0` after resampling (SPEC 2.6). Default 500.
+    pub resample: usize,
+}
+
+impl Default for Demonstration {
+    fn default() -> Self {
+        Self {
+            path: PathBuf::from("../data/original_trajectory.mcap"),
+            topic: crate::trajectory::DEFAULT_TOPIC.into(),
+            joints: Vec::new(),
+            resample: 500,
+        }
+    }
+}
+
+/// `[primitive]`: the shape basis and the fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PrimitiveConfig {
+    /// Number of shape basis functions `N`. Default 20.
+    pub n: usize,
+    /// Variance `h_psi` of the shape basis, in phase units. Default 100.
+    pub variance: f64,
+    /// Ridge penalty of the fit; 0 (the default) is ordinary least squares.
+    pub ridge: f64,
+}
+
+impl Default for PrimitiveConfig {
+    fn default() -> Self {
+        Self { n: 20, variance: 100.0, ridge: 0.0 }
+    }
+}
+
+/// `[phase]`: the phase basis and the feasible set of the phase parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhaseConfig {
+    /// Number of phase basis functions `M`. Default 9.
+    pub m: usize,
+    /// `h_phi = k_phi * T`. Default 1.
+    pub k_phi: f64,
+    /// Smallest `alpha_m`. Default 1e-3.
+    pub alpha_min: f64,
+    /// Smallest `T`. Default `max(M + 1, 10)` (10 in uniform-phase mode).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_min: Option<usize>,
+    /// Largest `T`. Default `20 * resample`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_max: Option<usize>,
+    /// Smallest amplitude `lambda`. Default 1e-3.
+    pub lambda_min: f64,
+    /// Largest amplitude `lambda`. Default 1e3.
+    pub lambda_max: f64,
+}
+
+impl Default for PhaseConfig {
+    fn default() -> Self {
+        Self {
+            m: 9,
+            k_phi: 1.0,
+            alpha_min: 1e-3,
+            t_min: None,
+            t_max: None,
+            lambda_min: 1e-3,
+            lambda_max: 1e3,
+        }
+    }
+}
+
+/// `[target]`: joint `joint` passing `position` at `ratio` times its
+/// original velocity, the other joints at their original velocities.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TargetConfig {
+    /// Joint of interest, 1-based like the paper. Default 1.
+    pub joint: usize,
+    /// Position of interest, rad. Default 0.1.
+    pub position: f64,
+    /// Wanted velocity over the original one. Default 2.
+    pub ratio: f64,
+    /// Half-width (s) of the window around the crossing in which peak speeds
+    /// count as "near" (SPEC 3). Default 0.5.
+    pub half_window: f64,
+}
+
+impl Default for TargetConfig {
+    fn default() -> Self {
+        Self { joint: 1, position: 0.1, ratio: 2.0, half_window: 0.5 }
+    }
+}
+
+/// `[reward]`: `R = exp(-beta ||v - v*||)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// `beta`. Default 10.
+    pub beta: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self { beta: 10.0 }
+    }
+}
+
+/// What `theta` is.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// `theta = [alpha_2..alpha_M, T, lambda]` (the paper's method).
+    #[default]
+    MultiPhase,
+    /// `theta = [T]`, uniform phase (Fig. 4 baseline).
+    UniformPhase,
+    /// `theta` = every shape weight, uniform phase of `T0` samples (Fig. 3 baseline).
+    ShapeOnly,
+}
+
+impl Mode {
+    /// The config spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::MultiPhase => "multi_phase",
+            Mode::UniformPhase => "uniform_phase",
+            Mode::ShapeOnly => "shape_only",
+        }
+    }
+}
+
+/// `[optimizer]`: reward-weighted regression.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimizerConfig {
+    /// What `theta` is. Default `multi_phase`.
+    pub mode: Mode,
+    /// Iterations. Default 100.
+    pub iterations: usize,
+    /// Samples per iteration `S`. Default 50.
+    pub samples: usize,
+    /// Seed of the sampling generator. Default 1.
+    pub seed: u64,
+    /// Diagonal of the initial covariance.
+    pub variance: VarianceConfig,
+    /// Added to the covariance diagonal after each update. Default 0.
+    pub min_variance: f64,
+}
+
+impl Default for OptimizerConfig {
+    fn default() -> Self {
+        Self {
+            mode: Mode::MultiPhase,
+            iterations: 100,
+            samples: 50,
+            seed: 1,
+            variance: VarianceConfig::default(),
+            min_variance: 0.0,
+        }
+    }
+}
+
+/// `[optimizer.variance]`: initial variances; each mode uses its own.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VarianceConfig {
+    /// Each `alpha_m` (multi-phase). Default 10.
+    pub alpha: f64,
+    /// `T`, in steps^2 (multi-phase, uniform phase). Default 1000.
+    pub t: f64,
+    /// `lambda` (multi-phase). Default 0.1.
+    pub lambda: f64,
+    /// Each shape weight, rad^2 (shape only). Default 0.01: see
+    /// `experiments/v_a_shape_only.toml` for why.
+    pub w: f64,
+}
+
+impl Default for VarianceConfig {
+    fn default() -> Self {
+        Self { alpha: 10.0, t: 1000.0, lambda: 0.1, w: 0.01 }
+    }
+}
+
+/// How rollouts are evaluated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutKind {
+    /// Perfect tracking (Sec. V-A).
+    #[default]
+    Ideal,
+    /// Executed by the simulated elastic arm (Sec. V-B).
+    Arm,
+}
+
+impl RolloutKind {
+    /// The config spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RolloutKind::Ideal => "ideal",
+            RolloutKind::Arm => "arm",
+        }
+    }
+}
+
+/// `[rollout]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RolloutConfig {
+    /// `ideal` (default) or `arm`.
+    pub kind: RolloutKind,
+    /// Arm model file (`arm` only); default: the simulator's built-in model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<PathBuf>,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Run directory; default `runs/<config file name without .toml>` in the
+    /// current directory. `--out` overrides it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dir: Option<PathBuf>,
+    /// MCAP topic of the written trajectories. Default `/joint_states`.
+    pub topic: String,
+    /// Draw the SVG figures. Default true.
+    pub figures: bool,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self { dir: None, topic: crate::trajectory::DEFAULT_TOPIC.into(), figures: true }
+    }
+}
+
+/// A config error: where and what.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {message}", file.display(), place.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
+pub struct ConfigError {
+    /// The config file.
+    pub file: PathBuf,
+    /// 1-based line and column, when the problem is at one place.
+    pub place: Option<(usize, usize)>,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+/// A parsed and checked config with its source, for locating later errors.
+#[derive(Debug, Clone)]
+pub struct LoadedConfig {
+    /// The config.
+    pub config: Config,
+    /// The file it came from.
+    pub file: PathBuf,
+    /// Its text.
+    pub source: String,
+}
+
+impl LoadedConfig {
+    /// Reads, parses and checks `file`.
+    pub fn read(file: &Path) -> Result<Self, ConfigError> {
+        let source = std::fs::read_to_string(file).map_err(|e| ConfigError {
+            file: file.to_path_buf(),
+            place: None,
+            message: format!("cannot read the config file: {e}"),
+        })?;
+        Self::parse(file, source)
+    }
+
+    /// Parses and checks `source` as the text of `file`.
+    pub fn parse(file: &Path, source: String) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(&source).map_err(|e| ConfigError {
+            file: file.to_path_buf(),
+            place: e.span().map(|s| line_column(&source, s.start)),
+            message: e.message().trim_end().to_string(),
+        })?;
+        let loaded = Self { config, file: file.to_path_buf(), source };
+        loaded.check()?;
+        Ok(loaded)
+    }
+
+    /// An error about the value at `key` (dotted path), located in the file
+    /// if the key is there.
+    pub fn error_at(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError {
+            file: self.file.clone(),
+            place: self.place_of(key),
+            message: format!("{key}: {}", message.into()),
+        }
+    }
+
+    fn place_of(&self, key: &str) -> Option<(usize, usize)> {
+        let doc = toml::de::DeTable::parse(&self.source).ok()?;
+        let mut table = doc.get_ref();
+        let mut parts = key.split('.').peekable();
+        while let Some(part) = parts.next() {
+            let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part)?;
+            if parts.peek().is_none() {
+                return Some(line_column(&self.source, value.span().start));
+            }
+            match value.get_ref() {
+                toml::de::DeValue::Table(t) => table = t,
+                _ => return None,
+            }
+        }
+        None
+    }
+
+    /// The directory relative paths in the config are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        crate::atomic::parent_dir(&self.file)
+    }
+
+    /// `path` resolved against [`LoadedConfig::base_dir`].
+    pub fn resolve(&self, path: &Path) -> PathBuf {
+        if path.is_absolute() { path.to_path_buf() } else { self.base_dir().join(path) }
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        let c = &self.config;
+        let d = &c.demonstration;
+        self.require(!d.path.as_os_str().is_empty(), "demonstration.path", "expected a file name")?;
+        self.require(
+            !d.topic.is_empty(),
+            "demonstration.topic",
+            "expected a topic name such as \"/joint_states\"",
+        )?;
+        for (i, j) in d.joints.iter().enumerate() {
+            self.require(!j.is_empty(), "demonstration.joints", "joint names must not be empty")?;
+            self.require(
+                !d.joints[..i].contains(j),
+                "demonstration.joints",
+                format!("joint {j:?} is listed twice"),
+            )?;
+        }
+        self.require(
+            d.resample >= 2 && d.resample <= 1_000_000,
+            "demonstration.resample",
+            format!("is {}, expected an integer from 2 to 1000000", d.resample),
+        )?;
+        let p = &c.primitive;
+        self.require(p.n >= 2, "primitive.n", format!("is {}, expected an integer >= 2", p.n))?;
+        self.require(
+            p.n <= d.resample,
+            "primitive.n",
+            format!("is {}, expected at most demonstration.resample = {}", p.n, d.resample),
+        )?;
+        self.positive("primitive.variance", p.variance)?;
+        self.require(
+            p.ridge.is_finite() && p.ridge >= 0.0,
+            "primitive.ridge",
+            format!("is {}, expected a finite number >= 0", p.ridge),
+        )?;
+        self.check_phase()?;
+        let t = &c.target;
+        self.require(
+            t.joint >= 1,
+            "target.joint",
+            "is 0, expected a 1-based joint number (1 = the first joint)",
+        )?;
+        self.require(t.position.is_finite(), "target.position", "expected a finite number (rad)")?;
+        self.positive("target.ratio", t.ratio)?;
+        self.positive("target.half_window", t.half_window)?;
+        self.positive("reward.beta", c.reward.beta)?;
+        self.check_optimizer()?;
+        self.require(
+            !c.output.topic.is_empty(),
+            "output.topic",
+            "expected a topic name such as \"/joint_states\"",
+        )
+    }
+
+    fn check_phase(&self) -> Result<(), ConfigError> {
+        let ph = &self.config.phase;
+        self.require(ph.m >= 1, "phase.m", "is 0, expected an integer >= 1")?;
+        self.positive("phase.k_phi", ph.k_phi)?;
+        self.positive("phase.alpha_min", ph.alpha_min)?;
+        self.positive("phase.lambda_min", ph.lambda_min)?;
+        self.require(
+            ph.lambda_max.is_finite() && ph.lambda_max >= ph.lambda_min,
+            "phase.lambda_max",
+            format!("is {}, expected a finite number >= phase.lambda_min = {}", ph.lambda_max, ph.lambda_min),
+        )?;
+        let (t_min, t_max) = self.step_range();
+        self.require(t_min >= 2, "phase.t_min", format!("is {t_min}, expected an integer >= 2"))?;
+        self.require(
+            t_max >= t_min,
+            "phase.t_max",
+            format!("is {t_max}, expected an integer >= phase.t_min = {t_min}"),
+        )?;
+        let t0 = self.config.demonstration.resample;
+        self.require(
+            t_max >= t0 && t_min <= t0,
+            if t_max < t0 { "phase.t_max" } else { "phase.t_min" },
+            format!("the range {t_min}..={t_max} must hold demonstration.resample = {t0}"),
+        )
+    }
+
+    fn check_optimizer(&self) -> Result<(), ConfigError> {
+        let o = &self.config.optimizer;
+        self.require(o.samples >= 1, "optimizer.samples", "is 0, expected an integer >= 1")?;
+        self.require(o.iterations <= 1_000_000, "optimizer.iterations", "expected at most 1000000")?;
+        let v = &o.variance;
+        for (key, value) in [
+            ("alpha", v.alpha),
+            ("t", v.t),
+            ("lambda", v.lambda),
+            ("w", v.w),
+            ("min_variance", o.min_variance),
+        ] {
+            let key = if key == "min_variance" {
+                "optimizer.min_variance".to_string()
+            } else {
+                format!("optimizer.variance.{key}")
+            };
+            self.require(
+                value.is_finite() && value >= 0.0,
+                &key,
+                format!("is {value}, expected a finite number >= 0"),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The resolved `[T_min, T_max]` of the configured mode.
+    pub fn step_range(&self) -> (usize, usize) {
+        let ph = &self.config.phase;
+        let default_min = match self.config.optimizer.mode {
+            Mode::UniformPhase => 10,
+            _ => (ph.m + 1).max(10),
+        };
+        (ph.t_min.unwrap_or(default_min), ph.t_max.unwrap_or(20 * self.config.demonstration.resample))
+    }
+
+    fn positive(&self, key: &str, value: f64) -> Result<(), ConfigError> {
+        self.require(
+            value.is_finite() && value > 0.0,
+            key,
+            format!("is {value}, expected a finite number > 0"),
+        )
+    }
+
+    fn require(&self, ok: bool, key: &str, message: impl Into<String>) -> Result<(), ConfigError> {
+        if ok { Ok(()) } else { Err(self.error_at(key, message)) }
+    }
+
+    /// The config with every default written out (and `t_min`/`t_max`
+    /// resolved), as TOML: what a run directory keeps.
+    pub fn resolved_toml(&self, demonstration: &Path) -> String {
+        let mut c = self.config.clone();
+        let (t_min, t_max) = self.step_range();
+        c.phase.t_min = Some(t_min);
+        c.phase.t_max = Some(t_max);
+        c.demonstration.path = demonstration.to_path_buf();
+        c.output.dir = None;
+        c.rollout.model = c.rollout.model.map(|m| self.resolve(&m));
+        toml::to_string(&c).expect("a config always serializes")
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `text`.
+pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<LoadedConfig, ConfigError> {
+        LoadedConfig::parse(Path::new("e.toml"), text.to_string())
+    }
+
+    #[test]
+    fn empty_config_is_the_paper_default() {
+        let c = parse("").unwrap();
+        assert_eq!(c.config, Config::default());
+        assert_eq!(c.config.optimizer.variance.t, 1000.0);
+        assert_eq!(c.step_range(), (10, 10000));
+    }
+
+    #[test]
+    fn unknown_key_wrong_type_and_range_are_located() {
+        let e = parse("[phase]\nm = 9\nbogus = 1\n").unwrap_err();
+        assert_eq!(e.place, Some((3, 1)));
+        assert!(e.message.contains("unknown field `bogus`"), "{e}");
+        let e = parse("[optimizer]\nsamples = \"many\"\n").unwrap_err();
+        assert_eq!(e.place, Some((2, 11)));
+        assert!(e.message.contains("invalid type"), "{e}");
+        let e = parse("[reward]\n  beta = -1.0\n").unwrap_err();
+        assert_eq!(e.to_string(), "e.toml:2:10: reward.beta: is -1, expected a finite number > 0");
+        let e = parse("[optimizer.variance]\nt = -5.0\n").unwrap_err();
+        assert_eq!(e.place, Some((2, 5)));
+    }
+
+    #[test]
+    fn resolved_config_reads_back_the_same() {
+        let c = parse("[optimizer]\nmode = \"uniform_phase\"\n").unwrap();
+        let text = c.resolved_toml(Path::new("/d/x.csv"));
+        let back = parse(&text).unwrap();
+        assert_eq!(back.config.optimizer.mode, Mode::UniformPhase);
+        assert_eq!(back.config.phase.t_min, Some(10));
+        assert_eq!(back.config.demonstration.path, PathBuf::from("/d/x.csv"));
+    }
+
+    #[test]
+    fn line_column_counts_characters() {
+        assert_eq!(line_column("ab\ncé d", 7), (2, 4));
+    }
+}

@@ -1,0 +1,73 @@
+//! The library's error type and the command's exit codes.
+
+use crate::atomic::IoError;
+use crate::config::ConfigError;
+use crate::trajectory::TrajectoryError;
+use std::path::PathBuf;
+
+/// Exit code of usage and config errors.
+pub const EXIT_USAGE: i32 = 2;
+/// Exit code of run failures (unreadable or bad data files included).
+pub const EXIT_FAILURE: i32 = 1;
+
+/// Everything that can stop a command.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A bad config (exit code 2).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// Bad command-line use (exit code 2).
+    #[error("{0}")]
+    Usage(String),
+    /// A trajectory file that cannot be read or used (exit code 1).
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+    /// A file that cannot be read or written (exit code 1).
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// The computation failed (exit code 1).
+    #[error("{what}")]
+    Core {
+        /// What was being computed.
+        what: String,
+        /// Why it failed.
+        #[source]
+        source: phasemp_core::Error,
+    },
+    /// A checkpoint or run-directory file that cannot be used (exit code 1).
+    #[error("{}: {message}", path.display())]
+    RunFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A figure could not be drawn (exit code 1).
+    #[error("{}: cannot draw the figure: {message}", path.display())]
+    Figure {
+        /// The SVG file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+impl Error {
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Config(_) | Error::Usage(_) => EXIT_USAGE,
+            _ => EXIT_FAILURE,
+        }
+    }
+
+    /// A problem with a run-directory file.
+    pub fn run_file(path: &std::path::Path, message: impl Into<String>) -> Error {
+        Error::RunFile { path: path.to_path_buf(), message: message.into() }
+    }
+}
+
+/// Converts any core error type into [`Error::Core`] for `what`.
+pub(crate) fn core<E: Into<phasemp_core::Error>>(what: &str) -> impl FnOnce(E) -> Error + '_ {
+    move |e| Error::Core { what: what.to_string(), source: e.into() }
+}

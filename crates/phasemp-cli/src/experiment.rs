@@ -1,0 +1,295 @@
+//! The experiment pipeline of `phasemp optimize`: load the demonstration,
+//! resample and fit (SPEC 2.3, 2.6), build the target on the primitive's
+//! reproduction of the demonstration, run RWR with checkpoints, and write
+//! the run directory (SPEC 6).
+
+use crate::atomic::{self, IoError};
+use crate::config::{LoadedConfig, Mode, RolloutKind};
+use crate::error::{Error, core};
+use crate::trajectory::{self, Trajectory};
+use nalgebra::DMatrix;
+use phasemp_core::crossing::Crossing;
+use phasemp_core::prelude::*;
+use phasemp_core::rwr::Bounds;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A demonstration loaded, resampled and fitted.
+#[derive(Debug, Clone)]
+pub struct Demonstration {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The recording (selected joints), times from 0.
+    pub recording: Trajectory,
+    /// Its rate, Hz.
+    pub rate: f64,
+    /// Resampled to `T0` samples (SPEC 2.6).
+    pub sampled: Sampled,
+    /// The fitted primitive.
+    pub fit: Fit,
+    /// The primitive on the uniform phase of `T0` samples: what the
+    /// optimizer starts from, and what the target is measured on.
+    pub reproduction: DMatrix<f64>,
+}
+
+impl Demonstration {
+    /// Loads the configured demonstration and fits the configured primitive.
+    pub fn load(loaded: &LoadedConfig) -> Result<Self, Error> {
+        let d = &loaded.config.demonstration;
+        let path = loaded.resolve(&d.path);
+        let file = trajectory::read(&path, &d.topic)?;
+        let mut recording = file.select(&d.joints, &path)?;
+        let rate = recording.rate(&path)?;
+        let start = recording.times[0];
+        recording.times.iter_mut().for_each(|t| *t -= start);
+        let sampled =
+            compress(&recording.positions, rate, d.resample).map_err(core("resampling the demonstration"))?;
+        let p = &loaded.config.primitive;
+        let settings = FitSettings { n: p.n, variance: p.variance, ridge: p.ridge };
+        let fit = Primitive::fit(&sampled.positions, &settings).map_err(core("fitting the primitive"))?;
+        let z = uniform_phase(d.resample).map_err(core("the uniform phase"))?;
+        let reproduction =
+            fit.primitive.trajectory(&z, 1.0).map_err(core("reproducing the demonstration"))?;
+        Ok(Self { path, recording, rate, sampled, fit, reproduction })
+    }
+
+    /// Joint names.
+    pub fn names(&self) -> &[String] {
+        &self.recording.names
+    }
+
+    /// A fingerprint of the recording, so a resumed run can tell that its
+    /// demonstration changed.
+    pub fn digest(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for b in bytes {
+                h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for n in &self.recording.names {
+            eat(n.as_bytes());
+            eat(&[0]);
+        }
+        for v in self.recording.times.iter().chain(self.recording.positions.iter()) {
+            eat(&v.to_bits().to_le_bytes());
+        }
+        format!("{h:016x}")
+    }
+}
+
+/// Any parameter mode behind one type (the core's rollouts are generic).
+pub struct AnyParam(pub Box<dyn Parameterization>);
+
+impl Parameterization for AnyParam {
+    fn names(&self) -> Vec<String> {
+        self.0.names()
+    }
+    fn bounds(&self) -> Bounds {
+        self.0.bounds()
+    }
+    fn initial_mean(&self) -> Vec<f64> {
+        self.0.initial_mean()
+    }
+    fn dt(&self) -> f64 {
+        self.0.dt()
+    }
+    fn joints(&self) -> usize {
+        self.0.joints()
+    }
+    fn phase(&self, theta: &[f64]) -> Result<Vec<f64>, phasemp_core::params::ParamError> {
+        self.0.phase(theta)
+    }
+    fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, phasemp_core::params::ParamError> {
+        self.0.trajectory(theta)
+    }
+    fn first_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+    ) -> Result<Option<Crossing>, phasemp_core::params::ParamError> {
+        self.0.first_crossing(theta, joint, position)
+    }
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+}
+
+/// Everything a run needs, built from a config and its demonstration.
+pub struct Setup {
+    /// The config.
+    pub loaded: LoadedConfig,
+    /// The demonstration.
+    pub demo: Demonstration,
+    /// 0-based joint of interest.
+    pub joint: usize,
+    /// The target (SPEC 2.5).
+    pub target: Target,
+    /// Ideal rollouts of the configured mode.
+    pub rollout: IdealRollout<AnyParam>,
+}
+
+impl Setup {
+    /// Loads the demonstration and builds the target, mode and rollouts.
+    pub fn new(loaded: LoadedConfig) -> Result<Self, Error> {
+        if loaded.config.rollout.kind == RolloutKind::Arm {
+            return Err(loaded
+                .error_at(
+                    "rollout.kind",
+                    "\"arm\" rollouts (the simulated arm) are not available in this build yet; use \"ideal\"",
+                )
+                .into());
+        }
+        let demo = Demonstration::load(&loaded)?;
+        let c = &loaded.config;
+        let joints = demo.names().len();
+        if c.target.joint > joints {
+            let message = format!(
+                "is {}, but the demonstration has {joints} joints ({})",
+                c.target.joint,
+                demo.names().join(", ")
+            );
+            return Err(loaded.error_at("target.joint", message).into());
+        }
+        let joint = c.target.joint - 1;
+        let target = target(&loaded, &demo, joint)?;
+        let param = param(&loaded, &demo)?;
+        let rollout =
+            IdealRollout::new(param, target.clone(), c.reward.beta).map_err(core("building the rollouts"))?;
+        Ok(Self { loaded, demo, joint, target, rollout })
+    }
+
+    /// The parameterization.
+    pub fn param(&self) -> &AnyParam {
+        self.rollout.param()
+    }
+
+    /// A fresh optimizer: `mu_0` reproduces the demonstration, `Sigma_0` is
+    /// the configured diagonal.
+    pub fn optimizer(&self) -> Result<Rwr, Error> {
+        let o = &self.loaded.config.optimizer;
+        let param = self.param();
+        let v = &o.variance;
+        let variance = match o.mode {
+            Mode::MultiPhase => {
+                let mut var = vec![v.alpha; self.loaded.config.phase.m - 1];
+                var.extend([v.t, v.lambda]);
+                var
+            }
+            Mode::UniformPhase => vec![v.t],
+            Mode::ShapeOnly => vec![v.w; param.dim()],
+        };
+        let settings = RwrSettings {
+            mean: param.initial_mean(),
+            variance,
+            samples: o.samples,
+            seed: o.seed,
+            bounds: Some(param.bounds()),
+            min_variance: o.min_variance,
+        };
+        settings.check().map_err(core("starting the optimizer"))
+    }
+}
+
+fn target(loaded: &LoadedConfig, demo: &Demonstration, joint: usize) -> Result<Target, Error> {
+    let t = &loaded.config.target;
+    match Target::velocity_ratio(&demo.reproduction, demo.sampled.dt, joint, t.position, t.ratio) {
+        Ok(target) => Ok(target),
+        Err(phasemp_core::reward::RewardError::OriginalDoesNotCross { .. }) => {
+            let q = demo.reproduction.column(joint);
+            let message = format!(
+                "the demonstration's joint {} ({}) never passes {} rad (its range is {:.4} to {:.4} rad)",
+                t.joint,
+                demo.names()[joint],
+                t.position,
+                q.min(),
+                q.max()
+            );
+            Err(loaded.error_at("target.position", message).into())
+        }
+        Err(e) => Err(core("building the target")(e)),
+    }
+}
+
+fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error> {
+    let c = &loaded.config;
+    let (primitive, dt, t0) = (demo.fit.primitive.clone(), demo.sampled.dt, c.demonstration.resample);
+    let (t_min, t_max) = loaded.step_range();
+    let ph = &c.phase;
+    let boxed: Box<dyn Parameterization> = match c.optimizer.mode {
+        Mode::MultiPhase => {
+            let s = MultiPhaseSettings {
+                m: ph.m,
+                k_phi: ph.k_phi,
+                alpha_min: ph.alpha_min,
+                t_min: Some(t_min),
+                t_max: Some(t_max),
+                lambda_min: ph.lambda_min,
+                lambda_max: ph.lambda_max,
+            };
+            Box::new(s.check(primitive, dt, t0).map_err(core("building the multi-phase mode"))?)
+        }
+        Mode::UniformPhase => {
+            let s = UniformPhaseSettings { t_min: Some(t_min), t_max: Some(t_max) };
+            Box::new(s.check(primitive, dt, t0).map_err(core("building the uniform-phase mode"))?)
+        }
+        Mode::ShapeOnly => {
+            Box::new(ShapeOnly::new(primitive, dt, t0).map_err(core("building the shape-only mode"))?)
+        }
+    };
+    Ok(AnyParam(boxed))
+}
+
+/// One completed iteration as a run records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// What the driver reported.
+    pub report: IterationReport,
+    /// The policy mean after the update.
+    pub mean: Vec<f64>,
+}
+
+/// The resumable state of a run, written atomically after every iteration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// Format version.
+    pub format: u32,
+    /// [`Demonstration::digest`] of the demonstration the run started with.
+    pub demonstration: String,
+    /// The optimizer, random generator included.
+    pub rwr: Rwr,
+    /// Every completed iteration.
+    pub records: Vec<Record>,
+}
+
+/// Checkpoint file name inside a run's working directory.
+pub const CHECKPOINT: &str = "checkpoint.json";
+/// Resolved config file name inside a run directory.
+pub const CONFIG: &str = "config.toml";
+const FORMAT: u32 = 1;
+
+impl Checkpoint {
+    /// Reads the checkpoint in `dir`.
+    pub fn read(dir: &Path) -> Result<Self, Error> {
+        let path = dir.join(CHECKPOINT);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| IoError::new(&path, "cannot read the checkpoint", e))?;
+        let c: Checkpoint = serde_json::from_str(&text)
+            .map_err(|e| Error::run_file(&path, format!("not a usable checkpoint: {e}")))?;
+        if c.format != FORMAT {
+            return Err(Error::run_file(&path, format!("checkpoint format {} is not {FORMAT}", c.format)));
+        }
+        if c.records.len() != c.rwr.iteration() {
+            return Err(Error::run_file(&path, "checkpoint records and optimizer disagree on the iteration"));
+        }
+        Ok(c)
+    }
+
+    /// Writes the checkpoint into `dir`, atomically.
+    pub fn write(&self, dir: &Path) -> Result<(), Error> {
+        let json = serde_json::to_vec(self).expect("checkpoints serialize");
+        Ok(atomic::write_bytes(&dir.join(CHECKPOINT), &json)?)
+    }
+}

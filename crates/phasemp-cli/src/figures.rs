@@ -1,0 +1,390 @@
+//! SVG figures of a run (the paper's Figs. 3-10) and of a comparison of
+//! runs, drawn with plotters from the files of the run directory, so that
+//! `phasemp report` can redraw them at any time.
+//!
+//! - `trajectories.svg`: every joint, original and optimized, with the
+//!   crossing of the point of interest marked (Figs. 3-5, 8-9, left);
+//! - `velocities.svg`: joint velocities, crossings and the target velocity
+//!   marked (Figs. 3-5, 8-9, right);
+//! - `phase.svg`: the phase before and after (Figs. 6, 10);
+//! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7).
+
+use crate::error::Error;
+use crate::run::files;
+use crate::summary::{self, Summary};
+use crate::trajectory::{self, Trajectory};
+use phasemp_core::crossing::first_crossing;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+const ORIGINAL: RGBColor = RGBColor(31, 119, 180);
+const OPTIMIZED: RGBColor = RGBColor(214, 39, 40);
+const TARGET: RGBColor = RGBColor(44, 160, 44);
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(214, 39, 40),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(44, 160, 44),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+];
+
+/// One curve.
+pub struct Line {
+    /// Legend label.
+    pub label: String,
+    /// Color.
+    pub color: RGBColor,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates.
+    pub y: Vec<f64>,
+}
+
+/// A shaded band: points `(x, low, high)`.
+pub type Band = Vec<(f64, f64, f64)>;
+
+/// One plot of a figure.
+#[derive(Default)]
+pub struct Panel {
+    /// Caption.
+    pub title: String,
+    /// Y axis label.
+    pub y_label: String,
+    /// Curves.
+    pub lines: Vec<Line>,
+    /// Bands `(x, low, high)` drawn under the lines.
+    pub bands: Vec<(RGBColor, Band)>,
+    /// Marked points `(x, y, color, label)`.
+    pub points: Vec<(f64, f64, RGBColor, String)>,
+    /// Horizontal reference lines.
+    pub hlines: Vec<(f64, RGBColor)>,
+}
+
+/// Draws `panels` stacked vertically into the SVG `path`.
+pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
+    let height = 60 + 280 * panels.len() as u32;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (960, height)).into_drawing_area();
+        let fail = |e: String| Error::Figure { path: path.to_path_buf(), message: e };
+        root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+        for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            draw_panel(area, x_label, panel).map_err(fail)?;
+        }
+        root.present().map_err(|e| fail(e.to_string()))?;
+    }
+    Ok(crate::atomic::write_bytes(path, svg.as_bytes())?)
+}
+
+fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Panel) -> Result<(), String> {
+    let (x0, x1, y0, y1) = extent(panel);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (color, band) in &panel.bands {
+        let mut poly: Vec<(f64, f64)> = band.iter().map(|(x, lo, _)| (*x, *lo)).collect();
+        poly.extend(band.iter().rev().map(|(x, _, hi)| (*x, *hi)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(poly, color.mix(0.2).filled())))
+            .map_err(|e| e.to_string())?;
+    }
+    for (y, color) in &panel.hlines {
+        chart
+            .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 6, 4, color.stroke_width(1)))
+            .map_err(|e| e.to_string())?;
+    }
+    for line in &panel.lines {
+        let color = line.color;
+        chart
+            .draw_series(LineSeries::new(
+                line.x.iter().copied().zip(line.y.iter().copied()),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(line.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    for (x, y, color, label) in &panel.points {
+        let c = *color;
+        chart
+            .draw_series(std::iter::once(Circle::new((*x, *y), 5, c.filled())))
+            .map_err(|e| e.to_string())?
+            .label(label.clone())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// Axis ranges holding everything in the panel, with a margin.
+fn extent(panel: &Panel) -> (f64, f64, f64, f64) {
+    let mut xs: Vec<f64> = panel.lines.iter().flat_map(|l| l.x.iter().copied()).collect();
+    let mut ys: Vec<f64> = panel.lines.iter().flat_map(|l| l.y.iter().copied()).collect();
+    for (_, band) in &panel.bands {
+        xs.extend(band.iter().map(|b| b.0));
+        ys.extend(band.iter().flat_map(|b| [b.1, b.2]));
+    }
+    xs.extend(panel.points.iter().map(|p| p.0));
+    ys.extend(panel.points.iter().map(|p| p.1));
+    ys.extend(panel.hlines.iter().map(|h| h.0));
+    let range = |v: &[f64]| {
+        let (lo, hi) = v
+            .iter()
+            .filter(|x| x.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi - lo < 1e-9 {
+            (lo - 0.5, hi + 0.5)
+        } else {
+            (lo, hi)
+        }
+    };
+    let (x0, x1) = range(&xs);
+    let (y0, y1) = range(&ys);
+    let pad = 0.08 * (y1 - y0);
+    (x0, x1, y0 - pad, y1 + pad)
+}
+
+/// The data of a run directory that the figures show.
+struct RunData {
+    summary: Summary,
+    original: Trajectory,
+    optimized: Trajectory,
+}
+
+fn read_run(dir: &Path) -> Result<RunData, Error> {
+    let summary = summary::read(dir)?;
+    let read = |stem: &str| trajectory::read(&dir.join(format!("{stem}.csv")), trajectory::DEFAULT_TOPIC);
+    Ok(RunData { summary, original: read(files::ORIGINAL)?, optimized: read(files::OPTIMIZED)? })
+}
+
+/// Forward-difference velocities of a trajectory, at the times of their
+/// first sample (SPEC 2.5).
+fn forward_velocities(t: &Trajectory) -> (Vec<f64>, nalgebra::DMatrix<f64>) {
+    let n = t.len().max(1) - 1;
+    let v = nalgebra::DMatrix::from_fn(n, t.names.len(), |i, j| {
+        (t.positions[(i + 1, j)] - t.positions[(i, j)]) / (t.times[i + 1] - t.times[i])
+    });
+    (t.times[..n].to_vec(), v)
+}
+
+/// The first crossing `(time, position, velocities)` of `joint` in `t`.
+fn crossing(t: &Trajectory, joint: usize, position: f64) -> Option<(f64, Vec<f64>)> {
+    let dt = t.times.get(1)? - t.times[0];
+    let c = first_crossing(&t.positions, dt, joint, position).ok()??;
+    Some((t.times[c.index], c.velocity.iter().copied().collect()))
+}
+
+/// Draws every figure of the run directory `dir` from its files.
+pub fn draw_run(dir: &Path) -> Result<(), Error> {
+    let run = read_run(dir)?;
+    draw_trajectories(&run, &dir.join("trajectories.svg"))?;
+    draw_velocities(&run, &dir.join("velocities.svg"))?;
+    draw_phase(dir, &run.summary, &dir.join("phase.svg"))?;
+    draw_reward(dir, &dir.join("reward.svg"))
+}
+
+fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -> Line {
+    Line { label: label.into(), color, x: x.to_vec(), y: y.collect() }
+}
+
+fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
+    let target = &run.summary.target;
+    let j = target.joint - 1;
+    let mut panels = Vec::new();
+    for (d, name) in run.original.names.iter().enumerate() {
+        let mut p = Panel {
+            title: format!("joint {} ({name})", d + 1),
+            y_label: "position (rad)".into(),
+            ..Panel::default()
+        };
+        p.lines.push(line(
+            "original",
+            ORIGINAL,
+            &run.original.times,
+            run.original.positions.column(d).iter().copied(),
+        ));
+        p.lines.push(line(
+            "optimized",
+            OPTIMIZED,
+            &run.optimized.times,
+            run.optimized.positions.column(d).iter().copied(),
+        ));
+        if d == j {
+            p.hlines.push((target.position, TARGET));
+            for (t, color, label) in [
+                (&run.original, ORIGINAL, "original crossing"),
+                (&run.optimized, OPTIMIZED, "optimized crossing"),
+            ] {
+                if let Some((time, _)) = crossing(t, j, target.position) {
+                    p.points.push((time, target.position, color, format!("{label} at {time:.3} s")));
+                }
+            }
+        }
+        panels.push(p);
+    }
+    draw(path, "time (s)", &panels)
+}
+
+fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
+    let target = &run.summary.target;
+    let j = target.joint - 1;
+    let (to, vo) = forward_velocities(&run.original);
+    let (tp, vp) = forward_velocities(&run.optimized);
+    let crossings =
+        [crossing(&run.original, j, target.position), crossing(&run.optimized, j, target.position)];
+    let mut panels = Vec::new();
+    for (d, name) in run.original.names.iter().enumerate() {
+        let mut p = Panel {
+            title: format!("joint {} ({name}) velocity", d + 1),
+            y_label: "velocity (rad/s)".into(),
+            ..Panel::default()
+        };
+        p.lines.push(line("original", ORIGINAL, &to, vo.column(d).iter().copied()));
+        p.lines.push(line("optimized", OPTIMIZED, &tp, vp.column(d).iter().copied()));
+        for (c, color, label) in
+            [(&crossings[0], ORIGINAL, "original"), (&crossings[1], OPTIMIZED, "optimized")]
+        {
+            if let Some((time, v)) = c {
+                p.points.push((*time, v[d], color, format!("{label} at the crossing: {:.3}", v[d])));
+            }
+        }
+        if let Some((time, _)) = &crossings[1] {
+            p.points.push((*time, target.velocity[d], TARGET, format!("target {:.3}", target.velocity[d])));
+        }
+        panels.push(p);
+    }
+    draw(path, "time (s)", &panels)
+}
+
+/// A small CSV table: header and rows of text fields.
+fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| crate::atomic::IoError::new(path, "cannot read", e))?;
+    let mut lines = text.lines().filter(|l| !l.is_empty());
+    let header = lines
+        .next()
+        .ok_or_else(|| Error::run_file(path, "empty file"))?
+        .split(',')
+        .map(String::from)
+        .collect();
+    Ok((header, lines.map(|l| l.split(',').map(String::from).collect()).collect()))
+}
+
+fn column(path: &Path, header: &[String], rows: &[Vec<String>], name: &str) -> Result<Vec<f64>, Error> {
+    let c = header
+        .iter()
+        .position(|h| h == name)
+        .ok_or_else(|| Error::run_file(path, format!("no column {name}")))?;
+    rows.iter()
+        .map(|r| r.get(c).and_then(|v| if v.is_empty() { Some(f64::NAN) } else { v.parse().ok() }))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| Error::run_file(path, format!("column {name} holds a row that is not a number")))
+}
+
+fn draw_phase(dir: &Path, summary: &Summary, path: &Path) -> Result<(), Error> {
+    let file = dir.join(files::PHASE);
+    let (header, rows) = read_table(&file)?;
+    let time = column(&file, &header, &rows, "time")?;
+    let z = column(&file, &header, &rows, "z")?;
+    let mut p = Panel {
+        title: format!("phase before and after ({})", summary.mode.as_str()),
+        y_label: "phase z".into(),
+        ..Panel::default()
+    };
+    for (curve, color) in [("original", ORIGINAL), ("optimized", OPTIMIZED)] {
+        let pick: Vec<usize> = (0..rows.len()).filter(|&i| rows[i][0] == curve).collect();
+        let x: Vec<f64> = pick.iter().map(|&i| time[i]).collect();
+        p.lines.push(line(curve, color, &x, pick.iter().map(|&i| z[i])));
+    }
+    draw(path, "time (s)", &[p])
+}
+
+fn draw_reward(dir: &Path, path: &Path) -> Result<(), Error> {
+    let file = dir.join(files::HISTORY);
+    let (header, rows) = read_table(&file)?;
+    let it = column(&file, &header, &rows, "iteration")?;
+    let mean = column(&file, &header, &rows, "mean_reward")?;
+    let std = column(&file, &header, &rows, "std_reward")?;
+    let policy = column(&file, &header, &rows, "policy_mean_reward")?;
+    let band = it.iter().zip(&mean).zip(&std).map(|((x, m), s)| (*x, m - s, m + s)).collect();
+    let p = Panel {
+        title: "expected reward per iteration (mean ± 1 std of the samples)".into(),
+        y_label: "reward".into(),
+        lines: vec![
+            line("mean sample reward", OPTIMIZED, &it, mean.into_iter()),
+            line("reward of the policy mean", ORIGINAL, &it, policy.into_iter()),
+        ],
+        bands: vec![(OPTIMIZED, band)],
+        ..Panel::default()
+    };
+    draw(path, "iteration", &[p])
+}
+
+/// Draws the comparison of several runs (e.g. the three Sec. V-A modes):
+/// the joint of interest's position and velocity, original and each run's.
+pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
+    let data = runs.iter().map(|d| read_run(d)).collect::<Result<Vec<_>, _>>()?;
+    let first = &data[0];
+    let target = &first.summary.target;
+    let j = target.joint - 1;
+    let mut pos = Panel {
+        title: format!("joint {} ({}) position", target.joint, target.joint_name),
+        y_label: "position (rad)".into(),
+        ..Panel::default()
+    };
+    let mut vel = Panel {
+        title: format!("joint {} ({}) velocity", target.joint, target.joint_name),
+        y_label: "velocity (rad/s)".into(),
+        ..Panel::default()
+    };
+    pos.hlines.push((target.position, TARGET));
+    let (to, vo) = forward_velocities(&first.original);
+    pos.lines.push(line(
+        "original",
+        ORIGINAL,
+        &first.original.times,
+        first.original.positions.column(j).iter().copied(),
+    ));
+    vel.lines.push(line("original", ORIGINAL, &to, vo.column(j).iter().copied()));
+    for (k, run) in data.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        let label = run.summary.mode.as_str();
+        let (tp, vp) = forward_velocities(&run.optimized);
+        pos.lines.push(line(
+            label,
+            color,
+            &run.optimized.times,
+            run.optimized.positions.column(j).iter().copied(),
+        ));
+        vel.lines.push(line(label, color, &tp, vp.column(j).iter().copied()));
+        if let Some((time, _)) = crossing(&run.optimized, j, target.position) {
+            vel.points.push((
+                time,
+                run.summary.target.velocity[j],
+                color,
+                format!("{label}: target at its crossing"),
+            ));
+        }
+    }
+    draw(path, "time (s)", &[pos, vel])
+}

@@ -1,0 +1,286 @@
+//! `phasemp`: the paper's experiments from TOML configs. See `phasemp --help`.
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use phasemp_cli::config::LoadedConfig;
+use phasemp_cli::error::{EXIT_FAILURE, Error};
+use phasemp_cli::experiment::Record;
+use phasemp_cli::run::{self, Finished, Observer, RunOptions};
+use phasemp_cli::{commands, summary};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Movement primitives with multiple phase parameters: adapt a demonstrated
+/// movement to a new velocity at a point of interest.
+///
+/// Exit codes: 0 success, 1 run failure (including unreadable or malformed
+/// data files), 2 usage or config error.
+#[derive(Parser)]
+#[command(name = "phasemp", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run an experiment: fit, optimize with RWR, write the run directory.
+    Optimize(OptimizeArgs),
+    /// Fit a primitive to a demonstration and write it with its reproduction.
+    Fit(FitArgs),
+    /// Redraw the figures of a run directory.
+    Report {
+        /// The run directory.
+        dir: PathBuf,
+    },
+    /// Compare runs (e.g. the three Sec. V-A modes): a table and a figure.
+    Compare(CompareArgs),
+    /// Check a config and print it with every default filled in.
+    Check {
+        /// The experiment config (TOML).
+        #[arg(long)]
+        config: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct OptimizeArgs {
+    /// The experiment config (TOML).
+    #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
+    config: Option<PathBuf>,
+    /// Run directory (default: output.dir of the config, else runs/<config name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Rollout threads (default: one per core). Results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Continue the interrupted run of this run directory (or its .partial
+    /// working directory) with the config it started with.
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// Replace an existing run directory, or an interrupted run there.
+    #[arg(long)]
+    force: bool,
+    /// Stop after this many iterations, keeping the checkpoint for --resume.
+    #[arg(long, value_name = "N")]
+    stop_after: Option<usize>,
+}
+
+#[derive(Args)]
+struct FitArgs {
+    /// Take the demonstration and primitive sections of this config.
+    #[arg(long, required_unless_present = "demo", conflicts_with = "demo")]
+    config: Option<PathBuf>,
+    /// Or fit this demonstration file (MCAP or CSV) with the default settings.
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace an existing output directory.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// Run directories.
+    #[arg(required = true, num_args = 1..)]
+    runs: Vec<PathBuf>,
+    /// The comparison figure (SVG) to write.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", chain(&e));
+            let code = e.downcast_ref::<Error>().map_or(EXIT_FAILURE, Error::exit_code);
+            ExitCode::from(code as u8)
+        }
+    }
+}
+
+/// The error and its causes, skipping a cause its parent already quotes.
+fn chain(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text = format!("{text}: {cause}");
+        }
+    }
+    text
+}
+
+fn run() -> anyhow::Result<()> {
+    match Cli::parse().command {
+        Command::Optimize(args) => optimize(args),
+        Command::Fit(args) => fit(args),
+        Command::Report { dir } => Ok(commands::report(&dir)?),
+        Command::Compare(args) => compare(args),
+        Command::Check { config } => {
+            let loaded = LoadedConfig::read(&config)?;
+            let demo = loaded.resolve(&loaded.config.demonstration.path);
+            print!("{}", loaded.resolved_toml(&demo));
+            Ok(())
+        }
+    }
+}
+
+fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
+    let options = |out: PathBuf| RunOptions {
+        out,
+        threads: args.threads.map(usize::from),
+        force: args.force,
+        stop_after: args.stop_after,
+    };
+    let mut progress = Progress::new(args.quiet);
+    let started = std::time::Instant::now();
+    let finished = match (&args.resume, &args.config) {
+        (Some(dir), _) => run::resume(dir, &options(dir.clone()), &mut progress)?,
+        (None, Some(config)) => {
+            let loaded = LoadedConfig::read(config)?;
+            let out = args.out.clone().unwrap_or_else(|| default_out(&loaded, config));
+            run::start(loaded, &options(out), &mut progress)?
+        }
+        (None, None) => unreachable!("clap requires --config or --resume"),
+    };
+    if !args.quiet {
+        report_finish(&finished, started.elapsed());
+    }
+    Ok(())
+}
+
+fn default_out(loaded: &LoadedConfig, config: &Path) -> PathBuf {
+    match &loaded.config.output.dir {
+        Some(dir) => loaded.resolve(dir),
+        None => Path::new("runs").join(config.file_stem().unwrap_or_default()),
+    }
+}
+
+fn report_finish(finished: &Finished, elapsed: std::time::Duration) {
+    match finished {
+        Finished::Complete { dir, summary } => {
+            let o = &summary.optimized;
+            let v = o.metrics.crossing_velocity.as_ref().map(|v| v[summary.target.joint - 1]);
+            eprintln!(
+                "done in {:.2} s: reward {:.4}, joint {} velocity at the crossing {} (target {:.4} rad/s, error {}); results in {}",
+                elapsed.as_secs_f64(),
+                o.metrics.reward,
+                summary.target.joint,
+                v.map_or("none (no crossing)".into(), |v| format!("{v:.4} rad/s")),
+                summary.target.velocity[summary.target.joint - 1],
+                o.target_error.map_or("-".into(), |e| format!("{:.2}%", 100.0 * e)),
+                dir.display()
+            );
+        }
+        Finished::Stopped { work, done } => {
+            eprintln!("stopped after {done} iterations; continue with --resume {}", work.display());
+        }
+    }
+}
+
+fn fit(args: FitArgs) -> anyhow::Result<()> {
+    let loaded = match (&args.config, &args.demo) {
+        (Some(config), _) => LoadedConfig::read(config)?,
+        (None, Some(demo)) => {
+            let text = format!("[demonstration]\npath = {}\n", toml_string(&std::path::absolute(demo)?));
+            LoadedConfig::parse(Path::new("<--demo>"), text)?
+        }
+        (None, None) => unreachable!("clap requires --config or --demo"),
+    };
+    let fitted = commands::fit(&loaded, &args.out, args.force)?;
+    eprintln!(
+        "fitted {} basis functions to {} joints (rank {}, RMS residual {:.3e} rad); written to {}",
+        loaded.config.primitive.n,
+        fitted.joints,
+        fitted.rank,
+        fitted.rms_residual,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn toml_string(path: &Path) -> String {
+    toml::Value::String(path.to_string_lossy().into_owned()).to_string()
+}
+
+fn compare(args: CompareArgs) -> anyhow::Result<()> {
+    let summaries = args
+        .runs
+        .iter()
+        .map(|d| summary::read(d).with_context(|| format!("reading run {}", d.display())))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    print!("{}", commands::comparison_table(&args.runs, &summaries));
+    if let Some(out) = &args.out {
+        commands::comparison_figure(&args.runs, out)?;
+        eprintln!("figure written to {}", out.display());
+    }
+    Ok(())
+}
+
+/// Progress on stderr: a bar on a terminal, a line per iteration otherwise.
+enum Progress {
+    Bar(Option<ProgressBar>),
+    Lines,
+    Quiet,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        match (quiet, std::io::stderr().is_terminal()) {
+            (true, _) => Progress::Quiet,
+            (false, true) => Progress::Bar(None),
+            (false, false) => Progress::Lines,
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn start(&mut self, done: usize, total: usize) {
+        if let Progress::Bar(bar) = self {
+            let b = ProgressBar::new(total as u64).with_position(done as u64);
+            let style = ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} iterations  {msg}  [{elapsed_precise}, ETA {eta}]",
+            )
+            .expect("a valid template");
+            b.set_style(style);
+            *bar = Some(b);
+        }
+    }
+
+    fn iteration(&mut self, record: &Record, done: usize, total: usize) {
+        let s = &record.report.stats;
+        let misses = record.report.no_crossing + record.report.non_finite + record.report.failed;
+        let text = format!(
+            "mean reward {:.4} ± {:.4}, policy mean {:.4}, best {:.4}{}",
+            s.mean_reward,
+            s.std_reward,
+            s.policy_mean_reward.unwrap_or(f64::NAN),
+            s.best_reward,
+            if misses > 0 { format!(", {misses} zero-reward rollouts") } else { String::new() }
+        );
+        match self {
+            Progress::Bar(Some(bar)) => {
+                bar.set_position(done as u64);
+                bar.set_message(text);
+            }
+            Progress::Lines => eprintln!("iteration {done}/{total}: {text}"),
+            _ => {}
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Progress::Bar(Some(bar)) = self {
+            bar.finish_and_clear();
+        }
+    }
+}

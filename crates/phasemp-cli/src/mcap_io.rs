@@ -1,0 +1,373 @@
+//! MCAP trajectories: one `sensor_msgs/msg/JointState` message a sample on
+//! a topic, schema encoding `ros2msg`, message encoding `cdr`, log time (and
+//! header stamp) = sample time in ns. This opens in Foxglove, PlotJuggler,
+//! rosbag2 and Python's `mcap-ros2-support`.
+
+use crate::atomic::{self, IoError};
+use crate::trajectory::{Trajectory, TrajectoryError};
+use nalgebra::DMatrix;
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::path::Path;
+
+/// Schema name of the messages.
+pub const SCHEMA_NAME: &str = "sensor_msgs/msg/JointState";
+
+/// The `ros2msg` schema text of `sensor_msgs/msg/JointState` with its
+/// dependencies, in the layout rosbag2 writes.
+pub const SCHEMA_TEXT: &str = "std_msgs/Header header
+
+string[] name
+float64[] position
+float64[] velocity
+float64[] effort
+
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+";
+
+/// One decoded `JointState` message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointState {
+    /// Header stamp, seconds part.
+    pub sec: i32,
+    /// Header stamp, nanoseconds part.
+    pub nanosec: u32,
+    /// Header frame id.
+    pub frame_id: String,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions, rad.
+    pub position: Vec<f64>,
+    /// Velocities, rad/s (may be empty).
+    pub velocity: Vec<f64>,
+    /// Efforts, N m (may be empty).
+    pub effort: Vec<f64>,
+}
+
+/// CDR (XCDR1, little endian) as ROS 2 writes it: a 4-byte encapsulation
+/// header, then each primitive aligned to its size relative to the end of
+/// that header; strings carry their length including the NUL terminator.
+mod cdr {
+    pub struct Writer {
+        pub buf: Vec<u8>,
+    }
+
+    impl Writer {
+        pub fn new() -> Self {
+            Self { buf: vec![0x00, 0x01, 0x00, 0x00] }
+        }
+        fn align(&mut self, n: usize) {
+            while (self.buf.len() - 4) % n != 0 {
+                self.buf.push(0);
+            }
+        }
+        pub fn u32(&mut self, v: u32) {
+            self.align(4);
+            self.buf.extend_from_slice(&v.to_le_bytes());
+        }
+        pub fn i32(&mut self, v: i32) {
+            self.align(4);
+            self.buf.extend_from_slice(&v.to_le_bytes());
+        }
+        pub fn string(&mut self, s: &str) {
+            self.u32(s.len() as u32 + 1);
+            self.buf.extend_from_slice(s.as_bytes());
+            self.buf.push(0);
+        }
+        pub fn strings(&mut self, v: &[String]) {
+            self.u32(v.len() as u32);
+            v.iter().for_each(|s| self.string(s));
+        }
+        /// A float64 sequence; like Fast CDR, no alignment for an empty one.
+        pub fn f64s(&mut self, v: &[f64]) {
+            self.u32(v.len() as u32);
+            if !v.is_empty() {
+                self.align(8);
+            }
+            v.iter().for_each(|x| self.buf.extend_from_slice(&x.to_le_bytes()));
+        }
+    }
+
+    pub struct Reader<'a> {
+        data: &'a [u8],
+        pos: usize,
+        little: bool,
+    }
+
+    impl<'a> Reader<'a> {
+        pub fn new(data: &'a [u8]) -> Result<Self, String> {
+            if data.len() < 4 {
+                return Err(format!("{} bytes, too short for a CDR encapsulation header", data.len()));
+            }
+            let little = match data[1] {
+                0x00 => false,
+                0x01 => true,
+                k => return Err(format!("unsupported CDR encapsulation kind {k:#04x}")),
+            };
+            Ok(Self { data: &data[4..], pos: 0, little })
+        }
+        fn align(&mut self, n: usize) {
+            self.pos = self.pos.div_ceil(n) * n;
+        }
+        fn take<const N: usize>(&mut self, what: &str) -> Result<[u8; N], String> {
+            self.align(N);
+            let end = self.pos + N;
+            let bytes = self
+                .data
+                .get(self.pos..end)
+                .ok_or_else(|| format!("message ends inside {what} at byte {}", self.pos + 4))?;
+            self.pos = end;
+            let mut out = [0; N];
+            out.copy_from_slice(bytes);
+            if !self.little {
+                out.reverse();
+            }
+            Ok(out)
+        }
+        pub fn u32(&mut self, what: &str) -> Result<u32, String> {
+            Ok(u32::from_le_bytes(self.take(what)?))
+        }
+        pub fn i32(&mut self, what: &str) -> Result<i32, String> {
+            Ok(i32::from_le_bytes(self.take(what)?))
+        }
+        fn length(&mut self, what: &str, element: usize) -> Result<usize, String> {
+            let n = self.u32(what)? as usize;
+            if n.saturating_mul(element) > self.data.len() - self.pos.min(self.data.len()) {
+                return Err(format!("{what} claims {n} elements, more than the message holds"));
+            }
+            Ok(n)
+        }
+        pub fn string(&mut self, what: &str) -> Result<String, String> {
+            let n = self.length(what, 1)?;
+            let bytes = &self.data[self.pos..self.pos + n];
+            self.pos += n;
+            let text = bytes.strip_suffix(&[0]).unwrap_or(bytes);
+            String::from_utf8(text.to_vec()).map_err(|_| format!("{what} is not UTF-8"))
+        }
+        pub fn strings(&mut self, what: &str) -> Result<Vec<String>, String> {
+            let n = self.length(what, 4)?;
+            (0..n).map(|_| self.string(what)).collect()
+        }
+        pub fn f64s(&mut self, what: &str) -> Result<Vec<f64>, String> {
+            let n = self.length(what, 8)?;
+            (0..n).map(|_| Ok(f64::from_le_bytes(self.take(what)?))).collect()
+        }
+    }
+}
+
+impl JointState {
+    /// The CDR serialization of the message.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut w = cdr::Writer::new();
+        w.i32(self.sec);
+        w.u32(self.nanosec);
+        w.string(&self.frame_id);
+        w.strings(&self.name);
+        w.f64s(&self.position);
+        w.f64s(&self.velocity);
+        w.f64s(&self.effort);
+        w.buf
+    }
+
+    /// Decodes a CDR-serialized message.
+    pub fn decode(data: &[u8]) -> Result<Self, String> {
+        let mut r = cdr::Reader::new(data)?;
+        Ok(Self {
+            sec: r.i32("header.stamp.sec")?,
+            nanosec: r.u32("header.stamp.nanosec")?,
+            frame_id: r.string("header.frame_id")?,
+            name: r.strings("name")?,
+            position: r.f64s("position")?,
+            velocity: r.f64s("velocity")?,
+            effort: r.f64s("effort")?,
+        })
+    }
+}
+
+/// Reads the `JointState` messages on `topic`, in log-time order. Times are
+/// seconds from the first message; every message must carry the same joint
+/// names with one position each.
+pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
+    let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not an MCAP file: {e}")))?;
+    let mut topics = BTreeMap::new();
+    let mut samples: Vec<(u64, JointState)> = Vec::new();
+    for (index, message) in stream.enumerate() {
+        let message =
+            message.map_err(|e| bad(format!("truncated or corrupt MCAP after {index} messages: {e}")))?;
+        *topics.entry(message.channel.topic.clone()).or_insert(0usize) += 1;
+        if message.channel.topic != topic {
+            continue;
+        }
+        check_channel(&message.channel).map_err(|m| bad(format!("topic {topic}: {m}")))?;
+        let state = JointState::decode(&message.data).map_err(|m| {
+            bad(format!("message {} on {topic} (log time {} ns): {m}", samples.len() + 1, message.log_time))
+        })?;
+        samples.push((message.log_time, state));
+    }
+    if samples.is_empty() {
+        let available =
+            topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
+        let available = if available.is_empty() { "none".into() } else { available };
+        return Err(TrajectoryError::MissingTopic {
+            path: path.to_path_buf(),
+            topic: topic.into(),
+            available,
+        });
+    }
+    samples.sort_by_key(|(t, _)| *t);
+    to_trajectory(&samples).map_err(|m| bad(format!("topic {topic}: {m}")))
+}
+
+fn check_channel(channel: &mcap::Channel) -> Result<(), String> {
+    if channel.message_encoding != "cdr" {
+        return Err(format!("message encoding is {:?}, expected \"cdr\"", channel.message_encoding));
+    }
+    match &channel.schema {
+        Some(s) if s.name == SCHEMA_NAME || s.name == "sensor_msgs/JointState" => Ok(()),
+        Some(s) => Err(format!("schema is {:?}, expected {SCHEMA_NAME:?}", s.name)),
+        None => Err(format!("channel has no schema, expected {SCHEMA_NAME:?}")),
+    }
+}
+
+fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
+    let names = samples[0].1.name.clone();
+    if names.is_empty() {
+        return Err("message 1 names no joints".into());
+    }
+    let start = samples[0].0;
+    let mut values = Vec::with_capacity(samples.len() * names.len());
+    let mut times = Vec::with_capacity(samples.len());
+    for (i, (t, s)) in samples.iter().enumerate() {
+        if s.name != names {
+            return Err(format!(
+                "message {} names joints [{}], message 1 [{}]",
+                i + 1,
+                s.name.join(", "),
+                names.join(", ")
+            ));
+        }
+        if s.position.len() != names.len() {
+            return Err(format!(
+                "message {} has {} positions for {} joints",
+                i + 1,
+                s.position.len(),
+                names.len()
+            ));
+        }
+        if let Some(j) = s.position.iter().position(|v| !v.is_finite()) {
+            return Err(format!("message {}: position of {} is {}", i + 1, names[j], s.position[j]));
+        }
+        times.push((t - start) as f64 * 1e-9);
+        values.extend_from_slice(&s.position);
+    }
+    let positions = DMatrix::from_row_slice(samples.len(), names.len(), &values);
+    Ok(Trajectory { names, times, positions })
+}
+
+/// Writes `trajectory` as MCAP on `topic`, atomically. Velocities are the
+/// finite-difference estimates of [`Trajectory::velocities`]; efforts are empty.
+/// The output depends only on the trajectory (single-threaded compression).
+pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
+    let mut failure = None;
+    atomic::write_file(path, |w| {
+        write_to(w, topic, trajectory).map_err(|e| {
+            let message = e.to_string();
+            failure = Some(message.clone());
+            std::io::Error::other(message)
+        })
+    })?;
+    match failure {
+        Some(message) => Err(TrajectoryError::Mcap { path: path.to_path_buf(), message }),
+        None => Ok(()),
+    }
+}
+
+fn write_to<W: Write + Seek>(w: W, topic: &str, trajectory: &Trajectory) -> Result<(), mcap::McapError> {
+    let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0);
+    let mut writer = options.create(w)?;
+    let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
+    let channel = writer.add_channel(schema, topic, "cdr", &BTreeMap::new())?;
+    let velocity = trajectory.velocities();
+    for (i, &t) in trajectory.times.iter().enumerate() {
+        let ns = (t * 1e9).round().max(0.0) as u64;
+        let state = JointState {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+            frame_id: String::new(),
+            name: trajectory.names.clone(),
+            position: trajectory.positions.row(i).iter().copied().collect(),
+            velocity: velocity.row(i).iter().copied().collect(),
+            effort: Vec::new(),
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: i as u32,
+            log_time: ns,
+            publish_time: ns,
+        };
+        writer.write_to_known_channel(&header, &state.encode())?;
+    }
+    writer.finish()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> JointState {
+        JointState {
+            sec: 3,
+            nanosec: 500,
+            frame_id: "base".into(),
+            name: vec!["j1".into(), "joint_2".into()],
+            position: vec![0.25, -1.5],
+            velocity: vec![],
+            effort: vec![1.0, 2.0],
+        }
+    }
+
+    #[test]
+    fn cdr_round_trip_and_layout() {
+        let s = state();
+        let bytes = s.encode();
+        assert_eq!(&bytes[..4], &[0, 1, 0, 0]);
+        // stamp (8) + frame_id (4 + 5) -> 17, pad to 20, name count at 20.
+        assert_eq!(u32::from_le_bytes(bytes[4 + 20..4 + 24].try_into().unwrap()), 2);
+        assert_eq!(JointState::decode(&bytes).unwrap(), s);
+    }
+
+    #[test]
+    fn truncated_message_is_an_error() {
+        let bytes = state().encode();
+        let e = JointState::decode(&bytes[..bytes.len() - 3]).unwrap_err();
+        assert!(e.contains("effort"), "{e}");
+    }
+
+    #[test]
+    fn file_round_trip_is_exact_and_deterministic() {
+        let q = DMatrix::from_fn(50, 3, |i, j| (i as f64 * 0.01 + j as f64).cos());
+        let t = Trajectory::at_rate(vec!["a".into(), "b".into(), "c".into()], q, 480.0);
+        let dir = tempfile::tempdir().unwrap();
+        let (p1, p2) = (dir.path().join("1.mcap"), dir.path().join("2.mcap"));
+        write(&p1, "/joint_states", &t).unwrap();
+        write(&p2, "/joint_states", &t).unwrap();
+        assert_eq!(std::fs::read(&p1).unwrap(), std::fs::read(&p2).unwrap());
+        let back = read(&p1, "/joint_states").unwrap();
+        assert_eq!(back.names, t.names);
+        assert_eq!(back.positions, t.positions);
+        for (a, b) in back.times.iter().zip(&t.times) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! Running `phasemp optimize`: the run directory, checkpoints and resume,
+//! and the files a finished run holds (SPEC 6).
+//!
+//! A run works in `<out>.partial` next to its final directory `<out>`; it
+//! holds the resolved config and `checkpoint.json`, rewritten atomically
+//! after every iteration. When the run finishes, every output is written
+//! there and the directory is renamed to `<out>`, so `<out>` only ever
+//! exists complete. A run that fails before its first checkpoint removes
+//! its working directory; after that it is kept for `--resume`.
+
+use crate::atomic::{self, IoError};
+use crate::config::LoadedConfig;
+use crate::error::{Error, core};
+use crate::experiment::{CONFIG, Checkpoint, Record, Setup};
+use crate::summary::{self, Summary};
+use crate::trajectory::{self, Trajectory};
+use phasemp_core::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Options of one run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Final run directory.
+    pub out: PathBuf,
+    /// Rollout threads; `None` lets rayon choose (one per core).
+    pub threads: Option<usize>,
+    /// Replace an existing run directory (and discard an interrupted run there).
+    pub force: bool,
+    /// Stop (keeping the checkpoint) once this many iterations are done.
+    pub stop_after: Option<usize>,
+}
+
+/// What a run watcher is told.
+pub trait Observer {
+    /// The run starts with `done` of `total` iterations already done.
+    fn start(&mut self, _done: usize, _total: usize) {}
+    /// An iteration finished; `done` are done now.
+    fn iteration(&mut self, _record: &Record, _done: usize, _total: usize) {}
+    /// The optimization loop ended (the outputs are written next).
+    fn finish(&mut self) {}
+}
+
+/// An observer that says nothing.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// How a run ended.
+#[derive(Debug)]
+pub enum Finished {
+    /// Every iteration ran; the run directory is complete.
+    Complete {
+        /// The run directory.
+        dir: PathBuf,
+        /// Its summary.
+        summary: Box<Summary>,
+    },
+    /// Stopped early by `stop_after`; resume from `work`.
+    Stopped {
+        /// The working directory holding the checkpoint.
+        work: PathBuf,
+        /// Iterations done.
+        done: usize,
+    },
+}
+
+/// The working directory of the run whose final directory is `out`.
+pub fn work_dir(out: &Path) -> PathBuf {
+    atomic::sibling(out, "partial")
+}
+
+/// Starts a run of `loaded` into `options.out`.
+pub fn start(
+    loaded: LoadedConfig,
+    options: &RunOptions,
+    observer: &mut dyn Observer,
+) -> Result<Finished, Error> {
+    let work = work_dir(&options.out);
+    if options.out.exists() && !options.force {
+        return Err(Error::Usage(format!(
+            "{} already exists (pass --force to replace it)",
+            options.out.display()
+        )));
+    }
+    if work.exists() {
+        if !options.force {
+            return Err(Error::Usage(format!(
+                "an interrupted run is in {}: continue it with --resume {}, or pass --force to start over",
+                work.display(),
+                options.out.display()
+            )));
+        }
+        std::fs::remove_dir_all(&work)
+            .map_err(|e| IoError::new(&work, "cannot remove the interrupted run", e))?;
+    }
+    let setup = Setup::new(loaded)?;
+    let rwr = setup.optimizer()?;
+    if let Some(parent) = options.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| IoError::new(parent, "cannot create the output directory", e))?;
+    }
+    std::fs::create_dir(&work)
+        .map_err(|e| IoError::new(&work, "cannot create the run's working directory", e))?;
+    let mut guard = WorkGuard { path: work.clone(), keep: false };
+    let resolved = setup.loaded.resolved_toml(&absolute(&setup.demo.path));
+    atomic::write_bytes(&work.join(CONFIG), resolved.as_bytes())?;
+    let checkpoint = Checkpoint { format: 1, demonstration: setup.demo.digest(), rwr, records: Vec::new() };
+    checkpoint.write(&work)?;
+    guard.keep = true;
+    continue_run(&setup, checkpoint, &work, options, observer)
+}
+
+/// Resumes the interrupted run of `dir` (its final directory or its
+/// `.partial` working directory), with the config it started with.
+pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> Result<Finished, Error> {
+    let (out, work) = match dir.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_suffix(".partial"))
+    {
+        Some(stem) => (atomic::parent_dir(dir).join(stem), dir.to_path_buf()),
+        None => (dir.to_path_buf(), work_dir(dir)),
+    };
+    if !work.join(crate::experiment::CHECKPOINT).exists() {
+        let why = if out.exists() { "the run is already complete" } else { "no interrupted run there" };
+        return Err(Error::Usage(format!(
+            "cannot resume {}: {why} (no {})",
+            dir.display(),
+            work.join("checkpoint.json").display()
+        )));
+    }
+    let loaded = LoadedConfig::read(&work.join(CONFIG))?;
+    let setup = Setup::new(loaded)?;
+    let checkpoint = Checkpoint::read(&work)?;
+    if checkpoint.demonstration != setup.demo.digest() {
+        return Err(Error::run_file(
+            &setup.demo.path,
+            "the demonstration changed since the run started (its digest differs); start a new run",
+        ));
+    }
+    let options = RunOptions { out, ..options.clone() };
+    continue_run(&setup, checkpoint, &work, &options, observer)
+}
+
+fn continue_run(
+    setup: &Setup,
+    mut checkpoint: Checkpoint,
+    work: &Path,
+    options: &RunOptions,
+    observer: &mut dyn Observer,
+) -> Result<Finished, Error> {
+    let total = setup.loaded.config.optimizer.iterations;
+    let stop = options.stop_after.unwrap_or(total).min(total);
+    observer.start(checkpoint.rwr.iteration(), total);
+    let pool = thread_pool(options.threads)?;
+    while checkpoint.rwr.iteration() < stop {
+        let rwr = &mut checkpoint.rwr;
+        let report = pool.install(|| step(rwr, &setup.rollout)).map_err(core("running the optimizer"))?;
+        let mean = checkpoint.rwr.mean().iter().copied().collect();
+        checkpoint.records.push(Record { report, mean });
+        checkpoint.write(work)?;
+        let done = checkpoint.rwr.iteration();
+        observer.iteration(checkpoint.records.last().expect("just pushed"), done, total);
+    }
+    observer.finish();
+    if checkpoint.rwr.iteration() < total {
+        return Ok(Finished::Stopped { work: work.to_path_buf(), done: checkpoint.rwr.iteration() });
+    }
+    let summary = write_outputs(setup, &checkpoint, work)?;
+    atomic::publish_dir(work, &options.out, options.force)?;
+    Ok(Finished::Complete { dir: options.out.clone(), summary: Box::new(summary) })
+}
+
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Error> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        builder = builder.num_threads(n);
+    }
+    builder.build().map_err(|e| Error::Usage(format!("cannot start {threads:?} threads: {e}")))
+}
+
+/// Removes a working directory unless told to keep it.
+struct WorkGuard {
+    path: PathBuf,
+    keep: bool,
+}
+
+impl Drop for WorkGuard {
+    fn drop(&mut self) {
+        if !self.keep {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// File names of a run directory.
+pub mod files {
+    /// Machine-readable summary.
+    pub const SUMMARY: &str = "summary.json";
+    /// Per-iteration history.
+    pub const HISTORY: &str = "history.csv";
+    /// The demonstration as used (selected joints, robot rate).
+    pub const ORIGINAL: &str = "original";
+    /// The optimized trajectory decompressed to the robot rate.
+    pub const OPTIMIZED: &str = "optimized";
+    /// Phase before and after, `curve,time,z`.
+    pub const PHASE: &str = "phase.csv";
+}
+
+/// Writes every output of a finished run into `work` and returns its summary.
+fn write_outputs(setup: &Setup, checkpoint: &Checkpoint, work: &Path) -> Result<Summary, Error> {
+    let rwr = &checkpoint.rwr;
+    let theta = rwr.projected_mean();
+    let param = setup.param();
+    let dt = param.dt();
+    let optimized = param.trajectory(&theta).map_err(core("the optimized trajectory"))?;
+    let summary = summary::build(setup, checkpoint, &theta, &optimized)?;
+    let topic = &setup.loaded.config.output.topic;
+    let demo = &setup.demo;
+    let names = demo.names().to_vec();
+    let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
+        .map_err(core("decompressing the optimized trajectory"))?;
+    let trajectories = [
+        (files::ORIGINAL, demo.recording.clone()),
+        (files::OPTIMIZED, Trajectory::at_rate(names, robot, demo.rate)),
+    ];
+    for (stem, t) in &trajectories {
+        for ext in ["csv", "mcap"] {
+            trajectory::write(&work.join(format!("{stem}.{ext}")), topic, t)?;
+        }
+    }
+    write_phase(setup, &theta, &work.join(files::PHASE))?;
+    write_history(&checkpoint.records, &param.names(), &work.join(files::HISTORY))?;
+    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
+    atomic::write_bytes(&work.join(files::SUMMARY), json.as_bytes())?;
+    if setup.loaded.config.output.figures {
+        crate::figures::draw_run(work)?;
+    }
+    Ok(summary)
+}
+
+fn write_phase(setup: &Setup, theta: &[f64], path: &Path) -> Result<(), Error> {
+    let param = setup.param();
+    let dt = param.dt();
+    let before =
+        uniform_phase(setup.loaded.config.demonstration.resample).map_err(core("the original phase"))?;
+    let after = param.phase(theta).map_err(core("the optimized phase"))?;
+    atomic::write_file(path, |w| {
+        use std::io::Write;
+        writeln!(w, "curve,time,z")?;
+        for (curve, z) in [("original", &before), ("optimized", &after)] {
+            for (i, v) in z.iter().enumerate() {
+                writeln!(w, "{curve},{},{v}", i as f64 * dt)?;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Most parameters whose policy mean `history.csv` lists per iteration.
+const HISTORY_THETA_LIMIT: usize = 32;
+
+fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<(), Error> {
+    let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
+    atomic::write_file(path, |w| {
+        use std::io::Write;
+        write!(
+            w,
+            "iteration,mean_reward,std_reward,max_reward,policy_mean_reward,best_reward,zero_rewards,no_crossing,non_finite,failed,updated,jitter"
+        )?;
+        names.iter().try_for_each(|n| write!(w, ",mean_{n}"))?;
+        writeln!(w)?;
+        for r in records {
+            let (s, rep) = (&r.report.stats, &r.report);
+            let mean_reward = s.policy_mean_reward.map(|v| v.to_string()).unwrap_or_default();
+            write!(
+                w,
+                "{},{},{},{},{mean_reward},{},{},{},{},{},{},{}",
+                s.iteration + 1,
+                s.mean_reward,
+                s.std_reward,
+                s.max_reward,
+                s.best_reward,
+                s.zero_rewards,
+                rep.no_crossing,
+                rep.non_finite,
+                rep.failed,
+                s.updated,
+                s.jitter
+            )?;
+            r.mean.iter().take(names.len()).try_for_each(|v| write!(w, ",{v}"))?;
+            writeln!(w)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
