@@ -1,0 +1,159 @@
+"""Movement primitives with multiple phase parameters (phasemp), for Python.
+
+Joint indices are 0-based; arrays are float64 with time along axis 0.
+Every error raises PhasempError (a ValueError) with the library's message.
+"""
+
+from typing import Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+Array = npt.NDArray[np.float64]
+
+__version__: str
+
+class PhasempError(ValueError):
+    """An error reported by phasemp (bad input or a failed run)."""
+
+def phase(alpha: ArrayLike, T: int, dt: float, k_phi: float = 1.0) -> Array:
+    """The multi-parameter phase z_1..z_T (0 to 100): zdot = Phi alpha, Euler, normalized. Shape (T,)."""
+
+def uniform_phase(T: int) -> Array:
+    """The uniform phase 100 (t-1)/(T-1), t = 1..T. Shape (T,)."""
+
+def shape_basis(z: ArrayLike, n: int = 20, variance: float = 100.0) -> Array:
+    """Normalized Gaussian shape basis Psi at phases z: shape (len(z), n)."""
+
+def phase_rate_basis(T: int, m: int = 9, k_phi: float = 1.0) -> Array:
+    """Normalized Gaussian phase-rate basis Phi at time steps 1..T-1: shape (T-1, m)."""
+
+class Primitive:
+    """A fitted movement primitive: shape weights over the shape basis."""
+
+    @property
+    def weights(self) -> Array:
+        """Shape weights, (n, D)."""
+    @property
+    def joints(self) -> int: ...
+    @property
+    def samples(self) -> int:
+        """Samples of the demonstration it was fitted to (T0)."""
+    @property
+    def rank(self) -> int:
+        """Numerical rank of the least-squares fit."""
+    @property
+    def rms_residual(self) -> float: ...
+    def trajectory(self, z: ArrayLike, lam: float = 1.0) -> Array:
+        """lam * Psi(z) w: shape (len(z), D)."""
+
+def fit(trajectory: ArrayLike, n: int = 20, variance: float = 100.0, ridge: float = 0.0) -> Primitive:
+    """Least-squares shape weights of a trajectory (T, D) on its uniform phase."""
+
+def first_crossing(
+    trajectory: ArrayLike, dt: float, joint: int = 0, position: float = 0.1
+) -> Optional[Tuple[int, float, Array]]:
+    """None, or (index, time = index * dt, velocity of every joint) at the first crossing."""
+
+def reward(velocity: ArrayLike, target: ArrayLike, beta: float = 10.0) -> float:
+    """exp(-beta ||velocity - target||)."""
+
+def target_velocity(
+    trajectory: ArrayLike, dt: float, joint: int = 0, position: float = 0.1, ratio: float = 2.0
+) -> Array:
+    """The paper's target: `joint` at ratio x its original crossing velocity, the others unchanged."""
+
+def resample(times: ArrayLike, values: ArrayLike, new_times: ArrayLike) -> Array:
+    """Natural cubic spline through (times, values), values (n,) or (n, D), at new_times."""
+
+def compress(recording: ArrayLike, rate: float, T0: int = 500) -> Tuple[float, Array]:
+    """A recording (n, D) at `rate` Hz resampled to T0 samples: (dt, positions)."""
+
+def decompress(positions: ArrayLike, dt: float, rate: float) -> Array:
+    """T samples at step dt resampled to `rate` Hz over [0, (T-1) dt]."""
+
+class Mode:
+    """What theta means: parameters -> trajectory at the fixed step dt."""
+
+    @property
+    def names(self) -> list[str]: ...
+    @property
+    def dt(self) -> float: ...
+    def initial_mean(self) -> Array:
+        """The theta that reproduces the demonstration (the paper's mu_0)."""
+    def bounds(self) -> Tuple[Array, Array, list[bool]]:
+        """(lower, upper, integer) of the feasible set."""
+    def phase(self, theta: ArrayLike) -> Array: ...
+    def trajectory(self, theta: ArrayLike) -> Array: ...
+    def first_crossing(
+        self, theta: ArrayLike, joint: int = 0, position: float = 0.1
+    ) -> Optional[Tuple[int, float, Array]]: ...
+
+class MultiPhase(Mode):
+    """theta = [alpha_2..alpha_m, T, lambda], alpha_1 = 1 (the paper's mode)."""
+
+    def __init__(
+        self,
+        primitive: Primitive,
+        *,
+        dt: float,
+        m: int = 9,
+        k_phi: float = 1.0,
+        alpha_min: float = 1e-3,
+        t_min: Optional[int] = None,
+        t_max: Optional[int] = None,
+        lambda_min: float = 1e-3,
+        lambda_max: float = 1e3,
+    ) -> None: ...
+
+class UniformPhase(Mode):
+    """theta = [T]: the uniform-phase baseline."""
+
+    def __init__(self, primitive: Primitive, *, dt: float, t_min: Optional[int] = None, t_max: Optional[int] = None) -> None: ...
+
+class ShapeOnly(Mode):
+    """theta = every shape weight, joint by joint: the shape-only baseline."""
+
+    def __init__(self, primitive: Primitive, *, dt: float) -> None: ...
+
+def ideal_reward(
+    mode: Mode, theta: ArrayLike, target: ArrayLike, joint: int = 0, position: float = 0.1, beta: float = 10.0
+) -> float:
+    """Reward of one theta under ideal tracking (0 if it never crosses)."""
+
+def ideal_rewards(
+    mode: Mode, thetas: ArrayLike, target: ArrayLike, joint: int = 0, position: float = 0.1, beta: float = 10.0
+) -> Array:
+    """Rewards of every row of thetas, in parallel without the GIL."""
+
+class Rwr:
+    """Reward-weighted regression with ask/tell; state() / from_state() resume bit-identically."""
+
+    def __init__(
+        self,
+        mean: ArrayLike,
+        cov_diag: ArrayLike,
+        samples: int,
+        seed: int,
+        lower: Optional[ArrayLike] = None,
+        upper: Optional[ArrayLike] = None,
+        integer: Optional[Sequence[bool]] = None,
+        min_variance: float = 0.0,
+    ) -> None: ...
+    def ask(self) -> Array:
+        """Projected samples of this iteration, (samples, P); the same until tell()."""
+    def tell(self, rewards: ArrayLike, mean_reward: Optional[float] = None) -> dict[str, Union[int, float, bool, None]]:
+        """Update with one reward (finite, >= 0) per sample; returns the iteration's statistics."""
+    @property
+    def mean(self) -> Array: ...
+    @property
+    def cov(self) -> Array: ...
+    @property
+    def iteration(self) -> int: ...
+    @property
+    def best(self) -> Optional[Tuple[Array, float, int]]: ...
+    def projected_mean(self) -> Array: ...
+    def state(self) -> str: ...
+    @staticmethod
+    def from_state(state: str) -> "Rwr": ...
