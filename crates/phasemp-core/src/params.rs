@@ -190,8 +190,7 @@ impl MultiPhaseSettings {
         let steps = StepRange::new(self.t_min.unwrap_or((self.m + 1).max(10)), self.t_max, t0)?;
         let cache = PhaseCache::new(self.m, self.k_phi, PHASE_CACHE_CAPACITY);
         let screen = Screen::new(&primitive);
-        let (m, k_phi, settings) = (self.m, self.k_phi, self.clone());
-        Ok(MultiPhase { primitive, dt, t0, m, k_phi, settings, steps, cache, screen })
+        Ok(MultiPhase { primitive, dt, t0, m: self.m, settings: self.clone(), steps, cache, screen })
     }
 }
 
@@ -202,7 +201,6 @@ pub struct MultiPhase {
     dt: f64,
     t0: usize,
     m: usize,
-    k_phi: f64,
     settings: MultiPhaseSettings,
     steps: StepRange,
     cache: PhaseCache,
@@ -247,7 +245,7 @@ impl MultiPhase {
 
     /// The phase-rate variance factor `k_phi`.
     pub fn k_phi(&self) -> f64 {
-        self.k_phi
+        self.settings.k_phi
     }
 
     fn check_len(&self, theta: &[f64]) -> Result<(), ParamError> {

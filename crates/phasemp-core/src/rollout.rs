@@ -101,9 +101,3 @@ impl<P: Parameterization> Evaluator for IdealRollout<P> {
         }
     }
 }
-
-impl<E: Evaluator + ?Sized> Evaluator for &E {
-    fn evaluate(&self, theta: &[f64]) -> Outcome {
-        (**self).evaluate(theta)
-    }
-}
