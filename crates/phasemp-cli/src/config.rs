@@ -214,14 +214,18 @@ pub struct VarianceConfig {
     pub t: f64,
     /// `lambda` (multi-phase). Default 0.1.
     pub lambda: f64,
-    /// Each shape weight, rad^2 (shape only). Default 0.01: see
-    /// `experiments/v_a_shape_only.toml` for why.
+    /// Each shape weight, rad^2 (shape only). Default 0.1: the weights are
+    /// positions (each basis row sums to 1, so changing a weight by `d` moves
+    /// the trajectory by at most `|d|`), and doubling a ~1 rad/s crossing
+    /// velocity takes changes of a few tenths of a rad; the fitted weights'
+    /// own size (~1e4, alternating, from the strongly overlapping basis) says
+    /// nothing about that. See `experiments/v_a_shape_only.toml`.
     pub w: f64,
 }
 
 impl Default for VarianceConfig {
     fn default() -> Self {
-        Self { alpha: 10.0, t: 1000.0, lambda: 0.1, w: 0.01 }
+        Self { alpha: 10.0, t: 1000.0, lambda: 0.1, w: 0.1 }
     }
 }
 
@@ -548,6 +552,55 @@ mod tests {
         assert_eq!(back.config.optimizer.mode, Mode::UniformPhase);
         assert_eq!(back.config.phase.t_min, Some(10));
         assert_eq!(back.config.demonstration.path, PathBuf::from("/d/x.csv"));
+    }
+
+    fn shipped(name: &str) -> Config {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments").join(name);
+        LoadedConfig::read(&path).unwrap().config
+    }
+
+    #[test]
+    fn reference_config_is_the_defaults() {
+        assert_eq!(shipped("reference.toml"), Config::default());
+    }
+
+    #[test]
+    fn shipped_experiments_are_spec_2_8() {
+        for (name, mode) in [
+            ("v_a_multi_phase.toml", Mode::MultiPhase),
+            ("v_a_uniform_phase.toml", Mode::UniformPhase),
+            ("v_a_shape_only.toml", Mode::ShapeOnly),
+        ] {
+            let c = shipped(name);
+            assert_eq!(c.optimizer.mode, mode, "{name}");
+            assert_eq!((c.optimizer.iterations, c.optimizer.samples), (100, 50), "{name}");
+            assert_eq!(
+                (c.optimizer.variance.alpha, c.optimizer.variance.t, c.optimizer.variance.lambda),
+                (10.0, 1000.0, 0.1)
+            );
+            assert_eq!((c.target.joint, c.target.position, c.target.ratio), (1, 0.1, 2.0));
+            assert_eq!(c.rollout.kind, RolloutKind::Ideal);
+        }
+        for (name, ratio) in [("v_b_half.toml", 0.5), ("v_b_double.toml", 2.0)] {
+            let c = shipped(name);
+            assert_eq!(c.optimizer.mode, Mode::MultiPhase);
+            assert_eq!((c.optimizer.iterations, c.optimizer.samples), (20, 30), "{name}");
+            assert_eq!(
+                (c.optimizer.variance.alpha, c.optimizer.variance.t, c.optimizer.variance.lambda),
+                (10.0, 50000.0, 0.25)
+            );
+            assert_eq!((c.target.joint, c.target.position, c.target.ratio), (1, 0.1, ratio));
+            assert_eq!(c.rollout.kind, RolloutKind::Arm);
+        }
+        for c in ["v_a_multi_phase.toml", "v_a_uniform_phase.toml", "v_a_shape_only.toml", "v_b_half.toml"]
+            .map(shipped)
+        {
+            assert_eq!(c.demonstration.path, PathBuf::from("../data/original_trajectory.mcap"));
+            assert_eq!(
+                (c.demonstration.resample, c.primitive.n, c.primitive.variance, c.phase.m, c.reward.beta),
+                (500, 20, 100.0, 9, 10.0)
+            );
+        }
     }
 
     #[test]

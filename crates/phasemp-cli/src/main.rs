@@ -3,8 +3,8 @@
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use phasemp_cli::config::LoadedConfig;
-use phasemp_cli::error::{EXIT_FAILURE, Error};
+use phasemp_cli::config::{ConfigError, LoadedConfig};
+use phasemp_cli::error::{EXIT_FAILURE, EXIT_USAGE, Error};
 use phasemp_cli::experiment::Record;
 use phasemp_cli::run::{self, Finished, Observer, RunOptions};
 use phasemp_cli::{commands, summary};
@@ -102,7 +102,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", chain(&e));
-            let code = e.downcast_ref::<Error>().map_or(EXIT_FAILURE, Error::exit_code);
+            let code = match (e.downcast_ref::<Error>(), e.downcast_ref::<ConfigError>()) {
+                (Some(e), _) => e.exit_code(),
+                (None, Some(_)) => EXIT_USAGE,
+                (None, None) => EXIT_FAILURE,
+            };
             ExitCode::from(code as u8)
         }
     }

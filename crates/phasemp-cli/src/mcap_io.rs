@@ -198,7 +198,17 @@ impl JointState {
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not an MCAP file: {e}")))?;
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(bad("not an MCAP file (it does not start with the MCAP magic bytes)".into()));
+    }
+    if !bytes.ends_with(mcap::MAGIC) || bytes.len() < 2 * mcap::MAGIC.len() {
+        return Err(bad(format!(
+            "truncated MCAP file: it does not end with the MCAP magic bytes ({} bytes; was the recording cut short?)",
+            bytes.len()
+        )));
+    }
+    let stream = mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::ValidateChunkCrcs.into())
+        .map_err(|e| bad(format!("not an MCAP file: {e}")))?;
     let mut topics = BTreeMap::new();
     let mut samples: Vec<(u64, JointState)> = Vec::new();
     for (index, message) in stream.enumerate() {

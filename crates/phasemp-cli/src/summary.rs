@@ -213,7 +213,7 @@ pub fn build(
         iterations: checkpoint.rwr.iteration(),
         samples: c.optimizer.samples,
         demonstration: DemonstrationSummary {
-            path: demo.path.clone(),
+            path: std::fs::canonicalize(&demo.path).unwrap_or_else(|_| demo.path.clone()),
             samples: demo.recording.len(),
             rate: demo.rate,
             joints: demo.names().to_vec(),

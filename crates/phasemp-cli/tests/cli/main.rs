@@ -1,1 +1,192 @@
+//! End-to-end tests: the `phasemp` binary on demonstrations the tests
+//! generate (the SPEC section 5 putt under ideal tracking).
 
+mod helpers;
+
+use helpers::*;
+use std::fs;
+
+#[test]
+fn v_a_multi_phase_reaches_the_joint_1_target_within_2_percent() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let config = t.config("va.toml", &demo, "[optimizer]\nmode = \"multi_phase\"\n");
+    let out = t.path("runs/va");
+    let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]);
+    run.success();
+    assert!(run.stderr.is_empty(), "--quiet printed: {}", run.stderr);
+    let summary = json(&out.join("summary.json"));
+    let target = f64s(&summary["target"]["velocity"]);
+    let original = f64s(&summary["original"]["crossing_velocity"]);
+    let optimized = f64s(&summary["optimized"]["crossing_velocity"]);
+    // The target doubles joint 1 and keeps the others.
+    assert_eq!(target[0], 2.0 * original[0]);
+    assert_eq!(&target[1..], &original[1..]);
+    // The original crossing is the demonstration's downswing through 0.1 rad
+    // (the fit smooths the speed, not the timing, of the 1.2 s downswing).
+    let analytic = putt_crossing_time(0.1);
+    let time = summary["original"]["crossing_time"].as_f64().unwrap();
+    assert!(
+        (time - analytic).abs() < 0.05,
+        "original crosses at {time} s, the demonstration at {analytic} s"
+    );
+    let error = (optimized[0] - target[0]).abs() / target[0];
+    assert!(error < 0.02, "joint 1 crosses at {} rad/s, target {}", optimized[0], target[0]);
+    for file in
+        ["config.toml", "history.csv", "original.csv", "original.mcap", "optimized.csv", "optimized.mcap"]
+    {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    for fig in ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"] {
+        assert!(fs::read_to_string(out.join(fig)).unwrap().contains("<svg"), "{fig} is not an SVG");
+    }
+    assert_eq!(fs::read_to_string(out.join("history.csv")).unwrap().lines().count(), 101);
+    assert!(!out.with_extension("partial").exists());
+}
+
+#[test]
+fn optimized_trajectory_files_are_at_the_robot_rate_and_agree() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("va.toml", &demo, &few_iterations("multi_phase"));
+    let out = t.path("run");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+    let csv = phasemp_cli::trajectory::read(&out.join("optimized.csv"), "/joint_states").unwrap();
+    let mcap = phasemp_cli::trajectory::read(&out.join("optimized.mcap"), "/joint_states").unwrap();
+    assert_eq!(csv.names, ["j1", "j2", "j3", "j4"]);
+    assert_eq!(csv.positions, mcap.positions);
+    assert!((csv.rate(&out).unwrap() - RATE).abs() < 1e-6);
+    let summary = json(&out.join("summary.json"));
+    let duration = summary["optimized"]["duration"].as_f64().unwrap();
+    assert!((csv.times.last().unwrap() - duration).abs() <= 1.0 / RATE);
+    let original = phasemp_cli::trajectory::read(&out.join("original.mcap"), "/joint_states").unwrap();
+    assert_eq!(original.len(), SAMPLES);
+}
+
+#[test]
+fn resumed_run_equals_an_uninterrupted_one_whatever_the_threads() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, &few_iterations("multi_phase"));
+    let (whole, parts) = (t.path("whole"), t.path("parts"));
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet", "--threads", "2"]).success();
+    let stopped = phasemp(&[
+        "optimize",
+        "--config",
+        s(&config),
+        "--out",
+        s(&parts),
+        "--threads",
+        "1",
+        "--stop-after",
+        "4",
+    ]);
+    stopped.success();
+    assert!(stopped.stderr.contains("stopped after 4 iterations"), "{}", stopped.stderr);
+    assert!(!parts.exists(), "an unfinished run must not have its final directory");
+    let partial = t.path("parts.partial");
+    let history = json(&partial.join("checkpoint.json"));
+    assert_eq!(history["records"].as_array().unwrap().len(), 4);
+    phasemp(&["optimize", "--resume", s(&parts), "--quiet", "--threads", "1"]).success();
+    for file in
+        ["summary.json", "history.csv", "optimized.csv", "optimized.mcap", "phase.csv", "checkpoint.json"]
+    {
+        assert!(fs::read(whole.join(file)).unwrap() == fs::read(parts.join(file)).unwrap(), "{file} differs");
+    }
+    assert!(!partial.exists());
+    let again = phasemp(&["optimize", "--resume", s(&parts)]);
+    again.fails(2, "already complete");
+}
+
+#[test]
+fn the_three_v_a_modes_show_the_papers_claim() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let mut runs = Vec::new();
+    for mode in ["multi_phase", "uniform_phase", "shape_only"] {
+        let config = t.config(&format!("{mode}.toml"), &demo, &format!("[optimizer]\nmode = \"{mode}\"\n"));
+        let out = t.path(mode);
+        phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+        runs.push(out);
+    }
+    let summary = |i: usize| json(&runs[i].join("summary.json"));
+    let (multi, uniform, shape) = (summary(0), summary(1), summary(2));
+    for s in [&multi, &uniform, &shape] {
+        let error = s["optimized"]["target_error"].as_f64().unwrap();
+        assert!(error < 0.05, "{} misses the target by {error}", s["mode"]);
+    }
+    let far = |s: &serde_json::Value| s["peak_speed_far_ratio"][0].as_f64().unwrap();
+    assert!(far(&multi) < far(&uniform), "multi {} vs uniform {}", far(&multi), far(&uniform));
+    let dev = |s: &serde_json::Value| s["optimized"]["path_deviation"].as_f64().unwrap();
+    assert!(dev(&shape) > dev(&multi) && dev(&shape) > dev(&uniform));
+    let figure = t.path("compare.svg");
+    let cmp = phasemp(&["compare", s(&runs[0]), s(&runs[1]), s(&runs[2]), "--out", s(&figure)]);
+    cmp.success();
+    for mode in ["multi_phase", "uniform_phase", "shape_only"] {
+        assert!(cmp.stdout.contains(mode), "{}", cmp.stdout);
+    }
+    assert!(fs::read_to_string(&figure).unwrap().contains("<svg"));
+}
+
+#[test]
+fn progress_is_one_line_per_iteration_off_a_terminal() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, &few_iterations("uniform_phase"));
+    let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path("r"))]);
+    run.success();
+    let lines: Vec<&str> = run.stderr.lines().filter(|l| l.starts_with("iteration ")).collect();
+    assert_eq!(lines.len(), 6, "{}", run.stderr);
+    assert!(lines[5].starts_with("iteration 6/6: mean reward"), "{}", lines[5]);
+}
+
+#[test]
+fn report_redraws_the_figures() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, &few_iterations("multi_phase"));
+    let out = t.path("r");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+    for fig in ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"] {
+        fs::remove_file(out.join(fig)).unwrap();
+    }
+    phasemp(&["report", s(&out)]).success();
+    for fig in ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"] {
+        assert!(fs::read_to_string(out.join(fig)).unwrap().contains("<svg"), "{fig}");
+    }
+    phasemp(&["report", s(&t.path("nothing"))]).fails(2, "not a finished run directory");
+}
+
+#[test]
+fn fit_writes_the_primitive_and_its_reproduction() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let out = t.path("fit");
+    phasemp(&["fit", "--demo", s(&demo), "--out", s(&out)]).success();
+    let primitive = json(&out.join("primitive.json"));
+    assert_eq!(primitive["weights"].as_array().unwrap().len(), 4);
+    assert_eq!(primitive["weights"][0].as_array().unwrap().len(), 20);
+    let reproduction = phasemp_cli::trajectory::read(&out.join("reproduction.csv"), "/joint_states").unwrap();
+    let original = phasemp_cli::trajectory::read(&demo, "/joint_states").unwrap();
+    assert_eq!(reproduction.len(), original.len());
+    let worst = (&reproduction.positions - &original.positions).abs().max();
+    assert!(worst < 0.05, "the reproduction is {worst} rad off the demonstration");
+    assert!(fs::read_to_string(out.join("fit.svg")).unwrap().contains("<svg"));
+    phasemp(&["fit", "--demo", s(&demo), "--out", s(&out)]).fails(2, "already exists");
+}
+
+#[test]
+fn an_existing_run_directory_is_replaced_only_with_force() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, &few_iterations("uniform_phase"));
+    let out = t.path("r");
+    fs::create_dir_all(&out).unwrap();
+    fs::write(out.join("keep"), "x").unwrap();
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).fails(2, "already exists");
+    assert!(out.join("keep").exists());
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet", "--force"]).success();
+    assert!(!out.join("keep").exists() && out.join("summary.json").exists());
+}
+
+mod bad_input;

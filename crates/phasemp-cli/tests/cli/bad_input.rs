@@ -1,0 +1,196 @@
+//! Bad input: each case exits with its code and one message naming the
+//! file and the place, and leaves no run directory behind.
+
+use crate::helpers::*;
+use std::path::{Path, PathBuf};
+
+/// Runs `optimize` on `config` and checks the failure and that no run
+/// directory (final or partial) was left.
+fn optimize_fails(t: &Tmp, config: &Path, code: i32, texts: &[&str]) {
+    let out = t.path("run");
+    let run = phasemp(&["optimize", "--config", s(config), "--out", s(&out)]);
+    for text in texts {
+        run.fails(code, text);
+    }
+    assert_eq!(run.stderr.lines().count(), 1, "one message: {}", run.stderr);
+    assert!(!out.exists() && !t.path("run.partial").exists(), "a run directory was left");
+}
+
+fn with_config(extra: &str) -> (Tmp, PathBuf) {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, extra);
+    (t, config)
+}
+
+#[test]
+fn unknown_key() {
+    let (t, config) = with_config("[optimizer]\nsamplez = 3\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:1:", "unknown field `samplez`", "expected one of"]);
+}
+
+#[test]
+fn unknown_section() {
+    let (t, config) = with_config("[optimiser]\nsamples = 3\n");
+    optimize_fails(&t, &config, 2, &["e.toml:4:", "unknown field `optimiser`"]);
+}
+
+#[test]
+fn wrong_type() {
+    let (t, config) = with_config("[optimizer]\nsamples = \"many\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:11:", "invalid type: string \"many\", expected"]);
+}
+
+#[test]
+fn unknown_mode() {
+    let (t, config) = with_config("[optimizer]\nmode = \"fast\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:8:", "multi_phase", "shape_only"]);
+}
+
+#[test]
+fn out_of_range_value() {
+    let (t, config) = with_config("[phase]\nm = 0\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:5: phase.m: is 0, expected an integer >= 1"]);
+    let (t, config) = with_config("[optimizer.variance]\nalpha = -10.0\n");
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:5:9: optimizer.variance.alpha: is -10, expected a finite number >= 0"],
+    );
+}
+
+#[test]
+fn target_joint_beyond_the_demonstration() {
+    let (t, config) = with_config("[target]\njoint = 7\n");
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:5:9: target.joint: is 7, but the demonstration has 4 joints (j1, j2, j3, j4)"],
+    );
+}
+
+#[test]
+fn target_position_never_crossed() {
+    let (t, config) = with_config("[target]\nposition = 2.0\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:12: target.position:", "never passes 2 rad"]);
+}
+
+#[test]
+fn arm_rollouts_are_not_available_yet() {
+    let (t, config) = with_config("[rollout]\nkind = \"arm\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:8: rollout.kind:", "not available"]);
+}
+
+#[test]
+fn missing_config_file() {
+    let t = Tmp::new();
+    optimize_fails(&t, &t.path("nope.toml"), 2, &["nope.toml: cannot read the config file"]);
+}
+
+#[test]
+fn missing_demonstration() {
+    let t = Tmp::new();
+    let config = t.config("e.toml", &t.path("absent.mcap"), "");
+    optimize_fails(&t, &config, 1, &["absent.mcap: cannot read the trajectory file", "No such file"]);
+}
+
+#[test]
+fn demonstration_of_unknown_format() {
+    let t = Tmp::new();
+    let demo = t.file("putt.txt", "time,j1\n0,0\n");
+    let config = t.config("e.toml", &demo, "");
+    optimize_fails(&t, &config, 1, &["putt.txt: unknown trajectory format"]);
+}
+
+#[test]
+fn truncated_mcap() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let bytes = std::fs::read(&demo).unwrap();
+    std::fs::write(&demo, &bytes[..bytes.len() / 2]).unwrap();
+    let config = t.config("e.toml", &demo, "");
+    optimize_fails(&t, &config, 1, &["putt.mcap: truncated MCAP file"]);
+}
+
+#[test]
+fn corrupt_mcap() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let mut bytes = std::fs::read(&demo).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle..middle + 64].fill(0xa5);
+    std::fs::write(&demo, &bytes).unwrap();
+    let config = t.config("e.toml", &demo, "");
+    optimize_fails(&t, &config, 1, &["putt.mcap: truncated or corrupt MCAP after "]);
+    let demo = t.file("other.mcap", "time,j1\n0,1\n");
+    let config = t.config("e.toml", &demo, "");
+    optimize_fails(&t, &config, 1, &["other.mcap: not an MCAP file"]);
+}
+
+#[test]
+fn missing_topic() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let config = t.config("e.toml", &demo, "");
+    std::fs::write(&config, std::fs::read_to_string(&config).unwrap() + "topic = \"/arm/joints\"\n").unwrap();
+    optimize_fails(
+        &t,
+        &config,
+        1,
+        &["putt.mcap: no messages on topic /arm/joints", "/joint_states (5959 messages)"],
+    );
+}
+
+#[test]
+fn missing_joint() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let config = t.config("e.toml", &demo, "");
+    std::fs::write(&config, std::fs::read_to_string(&config).unwrap() + "joints = [\"j1\", \"elbow\"]\n")
+        .unwrap();
+    optimize_fails(
+        &t,
+        &config,
+        1,
+        &["putt.mcap: no joint named \"elbow\" (joints in the file: j1, j2, j3, j4)"],
+    );
+}
+
+fn csv_case(content: &str, texts: &[&str]) {
+    let t = Tmp::new();
+    let demo = t.file("bad.csv", content);
+    let config = t.config("e.toml", &demo, "");
+    optimize_fails(&t, &config, 1, texts);
+}
+
+#[test]
+fn bad_csv_header() {
+    csv_case("t,j1,j2\n0,0,0\n", &["bad.csv:1:1: header starts with \"t\", expected `time,<joint names>`"]);
+    csv_case("time,j1,j1\n0,0,0\n", &["bad.csv:1:3: joint \"j1\" appears twice"]);
+}
+
+#[test]
+fn short_row() {
+    csv_case("time,j1,j2\n0,0,0\n0.1,0\n", &["bad.csv:3: row has 2 fields, expected 3 (time,j1,j2)"]);
+}
+
+#[test]
+fn non_number() {
+    csv_case("time,j1,j2\n0,0,0\n0.1,0,abc\n", &["bad.csv:3:3: j2: expected a finite number, got \"abc\""]);
+    csv_case("time,j1,j2\n0,0,0\n0.1,NaN,0\n", &["bad.csv:3:2: j1: expected a finite number"]);
+}
+
+#[test]
+fn unequally_spaced_samples() {
+    csv_case("time,j1\n0,0\n0.1,0\n0.25,0\n0.3,0\n", &["bad.csv: samples are not equally spaced: sample 3"]);
+}
+
+#[test]
+fn usage_errors_exit_with_2() {
+    phasemp(&["optimize"]).fails(2, "--config");
+    phasemp(&["optimize", "--config", "a.toml", "--threads", "0"]).fails(2, "--threads");
+    phasemp(&["frobnicate"]).fails(2, "unrecognized subcommand");
+    phasemp(&["optimize", "--resume", "/nonexistent/run"]).fails(2, "no interrupted run there");
+}
