@@ -54,3 +54,11 @@ pub fn to_array2<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<
 pub fn to_array1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
     v.into_pyarray(py)
 }
+
+/// A crossing as Python sees it: None or (index, time, velocity of every joint).
+pub type PyCrossing<'py> = Option<(usize, f64, Bound<'py, PyArray1<f64>>)>;
+
+/// The crossing in its Python form.
+pub fn crossing_to_py(py: Python<'_>, c: Option<phasemp_core::crossing::Crossing>) -> PyCrossing<'_> {
+    c.map(|c| (c.index, c.time, to_array1(py, c.velocity.as_slice().to_vec())))
+}

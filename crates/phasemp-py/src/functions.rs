@@ -1,6 +1,6 @@
 //! Free functions: bases, phases, fit, crossing, reward, resampling.
 
-use crate::convert::{matrix, to_array1, to_array2, vector};
+use crate::convert::{PyCrossing, crossing_to_py, matrix, to_array1, to_array2, vector};
 use crate::error;
 use numpy::{PyArray1, PyArray2};
 use phasemp_core::phase as core_phase;
@@ -131,10 +131,10 @@ fn first_crossing<'py>(
     dt: f64,
     joint: usize,
     position: f64,
-) -> PyResult<Option<(usize, f64, Bound<'py, PyArray1<f64>>)>> {
+) -> PyResult<PyCrossing<'py>> {
     let q = matrix(trajectory, "trajectory")?;
     let c = crossing::first_crossing(&q, dt, joint, position).map_err(error)?;
-    Ok(c.map(|c| (c.index, c.time, to_array1(py, c.velocity.as_slice().to_vec()))))
+    Ok(crossing_to_py(py, c))
 }
 
 /// The reward exp(-beta ||velocity - target||).

@@ -1,6 +1,6 @@
 //! Parameter modes (what theta means) and ideal-tracking rollouts.
 
-use crate::convert::{matrix, to_array1, to_array2, vector};
+use crate::convert::{PyCrossing, crossing_to_py, matrix, to_array1, to_array2, vector};
 use crate::error;
 use crate::functions::Primitive;
 use nalgebra::DVector;
@@ -70,10 +70,10 @@ impl Mode {
         theta: &Bound<'py, PyAny>,
         joint: usize,
         position: f64,
-    ) -> PyResult<Option<(usize, f64, Bound<'py, PyArray1<f64>>)>> {
+    ) -> PyResult<PyCrossing<'py>> {
         let theta = vector(theta, "theta")?;
         let c = self.inner.first_crossing(&theta, joint, position).map_err(error)?;
-        Ok(c.map(|c| (c.index, c.time, to_array1(py, c.velocity.as_slice().to_vec()))))
+        Ok(crossing_to_py(py, c))
     }
 }
 
