@@ -25,6 +25,7 @@ pub mod error;
 mod fuse;
 mod gravity;
 pub mod model;
+pub mod rollout;
 pub mod track;
 
 pub use arm::{Arm, ArmState, MotorDrive, SolverSettings};
@@ -33,6 +34,10 @@ pub use demo::{DemoConfig, demonstration, original_trajectory};
 pub use desired::DesiredTrajectory;
 pub use error::SimError;
 pub use model::{ArmModel, ControllerParams, JointParams, Joints, NJ, default_model_path};
+pub use rollout::{
+    ArmRollout, ArmRolloutSettings, ArmRun, FlagCounts, RolloutError, SecVbSettings, SecVbSetup,
+    executed_crossing, link_matrix, sec_vb_setup,
+};
 pub use track::{
     Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles,
     first_crossing, track, track_until,
