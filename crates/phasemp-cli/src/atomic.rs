@@ -35,6 +35,17 @@ pub fn write_file<F>(path: &Path, fill: F) -> Result<(), IoError>
 where
     F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 {
+    write_file_with(path, true, fill)
+}
+
+/// [`write_file`], with the fsyncs only if `durable`. Without them the file
+/// is still replaced atomically for every reader and survives the process
+/// being killed at any moment; only a crash of the whole machine right
+/// after may lose it.
+pub fn write_file_with<F>(path: &Path, durable: bool, fill: F) -> Result<(), IoError>
+where
+    F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
+{
     let dir = parent_dir(path);
     let temp = tempfile::Builder::new()
         .prefix(".tmp-")
@@ -42,12 +53,16 @@ where
         .map_err(|e| IoError::new(path, "cannot create a temporary file next to it", e))?;
     let (file, temp_path) = temp.into_parts();
     let mut writer = BufWriter::new(file);
-    let written = fill(&mut writer).and_then(|()| writer.flush()).and_then(|()| writer.get_ref().sync_all());
+    let written = fill(&mut writer)
+        .and_then(|()| writer.flush())
+        .and_then(|()| if durable { writer.get_ref().sync_all() } else { Ok(()) });
     written.map_err(|e| IoError::new(path, "cannot write", e))?;
     temp_path
         .persist(path)
         .map_err(|e| IoError::new(path, "cannot rename the temporary file to it", e.error))?;
-    sync_dir(&dir);
+    if durable {
+        sync_dir(&dir);
+    }
     Ok(())
 }
 

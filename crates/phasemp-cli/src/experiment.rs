@@ -287,9 +287,11 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// Writes the checkpoint into `dir`, atomically.
-    pub fn write(&self, dir: &Path) -> Result<(), Error> {
+    /// Writes the checkpoint into `dir`, atomically, and fsynced if `durable`
+    /// (see [`atomic::write_file_with`]).
+    pub fn write(&self, dir: &Path, durable: bool) -> Result<(), Error> {
         let json = serde_json::to_vec(self).expect("checkpoints serialize");
-        Ok(atomic::write_bytes(&dir.join(CHECKPOINT), &json)?)
+        let path = dir.join(CHECKPOINT);
+        Ok(atomic::write_file_with(&path, durable, |w| std::io::Write::write_all(w, &json))?)
     }
 }

@@ -7,7 +7,7 @@ use phasemp_cli::config::{ConfigError, LoadedConfig};
 use phasemp_cli::error::{EXIT_FAILURE, EXIT_USAGE, Error};
 use phasemp_cli::experiment::Record;
 use phasemp_cli::run::{self, Finished, Observer, RunOptions};
-use phasemp_cli::{commands, summary};
+use phasemp_cli::{commands, summary, trajectory};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,6 +37,19 @@ enum Command {
     },
     /// Compare runs (e.g. the three Sec. V-A modes): a table and a figure.
     Compare(CompareArgs),
+    /// Convert a trajectory file between MCAP and CSV (by extension).
+    Convert {
+        /// Input trajectory (.mcap or .csv).
+        input: PathBuf,
+        /// Output trajectory (.mcap or .csv), written atomically.
+        output: PathBuf,
+        /// MCAP topic to read and write.
+        #[arg(long, default_value = "/joint_states")]
+        topic: String,
+        /// Joints to keep, in this order (comma-separated; default all).
+        #[arg(long, value_delimiter = ',')]
+        joints: Vec<String>,
+    },
     /// Check a config and print it with every default filled in.
     Check {
         /// The experiment config (TOML).
@@ -51,7 +64,7 @@ struct OptimizeArgs {
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     config: Option<PathBuf>,
     /// Run directory (default: output.dir of the config, else runs/<config name>).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
     /// Rollout threads (default: one per core). Results do not depend on it.
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
@@ -130,6 +143,12 @@ fn run() -> anyhow::Result<()> {
         Command::Fit(args) => fit(args),
         Command::Report { dir } => Ok(commands::report(&dir)?),
         Command::Compare(args) => compare(args),
+        Command::Convert { input, output, topic, joints } => {
+            let t = trajectory::read(&input, &topic)?.select(&joints, &input)?;
+            trajectory::write(&output, &topic, &t)?;
+            eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
+            Ok(())
+        }
         Command::Check { config } => {
             let loaded = LoadedConfig::read(&config)?;
             let demo = loaded.resolve(&loaded.config.demonstration.path);

@@ -277,7 +277,7 @@ fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
         if let Some(j) = s.position.iter().position(|v| !v.is_finite()) {
             return Err(format!("message {}: position of {} is {}", i + 1, names[j], s.position[j]));
         }
-        times.push((t - start) as f64 * 1e-9);
+        times.push((t - start) as f64 / 1e9);
         values.extend_from_slice(&s.position);
     }
     let positions = DMatrix::from_row_slice(samples.len(), names.len(), &values);

@@ -104,7 +104,7 @@ pub fn start(
     let resolved = setup.loaded.resolved_toml(&absolute(&setup.demo.path));
     atomic::write_bytes(&work.join(CONFIG), resolved.as_bytes())?;
     let checkpoint = Checkpoint { format: 1, demonstration: setup.demo.digest(), rwr, records: Vec::new() };
-    checkpoint.write(&work)?;
+    checkpoint.write(&work, true)?;
     guard.keep = true;
     continue_run(&setup, checkpoint, &work, options, observer)
 }
@@ -149,12 +149,19 @@ fn continue_run(
     let stop = options.stop_after.unwrap_or(total).min(total);
     observer.start(checkpoint.rwr.iteration(), total);
     let pool = thread_pool(options.threads)?;
+    let mut synced = std::time::Instant::now();
     while checkpoint.rwr.iteration() < stop {
         let rwr = &mut checkpoint.rwr;
         let report = pool.install(|| step(rwr, &setup.rollout)).map_err(core("running the optimizer"))?;
         let mean = checkpoint.rwr.mean().iter().copied().collect();
         checkpoint.records.push(Record { report, mean });
-        checkpoint.write(work)?;
+        // Slow iterations (real or simulated rollouts) get a durable checkpoint
+        // each; fast ones (ideal rollouts) one a second and the last.
+        let durable = synced.elapsed() >= DURABLE_INTERVAL || checkpoint.rwr.iteration() == stop;
+        checkpoint.write(work, durable)?;
+        if durable {
+            synced = std::time::Instant::now();
+        }
         let done = checkpoint.rwr.iteration();
         observer.iteration(checkpoint.records.last().expect("just pushed"), done, total);
     }
@@ -166,6 +173,9 @@ fn continue_run(
     atomic::publish_dir(work, &options.out, options.force)?;
     Ok(Finished::Complete { dir: options.out.clone(), summary: Box::new(summary) })
 }
+
+/// Longest time between two fsynced checkpoints.
+const DURABLE_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Error> {
     let mut builder = rayon::ThreadPoolBuilder::new();

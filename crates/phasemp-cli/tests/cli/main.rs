@@ -99,6 +99,43 @@ fn resumed_run_equals_an_uninterrupted_one_whatever_the_threads() {
 }
 
 #[test]
+fn a_run_killed_at_any_moment_resumes_to_the_same_result() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let extra =
+        "[optimizer]\nmode = \"multi_phase\"\niterations = 300\nsamples = 30\n[output]\nfigures = false\n";
+    let config = t.config("e.toml", &demo, extra);
+    let (whole, killed) = (t.path("whole"), t.path("killed"));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_phasemp"))
+        .args(["optimize", "--config", s(&config), "--out", s(&killed), "--quiet"])
+        .spawn()
+        .unwrap();
+    let checkpoint = t.path("killed.partial/checkpoint.json");
+    let records = |path: &std::path::Path| json(path)["records"].as_array().unwrap().len();
+    let started = std::time::Instant::now();
+    while !checkpoint.exists() || records(&checkpoint) == 0 {
+        assert!(started.elapsed().as_secs() < 60, "no checkpoint appeared");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.exists(), "the run finished before it could be killed");
+    let done = records(&checkpoint);
+    assert!(done > 0 && done < 300, "{done} iterations at the kill");
+    let leftovers: Vec<_> =
+        fs::read_dir(t.path("killed.partial")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 2, "only the config and the checkpoint: {leftovers:?}");
+    phasemp(&["optimize", "--resume", s(&killed), "--quiet"]).success();
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet"]).success();
+    for file in ["summary.json", "history.csv", "optimized.csv"] {
+        assert!(
+            fs::read(whole.join(file)).unwrap() == fs::read(killed.join(file)).unwrap(),
+            "{file} differs"
+        );
+    }
+}
+
+#[test]
 fn the_three_v_a_modes_show_the_papers_claim() {
     let t = Tmp::new();
     let demo = t.csv_demo();
@@ -187,6 +224,35 @@ fn an_existing_run_directory_is_replaced_only_with_force() {
     assert!(out.join("keep").exists());
     phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet", "--force"]).success();
     assert!(!out.join("keep").exists() && out.join("summary.json").exists());
+}
+
+#[test]
+fn convert_round_trips_csv_through_mcap() {
+    let t = Tmp::new();
+    let csv = t.csv_demo();
+    let (mcap, back) = (t.path("x.mcap"), t.path("back.csv"));
+    phasemp(&["convert", s(&csv), s(&mcap), "--joints", "j3,j1"]).success();
+    phasemp(&["convert", s(&mcap), s(&back)]).success();
+    let original = phasemp_cli::trajectory::read(&csv, "/joint_states").unwrap();
+    let round = phasemp_cli::trajectory::read(&back, "/joint_states").unwrap();
+    assert_eq!(round.names, ["j3", "j1"]);
+    assert_eq!(round.positions.column(1), original.positions.column(0));
+    assert_eq!(round.positions.column(0), original.positions.column(2));
+    for (a, b) in round.times.iter().zip(&original.times) {
+        assert!((a - b).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn check_prints_the_config_with_every_default() {
+    let t = Tmp::new();
+    let config = t.config("e.toml", &t.path("d.csv"), "[optimizer]\nsamples = 7\n");
+    let run = phasemp(&["check", "--config", s(&config)]);
+    run.success();
+    let resolved: toml::Value = toml::from_str(&run.stdout).unwrap();
+    assert_eq!(resolved["optimizer"]["samples"].as_integer(), Some(7));
+    assert_eq!(resolved["optimizer"]["iterations"].as_integer(), Some(100));
+    assert_eq!(resolved["phase"]["t_max"].as_integer(), Some(10000));
 }
 
 mod bad_input;
