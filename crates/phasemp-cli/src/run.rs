@@ -81,6 +81,11 @@ pub fn start(
             options.out.display()
         )));
     }
+    if work.exists() && !work.join(crate::experiment::CHECKPOINT).exists() {
+        // Killed before its first checkpoint: nothing to resume.
+        std::fs::remove_dir_all(&work)
+            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
+    }
     if work.exists() {
         if !options.force {
             return Err(Error::Usage(format!(
