@@ -1,0 +1,57 @@
+"""A trajectory file the CLI writes reads back with Python's `mcap` and
+`mcap-ros2-support` (what Foxglove-style tooling uses).
+
+Needs `pip install mcap mcap-ros2-support pytest` and the `phasemp`
+binary: $PHASEMP_BIN, or target/{release,debug}/phasemp under
+$CARGO_TARGET_DIR or the workspace root.
+"""
+
+import math
+import os
+import pathlib
+import subprocess
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+ROOT = pathlib.Path(__file__).resolve().parents[4]
+
+
+def phasemp_binary():
+    if os.environ.get("PHASEMP_BIN"):
+        return os.environ["PHASEMP_BIN"]
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for profile in ("release", "debug"):
+        candidate = target / profile / "phasemp"
+        if candidate.exists():
+            return str(candidate)
+    raise FileNotFoundError("build the CLI first: cargo build -p phasemp-cli")
+
+
+def test_joint_states_decode_with_mcap_ros2(tmp_path):
+    rate, n = 480.0, 200
+    names = ["shoulder_yaw", "shoulder_pitch", "elbow"]
+    rows = [[i / rate] + [math.sin(i / 50.0 + k) for k in range(3)] for i in range(n)]
+    csv = tmp_path / "in.csv"
+    csv.write_text("time," + ",".join(names) + "\n" + "".join(",".join(repr(v) for v in r) + "\n" for r in rows))
+    out = tmp_path / "out.mcap"
+    subprocess.run([phasemp_binary(), "convert", str(csv), str(out)], check=True)
+
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        decoded = list(reader.iter_decoded_messages(topics=["/joint_states"]))
+    assert len(decoded) == n
+    for i, (schema, channel, message, msg) in enumerate(decoded):
+        assert schema.name == "sensor_msgs/msg/JointState"
+        assert schema.encoding == "ros2msg"
+        assert channel.message_encoding == "cdr"
+        assert list(msg.name) == names
+        assert list(msg.position) == rows[i][1:]
+        assert len(msg.velocity) == 3 and len(msg.effort) == 0
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert stamp == message.log_time == round(i / rate * 1e9)
+    # Velocities are finite differences of the positions.
+    v = decoded[10][3].velocity[0]
+    expected = (rows[11][1] - rows[9][1]) / (rows[11][0] - rows[9][0])
+    assert abs(v - expected) < 1e-9
