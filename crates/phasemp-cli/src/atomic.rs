@@ -90,6 +90,10 @@ fn sync_dir(dir: &Path) {
 /// existing `target` is swapped out and deleted only after the move.
 pub fn publish_dir(work: &Path, target: &Path, replace: bool) -> Result<(), IoError> {
     let old = if replace && target.exists() { Some(sibling(target, "old")) } else { None };
+    if let Some(old) = old.as_ref().filter(|o| o.exists()) {
+        fs::remove_dir_all(old)
+            .map_err(|e| IoError::new(old, "cannot remove a stale old run directory", e))?;
+    }
     if let Some(old) = &old {
         fs::rename(target, old)
             .map_err(|e| IoError::new(target, "cannot move the old run directory aside", e))?;

@@ -288,18 +288,8 @@ fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
 /// finite-difference estimates of [`Trajectory::velocities`]; efforts are empty.
 /// The output depends only on the trajectory (single-threaded compression).
 pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
-    let mut failure = None;
-    atomic::write_file(path, |w| {
-        write_to(w, topic, trajectory).map_err(|e| {
-            let message = e.to_string();
-            failure = Some(message.clone());
-            std::io::Error::other(message)
-        })
-    })?;
-    match failure {
-        Some(message) => Err(TrajectoryError::Mcap { path: path.to_path_buf(), message }),
-        None => Ok(()),
-    }
+    atomic::write_file(path, |w| write_to(w, topic, trajectory).map_err(std::io::Error::other))?;
+    Ok(())
 }
 
 fn write_to<W: Write + Seek>(w: W, topic: &str, trajectory: &Trajectory) -> Result<(), mcap::McapError> {

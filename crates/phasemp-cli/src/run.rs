@@ -139,6 +139,17 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
             "the demonstration changed since the run started (its digest differs); start a new run",
         ));
     }
+    let fresh = setup.optimizer()?;
+    if checkpoint.rwr.mean().len() != fresh.mean().len()
+        || checkpoint.rwr.samples() != fresh.samples()
+        || checkpoint.rwr.seed() != fresh.seed()
+        || checkpoint.rwr.bounds() != fresh.bounds()
+    {
+        return Err(Error::run_file(
+            &work.join(CONFIG),
+            "the config no longer matches the checkpoint (mode, samples, seed or bounds changed); start a new run",
+        ));
+    }
     let options = RunOptions { out, ..options.clone() };
     continue_run(&setup, checkpoint, &work, &options, observer)
 }

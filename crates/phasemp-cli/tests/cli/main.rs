@@ -87,6 +87,11 @@ fn resumed_run_equals_an_uninterrupted_one_whatever_the_threads() {
     let partial = t.path("parts.partial");
     let history = json(&partial.join("checkpoint.json"));
     assert_eq!(history["records"].as_array().unwrap().len(), 4);
+    let resolved = partial.join("config.toml");
+    let text = fs::read_to_string(&resolved).unwrap();
+    fs::write(&resolved, text.replace("samples = 12", "samples = 13")).unwrap();
+    phasemp(&["optimize", "--resume", s(&parts)]).fails(1, "no longer matches the checkpoint");
+    fs::write(&resolved, text).unwrap();
     phasemp(&["optimize", "--resume", s(&parts), "--quiet", "--threads", "1"]).success();
     for file in
         ["summary.json", "history.csv", "optimized.csv", "optimized.mcap", "phase.csv", "checkpoint.json"]
