@@ -11,6 +11,8 @@
 //! Errors are [`error::Error`]; [`error::Error::exit_code`] maps them to the
 //! command's exit codes.
 
+#![warn(missing_docs)]
+
 pub mod atomic;
 pub mod commands;
 pub mod config;

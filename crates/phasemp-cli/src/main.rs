@@ -63,7 +63,7 @@ struct OptimizeArgs {
     /// The experiment config (TOML).
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     config: Option<PathBuf>,
-    /// Run directory (default: output.dir of the config, else runs/<config name>).
+    /// Run directory (default: output.dir of the config, else runs/NAME for config NAME.toml).
     #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
     /// Rollout threads (default: one per core). Results do not depend on it.
