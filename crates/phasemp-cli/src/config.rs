@@ -317,10 +317,15 @@ impl LoadedConfig {
 
     /// Parses and checks `source` as the text of `file`.
     pub fn parse(file: &Path, source: String) -> Result<Self, ConfigError> {
-        let config: Config = toml::from_str(&source).map_err(|e| ConfigError {
-            file: file.to_path_buf(),
-            place: e.span().map(|s| line_column(&source, s.start)),
-            message: e.message().trim_end().to_string(),
+        let config: Config = toml::from_str(&source).map_err(|e| {
+            let offset = e.span().map(|s| s.start);
+            let message = plain_types(e.message().trim_end());
+            let key = offset.and_then(|o| key_at(&source, o));
+            ConfigError {
+                file: file.to_path_buf(),
+                place: offset.map(|o| line_column(&source, o)),
+                message: key.map_or(message.clone(), |k| format!("{k}: {message}")),
+            }
         })?;
         let loaded = Self { config, file: file.to_path_buf(), source };
         loaded.check()?;
@@ -506,6 +511,47 @@ impl LoadedConfig {
     }
 }
 
+/// The dotted key whose value holds byte `offset` of `source` (the table
+/// holding it, for an offset on a key), if the text parses as TOML.
+fn key_at(source: &str, offset: usize) -> Option<String> {
+    let doc = toml::de::DeTable::parse(source).ok()?;
+    key_in(doc.get_ref(), offset, &[])
+}
+
+fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option<String> {
+    for (k, v) in table.iter() {
+        let mut path = prefix.to_vec();
+        if k.span().contains(&offset) {
+            return (!prefix.is_empty()).then(|| prefix.join("."));
+        }
+        path.push(k.get_ref().to_string());
+        if let toml::de::DeValue::Table(t) = v.get_ref() {
+            if let Some(found) = key_in(t, offset, &path) {
+                return Some(found);
+            }
+        }
+        if v.span().contains(&offset) {
+            return Some(path.join("."));
+        }
+    }
+    None
+}
+
+/// Serde's Rust type names in words.
+fn plain_types(message: &str) -> String {
+    let mut m = message.to_string();
+    for (rust, plain) in [
+        ("expected usize", "expected an integer >= 0"),
+        ("expected u64", "expected an integer >= 0"),
+        ("expected f64", "expected a number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a map", "expected a table"),
+    ] {
+        m = m.replace(rust, plain);
+    }
+    m
+}
+
 /// 1-based line and column (in characters) of byte `offset` in `text`.
 pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -537,7 +583,12 @@ mod tests {
         assert!(e.message.contains("unknown field `bogus`"), "{e}");
         let e = parse("[optimizer]\nsamples = \"many\"\n").unwrap_err();
         assert_eq!(e.place, Some((2, 11)));
-        assert!(e.message.contains("invalid type"), "{e}");
+        assert_eq!(e.message, "optimizer.samples: invalid type: string \"many\", expected an integer >= 0");
+        let e = parse("[optimizer.variance]\nt = true\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "e.toml:2:5: optimizer.variance.t: invalid type: boolean `true`, expected a number"
+        );
         let e = parse("[reward]\n  beta = -1.0\n").unwrap_err();
         assert_eq!(e.to_string(), "e.toml:2:10: reward.beta: is -1, expected a finite number > 0");
         let e = parse("[optimizer.variance]\nt = -5.0\n").unwrap_err();
