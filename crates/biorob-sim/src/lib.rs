@@ -1,7 +1,8 @@
 //! The BioRob-like elastic 4-joint arm (SPEC section 4) simulated in Rapier,
 //! its PD controller with gravity and stiction compensation, trajectory
 //! tracking, and the synthetic putt demonstration with its "original
-//! trajectory" (SPEC section 5).
+//! trajectory" (SPEC section 5), and arm rollouts for reward-weighted
+//! regression ([`rollout`], the paper's Sec. V-B).
 //!
 //! Trajectories are `Vec<[f64; 4]>` (one `[f64; 4]` of joint values per
 //! sample, joint order 1..4) at a stated rate.

@@ -19,6 +19,25 @@
 //! trajectory: compression to `T0` samples, fit, multi-phase mode and the
 //! target `ratio x v_orig`, with `v_orig` measured on the executed original
 //! by the same rule.
+//!
+//! ```no_run
+//! use biorob_sim::{ArmModel, ArmRolloutSettings, DemoConfig, SecVbSettings, original_trajectory, sec_vb_setup};
+//! use phasemp_core::prelude::*;
+//! use std::sync::Arc;
+//! let model = Arc::new(ArmModel::load_default()?);
+//! let original = original_trajectory(&model, &DemoConfig::default())?;
+//! let setup = sec_vb_setup(&original, &SecVbSettings { ratio: 2.0, ..Default::default() })?;
+//! let rollout = setup.rollout(model, ArmRolloutSettings::default())?;
+//! let settings = RwrSettings::new(setup.param.initial_mean(), setup.initial_variance(), 30, 1)
+//!     .with_bounds(setup.param.bounds());
+//! let mut rwr = settings.check()?;
+//! optimize(&mut rwr, &rollout, 20, |_, report| {
+//!     println!("{:.3} (flagged {})", report.stats.mean_reward, rollout.take_flag_counts().flagged);
+//!     std::ops::ControlFlow::Continue(())
+//! })?;
+//! let outcome = rollout.evaluate(&rwr.projected_mean());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
