@@ -259,6 +259,29 @@ pub struct ArmRollout<P> {
     counters: Counters,
 }
 
+/// A copy with the same parameterization, model, target and settings, and
+/// its own counters starting at the current counts.
+impl<P: Clone> Clone for ArmRollout<P> {
+    fn clone(&self) -> Self {
+        let c = self.counters.take(false);
+        let counters = Counters {
+            tracked: c.tracked.into(),
+            flagged: c.flagged.into(),
+            saturated: c.saturated.into(),
+            hit_stop: c.hit_stop.into(),
+            desired_clamped: c.desired_clamped.into(),
+            non_finite: c.non_finite.into(),
+        };
+        ArmRollout {
+            param: self.param.clone(),
+            model: self.model.clone(),
+            target: self.target.clone(),
+            settings: self.settings.clone(),
+            counters,
+        }
+    }
+}
+
 impl<P: Parameterization> ArmRollout<P> {
     /// Rollouts of `param` on the arm of `model`, rewarded against `target`.
     /// `param` must have one column per arm joint.

@@ -181,6 +181,10 @@ fn a_flagged_rollout_keeps_its_reward_and_is_counted() {
     let c = run.outcome.crossing.clone().unwrap();
     assert_eq!(run.outcome, Outcome::from_crossing(Some(c), &s.target, 10.0));
     assert!(run.outcome.reward > 0.0);
+    let copy = r.clone();
+    assert_eq!(copy.flag_counts(), r.flag_counts(), "a clone starts at the current counts");
+    assert_eq!(copy.evaluate(&theta), run.outcome);
+    assert_eq!(copy.flag_counts().tracked, 2, "and counts on its own");
     let counts = r.take_flag_counts();
     assert_eq!((counts.tracked, counts.flagged, counts.saturated, counts.non_finite), (1, 1, 1, 0));
     assert_eq!(r.flag_counts().tracked, 0, "take resets");
