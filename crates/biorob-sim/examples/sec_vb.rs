@@ -8,6 +8,11 @@
 //! cargo run --release -p biorob-sim --example sec_vb -- --ratio 0.5
 //! cargo run --release -p biorob-sim --example sec_vb -- --ratio 2 [--iterations 20] [--samples 30] [--seed 1] [--threads N]
 //! ```
+//!
+//! Per iteration: mean, standard deviation and largest sample reward, the
+//! reward of the policy mean that drew the samples, the samples without a
+//! valid crossing, the flagged rollouts (samples and mean), and the updated
+//! mean and standard deviation of `T` and `lambda`.
 
 use biorob_sim::{
     ArmModel, ArmRollout, ArmRolloutSettings, DemoConfig, SecVbSettings, original_trajectory, sec_vb_setup,
@@ -90,8 +95,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .with_bounds(setup.param.bounds());
     let mut rwr = settings.check()?;
     println!(
-        "{:>4} {:>9} {:>9} {:>9} {:>9} {:>6} {:>7} {:>8} {:>8} {:>7}",
-        "iter", "mean R", "std R", "max R", "R(mu)", "no-x", "flagged", "T", "lambda", "time s"
+        "{:>4} {:>9} {:>9} {:>9} {:>9} {:>6} {:>7} {:>7} {:>6} {:>7} {:>7} {:>6}",
+        "iter",
+        "mean R",
+        "std R",
+        "max R",
+        "R(mu)",
+        "no-x",
+        "flagged",
+        "T",
+        "sd T",
+        "lambda",
+        "sd lam",
+        "time s"
     );
     let opt_start = Instant::now();
     let mut last = Instant::now();
@@ -100,8 +116,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = &report.stats;
         let flags = rollout.take_flag_counts();
         let mean = rwr.projected_mean();
+        let sd = |i: usize| rwr.cov()[(i, i)].sqrt();
         println!(
-            "{:>4} {:>9.3e} {:>9.3e} {:>9.3e} {:>9.3e} {:>6} {:>7} {:>8.1} {:>8.4} {:>7.2}",
+            "{:>4} {:>9.3e} {:>9.3e} {:>9.3e} {:>9.3e} {:>6} {:>7} {:>7.1} {:>6.1} {:>7.4} {:>7.4} {:>6.2}",
             s.iteration + 1,
             s.mean_reward,
             s.std_reward,
@@ -110,7 +127,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             report.no_crossing + report.non_finite + report.failed,
             flags.flagged,
             mean[m - 1],
+            sd(m - 1),
             mean[m],
+            sd(m),
             last.elapsed().as_secs_f64()
         );
         last = Instant::now();
