@@ -157,3 +157,11 @@ class Rwr:
     def state(self) -> str: ...
     @staticmethod
     def from_state(state: str) -> "Rwr": ...
+
+def load_trajectory(path: str, topic: str = "/joint_states") -> Tuple[Array, Array, list[str]]:
+    """Read a .mcap (sensor_msgs/msg/JointState on `topic`) or .csv trajectory: (times, positions, names)."""
+
+def save_trajectory(
+    path: str, times: ArrayLike, positions: ArrayLike, names: Sequence[str], topic: str = "/joint_states"
+) -> None:
+    """Write a .mcap or .csv trajectory atomically (the file appears whole or not at all)."""

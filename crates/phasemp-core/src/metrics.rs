@@ -21,7 +21,8 @@ pub struct Timed<'a> {
 /// The SPEC section 3 metrics of one trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryMetrics {
-    /// Time of the first crossing, s (`None`: never crosses).
+    /// Time of the first crossing, s (`None`: never crosses): by SPEC 2.5
+    /// the time of the sample that starts the crossing interval.
     pub crossing_time: Option<f64>,
     /// Velocity of every joint at the crossing, rad/s.
     pub crossing_velocity: Option<Vec<f64>>,

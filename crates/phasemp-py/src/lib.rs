@@ -9,6 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 mod convert;
+mod files;
 mod functions;
 mod modes;
 mod optimizer;
@@ -30,6 +31,7 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PhasempError", m.py().get_type::<PhasempError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     functions::register(m)?;
+    files::register(m)?;
     modes::register(m)?;
     optimizer::register(m)?;
     Ok(())
