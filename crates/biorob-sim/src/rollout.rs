@@ -323,7 +323,8 @@ impl<P: Parameterization> ArmRollout<P> {
         &self.settings
     }
 
-    /// Rollouts tracked and flagged so far.
+    /// Rollouts tracked and flagged since creation or the last
+    /// [`ArmRollout::take_flag_counts`].
     pub fn flag_counts(&self) -> FlagCounts {
         self.counters.take(false)
     }
