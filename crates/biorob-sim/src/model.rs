@@ -95,7 +95,7 @@ pub struct ArmModel {
     pub(crate) link_stop_stiffness: f64,
     pub(crate) link_stop_damping: f64,
     /// The controller's parameters. Unlike the physics (fixed by the file),
-    /// these may be changed in code; [`crate::track`] re-validates them.
+    /// these may be changed in code; [`track()`](crate::track()) re-validates them.
     pub controller: ControllerParams,
     truth: GravityModel,
     estimate: GravityModel,
