@@ -165,3 +165,11 @@ def save_trajectory(
     path: str, times: ArrayLike, positions: ArrayLike, names: Sequence[str], topic: str = "/joint_states"
 ) -> None:
     """Write a .mcap or .csv trajectory atomically (the file appears whole or not at all)."""
+
+class Arm:
+    """The simulated elastic 4-joint arm of a model file (default: the shipped data/biorob.xml)."""
+
+    def __init__(self, model_path: Optional[str] = None) -> None: ...
+    def track(self, q_des: ArrayLike, rate: float) -> dict[str, Union[Array, float, bool]]:
+        """Track desired link angles (T, 4) given at `rate` Hz from rest at their first pose.
+        Returns time (n,), link, motor, torque, desired (n, 4) at 480 Hz, rate, and flagged."""

@@ -27,12 +27,22 @@ MODEL = ROOT / "data" / "biorob.xml"
 NJ = 4
 
 
+def crosscheck_command():
+    """The example built by `cargo test --workspace` if it is there (a `cargo
+    run -p biorob-sim` would resolve features for that crate alone and
+    rebuild every dependency), else `cargo run`."""
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    built = target / "debug" / "examples" / "crosscheck"
+    if built.exists():
+        return [str(built)]
+    return ["cargo", "run", "--quiet", "-p", "biorob-sim", "--example", "crosscheck", "--"]
+
+
 def rust_csv(mode):
     """Runs the Rust example and returns its CSV as a dict of arrays."""
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / f"{mode}.csv"
-        cmd = ["cargo", "run", "--quiet", "-p", "biorob-sim", "--example",
-               "crosscheck", "--", mode, str(out), str(MODEL)]
+        cmd = crosscheck_command() + [mode, str(out), str(MODEL)]
         subprocess.run(cmd, cwd=ROOT, check=True)
         with open(out, newline="") as f:
             rows = list(csv.reader(f))

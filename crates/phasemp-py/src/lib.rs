@@ -8,6 +8,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+mod arm;
 mod convert;
 mod files;
 mod functions;
@@ -30,6 +31,7 @@ pub(crate) fn error(e: impl std::fmt::Display) -> PyErr {
 fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PhasempError", m.py().get_type::<PhasempError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    arm::register(m)?;
     functions::register(m)?;
     files::register(m)?;
     modes::register(m)?;
