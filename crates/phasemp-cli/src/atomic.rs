@@ -47,8 +47,12 @@ where
     F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 {
     let dir = parent_dir(path);
-    let temp = tempfile::Builder::new()
-        .prefix(".tmp-")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".tmp-");
+    // Outputs are ordinary files (rw-r--r--), not the temporary file's rw-------.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
+    let temp = builder
         .tempfile_in(&dir)
         .map_err(|e| IoError::new(path, "cannot create a temporary file next to it", e))?;
     let (file, temp_path) = temp.into_parts();

@@ -256,10 +256,15 @@ impl RolloutKind {
 pub struct RolloutConfig {
     /// `ideal` (default) or `arm`.
     pub kind: RolloutKind,
-    /// Arm model file (`arm` only); default: the simulator's built-in model.
+    /// Arm model file (MJCF, `arm` only). Default [`DEFAULT_MODEL`]
+    /// (`../data/biorob.xml`: the shipped model, seen from a config in
+    /// `experiments/`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model: Option<PathBuf>,
 }
+
+/// Default arm model file, relative to the config's directory.
+pub const DEFAULT_MODEL: &str = "../data/biorob.xml";
 
 /// `[output]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -362,6 +367,12 @@ impl LoadedConfig {
     /// The directory relative paths in the config are resolved against.
     pub fn base_dir(&self) -> PathBuf {
         crate::atomic::parent_dir(&self.file)
+    }
+
+    /// The arm model file (`rollout.model` or [`DEFAULT_MODEL`]), resolved.
+    pub fn model_path(&self) -> PathBuf {
+        let model = self.config.rollout.model.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL));
+        self.resolve(&model)
     }
 
     /// `path` resolved against [`LoadedConfig::base_dir`].
@@ -506,7 +517,13 @@ impl LoadedConfig {
         c.phase.t_max = Some(t_max);
         c.demonstration.path = demonstration.to_path_buf();
         c.output.dir = None;
-        c.rollout.model = c.rollout.model.map(|m| self.resolve(&m));
+        c.rollout.model = match c.rollout.kind {
+            RolloutKind::Arm => {
+                let model = self.model_path();
+                Some(std::fs::canonicalize(&model).unwrap_or(model))
+            }
+            RolloutKind::Ideal => c.rollout.model.map(|m| self.resolve(&m)),
+        };
         toml::to_string(&c).expect("a config always serializes")
     }
 }
@@ -605,6 +622,18 @@ mod tests {
         assert_eq!(back.config.demonstration.path, PathBuf::from("/d/x.csv"));
     }
 
+    #[test]
+    fn arm_model_defaults_next_to_the_config_and_resolves_absolute() {
+        let c =
+            LoadedConfig::parse(Path::new("/x/exp/e.toml"), "[rollout]\nkind = \"arm\"\n".into()).unwrap();
+        assert_eq!(c.model_path(), PathBuf::from("/x/exp/../data/biorob.xml"));
+        let resolved: Config = toml::from_str(&c.resolved_toml(Path::new("/d.csv"))).unwrap();
+        assert_eq!(resolved.rollout.model, Some(PathBuf::from("/x/exp/../data/biorob.xml")));
+        let ideal = parse("").unwrap();
+        let resolved: Config = toml::from_str(&ideal.resolved_toml(Path::new("/d.csv"))).unwrap();
+        assert_eq!(resolved.rollout.model, None);
+    }
+
     fn shipped(name: &str) -> Config {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments").join(name);
         LoadedConfig::read(&path).unwrap().config
@@ -642,6 +671,7 @@ mod tests {
             );
             assert_eq!((c.target.joint, c.target.position, c.target.ratio), (1, 0.1, ratio));
             assert_eq!(c.rollout.kind, RolloutKind::Arm);
+            assert_eq!(c.rollout.model, Some(PathBuf::from(DEFAULT_MODEL)));
         }
         for c in ["v_a_multi_phase.toml", "v_a_uniform_phase.toml", "v_a_shape_only.toml", "v_b_half.toml"]
             .map(shipped)

@@ -34,6 +34,16 @@ pub enum Error {
         #[source]
         source: phasemp_core::Error,
     },
+    /// The arm simulation failed, or its model file is missing or invalid
+    /// (exit code 1; the message names the file).
+    #[error("{what}: {source}")]
+    Sim {
+        /// What was being done.
+        what: String,
+        /// Why it failed.
+        #[source]
+        source: biorob_sim::RolloutError,
+    },
     /// A checkpoint or run-directory file that cannot be used (exit code 1).
     #[error("{}: {message}", path.display())]
     RunFile {
@@ -70,4 +80,9 @@ impl Error {
 /// Converts any core error type into [`Error::Core`] for `what`.
 pub(crate) fn core<E: Into<phasemp_core::Error>>(what: &str) -> impl FnOnce(E) -> Error + '_ {
     move |e| Error::Core { what: what.to_string(), source: e.into() }
+}
+
+/// Converts a simulator error into [`Error::Sim`] for `what`.
+pub(crate) fn sim<E: Into<biorob_sim::RolloutError>>(what: &str) -> impl FnOnce(E) -> Error + '_ {
+    move |e| Error::Sim { what: what.to_string(), source: e.into() }
 }

@@ -7,12 +7,14 @@ use crate::atomic::{self, IoError};
 use crate::config::{LoadedConfig, Mode, RolloutKind};
 use crate::error::{Error, core};
 use crate::trajectory::{self, Trajectory};
+use biorob_sim::{ArmRollout, ArmRolloutSettings, FlagCounts, NJ};
 use nalgebra::DMatrix;
 use phasemp_core::crossing::Crossing;
 use phasemp_core::prelude::*;
 use phasemp_core::rwr::Bounds;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A demonstration loaded, resampled and fitted.
 #[derive(Debug, Clone)]
@@ -116,6 +118,57 @@ impl Parameterization for AnyParam {
     }
 }
 
+/// The rollouts of a run: ideal tracking, or executed by the simulated arm.
+pub enum Rollouts {
+    /// Perfect tracking (Sec. V-A).
+    Ideal(IdealRollout<AnyParam>),
+    /// Executed by the simulated arm (Sec. V-B).
+    Arm(Box<ArmSetup>),
+}
+
+/// Arm rollouts with their model.
+pub struct ArmSetup {
+    /// The rollouts (early stop after the crossing).
+    pub rollout: ArmRollout<AnyParam>,
+    /// The model file.
+    pub model_path: PathBuf,
+    /// [`crate::arm::file_digest`] of the model file.
+    pub model_digest: String,
+}
+
+impl Rollouts {
+    /// The parameterization.
+    pub fn param(&self) -> &AnyParam {
+        match self {
+            Rollouts::Ideal(r) => r.param(),
+            Rollouts::Arm(a) => a.rollout.param(),
+        }
+    }
+
+    /// The arm rollouts, if these are.
+    pub fn arm(&self) -> Option<&ArmSetup> {
+        match self {
+            Rollouts::Ideal(_) => None,
+            Rollouts::Arm(a) => Some(a),
+        }
+    }
+
+    /// Flag counts of the arm rollouts since the last call (`None` for ideal
+    /// rollouts, which have no flags).
+    pub fn take_flags(&self) -> Option<FlagCounts> {
+        self.arm().map(|a| a.rollout.take_flag_counts())
+    }
+}
+
+impl Evaluator for Rollouts {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
+        match self {
+            Rollouts::Ideal(r) => r.evaluate(theta),
+            Rollouts::Arm(a) => a.rollout.evaluate(theta),
+        }
+    }
+}
+
 /// Everything a run needs, built from a config and its demonstration.
 pub struct Setup {
     /// The config.
@@ -124,23 +177,18 @@ pub struct Setup {
     pub demo: Demonstration,
     /// 0-based joint of interest.
     pub joint: usize,
-    /// The target (SPEC 2.5).
+    /// The target (SPEC 2.5): measured on the primitive's reproduction at its
+    /// step for ideal rollouts, on the recording at its own rate for arm
+    /// rollouts (the executed original, measured like the rollouts).
     pub target: Target,
-    /// Ideal rollouts of the configured mode.
-    pub rollout: IdealRollout<AnyParam>,
+    /// The rollouts of the configured mode and kind.
+    pub rollout: Rollouts,
 }
 
 impl Setup {
-    /// Loads the demonstration and builds the target, mode and rollouts.
+    /// Loads the demonstration (and for arm rollouts the model) and builds
+    /// the target, mode and rollouts.
     pub fn new(loaded: LoadedConfig) -> Result<Self, Error> {
-        if loaded.config.rollout.kind == RolloutKind::Arm {
-            return Err(loaded
-                .error_at(
-                    "rollout.kind",
-                    "\"arm\" rollouts (the simulated arm) are not available in this build yet; use \"ideal\"",
-                )
-                .into());
-        }
         let demo = Demonstration::load(&loaded)?;
         let c = &loaded.config;
         let joints = demo.names().len();
@@ -152,11 +200,38 @@ impl Setup {
             );
             return Err(loaded.error_at("target.joint", message).into());
         }
+        let arm = c.rollout.kind == RolloutKind::Arm;
+        if arm && joints != NJ {
+            let message = format!(
+                "\"arm\" rollouts need the arm's {NJ} joints, but {} has {joints} ({}); choose them, in the arm's order, with demonstration.joints",
+                demo.path.display(),
+                demo.names().join(", ")
+            );
+            let key = if c.demonstration.joints.is_empty() { "rollout.kind" } else { "demonstration.joints" };
+            return Err(loaded.error_at(key, message).into());
+        }
         let joint = c.target.joint - 1;
-        let target = target(&loaded, &demo, joint)?;
+        let target = if arm {
+            target(&loaded, &demo, &demo.recording.positions, 1.0 / demo.rate, joint)?
+        } else {
+            target(&loaded, &demo, &demo.reproduction, demo.sampled.dt, joint)?
+        };
         let param = param(&loaded, &demo)?;
-        let rollout =
-            IdealRollout::new(param, target.clone(), c.reward.beta).map_err(core("building the rollouts"))?;
+        let rollout = if arm {
+            let model_path = loaded.model_path();
+            let model = crate::arm::load_model(&model_path)?;
+            let model_digest = crate::arm::file_digest(&model_path)?;
+            let settings =
+                ArmRolloutSettings::default().with_desired_rate(demo.rate).with_beta(c.reward.beta);
+            let rollout = ArmRollout::new(param, Arc::new(model), target.clone(), settings)
+                .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
+            Rollouts::Arm(Box::new(ArmSetup { rollout, model_path, model_digest }))
+        } else {
+            Rollouts::Ideal(
+                IdealRollout::new(param, target.clone(), c.reward.beta)
+                    .map_err(core("building the rollouts"))?,
+            )
+        };
         Ok(Self { loaded, demo, joint, target, rollout })
     }
 
@@ -192,12 +267,19 @@ impl Setup {
     }
 }
 
-fn target(loaded: &LoadedConfig, demo: &Demonstration, joint: usize) -> Result<Target, Error> {
+/// The target, with the original velocities measured on `original` at step `dt`.
+fn target(
+    loaded: &LoadedConfig,
+    demo: &Demonstration,
+    original: &DMatrix<f64>,
+    dt: f64,
+    joint: usize,
+) -> Result<Target, Error> {
     let t = &loaded.config.target;
-    match Target::velocity_ratio(&demo.reproduction, demo.sampled.dt, joint, t.position, t.ratio) {
+    match Target::velocity_ratio(original, dt, joint, t.position, t.ratio) {
         Ok(target) => Ok(target),
         Err(phasemp_core::reward::RewardError::OriginalDoesNotCross { .. }) => {
-            let q = demo.reproduction.column(joint);
+            let q = original.column(joint);
             let message = format!(
                 "the demonstration's joint {} ({}) never passes {} rad (its range is {:.4} to {:.4} rad)",
                 t.joint,
@@ -248,6 +330,10 @@ pub struct Record {
     pub report: IterationReport,
     /// The policy mean after the update.
     pub mean: Vec<f64>,
+    /// Arm rollouts: how many of this iteration's rollouts (samples and
+    /// policy mean) the tracker flagged, by cause.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flags: Option<FlagCounts>,
 }
 
 /// The resumable state of a run, written atomically after every iteration.
@@ -258,6 +344,10 @@ pub struct Checkpoint {
     pub format: u32,
     /// [`Demonstration::digest`] of the demonstration the run started with.
     pub demonstration: String,
+    /// Arm rollouts: [`crate::arm::file_digest`] of the model file the run
+    /// started with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// The optimizer, random generator included.
     pub rwr: Rwr,
     /// Every completed iteration.

@@ -8,6 +8,9 @@
 //!   marked (Figs. 3-5, 8-9, right);
 //! - `phase.svg`: the phase before and after (Figs. 6, 10);
 //! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7).
+//!
+//! Arm runs add the optimized trajectory as the arm executed it, and mark
+//! the crossings on what was executed (where the reward is measured).
 
 use crate::error::Error;
 use crate::run::files;
@@ -21,6 +24,7 @@ use std::path::{Path, PathBuf};
 const ORIGINAL: RGBColor = RGBColor(31, 119, 180);
 const OPTIMIZED: RGBColor = RGBColor(214, 39, 40);
 const TARGET: RGBColor = RGBColor(44, 160, 44);
+const EXECUTED: RGBColor = RGBColor(255, 127, 14);
 const PALETTE: [RGBColor; 6] = [
     RGBColor(214, 39, 40),
     RGBColor(255, 127, 14),
@@ -169,12 +173,24 @@ struct RunData {
     summary: Summary,
     original: Trajectory,
     optimized: Trajectory,
+    /// Arm runs: the optimized trajectory as the arm executed it.
+    executed: Option<Trajectory>,
+}
+
+impl RunData {
+    /// The trajectory the run's result is measured on: the executed one
+    /// for arm runs, else the optimized one.
+    fn result(&self) -> &Trajectory {
+        self.executed.as_ref().unwrap_or(&self.optimized)
+    }
 }
 
 fn read_run(dir: &Path) -> Result<RunData, Error> {
     let summary = summary::read(dir)?;
     let read = |stem: &str| trajectory::read(&dir.join(format!("{stem}.csv")), trajectory::DEFAULT_TOPIC);
-    Ok(RunData { summary, original: read(files::ORIGINAL)?, optimized: read(files::OPTIMIZED)? })
+    let executed_file = dir.join(format!("{}.csv", files::EXECUTED_OPTIMIZED));
+    let executed = if executed_file.exists() { Some(read(files::EXECUTED_OPTIMIZED)?) } else { None };
+    Ok(RunData { summary, original: read(files::ORIGINAL)?, optimized: read(files::OPTIMIZED)?, executed })
 }
 
 /// Forward-difference velocities of a trajectory, at the times of their
@@ -224,16 +240,25 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
             run.original.positions.column(d).iter().copied(),
         ));
         p.lines.push(line(
-            "optimized",
+            if run.executed.is_some() { "optimized (desired)" } else { "optimized" },
             OPTIMIZED,
             &run.optimized.times,
             run.optimized.positions.column(d).iter().copied(),
         ));
+        if let Some(ex) = &run.executed {
+            p.lines.push(line(
+                "optimized, executed by the arm",
+                EXECUTED,
+                &ex.times,
+                ex.positions.column(d).iter().copied(),
+            ));
+        }
         if d == j {
             p.hlines.push((target.position, TARGET));
+            let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
             for (t, color, label) in [
                 (&run.original, ORIGINAL, "original crossing"),
-                (&run.optimized, OPTIMIZED, "optimized crossing"),
+                (run.result(), result_color, "optimized crossing"),
             ] {
                 if let Some((time, _)) = crossing(t, j, target.position) {
                     p.points.push((time, target.position, color, format!("{label} at {time:.3} s")));
@@ -250,8 +275,9 @@ fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
     let j = target.joint - 1;
     let (to, vo) = forward_velocities(&run.original);
     let (tp, vp) = forward_velocities(&run.optimized);
-    let crossings =
-        [crossing(&run.original, j, target.position), crossing(&run.optimized, j, target.position)];
+    let executed = run.executed.as_ref().map(forward_velocities);
+    let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
+    let crossings = [crossing(&run.original, j, target.position), crossing(run.result(), j, target.position)];
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
         let mut p = Panel {
@@ -260,9 +286,13 @@ fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
             ..Panel::default()
         };
         p.lines.push(line("original", ORIGINAL, &to, vo.column(d).iter().copied()));
-        p.lines.push(line("optimized", OPTIMIZED, &tp, vp.column(d).iter().copied()));
+        let label = if run.executed.is_some() { "optimized (desired)" } else { "optimized" };
+        p.lines.push(line(label, OPTIMIZED, &tp, vp.column(d).iter().copied()));
+        if let Some((te, ve)) = &executed {
+            p.lines.push(line("optimized, executed by the arm", EXECUTED, te, ve.column(d).iter().copied()));
+        }
         for (c, color, label) in
-            [(&crossings[0], ORIGINAL, "original"), (&crossings[1], OPTIMIZED, "optimized")]
+            [(&crossings[0], ORIGINAL, "original"), (&crossings[1], result_color, "optimized")]
         {
             if let Some((time, v)) = c {
                 p.points.push((*time, v[d], color, format!("{label} at the crossing: {:.3}", v[d])));
@@ -368,16 +398,18 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
     vel.lines.push(line("original", ORIGINAL, &to, vo.column(j).iter().copied()));
     for (k, run) in data.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
-        let label = run.summary.mode.as_str();
-        let (tp, vp) = forward_velocities(&run.optimized);
-        pos.lines.push(line(
-            label,
-            color,
-            &run.optimized.times,
-            run.optimized.positions.column(j).iter().copied(),
-        ));
+        let label = match &run.executed {
+            Some(_) => {
+                format!("{} {}x, executed by the arm", run.summary.mode.as_str(), run.summary.target.ratio)
+            }
+            None => run.summary.mode.as_str().to_string(),
+        };
+        let label = label.as_str();
+        let result = run.result();
+        let (tp, vp) = forward_velocities(result);
+        pos.lines.push(line(label, color, &result.times, result.positions.column(j).iter().copied()));
         vel.lines.push(line(label, color, &tp, vp.column(j).iter().copied()));
-        if let Some((time, _)) = crossing(&run.optimized, j, target.position) {
+        if let Some((time, _)) = crossing(result, j, target.position) {
             vel.points.push((
                 time,
                 run.summary.target.velocity[j],

@@ -5,6 +5,7 @@
 //! - [`trajectory`], [`mcap_io`], [`csv_io`]: trajectory files;
 //! - [`experiment`]: demonstration, fit, target, parameter mode;
 //! - [`run`]: `optimize` with checkpoints, resume and the run directory;
+//! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`], [`figures`], [`commands`]: what a run writes and shows;
 //! - [`atomic`]: files and directories that appear whole or not at all.
 //!
@@ -13,6 +14,7 @@
 
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod atomic;
 pub mod commands;
 pub mod config;

@@ -7,7 +7,7 @@ use phasemp_cli::config::{ConfigError, LoadedConfig};
 use phasemp_cli::error::{EXIT_FAILURE, EXIT_USAGE, Error};
 use phasemp_cli::experiment::Record;
 use phasemp_cli::run::{self, Finished, Observer, RunOptions};
-use phasemp_cli::{commands, summary, trajectory};
+use phasemp_cli::{arm, commands, summary, trajectory};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,6 +50,15 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         joints: Vec<String>,
     },
+    /// Write the synthetic kinesthetic demonstration and the "original
+    /// trajectory" (the simulated arm tracking it), SPEC section 5, as
+    /// demonstration.{mcap,csv} and original_trajectory.{mcap,csv} in DIR.
+    /// The same options give byte-identical files.
+    Demo(DemoArgs),
+    /// Track a trajectory file on the simulated arm and write what it executed
+    /// (480 Hz; MCAP: link angles on the topic, motor angles and torques on
+    /// /motor_states; CSV: link angles).
+    Simulate(SimulateArgs),
     /// Check a config and print it with every default filled in.
     Check {
         /// The experiment config (TOML).
@@ -101,6 +110,45 @@ struct FitArgs {
 }
 
 #[derive(Args)]
+struct DemoArgs {
+    /// Output directory (created if missing; the four files in it are replaced).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Seed of the tremor (default: the demonstration config's, 2011).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Arm model file (MJCF).
+    #[arg(long, default_value = "data/biorob.xml", value_name = "FILE")]
+    model: PathBuf,
+    /// Demonstration settings (TOML: seed, rate_hz, samples, joint1_keyframes,
+    /// address, coupling, tremor_rms, tremor_cutoff_hz; default SPEC 5's putt).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// MCAP topic of the joint angles.
+    #[arg(long, default_value = "/joint_states")]
+    topic: String,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Arm model file (MJCF).
+    #[arg(long, default_value = "data/biorob.xml", value_name = "FILE")]
+    model: PathBuf,
+    /// The desired trajectory (.mcap or .csv; 4 joints, equally spaced samples).
+    #[arg(long, value_name = "FILE")]
+    input: PathBuf,
+    /// The executed trajectory to write (.mcap or .csv), atomically.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// MCAP topic to read, and to write the link angles on.
+    #[arg(long, default_value = "/joint_states")]
+    topic: String,
+    /// Joints of the input to track, in the arm's order (comma-separated; default all).
+    #[arg(long, value_delimiter = ',')]
+    joints: Vec<String>,
+}
+
+#[derive(Args)]
 struct CompareArgs {
     /// Run directories.
     #[arg(required = true, num_args = 1..)]
@@ -149,6 +197,19 @@ fn run() -> anyhow::Result<()> {
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
             Ok(())
         }
+        Command::Demo(args) => demo(args),
+        Command::Simulate(args) => {
+            let ex = arm::simulate(&args.model, &args.input, &args.topic, &args.joints, &args.out)?;
+            eprintln!(
+                "the arm executed {} samples at {} Hz ({:.3} s){}; written to {}",
+                ex.len(),
+                ex.rate_hz,
+                ex.time.last().copied().unwrap_or(0.0),
+                flags_note(&ex.status),
+                args.out.display()
+            );
+            Ok(())
+        }
         Command::Check { config } => {
             let loaded = LoadedConfig::read(&config)?;
             let demo = loaded.resolve(&loaded.config.demonstration.path);
@@ -194,8 +255,9 @@ fn report_finish(finished: &Finished, elapsed: std::time::Duration) {
         Finished::Complete { dir, summary } => {
             let o = &summary.optimized;
             let v = o.metrics.crossing_velocity.as_ref().map(|v| v[summary.target.joint - 1]);
+            let executed = if summary.executed_initial.is_some() { " (executed by the arm)" } else { "" };
             eprintln!(
-                "done in {:.2} s: reward {:.4}, joint {} velocity at the crossing {} (target {:.4} rad/s, error {}); results in {}",
+                "done in {:.2} s: reward {:.4}, joint {} velocity at the crossing{executed} {} (target {:.4} rad/s, error {}); results in {}",
                 elapsed.as_secs_f64(),
                 o.metrics.reward,
                 summary.target.joint,
@@ -230,6 +292,39 @@ fn fit(args: FitArgs) -> anyhow::Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+fn demo(args: DemoArgs) -> anyhow::Result<()> {
+    let mut cfg = match &args.config {
+        Some(path) => arm::read_demo_config(path)?,
+        None => biorob_sim::DemoConfig::default(),
+    };
+    if let Some(seed) = args.seed {
+        cfg.seed = seed;
+    }
+    let written = arm::demo(&args.out, &args.model, &cfg, args.config.as_deref(), &args.topic)?;
+    eprintln!(
+        "demonstration and original trajectory: {} samples at {} Hz, seed {}; tracking RMS error {} rad{}",
+        written.samples,
+        written.rate,
+        cfg.seed,
+        written.rms_error.map(|e| format!("{e:.4}")).join(" / "),
+        if written.flagged { " (the tracker flagged saturation, a stop or a clamped angle)" } else { "" }
+    );
+    for f in &written.files {
+        eprintln!("  {}", f.display());
+    }
+    Ok(())
+}
+
+fn flags_note(status: &biorob_sim::TrackStatus) -> &'static str {
+    if status.non_finite {
+        " (the state became non-finite: the output ends there)"
+    } else if status.flagged() {
+        " (flagged: torque saturation, a stop or range hit, or a clamped desired angle)"
+    } else {
+        ""
+    }
 }
 
 fn toml_string(path: &Path) -> String {
@@ -283,13 +378,15 @@ impl Observer for Progress {
     fn iteration(&mut self, record: &Record, done: usize, total: usize) {
         let s = &record.report.stats;
         let misses = record.report.no_crossing + record.report.non_finite + record.report.failed;
+        let flagged = record.flags.map_or(0, |f| f.flagged);
         let text = format!(
-            "mean reward {:.4} ± {:.4}, policy mean {:.4}, best {:.4}{}",
+            "mean reward {:.4} ± {:.4}, policy mean {:.4}, best {:.4}{}{}",
             s.mean_reward,
             s.std_reward,
             s.policy_mean_reward.unwrap_or(f64::NAN),
             s.best_reward,
-            if misses > 0 { format!(", {misses} zero-reward rollouts") } else { String::new() }
+            if misses > 0 { format!(", {misses} zero-reward rollouts") } else { String::new() },
+            if flagged > 0 { format!(", {flagged} flagged by the arm") } else { String::new() }
         );
         match self {
             Progress::Bar(Some(bar)) => {

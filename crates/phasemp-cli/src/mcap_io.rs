@@ -286,36 +286,74 @@ fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
 
 /// Writes `trajectory` as MCAP on `topic`, atomically. Velocities are the
 /// finite-difference estimates of [`Trajectory::velocities`]; efforts are empty.
-/// The output depends only on the trajectory (single-threaded compression).
+/// The output depends only on the trajectory (single-threaded compression,
+/// no wall-clock time anywhere).
 pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
-    atomic::write_file(path, |w| write_to(w, topic, trajectory).map_err(std::io::Error::other))?;
+    write_topics(path, &[Topic { name: topic, trajectory, effort: None }])
+}
+
+/// One topic of an MCAP file with several (e.g. link angles on
+/// `/joint_states` and motor angles on `/motor_states`).
+#[derive(Debug, Clone, Copy)]
+pub struct Topic<'a> {
+    /// Topic name.
+    pub name: &'a str,
+    /// Its samples.
+    pub trajectory: &'a Trajectory,
+    /// `JointState.effort` per sample and joint (N m), or empty efforts.
+    pub effort: Option<&'a DMatrix<f64>>,
+}
+
+/// Writes every topic into one MCAP file, atomically, messages interleaved
+/// by sample (sample `i` of every topic, then sample `i + 1`). Deterministic
+/// like [`write`].
+pub fn write_topics(path: &Path, topics: &[Topic]) -> Result<(), TrajectoryError> {
+    for t in topics {
+        if let Some(e) = t.effort
+            && e.shape() != t.trajectory.positions.shape()
+        {
+            return Err(TrajectoryError::Samples {
+                path: path.to_path_buf(),
+                message: format!("topic {}: efforts do not match the positions in shape", t.name),
+            });
+        }
+    }
+    atomic::write_file(path, |w| write_to(w, topics).map_err(std::io::Error::other))?;
     Ok(())
 }
 
-fn write_to<W: Write + Seek>(w: W, topic: &str, trajectory: &Trajectory) -> Result<(), mcap::McapError> {
+fn write_to<W: Write + Seek>(w: W, topics: &[Topic]) -> Result<(), mcap::McapError> {
     let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0);
     let mut writer = options.create(w)?;
     let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
-    let channel = writer.add_channel(schema, topic, "cdr", &BTreeMap::new())?;
-    let velocity = trajectory.velocities();
-    for (i, &t) in trajectory.times.iter().enumerate() {
-        let ns = (t * 1e9).round().max(0.0) as u64;
-        let state = JointState {
-            sec: (ns / 1_000_000_000) as i32,
-            nanosec: (ns % 1_000_000_000) as u32,
-            frame_id: String::new(),
-            name: trajectory.names.clone(),
-            position: trajectory.positions.row(i).iter().copied().collect(),
-            velocity: velocity.row(i).iter().copied().collect(),
-            effort: Vec::new(),
-        };
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: i as u32,
-            log_time: ns,
-            publish_time: ns,
-        };
-        writer.write_to_known_channel(&header, &state.encode())?;
+    let mut channels = Vec::with_capacity(topics.len());
+    for t in topics {
+        channels.push(writer.add_channel(schema, t.name, "cdr", &BTreeMap::new())?);
+    }
+    let velocities: Vec<DMatrix<f64>> = topics.iter().map(|t| t.trajectory.velocities()).collect();
+    let longest = topics.iter().map(|t| t.trajectory.len()).max().unwrap_or(0);
+    for i in 0..longest {
+        for ((topic, &channel), velocity) in topics.iter().zip(&channels).zip(&velocities) {
+            let trajectory = topic.trajectory;
+            let Some(&t) = trajectory.times.get(i) else { continue };
+            let ns = (t * 1e9).round().max(0.0) as u64;
+            let state = JointState {
+                sec: (ns / 1_000_000_000) as i32,
+                nanosec: (ns % 1_000_000_000) as u32,
+                frame_id: String::new(),
+                name: trajectory.names.clone(),
+                position: trajectory.positions.row(i).iter().copied().collect(),
+                velocity: velocity.row(i).iter().copied().collect(),
+                effort: topic.effort.map(|e| e.row(i).iter().copied().collect()).unwrap_or_default(),
+            };
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: i as u32,
+                log_time: ns,
+                publish_time: ns,
+            };
+            writer.write_to_known_channel(&header, &state.encode())?;
+        }
     }
     writer.finish()?;
     Ok(())

@@ -108,7 +108,13 @@ pub fn start(
     let mut guard = WorkGuard { path: work.clone(), keep: false };
     let resolved = setup.loaded.resolved_toml(&absolute(&setup.demo.path));
     atomic::write_bytes(&work.join(CONFIG), resolved.as_bytes())?;
-    let checkpoint = Checkpoint { format: 1, demonstration: setup.demo.digest(), rwr, records: Vec::new() };
+    let checkpoint = Checkpoint {
+        format: 1,
+        demonstration: setup.demo.digest(),
+        model: setup.rollout.arm().map(|a| a.model_digest.clone()),
+        rwr,
+        records: Vec::new(),
+    };
     checkpoint.write(&work, true)?;
     guard.keep = true;
     continue_run(&setup, checkpoint, &work, options, observer)
@@ -137,6 +143,14 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         return Err(Error::run_file(
             &setup.demo.path,
             "the demonstration changed since the run started (its digest differs); start a new run",
+        ));
+    }
+    if let Some(arm) = setup.rollout.arm()
+        && checkpoint.model.as_deref() != Some(arm.model_digest.as_str())
+    {
+        return Err(Error::run_file(
+            &arm.model_path,
+            "the arm model changed since the run started (its digest differs); start a new run",
         ));
     }
     let fresh = setup.optimizer()?;
@@ -170,7 +184,8 @@ fn continue_run(
         let rwr = &mut checkpoint.rwr;
         let report = pool.install(|| step(rwr, &setup.rollout)).map_err(core("running the optimizer"))?;
         let mean = checkpoint.rwr.mean().iter().copied().collect();
-        checkpoint.records.push(Record { report, mean });
+        let flags = setup.rollout.take_flags();
+        checkpoint.records.push(Record { report, mean, flags });
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts) one a second and the last.
         let durable = synced.elapsed() >= DURABLE_INTERVAL || checkpoint.rwr.iteration() == stop;
@@ -231,6 +246,12 @@ pub mod files {
     pub const OPTIMIZED: &str = "optimized";
     /// Phase before and after, `curve,time,z`.
     pub const PHASE: &str = "phase.csv";
+    /// Arm runs: the optimized trajectory as the arm executed it (link
+    /// angles; the MCAP adds motor angles and torques on `/motor_states`).
+    pub const EXECUTED_OPTIMIZED: &str = "executed_optimized";
+    /// Arm runs: the initial policy mean `mu_0` (the primitive's
+    /// reproduction of the original) as the arm executed it.
+    pub const EXECUTED_INITIAL: &str = "executed_initial";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.
@@ -240,10 +261,30 @@ fn write_outputs(setup: &Setup, checkpoint: &Checkpoint, work: &Path) -> Result<
     let param = setup.param();
     let dt = param.dt();
     let optimized = param.trajectory(&theta).map_err(core("the optimized trajectory"))?;
-    let summary = summary::build(setup, checkpoint, &theta, &optimized)?;
     let topic = &setup.loaded.config.output.topic;
     let demo = &setup.demo;
     let names = demo.names().to_vec();
+    let executed = match setup.rollout.arm() {
+        Some(arm) => {
+            let mu0 = param.initial_mean();
+            let (initial, optimized) = rayon::join(
+                || execute_fully(arm, &mu0, "mu_0"),
+                || execute_fully(arm, &theta, "the optimized theta"),
+            );
+            let executed = summary::Executed { initial: initial?, optimized: optimized? };
+            for (stem, ex) in [
+                (files::EXECUTED_OPTIMIZED, &executed.optimized),
+                (files::EXECUTED_INITIAL, &executed.initial),
+            ] {
+                for ext in ["csv", "mcap"] {
+                    crate::arm::write_executed(&work.join(format!("{stem}.{ext}")), topic, &names, ex)?;
+                }
+            }
+            Some(executed)
+        }
+        None => None,
+    };
+    let summary = summary::build(setup, checkpoint, &theta, &optimized, executed.as_ref())?;
     let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
     let trajectories = [
@@ -263,6 +304,23 @@ fn write_outputs(setup: &Setup, checkpoint: &Checkpoint, work: &Path) -> Result<
         crate::figures::draw_run(work)?;
     }
     Ok(summary)
+}
+
+/// `theta` executed by the arm over its whole desired trajectory (no early
+/// stop).
+fn execute_fully(
+    arm: &crate::experiment::ArmSetup,
+    theta: &[f64],
+    what: &str,
+) -> Result<biorob_sim::Executed, Error> {
+    let failed =
+        |e: biorob_sim::RolloutError| Error::Sim { what: format!("executing {what} on the arm"), source: e };
+    let desired = arm.rollout.desired(theta).map_err(failed)?.ok_or_else(|| {
+        let why = biorob_sim::SimError::InvalidInput("its desired trajectory is not finite".into());
+        failed(why.into())
+    })?;
+    let options = &arm.rollout.settings().track;
+    biorob_sim::track(arm.rollout.model(), &desired, options).map_err(|e| failed(e.into()))
 }
 
 fn write_phase(setup: &Setup, theta: &[f64], path: &Path) -> Result<(), Error> {
@@ -289,12 +347,16 @@ const HISTORY_THETA_LIMIT: usize = 32;
 
 fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<(), Error> {
     let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
+    let arm = records.iter().any(|r| r.flags.is_some());
     atomic::write_file(path, |w| {
         use std::io::Write;
         write!(
             w,
             "iteration,mean_reward,std_reward,max_reward,policy_mean_reward,best_reward,zero_rewards,no_crossing,non_finite,failed,updated,jitter"
         )?;
+        if arm {
+            write!(w, ",arm_flagged,arm_saturated,arm_hit_stop,arm_desired_clamped,arm_non_finite")?;
+        }
         names.iter().try_for_each(|n| write!(w, ",mean_{n}"))?;
         writeln!(w)?;
         for r in records {
@@ -315,6 +377,14 @@ fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<()
                 s.updated,
                 s.jitter
             )?;
+            if arm {
+                let f = r.flags.unwrap_or_default();
+                write!(
+                    w,
+                    ",{},{},{},{},{}",
+                    f.flagged, f.saturated, f.hit_stop, f.desired_clamped, f.non_finite
+                )?;
+            }
             r.mean.iter().take(names.len()).try_for_each(|v| write!(w, ",{v}"))?;
             writeln!(w)?;
         }

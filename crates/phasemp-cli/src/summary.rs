@@ -1,16 +1,24 @@
 //! `summary.json`: what a run found, machine-readable.
 //!
-//! Metrics are measured at the primitive's step `dt` (the resampled
-//! demonstration's), where the target and the rewards are defined:
-//! `original` is the primitive's reproduction of the demonstration (the
-//! optimizer's starting point `mu_0`), `optimized` the trajectory of the
-//! final policy mean. Ratios are optimized over original (`null` where the
-//! original is 0).
+//! Metrics are measured where the target and the rewards are defined, and
+//! `measured_on` says which trajectories they are:
+//! - ideal rollouts: at the primitive's step `dt` (the resampled
+//!   demonstration's); `original` is the primitive's reproduction of the
+//!   demonstration (the optimizer's starting point `mu_0`), `optimized` the
+//!   trajectory of the final policy mean;
+//! - arm rollouts: on executed trajectories at their own rate (480 Hz);
+//!   `original` is the recording (the executed original trajectory, on
+//!   which the target is measured), `optimized` the final policy mean
+//!   executed by the arm (`executed_optimized.csv`), and `executed_initial`
+//!   `mu_0` executed by the arm (`executed_initial.csv`).
+//!
+//! Ratios are optimized over original (`null` where the original is 0).
 
 use crate::config::{Mode, RolloutKind};
 use crate::error::{Error, core};
 use crate::experiment::{Checkpoint, Setup};
 use nalgebra::DMatrix;
+use phasemp_core::metrics::trajectory_metrics;
 use phasemp_core::prelude::*;
 use serde::de::{MapAccess, Visitor};
 use serde::ser::SerializeMap;
@@ -44,6 +52,39 @@ pub struct Summary {
     pub peak_speed_far_ratio: Vec<Option<f64>>,
     /// The per-iteration history file.
     pub history: String,
+    /// Which trajectories `original` and `optimized` are, and their steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured_on: Option<MeasuredOn>,
+    /// Arm runs: metrics and reward of `mu_0` executed by the arm (path
+    /// deviation to `original`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed_initial: Option<Metrics>,
+    /// Arm runs: rollouts of all iterations that the tracker flagged
+    /// (saturation, a stop or range hit, a clamped desired angle), by cause.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm_flags: Option<biorob_sim::FlagCounts>,
+}
+
+/// What the metrics of a summary were measured on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasuredOn {
+    /// The trajectory of `original`.
+    pub original: String,
+    /// Its step, s.
+    pub original_dt: f64,
+    /// The trajectory of `optimized`.
+    pub optimized: String,
+    /// Its step, s.
+    pub optimized_dt: f64,
+}
+
+/// Arm runs: `mu_0` and the final policy mean executed by the arm over
+/// their whole desired trajectories.
+pub struct Executed {
+    /// `mu_0` executed.
+    pub initial: biorob_sim::Executed,
+    /// The final policy mean executed.
+    pub optimized: biorob_sim::Executed,
 }
 
 /// The demonstration as used.
@@ -176,28 +217,89 @@ impl<'de> Deserialize<'de> for Named {
 }
 
 /// The summary of a finished run whose final mean is `theta` with
-/// trajectory `optimized` (at the primitive's step).
+/// trajectory `optimized` (at the primitive's step), and for arm runs the
+/// `executed` trajectories.
 pub fn build(
     setup: &Setup,
     checkpoint: &Checkpoint,
     theta: &[f64],
     optimized: &DMatrix<f64>,
+    executed: Option<&Executed>,
 ) -> Result<Summary, Error> {
     let c = &setup.loaded.config;
     let demo = &setup.demo;
     let param = setup.param();
     let dt = param.dt();
-    let (joint, position) = (setup.joint, c.target.position);
-    let cmp = compare(
-        Timed { positions: &demo.reproduction, dt },
-        Timed { positions: optimized, dt },
-        joint,
-        position,
-        c.target.half_window,
-    )
-    .map_err(core("measuring the trajectories"))?;
-    let original_reward = setup.rollout.evaluate(&param.initial_mean()).reward;
-    let optimized_reward = setup.rollout.evaluate(theta).reward;
+    let (joint, position, half_window) = (setup.joint, c.target.position, c.target.half_window);
+    let measuring = core("measuring the trajectories");
+    let (cmp, original_reward, optimized_reward, measured_on, executed_initial) =
+        match (executed, setup.rollout.arm()) {
+            (Some(ex), Some(arm)) => {
+                let recording = Timed { positions: &demo.recording.positions, dt: 1.0 / demo.rate };
+                let link = biorob_sim::link_matrix(&ex.optimized);
+                let ex_dt = 1.0 / ex.optimized.rate_hz;
+                let cmp =
+                    compare(recording, Timed { positions: &link, dt: ex_dt }, joint, position, half_window)
+                        .map_err(measuring)?;
+                let crossing = first_crossing(recording.positions, recording.dt, joint, position)
+                    .map_err(core("measuring the recording"))?;
+                let original_reward = Outcome::from_crossing(crossing, &setup.target, c.reward.beta).reward;
+                let optimized_reward = arm.rollout.outcome_of(&ex.optimized).reward;
+                let initial_link = biorob_sim::link_matrix(&ex.initial);
+                let initial = trajectory_metrics(
+                    Timed { positions: &initial_link, dt: 1.0 / ex.initial.rate_hz },
+                    recording.positions,
+                    joint,
+                    position,
+                    half_window,
+                )
+                .map_err(core("measuring the executed mu_0"))?;
+                let initial = metrics(&initial, arm.rollout.outcome_of(&ex.initial).reward);
+                let on = MeasuredOn {
+                    original: "the recording (the executed original trajectory) at its own rate".into(),
+                    original_dt: recording.dt,
+                    optimized: format!(
+                        "the final policy mean executed by the arm ({}.csv), link angles at the sensor rate",
+                        crate::run::files::EXECUTED_OPTIMIZED
+                    ),
+                    optimized_dt: ex_dt,
+                };
+                (cmp, original_reward, optimized_reward, on, Some(initial))
+            }
+            _ => {
+                let cmp = compare(
+                    Timed { positions: &demo.reproduction, dt },
+                    Timed { positions: optimized, dt },
+                    joint,
+                    position,
+                    half_window,
+                )
+                .map_err(measuring)?;
+                let on = MeasuredOn {
+                    original:
+                        "the primitive's reproduction of the demonstration (mu_0) at the primitive's step"
+                            .into(),
+                    original_dt: dt,
+                    optimized: "the final policy mean's trajectory (ideal tracking) at the primitive's step"
+                        .into(),
+                    optimized_dt: dt,
+                };
+                let original_reward = setup.rollout.evaluate(&param.initial_mean()).reward;
+                (cmp, original_reward, setup.rollout.evaluate(theta).reward, on, None)
+            }
+        };
+    let arm_flags = setup.rollout.arm().map(|_| {
+        checkpoint.records.iter().filter_map(|r| r.flags).fold(biorob_sim::FlagCounts::default(), |a, f| {
+            biorob_sim::FlagCounts {
+                tracked: a.tracked + f.tracked,
+                flagged: a.flagged + f.flagged,
+                saturated: a.saturated + f.saturated,
+                hit_stop: a.hit_stop + f.hit_stop,
+                desired_clamped: a.desired_clamped + f.desired_clamped,
+                non_finite: a.non_finite + f.non_finite,
+            }
+        })
+    });
     let wanted = setup.target.velocity[joint];
     let target_error =
         cmp.optimized.crossing_velocity.as_ref().map(|v| (v[joint] - wanted).abs() / wanted.abs());
@@ -239,6 +341,9 @@ pub fn build(
         peak_speed_near_ratio: cmp.peak_speed_near_ratio.as_deref().map(finite),
         peak_speed_far_ratio: finite(&cmp.peak_speed_far_ratio),
         history: crate::run::files::HISTORY.into(),
+        measured_on: Some(measured_on),
+        executed_initial,
+        arm_flags,
     })
 }
 

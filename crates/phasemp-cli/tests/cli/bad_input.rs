@@ -78,9 +78,41 @@ fn target_position_never_crossed() {
 }
 
 #[test]
-fn arm_rollouts_are_not_available_yet() {
+fn arm_rollouts_with_a_missing_model_file() {
+    // The default model, ../data/biorob.xml next to the config, is not there.
     let (t, config) = with_config("[rollout]\nkind = \"arm\"\n");
-    optimize_fails(&t, &config, 2, &["e.toml:5:8: rollout.kind:", "not available"]);
+    let expected = t.path("../data/biorob.xml");
+    optimize_fails(&t, &config, 1, &["cannot read model file", s(&expected)]);
+    let (t, config) = with_config("[rollout]\nkind = \"arm\"\nmodel = \"arm.xml\"\n");
+    optimize_fails(&t, &config, 1, &["cannot read model file", s(&t.path("arm.xml"))]);
+}
+
+#[test]
+fn arm_rollouts_with_a_corrupt_model_file() {
+    let (t, config) = with_config("[rollout]\nkind = \"arm\"\nmodel = \"arm.xml\"\n");
+    t.file("arm.xml", "<mujoco model=\"biorob\"><worldbody><body name=\"rotor1\"");
+    optimize_fails(&t, &config, 1, &["model file", s(&t.path("arm.xml"))]);
+    // Well-formed XML that is not the arm.
+    t.file("arm.xml", "<mujoco model=\"x\"><worldbody/></mujoco>");
+    optimize_fails(&t, &config, 1, &["model file", s(&t.path("arm.xml"))]);
+}
+
+#[test]
+fn arm_rollouts_need_four_joints() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let text = format!(
+        "[demonstration]\npath = {:?}\njoints = [\"j1\", \"j2\", \"j3\"]\n[rollout]\nkind = \"arm\"\nmodel = {:?}\n",
+        s(&demo),
+        s(&model_file())
+    );
+    let config = t.file("e.toml", text);
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:3:10: demonstration.joints:", "need the arm's 4 joints", "j1, j2, j3"],
+    );
 }
 
 #[test]

@@ -55,6 +55,11 @@ pub fn putt_crossing_time(q: f64) -> f64 {
     t0 + lo * (t1 - t0)
 }
 
+/// The shipped arm model, `data/biorob.xml`.
+pub fn model_file() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/biorob.xml")
+}
+
 /// A temporary directory for one test.
 pub struct Tmp(tempfile::TempDir);
 

@@ -260,4 +260,5 @@ fn check_prints_the_config_with_every_default() {
     assert_eq!(resolved["phase"]["t_max"].as_integer(), Some(10000));
 }
 
+mod arm;
 mod bad_input;

@@ -1,0 +1,224 @@
+//! The simulated arm end to end: `demo`, `simulate`, and `optimize` with
+//! `rollout.kind = "arm"` on a short putt.
+
+use crate::helpers::*;
+use phasemp_cli::trajectory::{self, Trajectory};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// A 2.5 s putt (1201 samples at 480 Hz): hold, backswing to -0.35 rad,
+/// downswing through 0.1 rad to 0.4 rad, return. Arm rollouts of it stop
+/// after about 1.5 s of simulated time.
+const SHORT_PUTT: &str = "samples = 1201
+joint1_keyframes = [[0.0, 0.0], [0.3, 0.0], [1.0, -0.35], [1.1, -0.35], [1.7, 0.4], [2.0, 0.4], [2.5, 0.0]]
+";
+
+const DEMO_FILES: [&str; 4] =
+    ["demonstration.mcap", "demonstration.csv", "original_trajectory.mcap", "original_trajectory.csv"];
+
+/// `phasemp demo` of the short putt into `dir`.
+fn short_demo(t: &Tmp, dir: &str) -> PathBuf {
+    let settings = t.file("short_putt.toml", SHORT_PUTT);
+    let out = t.path(dir);
+    phasemp(&["demo", "--out", s(&out), "--model", s(&model_file()), "--config", s(&settings)]).success();
+    out
+}
+
+fn read(path: &Path, topic: &str) -> Trajectory {
+    trajectory::read(path, topic).unwrap()
+}
+
+#[test]
+fn demo_regenerates_byte_identical_files() {
+    let t = Tmp::new();
+    let (a, b) = (t.path("a"), t.path("b"));
+    for out in [&a, &b] {
+        phasemp(&["demo", "--out", s(out), "--model", s(&model_file())]).success();
+    }
+    for f in DEMO_FILES {
+        let bytes = fs::read(a.join(f)).unwrap();
+        assert!(bytes == fs::read(b.join(f)).unwrap(), "{f} differs between two runs");
+    }
+    // SPEC 5: 5959 samples at 480 Hz; joint 1 of the executed original
+    // passes 0.1 rad on the downswing, after the demonstration does.
+    let demo = read(&a.join("demonstration.mcap"), "/joint_states");
+    let original = read(&a.join("original_trajectory.mcap"), "/joint_states");
+    let motor = read(&a.join("original_trajectory.mcap"), "/motor_states");
+    assert_eq!(demo.names, ["joint1", "joint2", "joint3", "joint4"]);
+    for tr in [&demo, &original, &motor] {
+        assert_eq!(tr.len(), 5959);
+        assert!((tr.rate(&a).unwrap() - 480.0).abs() < 1e-6);
+    }
+    assert_eq!(read(&a.join("original_trajectory.csv"), "").positions, original.positions);
+    assert_eq!(read(&a.join("demonstration.csv"), "").positions, demo.positions);
+    let cross = |tr: &Trajectory| {
+        phasemp_core::crossing::first_crossing(&tr.positions, 1.0 / 480.0, 0, 0.1).unwrap().unwrap()
+    };
+    let (cd, co) = (cross(&demo), cross(&original));
+    assert!(co.time > cd.time && co.time < cd.time + 0.1, "{} vs {}", co.time, cd.time);
+    assert!(co.time > 6.4 && co.time < 7.6);
+    // The motors lead the links by the spring deflection holding the arm up.
+    let deflection = (&motor.positions - &original.positions).abs().max();
+    assert!(deflection > 1e-3 && deflection < 0.6, "spring deflection {deflection}");
+    // Another seed gives another tremor.
+    let c = t.path("c");
+    phasemp(&["demo", "--out", s(&c), "--model", s(&model_file()), "--seed", "7"]).success();
+    assert!(fs::read(c.join("demonstration.csv")).unwrap() != fs::read(a.join("demonstration.csv")).unwrap());
+}
+
+#[test]
+fn demo_and_simulate_bad_input() {
+    let t = Tmp::new();
+    let out = t.path("out");
+    let missing = t.path("none.xml");
+    phasemp(&["demo", "--out", s(&out), "--model", s(&missing)]).fails(1, s(&missing));
+    assert!(!out.exists(), "a failed demo left its output directory");
+    let settings = t.file("d.toml", "samples = 100\nsampels = 3\n");
+    phasemp(&["demo", "--out", s(&out), "--model", s(&model_file()), "--config", s(&settings)])
+        .fails(2, "d.toml:2:1: unknown field `sampels`");
+    let settings = t.file("d.toml", "tremor_cutoff_hz = 1000.0\n");
+    phasemp(&["demo", "--out", s(&out), "--model", s(&model_file()), "--config", s(&settings)])
+        .fails(2, "tremor_cutoff_hz");
+    assert!(!out.exists());
+    let putt = t.csv_demo();
+    let target = t.path("x.mcap");
+    let run = phasemp(&[
+        "simulate",
+        "--model",
+        s(&model_file()),
+        "--input",
+        s(&putt),
+        "--out",
+        s(&target),
+        "--joints",
+        "j1,j2,j3",
+    ]);
+    run.fails(2, "3 joints (j1, j2, j3), but the arm has 4");
+    let corrupt = t.file("arm.xml", "<mujoco");
+    let run = phasemp(&["simulate", "--model", s(&corrupt), "--input", s(&putt), "--out", s(&target)]);
+    run.fails(1, s(&corrupt));
+    assert!(!target.exists());
+}
+
+#[test]
+fn simulate_tracks_a_file_like_the_demo_does() {
+    let t = Tmp::new();
+    let data = short_demo(&t, "data");
+    let out = t.path("executed.mcap");
+    let input = data.join("demonstration.csv");
+    let run = phasemp(&["simulate", "--model", s(&model_file()), "--input", s(&input), "--out", s(&out)]);
+    run.success();
+    let link = read(&out, "/joint_states");
+    let motor = read(&out, "/motor_states");
+    let original = read(&data.join("original_trajectory.csv"), "");
+    assert_eq!(link.len(), 1201);
+    assert_eq!(motor.len(), 1201);
+    let worst = (&link.positions - &original.positions).abs().max();
+    assert!(worst < 1e-6, "simulate and demo tracked the same putt {worst} rad apart");
+    assert!((&motor.positions - &link.positions).abs().max() > 1e-4);
+}
+
+fn arm_config(t: &Tmp, name: &str, demo: &Path, model: &Path, extra: &str) -> PathBuf {
+    let text = format!(
+        "[demonstration]\npath = {:?}\n[optimizer]\niterations = 2\nsamples = 4\n[optimizer.variance]\nt = 2000.0\nlambda = 0.01\n[target]\nratio = 1.5\n[rollout]\nkind = \"arm\"\nmodel = {:?}\n{extra}",
+        s(demo),
+        s(model)
+    );
+    t.file(name, text)
+}
+
+#[test]
+fn arm_optimize_writes_executed_trajectories_and_resumes_bit_identically() {
+    let t = Tmp::new();
+    let data = short_demo(&t, "data");
+    let recording = data.join("original_trajectory.mcap");
+    let model = t.path("arm.xml");
+    fs::copy(model_file(), &model).unwrap();
+    let config = arm_config(&t, "e.toml", &recording, &model, "");
+    let whole = t.path("whole");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet", "--threads", "2"]).success();
+
+    for f in [
+        "config.toml",
+        "summary.json",
+        "history.csv",
+        "checkpoint.json",
+        "original.csv",
+        "original.mcap",
+        "optimized.csv",
+        "optimized.mcap",
+        "phase.csv",
+        "executed_optimized.csv",
+        "executed_optimized.mcap",
+        "executed_initial.csv",
+        "executed_initial.mcap",
+        "trajectories.svg",
+        "velocities.svg",
+        "phase.svg",
+        "reward.svg",
+    ] {
+        assert!(whole.join(f).is_file(), "{f} missing");
+    }
+    let summary = json(&whole.join("summary.json"));
+    assert_eq!(summary["rollout"], "arm");
+    assert!(summary["measured_on"]["optimized"].as_str().unwrap().contains("executed by the arm"));
+    assert!(summary["measured_on"]["original"].as_str().unwrap().contains("recording"));
+    // The target is measured on the recording at 480 Hz (SPEC 2.5).
+    let original = read(&recording, "/joint_states");
+    let dt = 1.0 / 480.0;
+    let cross = |tr: &Trajectory| phasemp_core::crossing::first_crossing(&tr.positions, dt, 0, 0.1).unwrap();
+    let v_orig = cross(&original).unwrap().velocity;
+    let target = f64s(&summary["target"]["velocity"]);
+    assert_eq!(target[0], 1.5 * v_orig[0]);
+    assert_eq!(target[1..], v_orig.as_slice()[1..]);
+    // The optimized metrics are those of the executed trajectory at 480 Hz.
+    let executed = read(&whole.join("executed_optimized.mcap"), "/joint_states");
+    assert_eq!(read(&whole.join("executed_optimized.csv"), "").positions, executed.positions);
+    assert!((executed.rate(&whole).unwrap() - 480.0).abs() < 1e-6);
+    let motor = read(&whole.join("executed_optimized.mcap"), "/motor_states");
+    assert_eq!(motor.len(), executed.len());
+    let c = cross(&executed).expect("the executed optimum crosses");
+    assert_eq!(f64s(&summary["optimized"]["crossing_velocity"]), c.velocity.as_slice());
+    let duration = summary["optimized"]["duration"].as_f64().unwrap();
+    assert!((duration - (executed.len() - 1) as f64 * dt).abs() < 1e-9);
+    let initial = read(&whole.join("executed_initial.csv"), "");
+    let c0 = cross(&initial).expect("mu_0 executed crosses");
+    assert_eq!(f64s(&summary["executed_initial"]["crossing_velocity"]), c0.velocity.as_slice());
+    assert!(summary["arm_flags"]["tracked"].as_u64().unwrap() >= 10);
+    let history = fs::read_to_string(whole.join("history.csv")).unwrap();
+    assert!(history.lines().next().unwrap().contains(",arm_flagged,"), "{history}");
+    assert_eq!(history.lines().count(), 3);
+
+    // Stopped after one iteration on one thread, resumed on one: the same run.
+    let parts = t.path("parts");
+    let stopped = phasemp(&[
+        "optimize",
+        "--config",
+        s(&config),
+        "--out",
+        s(&parts),
+        "--threads",
+        "1",
+        "--stop-after",
+        "1",
+    ]);
+    stopped.success();
+    assert!(stopped.stderr.contains("stopped after 1 iterations"), "{}", stopped.stderr);
+    // A changed model is refused.
+    let xml = fs::read_to_string(&model).unwrap();
+    fs::write(&model, format!("{xml}\n<!-- edited -->\n")).unwrap();
+    phasemp(&["optimize", "--resume", s(&parts), "--quiet"]).fails(1, "the arm model changed");
+    fs::write(&model, xml).unwrap();
+    phasemp(&["optimize", "--resume", s(&parts), "--quiet", "--threads", "1"]).success();
+    for f in [
+        "summary.json",
+        "history.csv",
+        "checkpoint.json",
+        "optimized.mcap",
+        "executed_optimized.csv",
+        "executed_optimized.mcap",
+        "executed_initial.mcap",
+    ] {
+        assert!(fs::read(whole.join(f)).unwrap() == fs::read(parts.join(f)).unwrap(), "{f} differs");
+    }
+}
