@@ -55,3 +55,28 @@ def test_joint_states_decode_with_mcap_ros2(tmp_path):
     v = decoded[10][3].velocity[0]
     expected = (rows[11][1] - rows[9][1]) / (rows[11][0] - rows[9][0])
     assert abs(v - expected) < 1e-9
+
+
+def test_shipped_original_trajectory_has_link_and_motor_states():
+    """`phasemp demo` output (data/): link angles on /joint_states, motor
+    angles with torques as efforts on /motor_states, 5959 samples each."""
+    path = ROOT / "data" / "original_trajectory.mcap"
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        by_topic = {"/joint_states": [], "/motor_states": []}
+        for _, channel, message, msg in reader.iter_decoded_messages():
+            by_topic[channel.topic].append((message.log_time, msg))
+    names = ["joint1", "joint2", "joint3", "joint4"]
+    for topic, messages in by_topic.items():
+        assert len(messages) == 5959, topic
+        assert all(list(m.name) == names for _, m in messages)
+        assert [t for t, _ in messages] == [round(i / 480.0 * 1e9) for i in range(5959)]
+    assert all(len(m.effort) == 0 for _, m in by_topic["/joint_states"])
+    assert all(len(m.effort) == 4 for _, m in by_topic["/motor_states"])
+    # The motors lead the links by the spring deflection; both stay close.
+    gap = max(
+        abs(a.position[j] - b.position[j])
+        for (_, a), (_, b) in zip(by_topic["/joint_states"], by_topic["/motor_states"])
+        for j in range(4)
+    )
+    assert 1e-3 < gap < 0.6
