@@ -173,3 +173,6 @@ class Arm:
     def track(self, q_des: ArrayLike, rate: float) -> dict[str, Union[Array, float, bool]]:
         """Track desired link angles (T, 4) given at `rate` Hz from rest at their first pose.
         Returns time (n,), link, motor, torque, desired (n, 4) at 480 Hz, rate, and flagged."""
+
+def run_experiment(config_path: str, out_dir: str, threads: Optional[int] = None, force: bool = False) -> dict:
+    """Run a TOML experiment into out_dir as `phasemp optimize` does; returns the summary.json content."""

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 
 mod arm;
 mod convert;
+mod experiment;
 mod files;
 mod functions;
 mod modes;
@@ -34,6 +35,7 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     arm::register(m)?;
     functions::register(m)?;
     files::register(m)?;
+    experiment::register(m)?;
     modes::register(m)?;
     optimizer::register(m)?;
     Ok(())

@@ -1,0 +1,52 @@
+//! Whole experiments from TOML configs, as the `phasemp optimize` command runs them.
+
+use crate::{PhasempError, error};
+use phasemp_cli::config::LoadedConfig;
+use phasemp_cli::run::{self, Finished, RunOptions, Silent};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+/// Runs the experiment of a TOML config into `out_dir` (which must not
+/// exist yet, unless `force`), exactly as `phasemp optimize` does, and
+/// returns its summary (the content of summary.json) as a dict.
+#[pyfunction]
+#[pyo3(signature = (config_path, out_dir, threads = None, force = false))]
+fn run_experiment<'py>(
+    py: Python<'py>,
+    config_path: PathBuf,
+    out_dir: PathBuf,
+    threads: Option<usize>,
+    force: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let options = RunOptions { out: out_dir, threads, force, stop_after: None };
+    let finished = py
+        .detach(|| {
+            let loaded = LoadedConfig::read(&config_path)?;
+            run::start(loaded, &options, &mut Silent)
+        })
+        .map_err(|e| PhasempError::new_err(error_chain(&e)))?;
+    let Finished::Complete { summary, .. } = finished else {
+        return Err(PhasempError::new_err("the run stopped before its last iteration"));
+    };
+    let json = serde_json::to_string(&summary).map_err(error)?;
+    PyModule::import(py, "json")?.call_method1("loads", (json,))
+}
+
+/// An error with the causes its message does not already include, as the
+/// command prints it.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut message = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            message = format!("{message}: {text}");
+        }
+        source = cause.source();
+    }
+    message
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_experiment, m)?)
+}
