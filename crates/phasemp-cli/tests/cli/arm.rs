@@ -35,9 +35,11 @@ fn demo_regenerates_byte_identical_files() {
     for out in [&a, &b] {
         phasemp(&["demo", "--out", s(out), "--model", s(&model_file())]).success();
     }
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
     for f in DEMO_FILES {
         let bytes = fs::read(a.join(f)).unwrap();
         assert!(bytes == fs::read(b.join(f)).unwrap(), "{f} differs between two runs");
+        assert!(bytes == fs::read(shipped.join(f)).unwrap(), "data/{f} is not `phasemp demo --out data/`");
     }
     // SPEC 5: 5959 samples at 480 Hz; joint 1 of the executed original
     // passes 0.1 rad on the downswing, after the demonstration does.
