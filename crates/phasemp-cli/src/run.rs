@@ -200,7 +200,7 @@ fn continue_run(
     if checkpoint.rwr.iteration() < total {
         return Ok(Finished::Stopped { work: work.to_path_buf(), done: checkpoint.rwr.iteration() });
     }
-    let summary = write_outputs(setup, &checkpoint, work)?;
+    let summary = pool.install(|| write_outputs(setup, &checkpoint, work))?;
     atomic::publish_dir(work, &options.out, options.force)?;
     Ok(Finished::Complete { dir: options.out.clone(), summary: Box::new(summary) })
 }
