@@ -200,6 +200,11 @@ pub fn simulate(
     out: &Path,
 ) -> Result<Executed, Error> {
     Format::of(out)?;
+    if topic == MOTOR_TOPIC {
+        return Err(Error::Usage(format!(
+            "--topic {MOTOR_TOPIC}: that topic carries the executed motor angles; choose another"
+        )));
+    }
     let t = trajectory::read(input, topic)?.select(joints, input)?;
     let desired = desired_from(&t, input)?;
     let model = load_model(model_path)?;

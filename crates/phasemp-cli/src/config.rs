@@ -431,6 +431,11 @@ impl LoadedConfig {
             !c.output.topic.is_empty(),
             "output.topic",
             "expected a topic name such as \"/joint_states\"",
+        )?;
+        self.require(
+            c.rollout.kind != RolloutKind::Arm || c.output.topic != crate::arm::MOTOR_TOPIC,
+            "output.topic",
+            format!("{} carries the motor angles of arm runs; choose another topic", crate::arm::MOTOR_TOPIC),
         )
     }
 
@@ -620,6 +625,14 @@ mod tests {
         assert_eq!(back.config.optimizer.mode, Mode::UniformPhase);
         assert_eq!(back.config.phase.t_min, Some(10));
         assert_eq!(back.config.demonstration.path, PathBuf::from("/d/x.csv"));
+    }
+
+    #[test]
+    fn arm_runs_keep_the_motor_topic_for_the_motors() {
+        let e = parse("[rollout]\nkind = \"arm\"\n[output]\ntopic = \"/motor_states\"\n").unwrap_err();
+        assert_eq!(e.place, Some((4, 9)));
+        assert!(e.message.starts_with("output.topic: /motor_states carries the motor angles"), "{e}");
+        assert!(parse("[output]\ntopic = \"/motor_states\"\n").is_ok());
     }
 
     #[test]
