@@ -50,14 +50,20 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         joints: Vec<String>,
     },
-    /// Write the synthetic kinesthetic demonstration and the "original
-    /// trajectory" (the simulated arm tracking it), SPEC section 5, as
-    /// demonstration.{mcap,csv} and original_trajectory.{mcap,csv} in DIR.
-    /// The same options give byte-identical files.
+    /// Write the synthetic demonstration and the original trajectory (SPEC 5).
+    ///
+    /// The synthetic kinesthetic putt and the simulated arm tracking it (the
+    /// "original trajectory") go to demonstration.{mcap,csv} and
+    /// original_trajectory.{mcap,csv} in DIR, 480 Hz; the original's MCAP adds
+    /// the motor angles and torques on /motor_states. The same options give
+    /// byte-identical files.
     Demo(DemoArgs),
-    /// Track a trajectory file on the simulated arm and write what it executed
-    /// (480 Hz; MCAP: link angles on the topic, motor angles and torques on
-    /// /motor_states; CSV: link angles).
+    /// Track a trajectory file on the simulated arm and write what it executed.
+    ///
+    /// The arm starts at rest at the first pose and tracks the file at its own
+    /// rate; the executed trajectory is written at 480 Hz: MCAP with the link
+    /// angles on the topic and the motor angles and torques on /motor_states,
+    /// CSV with the link angles.
     Simulate(SimulateArgs),
     /// Check a config and print it with every default filled in.
     Check {
