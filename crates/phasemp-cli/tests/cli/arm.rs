@@ -192,6 +192,13 @@ fn arm_optimize_writes_executed_trajectories_and_resumes_bit_identically() {
     let history = fs::read_to_string(whole.join("history.csv")).unwrap();
     assert!(history.lines().next().unwrap().contains(",arm_flagged,"), "{history}");
     assert_eq!(history.lines().count(), 3);
+    // The early-stopped rollout of mu_0 (iteration 1's policy mean) and its
+    // full execution cross alike: the same reward, bit for bit.
+    let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "policy_mean_reward").unwrap();
+    let first: Vec<&str> = history.lines().nth(1).unwrap().split(',').collect();
+    let stopped_reward: f64 = first[column].parse().unwrap();
+    assert_eq!(summary["executed_initial"]["reward"].as_f64().unwrap(), stopped_reward);
 
     // Stopped after one iteration on one thread, resumed on one: the same run.
     let parts = t.path("parts");
