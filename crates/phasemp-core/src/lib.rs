@@ -38,6 +38,7 @@ pub mod driver;
 pub mod metrics;
 pub mod params;
 pub mod phase;
+pub mod plan;
 pub mod primitive;
 pub mod reward;
 pub mod rollout;

@@ -10,6 +10,7 @@ mod fit;
 mod metrics;
 mod params;
 mod phase;
+mod plan;
 mod robustness;
 mod rwr;
 mod spline;

@@ -1,0 +1,308 @@
+//! The convex phase plan (issue 6) under ideal tracking: velocity targets
+//! met on the time samples by SPEC 2.5's rule, several at once, infeasible
+//! sets named, the closed-form uniform case, and the fit to `theta`.
+
+use crate::common::paper_setup;
+use nalgebra::DMatrix;
+use phasemp_core::plan::{PlanError, PlanSettings, VelocityConstraint, path_derivatives, plan};
+use phasemp_core::prelude::*;
+use std::ops::ControlFlow;
+
+/// The original trajectory (uniform phase of `T0`, `lambda = 1`) and the
+/// velocity of joint 0 at its first crossing of `position` on it.
+fn original_velocity(s: &crate::common::Setup, position: f64) -> (DMatrix<f64>, f64) {
+    let original = s.primitive.trajectory(&uniform_phase(s.t0).unwrap(), 1.0).unwrap();
+    let v = first_crossing(&original, s.dt, 0, position).unwrap().unwrap().velocity[0];
+    (original, v)
+}
+
+/// Velocity of `joint` at its first crossing of `position` on `q` (SPEC 2.5).
+fn crossing_velocity(q: &DMatrix<f64>, dt: f64, joint: usize, position: f64) -> f64 {
+    first_crossing(q, dt, joint, position).unwrap().expect("crosses").velocity[joint]
+}
+
+#[test]
+fn derivatives_match_finite_differences() {
+    let s = paper_setup();
+    // Not smaller: the trajectory's own rounding is ~1e-12.
+    let h = 1e-2;
+    for z in [0.0, 3.3, 47.0, 61.2, 99.9, 100.0] {
+        let [q, d1, d2] = path_derivatives(&s.primitive, z, 1.3).unwrap();
+        let at = |z: f64| s.primitive.trajectory(&[z], 1.3).unwrap();
+        let (lo, mid, hi) = (at(z - h), at(z), at(z + h));
+        for d in 0..4 {
+            assert!((q[d] - mid[(0, d)]).abs() < 1e-10, "q at {z}: {} vs {}", q[d], mid[(0, d)]);
+            let fd1 = (hi[(0, d)] - lo[(0, d)]) / (2.0 * h);
+            let fd2 = (hi[(0, d)] - 2.0 * mid[(0, d)] + lo[(0, d)]) / (h * h);
+            assert!((d1[d] - fd1).abs() < 1e-6 * (1.0 + fd1.abs()), "q' at {z}: {} vs {fd1}", d1[d]);
+            assert!((d2[d] - fd2).abs() < 1e-6 * (1.0 + fd2.abs()), "q'' at {z}: {} vs {fd2}", d2[d]);
+        }
+    }
+}
+
+#[test]
+fn without_targets_the_plan_is_the_uniform_phase() {
+    let s = paper_setup();
+    let p = plan(&s.primitive, s.dt, s.t0, &[], &PlanSettings::default()).unwrap();
+    let b0 = (100.0 / ((s.t0 - 1) as f64 * s.dt)).powi(2);
+    let worst = p.b.iter().map(|b| (b / b0 - 1.0).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "b deviates from the uniform rate by {worst} (relative)");
+    assert_eq!(p.steps, s.t0);
+    let uniform = uniform_phase(s.t0).unwrap();
+    let dz = p.phase.iter().zip(&uniform).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(dz < 1e-4, "phase deviates from uniform by {dz}");
+    assert!(p.alpha.iter().all(|a| (a - 1.0).abs() < 1e-4), "alpha {:?}", p.alpha);
+    assert_eq!(p.theta.len(), 10);
+    assert_eq!(p.theta[8], s.t0 as f64);
+}
+
+#[test]
+fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
+    let s = paper_setup();
+    let (original, v_orig) = original_velocity(&s, 0.1);
+    let goal = 2.0 * v_orig;
+    let target = [VelocityConstraint { joint: 0, position: 0.1, velocity: goal }];
+    let p = plan(&s.primitive, s.dt, s.t0, &target, &PlanSettings::default()).unwrap();
+
+    // Measured independently on the plan's time samples.
+    assert_eq!(p.trajectory.nrows(), p.steps);
+    assert_eq!(p.phase.len(), p.steps);
+    let v = crossing_velocity(&p.trajectory, s.dt, 0, 0.1);
+    let error = (v / goal - 1.0).abs();
+    assert!(error < 5e-3, "plan crosses at {v}, target {goal} (error {error})");
+    let again = s.primitive.trajectory(&p.phase, 1.0).unwrap();
+    assert!((&again - &p.trajectory).amax() < 1e-12);
+
+    // RWR multi-phase, as tests/core/experiment.rs runs it.
+    let multi = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let rwr_target = Target::velocity_ratio(&original, s.dt, 0, 0.1, 2.0).unwrap();
+    let variance = [vec![10.0; 8], vec![1000.0, 0.1]].concat();
+    let settings = RwrSettings::new(multi.initial_mean(), variance, 50, 1).with_bounds(multi.bounds());
+    let mut rwr = settings.check().unwrap();
+    let rollout = IdealRollout::new(multi.clone(), rwr_target, 10.0).unwrap();
+    optimize(&mut rwr, &rollout, 100, |_, _| ControlFlow::Continue(())).unwrap();
+    let rwr_q = multi.trajectory(&rwr.projected_mean()).unwrap();
+
+    let dt = s.dt;
+    let timed = |q| Timed { positions: q, dt };
+    let plan_cmp = compare(timed(&original), timed(&p.trajectory), 0, 0.1, 0.5).unwrap();
+    let rwr_cmp = compare(timed(&original), timed(&rwr_q), 0, 0.1, 0.5).unwrap();
+    let (plan_far, rwr_far) = (plan_cmp.peak_speed_far_ratio[0], rwr_cmp.peak_speed_far_ratio[0]);
+    let v_rwr = rwr_cmp.optimized.crossing_velocity.as_ref().unwrap()[0];
+
+    // The fitted theta under ideal tracking.
+    let fitted = multi.trajectory(&p.theta).unwrap();
+    let v_fit = crossing_velocity(&fitted, dt, 0, 0.1);
+    let fit_phase = multi.phase(&p.theta).unwrap();
+    let fit_error = fit_phase.iter().zip(&p.phase).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let fit_cmp = compare(timed(&original), timed(&fitted), 0, 0.1, 0.5).unwrap();
+    println!(
+        "Sec. V-A: target {goal:.4}; plan {v:.4} (error {error:.2e}, T = {}, {} solves, far x {plan_far:.3}); \
+         RWR {v_rwr:.4} (far x {rwr_far:.3}); fitted theta {v_fit:.4} (error {:.2e}, max |dz| {fit_error:.3}, \
+         far x {:.3}); theta {:?}",
+        p.steps,
+        p.solves,
+        (v_fit / goal - 1.0).abs(),
+        fit_cmp.peak_speed_far_ratio[0],
+        p.theta
+    );
+    assert!(plan_far <= rwr_far, "far-speed ratio: plan {plan_far}, RWR {rwr_far}");
+    // The report of the fit is what an independent evaluation of theta gives.
+    assert!((fit_error - p.fit.max_phase_error).abs() < 1e-9);
+    assert!((p.fit.achieved[0].unwrap() - v_fit).abs() < 1e-12);
+    assert!((p.fit.velocity_error - (v_fit / goal - 1.0).abs()).abs() < 1e-12);
+    assert!((p.velocity_error - error).abs() < 1e-12);
+}
+
+#[test]
+fn two_targets_on_one_joint_are_met_together() {
+    let s = paper_setup();
+    let (_, fast) = original_velocity(&s, 0.1);
+    let (_, back) = original_velocity(&s, -0.2);
+    assert!(back < 0.0, "the backswing passes -0.2 rad moving backwards");
+    let targets = [
+        VelocityConstraint { joint: 0, position: 0.1, velocity: 2.0 * fast },
+        VelocityConstraint { joint: 0, position: -0.2, velocity: 0.5 * back },
+    ];
+    let p = plan(&s.primitive, s.dt, s.t0, &targets, &PlanSettings::default()).unwrap();
+    for c in &targets {
+        let v = crossing_velocity(&p.trajectory, s.dt, c.joint, c.position);
+        assert!((v / c.velocity - 1.0).abs() < 5e-3, "{c}: plan crosses at {v}");
+    }
+    let multi = MultiPhaseSettings::default().check(s.primitive.clone(), s.dt, s.t0).unwrap();
+    let fitted = multi.trajectory(&p.theta).unwrap();
+    let fit: Vec<f64> =
+        targets.iter().map(|c| crossing_velocity(&fitted, s.dt, c.joint, c.position)).collect();
+    println!(
+        "two targets {:?}: plan {:?} (T = {}, {} solves), fitted theta {fit:?} (max |dz| {:.3})",
+        targets.iter().map(|c| c.velocity).collect::<Vec<_>>(),
+        p.achieved,
+        p.steps,
+        p.solves,
+        p.fit.max_phase_error
+    );
+    for (c, a) in targets.iter().zip(&p.fit.achieved) {
+        assert_eq!(*a, Some(crossing_velocity(&fitted, s.dt, c.joint, c.position)));
+    }
+}
+
+#[test]
+fn infeasible_targets_name_the_offending_constraint() {
+    let s = paper_setup();
+    let (_, fast) = original_velocity(&s, 0.1);
+    let good = VelocityConstraint { joint: 0, position: 0.1, velocity: 2.0 * fast };
+    let run = |targets: &[VelocityConstraint], settings: &PlanSettings| {
+        plan(&s.primitive, s.dt, s.t0, targets, settings).unwrap_err()
+    };
+    let defaults = PlanSettings::default();
+
+    // The downswing passes 0.1 rad forwards: no retiming makes it go backwards.
+    let backwards = VelocityConstraint { velocity: -fast, ..good };
+    let e = run(&[good, backwards], &defaults);
+    assert!(matches!(e, PlanError::WrongDirection { index: 1, .. }), "{e}");
+    assert!(e.to_string().contains("velocity target 1"), "{e}");
+
+    // A speed limit below the target.
+    let limited = PlanSettings { speed_limits: Some(vec![1.5 * fast, 10.0, 10.0, 10.0]), ..defaults.clone() };
+    let e = run(&[good], &limited);
+    assert!(matches!(e, PlanError::SpeedLimit { index: 0, joint: 0, .. }), "{e}");
+
+    // Two rates at the same point of the path.
+    let e = run(&[good, VelocityConstraint { velocity: 1.5 * fast, ..good }], &defaults);
+    assert!(matches!(e, PlanError::Conflict { first: 0, second: 1, .. }), "{e}");
+
+    // A position the joint never reaches, a joint that does not exist.
+    let e = run(&[good, VelocityConstraint { position: 5.0, ..good }], &defaults);
+    assert!(matches!(e, PlanError::NoCrossing { index: 1, .. }), "{e}");
+    let e = run(&[VelocityConstraint { joint: 4, ..good }], &defaults);
+    assert!(matches!(e, PlanError::BadConstraint { index: 0, .. }), "{e}");
+
+    // Joint 0 turns around (q' = 0, q'' != 0) where no retiming keeps its
+    // acceleration under 1e-3 rad/s^2 above the minimum phase rate: the
+    // solver proves it, with or without a target.
+    let tiny = PlanSettings { accel_limits: Some(vec![1e-3, 10.0, 10.0, 10.0]), ..defaults.clone() };
+    let e = run(&[], &tiny);
+    assert!(matches!(e, PlanError::Infeasible { constraint: None, .. }), "{e}");
+    let e = run(&[good], &tiny);
+    assert!(
+        matches!(
+            e,
+            PlanError::AccelLimit { index: 0, .. } | PlanError::Infeasible { constraint: Some(0), .. }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn generous_limits_are_respected_and_bad_settings_rejected() {
+    let s = paper_setup();
+    let (_, fast) = original_velocity(&s, 0.1);
+    let good = VelocityConstraint { joint: 0, position: 0.1, velocity: 2.0 * fast };
+    // Limits below the original's peaks (no target): the plan slows down
+    // where they bite and keeps to them on its samples, up to sampling.
+    let (original, _) = original_velocity(&s, 0.1);
+    let peak_speed = velocities(&original, s.dt).unwrap().column(0).amax();
+    let accel = |q: &DMatrix<f64>| {
+        let v = velocities(q, s.dt).unwrap();
+        velocities(&v, s.dt).unwrap().column(0).amax()
+    };
+    let peak_accel = accel(&original);
+    let (speed_limit, accel_limit) = (0.8 * peak_speed, 0.8 * peak_accel);
+    let settings = PlanSettings {
+        speed_limits: Some(vec![speed_limit, 10.0, 10.0, 10.0]),
+        accel_limits: Some(vec![accel_limit, f64::INFINITY, f64::INFINITY, f64::INFINITY]),
+        ..PlanSettings::default()
+    };
+    let p = plan(&s.primitive, s.dt, s.t0, &[], &settings).unwrap();
+    let speed = velocities(&p.trajectory, s.dt).unwrap().column(0).amax();
+    println!(
+        "limits: speed {speed} <= {speed_limit}, accel {} <= {accel_limit}, T = {}",
+        accel(&p.trajectory),
+        p.steps
+    );
+    assert!(speed <= speed_limit * 1.005, "peak speed {speed}, limit {speed_limit}");
+    assert!(
+        accel(&p.trajectory) <= accel_limit * 1.02,
+        "peak accel {}, limit {accel_limit}",
+        accel(&p.trajectory)
+    );
+    assert!(p.steps > s.t0, "slower: T = {}", p.steps);
+    // Doubling the crossing speed needs more acceleration than that: the
+    // solver proves it and names the target.
+    let accel_only = PlanSettings { speed_limits: None, ..settings.clone() };
+    let e = plan(&s.primitive, s.dt, s.t0, &[good], &accel_only).unwrap_err();
+    assert!(matches!(e, PlanError::Infeasible { constraint: Some(0), .. }), "{e}");
+    // Under a speed limit above the target, the target holds.
+    let fine = PlanSettings {
+        speed_limits: Some(vec![1.2 * good.velocity, 10.0, 10.0, 10.0]),
+        accel_limits: None,
+        ..settings
+    };
+    let p = plan(&s.primitive, s.dt, s.t0, &[good], &fine).unwrap();
+    let v = crossing_velocity(&p.trajectory, s.dt, 0, 0.1);
+    assert!((v / good.velocity - 1.0).abs() < 5e-3, "plan crosses at {v}, target {}", good.velocity);
+
+    for bad in [
+        PlanSettings { grid: 2, ..PlanSettings::default() },
+        PlanSettings { lambda: f64::NAN, ..PlanSettings::default() },
+        PlanSettings { min_rate_ratio: 0.0, ..PlanSettings::default() },
+        PlanSettings { accel_weight: -1.0, ..PlanSettings::default() },
+        PlanSettings { rate_weight: 0.0, smooth_weight: 0.0, ..PlanSettings::default() },
+        PlanSettings { speed_limits: Some(vec![0.0; 4]), ..PlanSettings::default() },
+    ] {
+        assert!(matches!(bad.check(), Err(PlanError::BadSetting { .. })), "{bad:?}");
+    }
+    let short = PlanSettings { speed_limits: Some(vec![1.0; 3]), ..PlanSettings::default() };
+    let e = plan(&s.primitive, s.dt, s.t0, &[good], &short).unwrap_err();
+    assert!(matches!(e, PlanError::LimitLength { got: 3, expected: 4, .. }), "{e}");
+}
+
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn any_value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            4 => -3.0..3.0f64,
+            1 => Just(0.0),
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => any::<f64>(),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_targets_and_settings_never_panic(
+            targets in proptest::collection::vec((0usize..3, any_value(), any_value()), 0..4),
+            grid in 0usize..300, lambda in any_value(), min_rate in any_value(),
+            limit in proptest::option::of(any_value()), hold in any_value(), dt in any_value(),
+        ) {
+            let demo = DMatrix::from_fn(100, 2, |t, j| (t as f64 * 0.05 + j as f64).sin());
+            let primitive = Primitive::fit(&demo, &FitSettings::default()).unwrap().primitive;
+            let targets: Vec<VelocityConstraint> = targets
+                .into_iter()
+                .map(|(joint, position, velocity)| VelocityConstraint { joint, position, velocity })
+                .collect();
+            let settings = PlanSettings {
+                grid,
+                lambda,
+                min_rate_ratio: min_rate,
+                speed_limits: limit.map(|l| vec![l; 2]),
+                accel_limits: limit.map(|l| vec![10.0 * l; 2]),
+                hold_steps: hold,
+                refine_iterations: 2,
+                ..PlanSettings::default()
+            };
+            for dt in [dt, 0.01] {
+                if let Ok(p) = plan(&primitive, dt, 100, &targets, &settings) {
+                    prop_assert!(p.phase.iter().all(|z| z.is_finite()));
+                    prop_assert_eq!(p.phase.len(), p.steps);
+                    prop_assert!(p.b.iter().all(|b| b.is_finite() && *b > 0.0));
+                }
+            }
+        }
+    }
+}
