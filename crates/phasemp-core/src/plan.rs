@@ -24,7 +24,9 @@
 //!   squared phase rate from the original one (this fixes `b` where the path
 //!   stands still, where accelerations do not care about it);
 //! - [`PlanSettings::smooth_weight`] times `(zddot_i (T0-1)^2 dt^2 / Z)^2`:
-//!   the phase acceleration in units of the original movement.
+//!   the phase acceleration in units of the original movement;
+//! - optionally [`PlanSettings::duration_weight`] times the first-order
+//!   change of the duration, `tau (1 - x_i) / 2` (a linear term).
 //!
 //! Constraints:
 //! - a velocity target `(joint, position, velocity)` fixes the phase `z*` of
@@ -238,6 +240,14 @@ pub enum PlanError {
         /// The solver's status or error.
         status: String,
     },
+    /// The planned movement has more samples than the fit's `t_max`.
+    #[error("the plan takes {steps} time steps, more than t_max = {max}")]
+    TooLong {
+        /// Time steps of the plan.
+        steps: usize,
+        /// The largest allowed (the fit's `t_max`).
+        max: usize,
+    },
     /// The time step or `T0` was invalid.
     #[error(transparent)]
     Crossing(#[from] CrossingError),
@@ -298,6 +308,10 @@ pub struct PlanSettings {
     pub rate_weight: f64,
     /// Weight of the phase acceleration (default 1e-5).
     pub smooth_weight: f64,
+    /// Weight of the duration, per second (default 0): adds `duration_weight`
+    /// times the first-order change of the duration about the original rate,
+    /// `sum_i tau (1 - x_i) / 2`, which favours faster timings.
+    pub duration_weight: f64,
     /// Half-width, in time steps at the target rate, of the window around
     /// each target's crossing where the joint's velocity is held (default 1.5).
     pub hold_steps: f64,
@@ -321,6 +335,7 @@ impl Default for PlanSettings {
             accel_weight: 1.0,
             rate_weight: 1e-2,
             smooth_weight: 1e-5,
+            duration_weight: 0.0,
             hold_steps: 1.5,
             refine_iterations: 6,
             refine_tolerance: 1e-4,
@@ -349,6 +364,7 @@ impl PlanSettings {
             ("accel_weight", self.accel_weight),
             ("rate_weight", self.rate_weight),
             ("smooth_weight", self.smooth_weight),
+            ("duration_weight", self.duration_weight),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return bad(what, value, "finite and >= 0");
@@ -514,6 +530,7 @@ pub fn plan(
     }
     check_constraints(constraints, joints)?;
 
+    let t_max = bounds.upper[multi.m() - 1] as usize;
     let path = Path::new(primitive, settings.grid, settings.lambda)?;
     let rate0 = PHASE_RANGE / ((t0 - 1) as f64 * dt);
     let program = Program { path: &path, settings, rate0, dt, joints };
@@ -531,7 +548,7 @@ pub fn plan(
         let goals: Vec<f64> = constraints.iter().zip(&scale).map(|(c, s)| c.velocity * s).collect();
         let b = program.solve(constraints, &crossings, &goals)?;
         solves += 1;
-        let sampled = sample(&path, &b, dt)?;
+        let sampled = sample(&path, &b, dt, t_max)?;
         let trajectory = primitive.trajectory(&sampled.phase, settings.lambda)?;
         let achieved = measure(&trajectory, dt, constraints)?;
         let error = velocity_error(&achieved, constraints);
@@ -835,6 +852,7 @@ impl Program<'_> {
             if s.rate_weight > 0.0 {
                 obj.add_square(&[(i, 1.0)], 1.0, s.rate_weight * tau);
             }
+            obj.q[i] -= 0.5 * s.duration_weight * tau;
             if i + 1 == g {
                 continue;
             }
@@ -985,7 +1003,7 @@ struct Sampled {
 /// Time samples at step `dt` of the timing `b` on the path's grid: exact
 /// integration with constant phase acceleration per grid segment, the clock
 /// scaled by less than half a step so that the last sample is at `Z`.
-fn sample(path: &Path, b: &[f64], dt: f64) -> Result<Sampled, PlanError> {
+fn sample(path: &Path, b: &[f64], dt: f64, t_max: usize) -> Result<Sampled, PlanError> {
     let g = path.z.len();
     let rate: Vec<f64> = b.iter().map(|b| b.sqrt()).collect();
     let mut times = vec![0.0; g];
@@ -994,8 +1012,9 @@ fn sample(path: &Path, b: &[f64], dt: f64) -> Result<Sampled, PlanError> {
     }
     let total = times[g - 1];
     let steps_f = (total / dt).round() + 1.0;
-    if !(steps_f.is_finite() && steps_f <= 1e8) {
-        return Err(PlanError::Solver { stage: "timing", status: format!("duration {total} s") });
+    if !(steps_f.is_finite() && steps_f <= t_max as f64) {
+        let steps = if steps_f.is_finite() { steps_f as usize } else { usize::MAX };
+        return Err(PlanError::TooLong { steps, max: t_max });
     }
     let steps = (steps_f as usize).max(2);
     let clock = total / ((steps - 1) as f64 * dt);

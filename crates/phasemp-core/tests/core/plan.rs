@@ -306,3 +306,21 @@ mod robustness {
         }
     }
 }
+
+#[test]
+fn a_duration_term_shortens_the_movement_and_t_max_bounds_it() {
+    let s = paper_setup();
+    let faster = PlanSettings { duration_weight: 1.0, ..PlanSettings::default() };
+    let p = plan(&s.primitive, s.dt, s.t0, &[], &faster).unwrap();
+    assert!(p.steps < s.t0, "T = {} with a duration term", p.steps);
+    assert!(matches!(
+        PlanSettings { duration_weight: f64::NAN, ..PlanSettings::default() }.check(),
+        Err(PlanError::BadSetting { what: "duration_weight", .. })
+    ));
+    let short = PlanSettings {
+        fit: MultiPhaseSettings { t_max: Some(s.t0 - 100), ..MultiPhaseSettings::default() },
+        ..PlanSettings::default()
+    };
+    let e = plan(&s.primitive, s.dt, s.t0, &[], &short).unwrap_err();
+    assert!(matches!(e, PlanError::TooLong { steps, max } if steps == s.t0 && max == s.t0 - 100), "{e}");
+}
