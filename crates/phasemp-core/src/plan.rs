@@ -533,6 +533,13 @@ pub fn plan(
     let t_max = bounds.upper[multi.m() - 1] as usize;
     let path = Path::new(primitive, settings.grid, settings.lambda)?;
     let rate0 = PHASE_RANGE / ((t0 - 1) as f64 * dt);
+    if !(rate0 * rate0).is_normal() {
+        return Err(PlanError::BadSetting {
+            what: "dt",
+            value: dt,
+            expected: "such that the original phase rate squared is a normal number",
+        });
+    }
     let program = Program { path: &path, settings, rate0, dt, joints };
     let crossings = constraints
         .iter()
@@ -746,6 +753,13 @@ impl Program<'_> {
             let hold = self.hold(index, c, z_star, v)?;
             for &i in &hold.indices {
                 let x = (v / self.path.d1[i][c.joint]).powi(2) / b0;
+                if !x.is_finite() {
+                    return Err(PlanError::BadConstraint {
+                        index,
+                        constraint: *c,
+                        reason: format!("needs a phase rate of {} times the original", x.sqrt()),
+                    });
+                }
                 if x < min_x {
                     return Err(PlanError::BelowMinimumRate {
                         index,

@@ -79,6 +79,7 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
     let variance = [vec![10.0; 8], vec![1000.0, 0.1]].concat();
     let settings = RwrSettings::new(multi.initial_mean(), variance, 50, 1).with_bounds(multi.bounds());
     let mut rwr = settings.check().unwrap();
+    let rwr_target_velocity = rwr_target.velocity.clone();
     let rollout = IdealRollout::new(multi.clone(), rwr_target, 10.0).unwrap();
     optimize(&mut rwr, &rollout, 100, |_, _| ControlFlow::Continue(())).unwrap();
     let rwr_q = multi.trajectory(&rwr.projected_mean()).unwrap();
@@ -105,6 +106,17 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
         (v_fit / goal - 1.0).abs(),
         fit_cmp.peak_speed_far_ratio[0],
         p.theta
+    );
+    // SPEC 2.5's full reward (every joint's crossing velocity), for the record.
+    let full = |q: &DMatrix<f64>| {
+        let c = first_crossing(q, dt, 0, 0.1).unwrap().unwrap();
+        reward(c.velocity.as_slice(), rwr_target_velocity.as_slice(), 10.0).unwrap()
+    };
+    println!(
+        "SPEC 2.5 reward: plan {:.4}, fitted theta {:.4}, RWR {:.4}",
+        full(&p.trajectory),
+        full(&fitted),
+        full(&rwr_q)
     );
     assert!(plan_far <= rwr_far, "far-speed ratio: plan {plan_far}, RWR {rwr_far}");
     // The report of the fit is what an independent evaluation of theta gives.
