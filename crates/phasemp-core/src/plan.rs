@@ -431,6 +431,9 @@ pub struct FitReport {
     /// Largest relative error `|achieved / target - 1|` under `theta`
     /// (infinite if a target joint does not cross).
     pub velocity_error: f64,
+    /// Whether the fit matches the plan's phase at every target's crossing
+    /// (false: that had no solution, and the fit is the unanchored one).
+    pub anchored: bool,
 }
 
 /// The path `q(z)`, `q'(z)` and `q''(z)` (per phase unit) of `lambda Psi(z) w`
@@ -576,13 +579,14 @@ pub fn plan(
             }
         }
     }
-    let (velocity_error, sampled, b, achieved) = best.expect("at least one solve");
+    let (velocity_error, sampled, b, achieved) =
+        best.ok_or(PlanError::Solver { stage: "timing", status: "no solve ran".into() })?;
     let anchors: Vec<usize> = constraints
         .iter()
         .filter_map(|c| first_crossing(&sampled.trajectory, dt, c.joint, c.position).ok().flatten())
         .map(|x| x.index)
         .collect();
-    let (alpha, theta) = fit_alpha(&sampled.phase, sampled.steps, &anchors, settings)?;
+    let (alpha, theta, anchored) = fit_alpha(&sampled.phase, sampled.steps, &anchors, settings)?;
     let fit_phase = phase(&alpha, sampled.steps, dt, settings.fit.k_phi)?;
     let max_phase_error =
         fit_phase.iter().zip(&sampled.phase).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -595,6 +599,7 @@ pub fn plan(
         max_phase_error,
         velocity_error: velocity_error_of(&fit_achieved, constraints),
         achieved: fit_achieved,
+        anchored,
     };
     Ok(Plan {
         z_grid: path.z.clone(),
@@ -1059,13 +1064,14 @@ fn sample(path: &Path, b: &[f64], dt: f64, t_max: usize) -> Result<Sampled, Plan
 /// `beta_1 > 0` and `beta_m >= alpha_min beta_1`, and, for every sample
 /// index in `anchors`, `z(beta)` equal to the plan at it and the next
 /// sample, so that the forward-difference velocity of SPEC 2.5 there is the
-/// plan's. If the anchored fit has no solution the unanchored one is used.
+/// plan's. If the anchored fit has no solution the unanchored one is used
+/// (the last value returned says which).
 fn fit_alpha(
     z: &[f64],
     steps: usize,
     anchors: &[usize],
     settings: &PlanSettings,
-) -> Result<(Vec<f64>, Vec<f64>), PlanError> {
+) -> Result<(Vec<f64>, Vec<f64>, bool), PlanError> {
     let m = settings.fit.m;
     let phi = phase_rate_basis(steps, m, settings.fit.k_phi)?;
     // Cumulative phase matrix C (steps x m): z = C beta. In units of dt
@@ -1107,10 +1113,13 @@ fn fit_alpha(
         }
         solve_clarabel(obj, cons, m)
     };
-    let beta = match solve(true) {
-        Ok(beta) => beta,
-        Err(_) => solve(false)
-            .map_err(|status| PlanError::Solver { stage: "phase fit", status: format!("{status:?}") })?,
+    let (beta, anchored) = match solve(true) {
+        Ok(beta) => (beta, true),
+        Err(_) => (
+            solve(false)
+                .map_err(|status| PlanError::Solver { stage: "phase fit", status: format!("{status:?}") })?,
+            false,
+        ),
     };
     if !is_positive(beta[0]) {
         return Err(PlanError::Solver {
@@ -1123,5 +1132,5 @@ fn fit_alpha(
     let mut theta: Vec<f64> = alpha[1..].to_vec();
     theta.push(steps as f64);
     theta.push(settings.lambda);
-    Ok((alpha, theta))
+    Ok((alpha, theta, anchored))
 }

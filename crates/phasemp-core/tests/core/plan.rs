@@ -124,6 +124,9 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
     assert!((p.fit.achieved[0].unwrap() - v_fit).abs() < 1e-12);
     assert!((p.fit.velocity_error - (v_fit / goal - 1.0).abs()).abs() < 1e-12);
     assert!((p.velocity_error - error).abs() < 1e-12);
+    // Anchored at the crossing, theta crosses like the plan.
+    assert!(p.fit.anchored);
+    assert!(p.fit.velocity_error < 5e-3, "theta crosses at {v_fit}, target {goal}");
 }
 
 #[test]
@@ -156,6 +159,7 @@ fn two_targets_on_one_joint_are_met_together() {
     for (c, a) in targets.iter().zip(&p.fit.achieved) {
         assert_eq!(*a, Some(crossing_velocity(&fitted, s.dt, c.joint, c.position)));
     }
+    assert!(p.fit.anchored && p.fit.velocity_error < 5e-3, "fitted theta crosses at {fit:?}");
 }
 
 #[test]
