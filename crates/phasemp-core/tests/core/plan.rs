@@ -21,6 +21,30 @@ fn crossing_velocity(q: &DMatrix<f64>, dt: f64, joint: usize, position: f64) -> 
     first_crossing(q, dt, joint, position).unwrap().expect("crosses").velocity[joint]
 }
 
+/// The time samples follow the planned rate: `T` is the duration
+/// `int dz / sqrt(b)` in steps (within half a step), and the phase advances
+/// by `sqrt(b) dt` per step (up to the clock scaling, at most half a step
+/// over the whole movement, ~0.1% here, and midpoint interpolation).
+fn check_time_samples(p: &phasemp_core::plan::Plan, dt: f64) {
+    let rate = |z: f64| {
+        let i = p.z_grid.partition_point(|g| *g <= z).clamp(1, p.z_grid.len() - 1);
+        let (z0, z1) = (p.z_grid[i - 1], p.z_grid[i]);
+        let b = p.b[i - 1] + (p.b[i] - p.b[i - 1]) * (z - z0) / (z1 - z0);
+        b.sqrt()
+    };
+    let mut duration = 0.0;
+    for (w, b) in p.z_grid.windows(2).zip(p.b.windows(2)) {
+        duration += 2.0 * (w[1] - w[0]) / (b[0].sqrt() + b[1].sqrt());
+    }
+    let planned = (p.steps - 1) as f64 * dt;
+    assert!((planned - duration).abs() <= 0.5 * dt + 1e-9, "T - 1 = {} steps for {duration} s", p.steps - 1);
+    for t in 0..p.steps - 1 {
+        let step = p.phase[t + 1] - p.phase[t];
+        let expected = rate(0.5 * (p.phase[t] + p.phase[t + 1])) * dt;
+        assert!((step / expected - 1.0).abs() < 3e-3, "step {t}: {step} vs {expected}");
+    }
+}
+
 #[test]
 fn derivatives_match_finite_differences() {
     let s = paper_setup();
@@ -70,6 +94,7 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
     let v = crossing_velocity(&p.trajectory, s.dt, 0, 0.1);
     let error = (v / goal - 1.0).abs();
     assert!(error < 5e-3, "plan crosses at {v}, target {goal} (error {error})");
+    check_time_samples(&p, s.dt);
     let again = s.primitive.trajectory(&p.phase, 1.0).unwrap();
     assert!((&again - &p.trajectory).amax() < 1e-12);
 
@@ -140,6 +165,7 @@ fn two_targets_on_one_joint_are_met_together() {
         VelocityConstraint { joint: 0, position: -0.2, velocity: 0.5 * back },
     ];
     let p = plan(&s.primitive, s.dt, s.t0, &targets, &PlanSettings::default()).unwrap();
+    check_time_samples(&p, s.dt);
     for c in &targets {
         let v = crossing_velocity(&p.trajectory, s.dt, c.joint, c.position);
         assert!((v / c.velocity - 1.0).abs() < 5e-3, "{c}: plan crosses at {v}");
