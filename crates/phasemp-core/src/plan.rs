@@ -60,7 +60,9 @@
 //! at every target's crossing sample `t_c`, `z(beta)` equal to the plan's at
 //! `t_c` and `t_c + 1` (so that `theta` has the plan's crossing velocity
 //! under ideal tracking; dropped if that has no solution), and finally
-//! `alpha = beta / beta_1`, so that `alpha_1 = 1`.
+//! `alpha = beta / beta_1`, so that `alpha_1 = 1`. The fit is repeated for
+//! `T` within [`PlanSettings::fit_steps_range`] of the plan's and the one
+//! closest to the plan's phase over time is kept.
 //!
 //! ```
 //! use nalgebra::DMatrix;
@@ -319,6 +321,9 @@ pub struct PlanSettings {
     pub refine_iterations: usize,
     /// Relative velocity error at which corrections stop (default 1e-4).
     pub refine_tolerance: f64,
+    /// Relative range of `T` around the plan's that the fit searches
+    /// (default 0.1; 0 fits the plan's `T` only).
+    pub fit_steps_range: f64,
     /// The multi-phase mode the plan is fitted to (`M`, `k_phi`, `alpha_min`
     /// and the bounds of `T`); default the paper's.
     pub fit: MultiPhaseSettings,
@@ -339,6 +344,7 @@ impl Default for PlanSettings {
             hold_steps: 1.5,
             refine_iterations: 6,
             refine_tolerance: 1e-4,
+            fit_steps_range: 0.1,
             fit: MultiPhaseSettings::default(),
         }
     }
@@ -375,6 +381,9 @@ impl PlanSettings {
         }
         if !(self.hold_steps.is_finite() && (0.0..=1e3).contains(&self.hold_steps)) {
             return bad("hold_steps", self.hold_steps, "finite, from 0 to 1000");
+        }
+        if !(self.fit_steps_range.is_finite() && (0.0..=0.9).contains(&self.fit_steps_range)) {
+            return bad("fit_steps_range", self.fit_steps_range, "from 0 to 0.9");
         }
         if !(self.refine_tolerance.is_finite() && self.refine_tolerance > 0.0) {
             return bad("refine_tolerance", self.refine_tolerance, "finite and > 0");
@@ -423,7 +432,9 @@ pub struct Plan {
 pub struct FitReport {
     /// The phase of `theta` (eqs. 4-6).
     pub phase: Vec<f64>,
-    /// `max_t |z_fit,t - z_plan,t|`, phase units.
+    /// `max_t |z_fit,t - z_plan,t|`, phase units, over both phases (each
+    /// `Z` past its end, since `theta`'s `T` may differ from the plan's):
+    /// [`phase_distance`].
     pub max_phase_error: f64,
     /// Per target, the velocity of its joint at its first crossing under
     /// `theta` with ideal tracking, `None` if it does not cross.
@@ -586,10 +597,8 @@ pub fn plan(
         .filter_map(|c| first_crossing(&sampled.trajectory, dt, c.joint, c.position).ok().flatten())
         .map(|x| x.index)
         .collect();
-    let (alpha, theta, anchored) = fit_alpha(&sampled.phase, sampled.steps, &anchors, settings)?;
-    let fit_phase = phase(&alpha, sampled.steps, dt, settings.fit.k_phi)?;
-    let max_phase_error =
-        fit_phase.iter().zip(&sampled.phase).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let (alpha, theta, anchored, fit_phase, max_phase_error) =
+        fit_over_steps(&sampled.phase, &anchors, dt, t_max, settings)?;
     let fit_achieved = constraints
         .iter()
         .map(|c| Ok(multi.first_crossing(&theta, c.joint, c.position)?.map(|x| x.velocity[c.joint])))
@@ -1054,7 +1063,58 @@ fn sample(path: &Path, b: &[f64], dt: f64, t_max: usize) -> Result<Sampled, Plan
     Ok(Sampled { steps, phase, trajectory: DMatrix::zeros(0, 0) })
 }
 
-/// Fits `alpha` (alpha_1 = 1) to the plan's phase `z` (of `steps` samples);
+/// The plan's phase at sample `t`, `Z` once it has ended.
+fn extended(z: &[f64], t: usize) -> f64 {
+    z.get(t).copied().unwrap_or(PHASE_RANGE)
+}
+
+/// `max_t |a_t - b_t|` over both phases, each extended by `Z` past its end.
+pub fn phase_distance(a: &[f64], b: &[f64]) -> f64 {
+    (0..a.len().max(b.len())).map(|t| (extended(a, t) - extended(b, t)).abs()).fold(0.0, f64::max)
+}
+
+/// Fits `theta` for `T` from `(1 - r) T_plan` to `(1 + r) T_plan`
+/// (`r` = [`PlanSettings::fit_steps_range`], 21 candidates) and keeps the
+/// one with the smallest [`phase_distance`] to the plan, anchored fits first.
+#[allow(clippy::type_complexity)]
+fn fit_over_steps(
+    z_plan: &[f64],
+    anchors: &[usize],
+    dt: f64,
+    t_max: usize,
+    settings: &PlanSettings,
+) -> Result<(Vec<f64>, Vec<f64>, bool, Vec<f64>, f64), PlanError> {
+    let t_plan = z_plan.len() as f64;
+    let lowest = anchors.iter().map(|t| t + 3).max().unwrap_or(2).max(settings.fit.m + 1).max(2);
+    let mut candidates: Vec<usize> = (0..=20)
+        .map(|k| (t_plan * (1.0 + settings.fit_steps_range * (k as f64 - 10.0) / 10.0)).round() as usize)
+        .map(|t| t.clamp(lowest.min(z_plan.len()), t_max.max(z_plan.len())))
+        .collect();
+    candidates.push(z_plan.len());
+    candidates.sort_unstable();
+    candidates.dedup();
+    let mut best: Option<(Vec<f64>, Vec<f64>, bool, Vec<f64>, f64)> = None;
+    let mut last_error = None;
+    for steps in candidates {
+        match fit_alpha(z_plan, steps, anchors, settings) {
+            Ok((alpha, theta, anchored)) => {
+                let fit_phase = phase(&alpha, steps, dt, settings.fit.k_phi)?;
+                let error = phase_distance(&fit_phase, z_plan);
+                let better = best.as_ref().is_none_or(|b| (anchored, -error) > (b.2, -b.4));
+                if better {
+                    best = Some((alpha, theta, anchored, fit_phase, error));
+                }
+            }
+            Err(e) => last_error = Some(e),
+        }
+    }
+    best.ok_or_else(|| {
+        last_error.unwrap_or(PlanError::Solver { stage: "phase fit", status: "no candidate T".into() })
+    })
+}
+
+/// Fits `alpha` (alpha_1 = 1) for `steps` samples to the plan's phase `z_plan`
+/// (extended by `Z` past its end);
 /// returns `alpha` and `theta`.
 ///
 /// With `beta = alpha / c` scaled so that the unnormalized phase ends at `Z`
@@ -1067,11 +1127,12 @@ fn sample(path: &Path, b: &[f64], dt: f64, t_max: usize) -> Result<Sampled, Plan
 /// plan's. If the anchored fit has no solution the unanchored one is used
 /// (the last value returned says which).
 fn fit_alpha(
-    z: &[f64],
+    z_plan: &[f64],
     steps: usize,
     anchors: &[usize],
     settings: &PlanSettings,
 ) -> Result<(Vec<f64>, Vec<f64>, bool), PlanError> {
+    let z: Vec<f64> = (0..steps).map(|t| extended(z_plan, t)).collect();
     let m = settings.fit.m;
     let phi = phase_rate_basis(steps, m, settings.fit.k_phi)?;
     // Cumulative phase matrix C (steps x m): z = C beta. In units of dt
@@ -1083,7 +1144,7 @@ fn fit_alpha(
         }
     }
     let gram = c.transpose() * &c;
-    let rhs = c.transpose() * nalgebra::DVector::from_column_slice(z);
+    let rhs = c.transpose() * nalgebra::DVector::from_column_slice(&z);
     let solve = |anchored: bool| {
         let mut obj = Quadratic::new(m);
         for col in 0..m {

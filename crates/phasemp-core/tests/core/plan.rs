@@ -120,7 +120,10 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
     let fitted = multi.trajectory(&p.theta).unwrap();
     let v_fit = crossing_velocity(&fitted, dt, 0, 0.1);
     let fit_phase = multi.phase(&p.theta).unwrap();
-    let fit_error = fit_phase.iter().zip(&p.phase).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let ext = |z: &[f64], t: usize| z.get(t).copied().unwrap_or(100.0);
+    let fit_error = (0..fit_phase.len().max(p.phase.len()))
+        .map(|t| (ext(&fit_phase, t) - ext(&p.phase, t)).abs())
+        .fold(0.0, f64::max);
     let fit_cmp = compare(timed(&original), timed(&fitted), 0, 0.1, 0.5).unwrap();
     println!(
         "Sec. V-A: target {goal:.4}; plan {v:.4} (error {error:.2e}, T = {}, {} solves, far x {plan_far:.3}); \
