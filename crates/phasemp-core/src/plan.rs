@@ -52,7 +52,7 @@
 //! [`PlanSettings::refine_iterations`] times.
 //!
 //! Finally the paper's parameters are fitted to the plan's phase on the
-//! phase-rate basis `Phi` of the plan's `T` (a small QP, also Clarabel).
+//! phase-rate basis `Phi` of a candidate `T` (a small QP, also Clarabel).
 //! The normalization (6) makes only the ratios of `alpha` matter, so the fit
 //! is over `beta = c alpha` scaled so that the unnormalized phase ends at
 //! `Z`; then the phase `z(beta)` is linear in `beta`, and the fit is
