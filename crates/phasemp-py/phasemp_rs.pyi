@@ -176,3 +176,12 @@ class Arm:
 
 def run_experiment(config_path: str, out_dir: str, threads: Optional[int] = None, force: bool = False) -> dict:
     """Run a TOML experiment into out_dir as `phasemp optimize` does; returns the summary.json content."""
+
+def plan(
+    primitive: Primitive,
+    dt: float,
+    constraints: Sequence[Tuple[int, float, float]],
+    settings: Optional[dict] = None,
+) -> dict:
+    """Convex phase planning: the timing that meets (joint, position, velocity) targets under
+    ideal tracking, and its fit to [alpha_2..alpha_M, T, lambda] ("theta"). settings: PlanSettings fields."""

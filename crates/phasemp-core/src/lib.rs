@@ -73,6 +73,9 @@ pub enum Error {
     /// See [`rwr::RwrError`].
     #[error(transparent)]
     Rwr(#[from] rwr::RwrError),
+    /// See [`plan::PlanError`].
+    #[error(transparent)]
+    Plan(#[from] plan::PlanError),
 }
 
 /// The items most programs need.
@@ -85,6 +88,7 @@ pub mod prelude {
         MultiPhase, MultiPhaseSettings, Parameterization, ShapeOnly, UniformPhase, UniformPhaseSettings,
     };
     pub use crate::phase::{phase, uniform_phase};
+    pub use crate::plan::{Plan, PlanSettings, VelocityConstraint, plan};
     pub use crate::primitive::{Fit, FitSettings, Primitive};
     pub use crate::reward::{Target, reward};
     pub use crate::rollout::{Evaluator, IdealRollout, Outcome, Status};

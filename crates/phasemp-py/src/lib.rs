@@ -15,6 +15,7 @@ mod files;
 mod functions;
 mod modes;
 mod optimizer;
+mod plan;
 
 create_exception!(
     phasemp_rs,
@@ -38,5 +39,6 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     experiment::register(m)?;
     modes::register(m)?;
     optimizer::register(m)?;
+    plan::register(m)?;
     Ok(())
 }
