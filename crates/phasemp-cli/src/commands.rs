@@ -186,3 +186,128 @@ pub fn comparison_table(dirs: &[PathBuf], summaries: &[Summary]) -> String {
 pub fn comparison_figure(runs: &[PathBuf], out: &Path) -> Result<(), Error> {
     crate::figures::draw_comparison(runs, out)
 }
+
+/// What `plan` found (besides `plan.json`).
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The plan and its constraint.
+    pub planned: crate::experiment::Planned,
+    /// The joint of the target, 1-based, and its name.
+    pub joint: (usize, String),
+}
+
+/// Plans the timing for the config's target (`phasemp_core::plan`, with
+/// `[plan]`) and writes `out/`: `plan.json` (the plan), the planned
+/// trajectory at the recording's rate as `planned.{csv,mcap}`, the fitted
+/// `theta`'s as `fitted.{csv,mcap}`, and `rate.svg` (`b(z)`), `phase.svg`
+/// (`z_t`) and `velocity.svg` (the target joint's velocity), each against the
+/// original. The directory appears whole or not at all.
+pub fn plan(loaded: LoadedConfig, out: &Path, force: bool) -> Result<Planned, Error> {
+    if out.exists() && !force {
+        return Err(Error::Usage(format!("{} already exists (pass --force to replace it)", out.display())));
+    }
+    let setup = crate::experiment::Setup::new(loaded)?;
+    let planned = match &setup.planned {
+        Some(p) => p.clone(),
+        None => crate::experiment::plan_target(&setup.loaded, &setup.demo, &setup.target)?,
+    };
+    let work = atomic::sibling(out, "partial");
+    if work.exists() {
+        std::fs::remove_dir_all(&work)
+            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
+    }
+    std::fs::create_dir_all(&work)
+        .map_err(|e| IoError::new(&work, "cannot create the output directory", e))?;
+    let written = write_plan(&work, &setup, &planned);
+    if let Err(e) = written.and_then(|()| Ok(atomic::publish_dir(&work, out, force)?)) {
+        let _ = std::fs::remove_dir_all(&work);
+        return Err(e);
+    }
+    let joint = (setup.joint + 1, setup.demo.names()[setup.joint].clone());
+    Ok(Planned { planned, joint })
+}
+
+fn write_plan(
+    dir: &Path,
+    setup: &crate::experiment::Setup,
+    planned: &crate::experiment::Planned,
+) -> Result<(), Error> {
+    use crate::figures::{Line, Panel};
+    use plotters::style::RGBColor;
+    let demo = &setup.demo;
+    let p = &planned.plan;
+    let c = &setup.loaded.config;
+    let (dt, t0) = (demo.sampled.dt, c.demonstration.resample);
+    let json = serde_json::to_string_pretty(p).expect("plans serialize");
+    atomic::write_bytes(&dir.join("plan.json"), json.as_bytes())?;
+    let fit_mode = setup
+        .loaded
+        .plan_settings()
+        .fit
+        .check(demo.fit.primitive.clone(), dt, t0)
+        .map_err(core("building the multi-phase mode"))?;
+    let fitted = fit_mode.trajectory(&p.theta).map_err(core("the fitted theta's trajectory"))?;
+    let fitted_phase = fit_mode.phase(&p.theta).map_err(core("the fitted theta's phase"))?;
+    let names = demo.names().to_vec();
+    let topic = &c.output.topic;
+    for (stem, positions) in [("planned", &p.trajectory), ("fitted", &fitted)] {
+        let robot = decompress(&Sampled { dt, positions: positions.clone() }, demo.rate)
+            .map_err(core("decompressing the plan"))?;
+        let t = Trajectory::at_rate(names.clone(), robot, demo.rate);
+        for ext in ["csv", "mcap"] {
+            trajectory::write(&dir.join(format!("{stem}.{ext}")), topic, &t)?;
+        }
+    }
+    if !c.output.figures {
+        return Ok(());
+    }
+    let (blue, red, green) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44));
+    let line = |label: &str, color, x: Vec<f64>, y: Vec<f64>| Line { label: label.into(), color, x, y };
+    let times = |n: usize| (0..n).map(|i| i as f64 * dt).collect::<Vec<_>>();
+    let b0 = (PHASE_RANGE / ((t0 - 1) as f64 * dt)).powi(2);
+    let rate = Panel {
+        title: "squared phase rate b(z) = zdot^2".into(),
+        y_label: "b (1/s^2)".into(),
+        lines: vec![
+            line("original", blue, vec![0.0, PHASE_RANGE], vec![b0, b0]),
+            line("planned", red, p.z_grid.clone(), p.b.clone()),
+        ],
+        ..Panel::default()
+    };
+    crate::figures::draw(&dir.join("rate.svg"), "phase z", &[rate])?;
+    let original_phase = uniform_phase(t0).map_err(core("the original phase"))?;
+    let phase = Panel {
+        title: "phase z_t".into(),
+        y_label: "z".into(),
+        lines: vec![
+            line("original", blue, times(t0), original_phase),
+            line("planned", red, times(p.phase.len()), p.phase.clone()),
+            line("fitted theta", green, times(fitted_phase.len()), fitted_phase),
+        ],
+        ..Panel::default()
+    };
+    crate::figures::draw(&dir.join("phase.svg"), "time (s)", &[phase])?;
+    let j = setup.joint;
+    let velocity = |q: &nalgebra::DMatrix<f64>| -> Vec<f64> {
+        (0..q.nrows().saturating_sub(1)).map(|t| (q[(t + 1, j)] - q[(t, j)]) / dt).collect()
+    };
+    let (vo, vp, vf) = (velocity(&demo.reproduction), velocity(&p.trajectory), velocity(&fitted));
+    let vel = Panel {
+        title: format!(
+            "joint {} ({}) velocity; target {:.4} rad/s at {} rad",
+            j + 1,
+            names[j],
+            planned.constraint.velocity,
+            planned.constraint.position
+        ),
+        y_label: "velocity (rad/s)".into(),
+        lines: vec![
+            line("original", blue, times(vo.len()), vo),
+            line("planned", red, times(vp.len()), vp),
+            line("fitted theta", green, times(vf.len()), vf),
+        ],
+        hlines: vec![(planned.constraint.velocity, RGBColor(120, 120, 120))],
+        ..Panel::default()
+    };
+    crate::figures::draw(&dir.join("velocity.svg"), "time (s)", &[vel])
+}

@@ -30,6 +30,8 @@ pub struct Config {
     pub rollout: RolloutConfig,
     /// Where results go.
     pub output: OutputConfig,
+    /// The convex phase plan (`optimizer.init = "convex"`, `phasemp plan`).
+    pub plan: PlanConfig,
 }
 
 /// `[demonstration]`: the recording, resampled to `resample` samples.
@@ -173,12 +175,39 @@ impl Mode {
     }
 }
 
+/// Where the initial RWR mean comes from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Init {
+    /// The paper's `mu_0`: the primitive's reproduction of the
+    /// demonstration (all `alpha` 1, `T = T0`, `lambda = 1`), covariance
+    /// `optimizer.variance`.
+    #[default]
+    Paper,
+    /// The convex phase plan (issue 6) for the run's target: `mu_0` is the
+    /// plan's fitted `theta`, covariance `optimizer.warm_variance`.
+    /// Multi-phase mode only.
+    Convex,
+}
+
+impl Init {
+    /// The config spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Init::Paper => "paper",
+            Init::Convex => "convex",
+        }
+    }
+}
+
 /// `[optimizer]`: reward-weighted regression.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimizerConfig {
     /// What `theta` is. Default `multi_phase`.
     pub mode: Mode,
+    /// Initial mean: `paper` (default) or `convex` (multi-phase only).
+    pub init: Init,
     /// Iterations. Default 100.
     pub iterations: usize,
     /// Samples per iteration `S`. Default 50.
@@ -187,6 +216,8 @@ pub struct OptimizerConfig {
     pub seed: u64,
     /// Diagonal of the initial covariance.
     pub variance: VarianceConfig,
+    /// Diagonal of the initial covariance with `init = "convex"`.
+    pub warm_variance: WarmVarianceConfig,
     /// Added to the covariance diagonal after each update. Default 0.
     pub min_variance: f64,
 }
@@ -195,10 +226,12 @@ impl Default for OptimizerConfig {
     fn default() -> Self {
         Self {
             mode: Mode::MultiPhase,
+            init: Init::Paper,
             iterations: 100,
             samples: 50,
             seed: 1,
             variance: VarianceConfig::default(),
+            warm_variance: WarmVarianceConfig::default(),
             min_variance: 0.0,
         }
     }
@@ -226,6 +259,86 @@ pub struct VarianceConfig {
 impl Default for VarianceConfig {
     fn default() -> Self {
         Self { alpha: 10.0, t: 1000.0, lambda: 0.1, w: 0.1 }
+    }
+}
+
+/// `[optimizer.warm_variance]`: initial variances around the convex plan's
+/// `theta` (`init = "convex"`). The plan already meets the target under
+/// ideal tracking, so RWR only has to correct what tracking changes: the
+/// defaults are 1/20 (alpha) and 1/10 (`T`, lambda) of the paper's V-A
+/// variances, i.e. standard deviations 0.7 per alpha (alphas of order 1),
+/// 10 steps of `T` (2% of 500) and 0.1 of lambda (the arm needs ~+20%
+/// amplitude at 2x speed). Measured on Sec. V-B (see
+/// `experiments/v_b_double_convex.toml`): this is not yet enough to match
+/// paper-init RWR after 20 iterations in 5; a narrower alpha (0.02) was worse.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WarmVarianceConfig {
+    /// Each `alpha_m`. Default 0.5.
+    pub alpha: f64,
+    /// `T`, in steps^2. Default 100.
+    pub t: f64,
+    /// `lambda`. Default 0.01.
+    pub lambda: f64,
+}
+
+impl Default for WarmVarianceConfig {
+    fn default() -> Self {
+        Self { alpha: 0.5, t: 100.0, lambda: 0.01 }
+    }
+}
+
+/// `[plan]`: the convex phase plan (`phasemp_core::plan`); every field
+/// defaults to `PlanSettings::default()`. The amplitude is 1 (the paper's
+/// `mu_0`) and the multi-phase mode the plan is fitted to is `[phase]`'s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlanConfig {
+    /// Grid points over the phase. Default 1001.
+    pub grid: usize,
+    /// Smallest phase rate over the original one. Default 0.1.
+    pub min_rate_ratio: f64,
+    /// Per-joint speed limits, rad/s, one per joint. Default none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed_limits: Option<Vec<f64>>,
+    /// Per-joint acceleration limits, rad/s^2, one per joint. Default none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accel_limits: Option<Vec<f64>>,
+    /// Weight of the joint-acceleration deviation. Default 1.
+    pub accel_weight: f64,
+    /// Weight of the squared-rate deviation. Default 1e-2.
+    pub rate_weight: f64,
+    /// Weight of the phase acceleration. Default 1e-5.
+    pub smooth_weight: f64,
+    /// Weight of the duration, per second. Default 0.
+    pub duration_weight: f64,
+    /// Half-width (time steps) of the hold window around a crossing. Default 1.5.
+    pub hold_steps: f64,
+    /// Largest number of target corrections. Default 6.
+    pub refine_iterations: usize,
+    /// Relative velocity error at which corrections stop. Default 1e-4.
+    pub refine_tolerance: f64,
+    /// Relative range of `T` the fit searches. Default 0.1.
+    pub fit_steps_range: f64,
+}
+
+impl Default for PlanConfig {
+    fn default() -> Self {
+        let d = phasemp_core::plan::PlanSettings::default();
+        Self {
+            grid: d.grid,
+            min_rate_ratio: d.min_rate_ratio,
+            speed_limits: d.speed_limits,
+            accel_limits: d.accel_limits,
+            accel_weight: d.accel_weight,
+            rate_weight: d.rate_weight,
+            smooth_weight: d.smooth_weight,
+            duration_weight: d.duration_weight,
+            hold_steps: d.hold_steps,
+            refine_iterations: d.refine_iterations,
+            refine_tolerance: d.refine_tolerance,
+            fit_steps_range: d.fit_steps_range,
+        }
     }
 }
 
@@ -427,6 +540,7 @@ impl LoadedConfig {
         self.positive("target.half_window", t.half_window)?;
         self.positive("reward.beta", c.reward.beta)?;
         self.check_optimizer()?;
+        self.check_plan()?;
         self.require(
             !c.output.topic.is_empty(),
             "output.topic",
@@ -489,6 +603,71 @@ impl LoadedConfig {
             )?;
         }
         Ok(())
+    }
+
+    fn check_plan(&self) -> Result<(), ConfigError> {
+        let o = &self.config.optimizer;
+        self.require(
+            o.init == Init::Paper || o.mode == Mode::MultiPhase,
+            "optimizer.init",
+            format!(
+                "is \"convex\", which needs optimizer.mode = \"multi_phase\" (the plan is fitted to the phase parameters), not {:?}",
+                o.mode.as_str()
+            ),
+        )?;
+        let v = &o.warm_variance;
+        for (key, value) in [("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda)] {
+            self.require(
+                value.is_finite() && value >= 0.0,
+                &format!("optimizer.warm_variance.{key}"),
+                format!("is {value}, expected a finite number >= 0"),
+            )?;
+        }
+        let p = &self.config.plan;
+        self.require(
+            p.refine_iterations <= 1000,
+            "plan.refine_iterations",
+            format!("is {}, expected at most 1000", p.refine_iterations),
+        )?;
+        match self.plan_settings().check() {
+            Ok(()) => Ok(()),
+            Err(phasemp_core::plan::PlanError::BadSetting { what, value, expected }) => {
+                Err(self.error_at(&format!("plan.{what}"), format!("is {value}, expected {expected}")))
+            }
+            Err(e) => Err(self.error_at("plan", e.to_string())),
+        }
+    }
+
+    /// The plan settings of `[plan]`, fitted to `[phase]`'s multi-phase mode
+    /// (amplitude 1).
+    pub fn plan_settings(&self) -> phasemp_core::plan::PlanSettings {
+        let p = self.config.plan.clone();
+        let ph = &self.config.phase;
+        let (t_min, t_max) = self.step_range();
+        phasemp_core::plan::PlanSettings {
+            grid: p.grid,
+            lambda: 1.0,
+            min_rate_ratio: p.min_rate_ratio,
+            speed_limits: p.speed_limits,
+            accel_limits: p.accel_limits,
+            accel_weight: p.accel_weight,
+            rate_weight: p.rate_weight,
+            smooth_weight: p.smooth_weight,
+            duration_weight: p.duration_weight,
+            hold_steps: p.hold_steps,
+            refine_iterations: p.refine_iterations,
+            refine_tolerance: p.refine_tolerance,
+            fit_steps_range: p.fit_steps_range,
+            fit: phasemp_core::prelude::MultiPhaseSettings {
+                m: ph.m,
+                k_phi: ph.k_phi,
+                alpha_min: ph.alpha_min,
+                t_min: Some(t_min),
+                t_max: Some(t_max),
+                lambda_min: ph.lambda_min,
+                lambda_max: ph.lambda_max,
+            },
+        }
     }
 
     /// The resolved `[T_min, T_max]` of the configured mode.
@@ -695,6 +874,25 @@ mod tests {
                 (500, 20, 100.0, 9, 10.0)
             );
         }
+    }
+
+    #[test]
+    fn shipped_convex_experiment_is_v_b_double_warm_started() {
+        let c = shipped("v_b_double_convex.toml");
+        let paper = shipped("v_b_double.toml");
+        assert_eq!(c.optimizer.init, Init::Convex);
+        assert_eq!((c.optimizer.iterations, c.optimizer.samples), (5, 30));
+        assert_eq!(c.optimizer.warm_variance, WarmVarianceConfig::default());
+        assert_eq!((c.target, c.rollout, c.phase), (paper.target, paper.rollout, paper.phase));
+    }
+
+    #[test]
+    fn plan_section_defaults_are_the_core_defaults() {
+        let c = parse("").unwrap();
+        assert_eq!(c.plan_settings().grid, phasemp_core::plan::PlanSettings::default().grid);
+        let mut s = c.plan_settings();
+        s.fit = phasemp_core::plan::PlanSettings::default().fit;
+        assert_eq!(s, phasemp_core::plan::PlanSettings::default());
     }
 
     #[test]

@@ -4,12 +4,13 @@
 //! the run directory (SPEC 6).
 
 use crate::atomic::{self, IoError};
-use crate::config::{LoadedConfig, Mode, RolloutKind};
+use crate::config::{Init, LoadedConfig, Mode, RolloutKind};
 use crate::error::{Error, core};
 use crate::trajectory::{self, Trajectory};
 use biorob_sim::{ArmRollout, ArmRolloutSettings, FlagCounts, NJ};
 use nalgebra::DMatrix;
 use phasemp_core::crossing::Crossing;
+use phasemp_core::plan::{Plan, VelocityConstraint};
 use phasemp_core::prelude::*;
 use phasemp_core::rwr::Bounds;
 use serde::{Deserialize, Serialize};
@@ -183,6 +184,59 @@ pub struct Setup {
     pub target: Target,
     /// The rollouts of the configured mode and kind.
     pub rollout: Rollouts,
+    /// `optimizer.init = "convex"`: the plan `mu_0` comes from.
+    pub planned: Option<Planned>,
+}
+
+/// A convex plan for a run's target (`phasemp_core::plan`).
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The target as a velocity constraint (0-based joint).
+    pub constraint: VelocityConstraint,
+    /// The plan.
+    pub plan: Plan,
+}
+
+/// Plans the timing that meets `target`'s joint velocity under ideal
+/// tracking, with the config's `[plan]` settings; errors name the target.
+pub fn plan_target(loaded: &LoadedConfig, demo: &Demonstration, target: &Target) -> Result<Planned, Error> {
+    let constraint = VelocityConstraint {
+        joint: target.joint,
+        position: target.position,
+        velocity: target.velocity[target.joint],
+    };
+    let settings = loaded.plan_settings();
+    let names = demo.names();
+    if let Some((key, limits)) =
+        [("plan.speed_limits", &settings.speed_limits), ("plan.accel_limits", &settings.accel_limits)]
+            .into_iter()
+            .find_map(|(k, l)| l.as_ref().filter(|l| l.len() != names.len()).map(|l| (k, l)))
+    {
+        let message = format!(
+            "has {} entries, expected one per joint ({}: {})",
+            limits.len(),
+            names.len(),
+            names.join(", ")
+        );
+        return Err(loaded.error_at(key, message).into());
+    }
+    let what = format!(
+        "planning the timing for the target: joint {} ({}) through {} rad at {} rad/s",
+        target.joint + 1,
+        names[target.joint],
+        constraint.position,
+        constraint.velocity
+    );
+    let c = &loaded.config;
+    let plan = phasemp_core::plan::plan(
+        &demo.fit.primitive,
+        demo.sampled.dt,
+        c.demonstration.resample,
+        &[constraint],
+        &settings,
+    )
+    .map_err(core(&what))?;
+    Ok(Planned { constraint, plan })
 }
 
 impl Setup {
@@ -232,7 +286,11 @@ impl Setup {
                     .map_err(core("building the rollouts"))?,
             )
         };
-        Ok(Self { loaded, demo, joint, target, rollout })
+        let planned = match c.optimizer.init {
+            Init::Convex => Some(plan_target(&loaded, &demo, &target)?),
+            Init::Paper => None,
+        };
+        Ok(Self { loaded, demo, joint, target, rollout, planned })
     }
 
     /// The parameterization.
@@ -240,23 +298,36 @@ impl Setup {
         self.rollout.param()
     }
 
-    /// A fresh optimizer: `mu_0` reproduces the demonstration, `Sigma_0` is
-    /// the configured diagonal.
+    /// The initial mean: the paper's (the demonstration's reproduction), or
+    /// the convex plan's `theta`.
+    pub fn initial_mean(&self) -> Vec<f64> {
+        match &self.planned {
+            Some(p) => p.plan.theta.clone(),
+            None => self.param().initial_mean(),
+        }
+    }
+
+    /// A fresh optimizer: `mu_0` is [`Setup::initial_mean`], `Sigma_0` is
+    /// the configured diagonal (`warm_variance` with a convex init).
     pub fn optimizer(&self) -> Result<Rwr, Error> {
         let o = &self.loaded.config.optimizer;
         let param = self.param();
         let v = &o.variance;
         let variance = match o.mode {
             Mode::MultiPhase => {
-                let mut var = vec![v.alpha; self.loaded.config.phase.m - 1];
-                var.extend([v.t, v.lambda]);
+                let (a, t, l) = match o.init {
+                    Init::Paper => (v.alpha, v.t, v.lambda),
+                    Init::Convex => (o.warm_variance.alpha, o.warm_variance.t, o.warm_variance.lambda),
+                };
+                let mut var = vec![a; self.loaded.config.phase.m - 1];
+                var.extend([t, l]);
                 var
             }
             Mode::UniformPhase => vec![v.t],
             Mode::ShapeOnly => vec![v.w; param.dim()],
         };
         let settings = RwrSettings {
-            mean: param.initial_mean(),
+            mean: self.initial_mean(),
             variance,
             samples: o.samples,
             seed: o.seed,

@@ -30,6 +30,11 @@ enum Command {
     Optimize(OptimizeArgs),
     /// Fit a primitive to a demonstration and write it with its reproduction.
     Fit(FitArgs),
+    /// Plan the timing that meets the config's target under ideal tracking
+    /// (convex program) and write it: plan.json, planned.{csv,mcap} and
+    /// fitted.{csv,mcap} at the recording's rate, rate.svg, phase.svg,
+    /// velocity.svg.
+    Plan(PlanArgs),
     /// Redraw the figures of a run directory.
     Report {
         /// The run directory.
@@ -107,6 +112,19 @@ struct FitArgs {
     /// Or fit this demonstration file (MCAP or CSV) with the default settings.
     #[arg(long)]
     demo: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace an existing output directory.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct PlanArgs {
+    /// The experiment config (TOML); its [plan] section sets the program.
+    #[arg(long)]
+    config: PathBuf,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
@@ -195,6 +213,25 @@ fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Optimize(args) => optimize(args),
         Command::Fit(args) => fit(args),
+        Command::Plan(args) => {
+            let loaded = LoadedConfig::read(&args.config)?;
+            let done = commands::plan(loaded, &args.out, args.force)?;
+            let (c, p) = (&done.planned.constraint, &done.planned.plan);
+            eprintln!(
+                "planned joint {} ({}) through {} rad at {:.4} rad/s: achieved {} (error {:.3}%), T = {}; fitted theta: error {:.3}%, phase error {:.3}; written to {}",
+                done.joint.0,
+                done.joint.1,
+                c.position,
+                c.velocity,
+                p.achieved[0].map_or("no crossing".into(), |v| format!("{v:.4} rad/s")),
+                100.0 * p.velocity_error,
+                p.steps,
+                100.0 * p.fit.velocity_error,
+                p.fit.max_phase_error,
+                args.out.display()
+            );
+            Ok(())
+        }
         Command::Report { dir } => Ok(commands::report(&dir)?),
         Command::Compare(args) => compare(args),
         Command::Convert { input, output, topic, joints } => {

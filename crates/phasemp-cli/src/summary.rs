@@ -14,7 +14,7 @@
 //!
 //! Ratios are optimized over original (`null` where the original is 0).
 
-use crate::config::{Mode, RolloutKind};
+use crate::config::{Init, Mode, RolloutKind};
 use crate::error::{Error, core};
 use crate::experiment::{Checkpoint, Setup};
 use nalgebra::DMatrix;
@@ -63,6 +63,72 @@ pub struct Summary {
     /// (saturation, a stop or range hit, a clamped desired angle), by cause.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm_flags: Option<biorob_sim::FlagCounts>,
+    /// How the initial policy mean was chosen (`optimizer.init`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initialization: Option<Initialization>,
+}
+
+/// How a run was initialized.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Initialization {
+    /// `paper` or `convex`.
+    pub init: Init,
+    /// The initial policy mean `mu_0`, by parameter name.
+    pub mean: Named,
+    /// The initial covariance diagonal, in the same order.
+    pub variance: Vec<f64>,
+    /// Reward of `mu_0` with the run's rollouts (ideal or on the arm).
+    pub reward: f64,
+    /// `convex`: the plan `mu_0` was fitted to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan: Option<PlanSummary>,
+}
+
+/// The convex plan of a `convex` run, in short (`phasemp plan` writes it whole).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
+    /// Joint of the constraint, 1-based.
+    pub joint: usize,
+    /// Its position, rad.
+    pub position: f64,
+    /// Target velocity of the joint there, rad/s.
+    pub velocity: f64,
+    /// The plan's velocity there (ideal tracking, SPEC 2.5).
+    pub achieved: Option<f64>,
+    /// `|achieved / velocity - 1|`.
+    pub velocity_error: f64,
+    /// Steps `T` of the plan.
+    pub steps: usize,
+    /// Solves of the timing program.
+    pub solves: usize,
+    /// The fitted `theta`'s velocity there (ideal tracking).
+    pub fit_achieved: Option<f64>,
+    /// `|fit_achieved / velocity - 1|`.
+    pub fit_velocity_error: f64,
+    /// Largest phase distance between the fit and the plan.
+    pub fit_max_phase_error: f64,
+    /// Whether the fit is anchored at the crossing.
+    pub fit_anchored: bool,
+}
+
+impl PlanSummary {
+    /// The summary of `planned`.
+    pub fn of(planned: &crate::experiment::Planned) -> Self {
+        let (c, p) = (&planned.constraint, &planned.plan);
+        Self {
+            joint: c.joint + 1,
+            position: c.position,
+            velocity: c.velocity,
+            achieved: p.achieved.first().copied().flatten(),
+            velocity_error: p.velocity_error,
+            steps: p.steps,
+            solves: p.solves,
+            fit_achieved: p.fit.achieved.first().copied().flatten(),
+            fit_velocity_error: p.fit.velocity_error,
+            fit_max_phase_error: p.fit.max_phase_error,
+            fit_anchored: p.fit.anchored,
+        }
+    }
 }
 
 /// What the metrics of a summary were measured on.
@@ -344,7 +410,21 @@ pub fn build(
         measured_on: Some(measured_on),
         executed_initial,
         arm_flags,
+        initialization: Some(initialization(setup)),
     })
+}
+
+fn initialization(setup: &Setup) -> Initialization {
+    let mean = setup.initial_mean();
+    let variance =
+        setup.optimizer().map(|r| r.cov().diagonal().iter().copied().collect()).unwrap_or_default();
+    Initialization {
+        init: setup.loaded.config.optimizer.init,
+        mean: Named::new(setup.param().names(), &mean),
+        variance,
+        reward: setup.rollout.evaluate(&mean).reward,
+        plan: setup.planned.as_ref().map(PlanSummary::of),
+    }
 }
 
 fn metrics(m: &TrajectoryMetrics, reward: f64) -> Metrics {

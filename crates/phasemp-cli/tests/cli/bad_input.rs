@@ -226,3 +226,21 @@ fn usage_errors_exit_with_2() {
     phasemp(&["frobnicate"]).fails(2, "unrecognized subcommand");
     phasemp(&["optimize", "--resume", "/nonexistent/run"]).fails(2, "no interrupted run there");
 }
+
+#[test]
+fn convex_init_needs_multi_phase() {
+    let (t, config) = with_config("[optimizer]\nmode = \"uniform_phase\"\ninit = \"convex\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:6:8: optimizer.init: is \"convex\"", "multi_phase"]);
+    let (t, config) = with_config("[optimizer]\ninit = \"warm\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:8:", "paper", "convex"]);
+}
+
+#[test]
+fn bad_plan_section() {
+    let (t, config) = with_config("[plan]\ngrid = 101\nweight = 1.0\n");
+    optimize_fails(&t, &config, 2, &["e.toml:6:1:", "unknown field `weight`"]);
+    let (t, config) = with_config("[plan]\ngrid = 2\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:8: plan.grid: is 2, expected"]);
+    let (t, config) = with_config("[plan]\nspeed_limits = [1.0, 2.0]\n[optimizer]\ninit = \"convex\"\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:16: plan.speed_limits: has 2 entries", "4"]);
+}

@@ -262,3 +262,74 @@ fn check_prints_the_config_with_every_default() {
 
 mod arm;
 mod bad_input;
+
+/// `mean_reward` of iteration `i` (1-based) in a run's `history.csv`.
+fn mean_reward(out: &std::path::Path, i: usize) -> f64 {
+    let history = fs::read_to_string(out.join("history.csv")).unwrap();
+    let row = history.lines().nth(i).unwrap();
+    row.split(',').nth(1).unwrap().parse().unwrap()
+}
+
+#[test]
+fn convex_init_starts_rwr_from_the_plan() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let run = |name: &str, init: &str| {
+        // A narrow warm start: ideal tracking needs no correction of the plan.
+        let extra = format!(
+            "[optimizer]\nmode = \"multi_phase\"\ninit = \"{init}\"\niterations = 2\nsamples = 12\n\
+             [optimizer.warm_variance]\nalpha = 1e-4\nt = 1.0\nlambda = 1e-6\n"
+        );
+        let config = t.config(&format!("{name}.toml"), &demo, &extra);
+        let out = t.path(name);
+        phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+        out
+    };
+    let (paper, convex) = (run("paper", "paper"), run("convex", "convex"));
+    let (r_paper, r_convex) = (mean_reward(&paper, 1), mean_reward(&convex, 1));
+    assert!(
+        r_convex > 0.5 && r_convex > 3.0 * r_paper,
+        "first-iteration mean reward: convex {r_convex}, paper {r_paper}"
+    );
+    let summary = json(&convex.join("summary.json"));
+    let init = &summary["initialization"];
+    assert_eq!(init["init"], "convex");
+    let plan = &init["plan"];
+    assert_eq!(plan["joint"], 1);
+    assert!(plan["velocity_error"].as_f64().unwrap() < 5e-3, "{plan}");
+    assert!(init["reward"].as_f64().unwrap() > 0.9, "{init}");
+    assert_eq!(json(&paper.join("summary.json"))["initialization"]["init"], "paper");
+    assert!(json(&paper.join("summary.json"))["initialization"].get("plan").is_none());
+}
+
+#[test]
+fn plan_writes_the_planned_trajectory_and_figures() {
+    let t = Tmp::new();
+    let demo = t.mcap_demo();
+    let config = t.config("p.toml", &demo, "[plan]\ngrid = 801\n");
+    let out = t.path("plan");
+    phasemp(&["plan", "--config", s(&config), "--out", s(&out)]).success();
+    let plan = json(&out.join("plan.json"));
+    assert!(plan["velocity_error"].as_f64().unwrap() < 5e-3, "{}", plan["velocity_error"]);
+    assert_eq!(plan["z_grid"].as_array().unwrap().len(), 801);
+    assert_eq!(plan["theta"].as_array().unwrap().len(), 10);
+    let original = phasemp_cli::trajectory::read(&demo, "/joint_states").unwrap();
+    for stem in ["planned", "fitted"] {
+        let csv = phasemp_cli::trajectory::read(&out.join(format!("{stem}.csv")), "/joint_states").unwrap();
+        let mcap = phasemp_cli::trajectory::read(&out.join(format!("{stem}.mcap")), "/joint_states").unwrap();
+        assert_eq!(csv.names, original.names);
+        assert_eq!(csv.len(), mcap.len());
+        let rate = csv.rate(&out).unwrap();
+        assert!((rate - RATE).abs() < 1e-6, "{stem} at {rate} Hz");
+        // Twice as fast at the crossing: shorter than the original.
+        assert!(csv.len() < original.len(), "{stem}: {} samples", csv.len());
+    }
+    for fig in ["rate.svg", "phase.svg", "velocity.svg"] {
+        assert!(fs::read_to_string(out.join(fig)).unwrap().contains("<svg"), "{fig}");
+    }
+    assert!(!t.path("plan.partial").exists());
+    phasemp(&["plan", "--config", s(&config), "--out", s(&out)]).fails(2, "already exists");
+    let bad = t.config("bad.toml", &demo, "[plan]\nhold_steps = -1.0\n");
+    phasemp(&["plan", "--config", s(&bad), "--out", s(&t.path("bad"))])
+        .fails(2, "bad.toml:5:14: plan.hold_steps");
+}
