@@ -244,3 +244,15 @@ fn bad_plan_section() {
     let (t, config) = with_config("[plan]\nspeed_limits = [1.0, 2.0]\n[optimizer]\ninit = \"convex\"\n");
     optimize_fails(&t, &config, 2, &["e.toml:5:16: plan.speed_limits: has 2 entries", "4"]);
 }
+
+#[test]
+fn an_infeasible_plan_is_a_run_error_naming_the_target() {
+    let extra = "[plan]\nspeed_limits = [1.0, 5.0, 5.0, 5.0]\n[optimizer]\ninit = \"convex\"\n";
+    let (t, config) = with_config(extra);
+    optimize_fails(
+        &t,
+        &config,
+        1,
+        &["planning the timing for the target: joint 1 (j1) through 0.1 rad", "speed limit"],
+    );
+}
