@@ -45,6 +45,7 @@ pub mod rollout;
 pub mod rwr;
 mod screen;
 pub mod spline;
+pub mod warm;
 
 /// Every error of this crate, for callers that handle them alike.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -76,6 +77,9 @@ pub enum Error {
     /// See [`plan::PlanError`].
     #[error(transparent)]
     Plan(#[from] plan::PlanError),
+    /// See [`warm::WarmError`].
+    #[error(transparent)]
+    Warm(#[from] warm::WarmError),
 }
 
 /// The items most programs need.
@@ -94,4 +98,5 @@ pub mod prelude {
     pub use crate::rollout::{Evaluator, IdealRollout, Outcome, Status};
     pub use crate::rwr::{Bounds, IterationStats, Rwr, RwrSettings};
     pub use crate::spline::{NaturalCubicSpline, Sampled, compress, decompress};
+    pub use crate::warm::{WarmStart, WarmStartResult, WarmStartSettings, warm_start};
 }

@@ -1,0 +1,610 @@
+//! Warm starts (issue 6): RWR's initial policy from a convex plan, corrected
+//! on the plant that will run the rollouts.
+//!
+//! A [`plan`](crate::plan) meets one joint's target velocity under ideal
+//! tracking. A real or simulated elastic arm differs in two ways: the
+//! target joint over- or undershoots the planned velocity, and the other
+//! joints' crossing velocities, which the ideal path barely moves, are set
+//! by the arm's dynamics. Two knobs of the plan move the whole crossing
+//! velocity vector smoothly: the amplitude `lambda` and the velocity asked
+//! of the target joint, `rho v*_j`. A warm start
+//!
+//! 1. **corrects** `u = (lambda, rho)` on the plant by Levenberg-Marquardt
+//!    on the residual `v(theta(u)) - v*`, where `theta(u)` is the plan's
+//!    fitted `theta` and `v` the crossing velocity the plant measured (the
+//!    reward depends on nothing else). The Jacobian is by forward
+//!    differences: each round executes a trial `u` and its two neighbours
+//!    in one batch. A trial is kept only if it lowers `||v - v*||`; the
+//!    rounds stop when that improves by less than
+//!    [`WarmStartSettings::tolerance`], or after
+//!    [`WarmStartSettings::max_rounds`];
+//! 2. **measures** at the corrected `theta` how far each parameter alone
+//!    moves the crossing velocity, `s_i = ||dv / dtheta_i||` (forward
+//!    differences, one batch), and sets the initial covariance to
+//!    `diag((velocity_spread / s_i)^2)`, capped by
+//!    [`WarmStartSettings::max_variance`]: each parameter at one standard
+//!    deviation moves the crossing velocity by
+//!    [`WarmStartSettings::velocity_spread`], so the samples start close to
+//!    the corrected plan's reward instead of scattering over the whole
+//!    reward landscape as a cold start must.
+//!
+//! It is an ask/tell loop like [`Rwr`](crate::rwr::Rwr), so the plant may
+//! be a simulator or a real robot; [`warm_start`] runs it on an
+//! [`Evaluator`].
+//!
+//! ```
+//! use nalgebra::{DMatrix, DVector};
+//! use phasemp_core::prelude::*;
+//! use phasemp_core::warm::{WarmStart, WarmStartSettings, warm_start};
+//! let (t0, dt) = (200, 0.01);
+//! let demo = DMatrix::from_fn(t0, 2, |t, d| {
+//!     let s = t as f64 / (t0 - 1) as f64;
+//!     if d == 0 { (3.0 * s).sin() } else { 0.3 * (5.0 * s).cos() }
+//! });
+//! let primitive = Primitive::fit(&demo, &FitSettings::default()).unwrap().primitive;
+//! let target = Target::velocity_ratio(&demo, dt, 0, 0.5, 2.0).unwrap();
+//! // Rollouts with ideal tracking stand in for the plant here.
+//! let mode = MultiPhaseSettings::default().check(primitive.clone(), dt, t0).unwrap();
+//! let plant = IdealRollout::new(mode, target.clone(), 10.0).unwrap();
+//! let start = WarmStart::new(primitive, dt, t0, target, PlanSettings::default(), WarmStartSettings::default())
+//!     .unwrap();
+//! let warm = warm_start(start, &plant).unwrap();
+//! assert!(warm.reward(10.0) > 0.5 && warm.variance.len() == warm.theta.len());
+//! ```
+
+use crate::driver::evaluate_all;
+use crate::params::{ParamError, Parameterization};
+use crate::plan::{Plan, PlanError, PlanSettings, VelocityConstraint, plan};
+use crate::primitive::Primitive;
+use crate::reward::{RewardError, Target};
+use crate::rollout::{Evaluator, Outcome, Status};
+use crate::rwr::Bounds;
+use nalgebra::{DVector, Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors of a warm start.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum WarmError {
+    /// A setting is out of its range.
+    #[error("warm start setting {what} = {value}: expected {expected}")]
+    BadSetting {
+        /// The setting.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// The plan to start from cannot be made.
+    #[error("planning the warm start (lambda {lambda}, joint velocity {velocity} rad/s)")]
+    Plan {
+        /// Amplitude of the plan.
+        lambda: f64,
+        /// Velocity asked of the target joint.
+        velocity: f64,
+        /// Why.
+        #[source]
+        source: PlanError,
+    },
+    /// The plan's `theta` does not cross the target position on the plant.
+    #[error(
+        "the plan's theta does not pass joint {joint} through {position} rad on the rollouts: there is no crossing velocity to correct"
+    )]
+    NoCrossing {
+        /// 0-based joint.
+        joint: usize,
+        /// Position, rad.
+        position: f64,
+    },
+    /// `tell` got a different number of velocities than `ask` gave thetas.
+    #[error("tell got {got} crossing velocities for the {expected} thetas of ask")]
+    BatchSize {
+        /// Thetas asked.
+        expected: usize,
+        /// Velocities told.
+        got: usize,
+    },
+    /// A told velocity has the wrong number of joints.
+    #[error("crossing velocity {index} has {got} entries, expected one per joint ({expected})")]
+    VelocityLength {
+        /// Its index in the batch.
+        index: usize,
+        /// Entries given.
+        got: usize,
+        /// Joints.
+        expected: usize,
+    },
+    /// `tell` without a pending `ask`.
+    #[error("tell without a pending ask")]
+    NothingAsked,
+    /// The target does not fit the primitive.
+    #[error(transparent)]
+    Target(#[from] RewardError),
+    /// The multi-phase mode of the plan's fit is invalid.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+}
+
+/// Settings of a warm start; [`WarmStart::new`] checks them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WarmStartSettings {
+    /// Largest number of correction rounds (3 rollouts each; default 8; 0
+    /// keeps the ideal plan and only measures the covariance).
+    pub max_rounds: usize,
+    /// A round that improves `||v - v*||` by less than this, rad/s, ends the
+    /// correction (default 1e-3).
+    pub tolerance: f64,
+    /// Forward-difference step of `lambda` (default 0.02).
+    pub lambda_step: f64,
+    /// Forward-difference step of `rho`, the asked over the target velocity
+    /// of the target joint (default 0.01).
+    pub ratio_step: f64,
+    /// Largest change of `lambda` in one round (default 0.3).
+    pub max_lambda_change: f64,
+    /// Largest change of `rho` in one round (default 0.25).
+    pub max_ratio_change: f64,
+    /// Crossing-velocity change, rad/s, that one standard deviation of each
+    /// parameter causes in the initial covariance (default 0.01, which
+    /// costs a sample about `exp(-beta 0.01)`, 10% reward at `beta = 10`).
+    pub velocity_spread: f64,
+    /// Relative forward-difference step of the sensitivities:
+    /// `step * max(|theta_i|, 1)`, at least 1 for integer parameters
+    /// (default 0.01).
+    pub sensitivity_step: f64,
+    /// Largest initial variance per parameter (default: the cold start's of
+    /// SPEC 2.8 Sec. V-A, 10 per `alpha`, 1000 for `T`, 0.1 for `lambda`).
+    pub max_variance: Option<Vec<f64>>,
+}
+
+impl Default for WarmStartSettings {
+    fn default() -> Self {
+        Self {
+            max_rounds: 8,
+            tolerance: 1e-3,
+            lambda_step: 0.02,
+            ratio_step: 0.01,
+            max_lambda_change: 0.3,
+            max_ratio_change: 0.25,
+            velocity_spread: 0.01,
+            sensitivity_step: 0.01,
+            max_variance: None,
+        }
+    }
+}
+
+impl WarmStartSettings {
+    /// Checks the settings for a `theta` of `dim` parameters.
+    pub fn check(&self, dim: usize) -> Result<(), WarmError> {
+        let bad = |what, value, expected| Err(WarmError::BadSetting { what, value, expected });
+        for (what, value) in [
+            ("tolerance", self.tolerance),
+            ("lambda_step", self.lambda_step),
+            ("ratio_step", self.ratio_step),
+            ("max_lambda_change", self.max_lambda_change),
+            ("max_ratio_change", self.max_ratio_change),
+            ("velocity_spread", self.velocity_spread),
+            ("sensitivity_step", self.sensitivity_step),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return bad(what, value, "finite and > 0");
+            }
+        }
+        if self.max_rounds > 1000 {
+            return bad("max_rounds", self.max_rounds as f64, "at most 1000");
+        }
+        if let Some(v) = &self.max_variance {
+            if v.len() != dim {
+                return bad("max_variance", v.len() as f64, "one entry per parameter");
+            }
+            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                return bad("max_variance", *x, "finite and > 0");
+            }
+        }
+        Ok(())
+    }
+
+    fn max_variance(&self, m: usize) -> Vec<f64> {
+        self.max_variance.clone().unwrap_or_else(|| {
+            let mut v = vec![10.0; m - 1];
+            v.extend([1000.0, 0.1]);
+            v
+        })
+    }
+}
+
+/// One correction round: the trial and whether it was kept.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionRound {
+    /// Amplitude of the trial plan.
+    pub lambda: f64,
+    /// Asked over target velocity of the target joint.
+    pub ratio: f64,
+    /// `||v - v*||` on the plant, rad/s (`None`: no crossing, or no plan).
+    pub error: Option<f64>,
+    /// Whether the trial became the current point.
+    pub accepted: bool,
+}
+
+/// What a finished warm start hands to RWR.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarmStartResult {
+    /// The initial policy mean: the corrected plan's `theta`.
+    pub theta: Vec<f64>,
+    /// The initial covariance diagonal.
+    pub variance: Vec<f64>,
+    /// `||dv / dtheta_i||` on the plant, (rad/s) per unit of `theta_i`.
+    pub sensitivity: Vec<f64>,
+    /// Amplitude of the corrected plan.
+    pub lambda: f64,
+    /// Asked over target velocity of the target joint in the corrected plan.
+    pub ratio: f64,
+    /// Crossing velocity of `theta` on the plant.
+    pub velocity: Vec<f64>,
+    /// `||velocity - v*||`, rad/s.
+    pub error: f64,
+    /// Rollouts the warm start executed.
+    pub rollouts: usize,
+    /// The correction rounds.
+    pub rounds: Vec<CorrectionRound>,
+}
+
+impl WarmStartResult {
+    /// The reward of `theta` on the plant (eq. 7).
+    pub fn reward(&self, beta: f64) -> f64 {
+        (-beta * self.error).exp()
+    }
+}
+
+/// A point of the correction: `u = (lambda, rho)` and its plan.
+#[derive(Debug, Clone)]
+struct Point {
+    u: Vector2<f64>,
+    plan: Plan,
+}
+
+/// The accepted point with what the plant measured there.
+#[derive(Debug, Clone)]
+struct Current {
+    point: Point,
+    velocity: DVector<f64>,
+    error: f64,
+    /// `dv/du`, `D x 2` (a column is 0 where its neighbour gave nothing).
+    jacobian: [DVector<f64>; 2],
+}
+
+/// What an ask is waiting for.
+#[derive(Debug, Clone)]
+enum Pending {
+    /// A trial and, where a plan could be made, its neighbours.
+    Correction { trial: Box<Point>, neighbours: [bool; 2] },
+    /// `theta` with one coordinate stepped, and the steps.
+    Sensitivity { steps: Vec<f64> },
+}
+
+/// A pending ask: what it is and the thetas it gave.
+#[derive(Debug, Clone)]
+struct Batch {
+    pending: Pending,
+    thetas: Vec<Vec<f64>>,
+}
+
+/// An ask/tell warm start; see the module documentation.
+#[derive(Debug, Clone)]
+pub struct WarmStart {
+    primitive: Primitive,
+    dt: f64,
+    t0: usize,
+    target: Target,
+    plan: PlanSettings,
+    settings: WarmStartSettings,
+    bounds: Bounds,
+    current: Option<Current>,
+    damping: f64,
+    pending: Option<Batch>,
+    rounds: Vec<CorrectionRound>,
+    correcting: bool,
+    rollouts: usize,
+    result: Option<WarmStartResult>,
+}
+
+/// Starting Levenberg-Marquardt damping (relative to `diag(J^T J)`), and
+/// the damping at which the correction gives up.
+const DAMPING_START: f64 = 1e-3;
+const DAMPING_MAX: f64 = 1e6;
+
+impl WarmStart {
+    /// A warm start for `target` on `primitive` (fitted on `t0` samples at
+    /// step `dt`), starting from the plan with `plan`'s settings (its
+    /// `lambda` is the starting amplitude, its `fit` the multi-phase mode of
+    /// `theta`).
+    pub fn new(
+        primitive: Primitive,
+        dt: f64,
+        t0: usize,
+        target: Target,
+        plan: PlanSettings,
+        settings: WarmStartSettings,
+    ) -> Result<Self, WarmError> {
+        let mode = plan.fit.clone().check(primitive.clone(), dt, t0)?;
+        target.check(primitive.joints())?;
+        settings.check(mode.dim())?;
+        Ok(Self {
+            bounds: mode.bounds(),
+            current: None,
+            damping: DAMPING_START,
+            pending: None,
+            rounds: Vec::new(),
+            correcting: true,
+            rollouts: 0,
+            result: None,
+            primitive,
+            dt,
+            t0,
+            target,
+            plan,
+            settings,
+        })
+    }
+}
+
+impl WarmStart {
+    /// The thetas to execute next (the same until [`WarmStart::tell`]);
+    /// empty once the warm start is done.
+    pub fn ask(&mut self) -> Result<&[Vec<f64>], WarmError> {
+        if self.pending.is_none() && self.result.is_none() {
+            if self.correcting {
+                self.pending = self.next_correction()?;
+            }
+            if self.pending.is_none() {
+                self.pending = Some(self.sensitivity_batch());
+            }
+        }
+        Ok(self.pending.as_ref().map_or(&[], |b| b.thetas.as_slice()))
+    }
+
+    /// The crossing velocities the plant measured for the thetas of the
+    /// last [`WarmStart::ask`], in order; `None` (or a non-finite entry)
+    /// where the target joint did not cross.
+    pub fn tell(&mut self, velocities: &[Option<DVector<f64>>]) -> Result<(), WarmError> {
+        let batch = self.pending.as_ref().ok_or(WarmError::NothingAsked)?;
+        if velocities.len() != batch.thetas.len() {
+            return Err(WarmError::BatchSize { expected: batch.thetas.len(), got: velocities.len() });
+        }
+        let joints = self.target.velocity.len();
+        for (index, v) in velocities.iter().enumerate() {
+            if let Some(v) = v.as_ref().filter(|v| v.len() != joints) {
+                return Err(WarmError::VelocityLength { index, got: v.len(), expected: joints });
+            }
+        }
+        let velocities: Vec<Option<DVector<f64>>> =
+            velocities.iter().map(|v| v.clone().filter(|v| v.iter().all(|x| x.is_finite()))).collect();
+        let first_round = matches!(batch.pending, Pending::Correction { .. }) && self.current.is_none();
+        if first_round && velocities[0].is_none() {
+            return Err(WarmError::NoCrossing { joint: self.target.joint, position: self.target.position });
+        }
+        let pending = self.pending.take().expect("checked above").pending;
+        self.rollouts += velocities.len();
+        match pending {
+            Pending::Correction { trial, neighbours } => {
+                self.tell_correction(*trial, neighbours, &velocities)
+            }
+            Pending::Sensitivity { steps } => self.tell_sensitivity(&steps, &velocities),
+        }
+        Ok(())
+    }
+
+    /// Whether the warm start is done ([`WarmStart::result`] is there).
+    pub fn is_done(&self) -> bool {
+        self.result.is_some()
+    }
+
+    /// The result, once done.
+    pub fn result(&self) -> Option<&WarmStartResult> {
+        self.result.as_ref()
+    }
+
+    /// The plan of the current point (the corrected plan once done).
+    pub fn plan(&self) -> Option<&Plan> {
+        self.current.as_ref().map(|c| &c.point.plan)
+    }
+
+    /// The target.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+
+    /// Rollouts told so far.
+    pub fn rollouts(&self) -> usize {
+        self.rollouts
+    }
+
+    /// The plan at `u = (lambda, rho)`.
+    fn point(&self, u: Vector2<f64>) -> Result<Point, WarmError> {
+        let velocity = u[1] * self.target.velocity[self.target.joint];
+        let constraint =
+            VelocityConstraint { joint: self.target.joint, position: self.target.position, velocity };
+        let settings = PlanSettings { lambda: u[0], ..self.plan.clone() };
+        match plan(&self.primitive, self.dt, self.t0, &[constraint], &settings) {
+            Ok(plan) => Ok(Point { u, plan }),
+            Err(source) => Err(WarmError::Plan { lambda: u[0], velocity, source }),
+        }
+    }
+
+    /// Forward-difference steps of `u`.
+    fn u_steps(&self) -> [Vector2<f64>; 2] {
+        [Vector2::new(self.settings.lambda_step, 0.0), Vector2::new(0.0, self.settings.ratio_step)]
+    }
+
+    /// The next correction batch, or `None` once the correction gives up.
+    fn next_correction(&mut self) -> Result<Option<Batch>, WarmError> {
+        let trial = loop {
+            let Some(current) = &self.current else { break self.point(Vector2::new(self.plan.lambda, 1.0))? };
+            let u = self.lm_step(current);
+            match self.point(u) {
+                Ok(trial) => break trial,
+                Err(_) => {
+                    // No plan there (e.g. the joint no longer passes the
+                    // position): a rejected round, without a rollout.
+                    self.rounds.push(CorrectionRound {
+                        lambda: u[0],
+                        ratio: u[1],
+                        error: None,
+                        accepted: false,
+                    });
+                    self.reject();
+                    if !self.correcting {
+                        return Ok(None);
+                    }
+                }
+            }
+        };
+        let with_neighbours = self.current.is_some() || self.settings.max_rounds > 0;
+        let mut thetas = vec![trial.plan.theta.clone()];
+        let neighbours = self.u_steps().map(|h| {
+            let plan = with_neighbours.then(|| self.point(trial.u + h).ok()).flatten();
+            plan.map(|p| thetas.push(p.plan.theta)).is_some()
+        });
+        Ok(Some(Batch { pending: Pending::Correction { trial: Box::new(trial), neighbours }, thetas }))
+    }
+
+    /// A rejected round: more damping; the correction ends when the damping
+    /// or the rounds run out.
+    fn reject(&mut self) {
+        self.damping *= 10.0;
+        if self.damping > DAMPING_MAX || self.rounds.len() > self.settings.max_rounds {
+            self.correcting = false;
+        }
+    }
+
+    /// The damped Gauss-Newton step from `current`, limited per round.
+    fn lm_step(&self, current: &Current) -> Vector2<f64> {
+        let residual = &current.velocity - &self.target.velocity;
+        let [j0, j1] = &current.jacobian;
+        let a = Matrix2::new(j0.dot(j0), j0.dot(j1), j1.dot(j0), j1.dot(j1));
+        let g = Vector2::new(j0.dot(&residual), j1.dot(&residual));
+        let damped = a + Matrix2::from_diagonal(&(a.diagonal().map(|d| d.max(1e-12)) * self.damping));
+        let step = damped.try_inverse().map_or(Vector2::zeros(), |inv| -(inv * g));
+        let s = &self.settings;
+        let step = Vector2::new(
+            step[0].clamp(-s.max_lambda_change, s.max_lambda_change),
+            step[1].clamp(-s.max_ratio_change, s.max_ratio_change),
+        );
+        let last = self.bounds.lower.len() - 1;
+        let mut u = current.point.u + step;
+        u[0] = u[0].clamp(self.bounds.lower[last], self.bounds.upper[last]);
+        u
+    }
+
+    fn tell_correction(&mut self, trial: Point, neighbours: [bool; 2], velocities: &[Option<DVector<f64>>]) {
+        let error = velocities[0].as_ref().map(|v| (v - &self.target.velocity).norm());
+        let previous = self.current.as_ref().map(|c| c.error);
+        let accepted = match (error, previous) {
+            (Some(e), Some(p)) => e < p,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        self.rounds.push(CorrectionRound { lambda: trial.u[0], ratio: trial.u[1], error, accepted });
+        if accepted {
+            let (velocity, error) =
+                (velocities[0].clone().expect("accepted trials crossed"), error.unwrap_or(0.0));
+            let mut told = velocities[1..].iter();
+            let jacobian = [0, 1].map(|k| {
+                let measured = if neighbours[k] { told.next().cloned().flatten() } else { None };
+                measured.map_or(DVector::zeros(velocity.len()), |v| (v - &velocity) / self.u_steps()[k][k])
+            });
+            if previous.is_some_and(|p| p - error < self.settings.tolerance) {
+                self.correcting = false;
+            }
+            self.current = Some(Current { point: trial, velocity, error, jacobian });
+            self.damping = (self.damping / 3.0).max(1e-9);
+        } else {
+            self.reject();
+        }
+        if self.rounds.len() > self.settings.max_rounds {
+            self.correcting = false;
+        }
+    }
+
+    fn sensitivity_batch(&self) -> Batch {
+        let theta = &self.current.as_ref().expect("the first round sets the current point").point.plan.theta;
+        let b = &self.bounds;
+        let mut steps = Vec::with_capacity(theta.len());
+        let mut thetas = Vec::with_capacity(theta.len());
+        for (i, &x) in theta.iter().enumerate() {
+            let mut h = self.settings.sensitivity_step * x.abs().max(1.0);
+            if b.integer[i] {
+                h = h.round().max(1.0);
+            }
+            if x + h > b.upper[i] {
+                h = -h;
+            }
+            let mut stepped = theta.clone();
+            stepped[i] += h;
+            b.project(&mut stepped);
+            steps.push(stepped[i] - x);
+            thetas.push(stepped);
+        }
+        Batch { pending: Pending::Sensitivity { steps }, thetas }
+    }
+
+    fn tell_sensitivity(&mut self, steps: &[f64], velocities: &[Option<DVector<f64>>]) {
+        let current = self.current.as_ref().expect("the first round sets the current point");
+        let v0 = &current.velocity;
+        let cap = self.settings.max_variance(self.plan.fit.m);
+        // A step that loses the crossing counts as losing the whole velocity.
+        let sensitivity: Vec<f64> =
+            steps
+                .iter()
+                .zip(velocities)
+                .map(|(h, v)| {
+                    if *h == 0.0 { 0.0 } else { v.as_ref().map_or(v0.norm(), |v| (v - v0).norm()) / h.abs() }
+                })
+                .collect();
+        let spread = self.settings.velocity_spread;
+        let variance = sensitivity
+            .iter()
+            .zip(&cap)
+            .map(|(s, c)| if *s > 0.0 { (spread / s).powi(2).min(*c) } else { *c })
+            .collect();
+        self.result = Some(WarmStartResult {
+            theta: current.point.plan.theta.clone(),
+            variance,
+            sensitivity,
+            lambda: current.point.u[0],
+            ratio: current.point.u[1],
+            velocity: v0.iter().copied().collect(),
+            error: current.error,
+            rollouts: self.rollouts,
+            rounds: self.rounds.clone(),
+        });
+    }
+}
+
+/// The crossing velocities of `outcomes` as [`WarmStart::tell`] takes them.
+pub fn crossing_velocities(outcomes: &[Outcome]) -> Vec<Option<DVector<f64>>> {
+    outcomes
+        .iter()
+        .map(|o| match (&o.status, &o.crossing) {
+            (Status::Crossed, Some(c)) => Some(c.velocity.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Runs `start` to the end on `plant`, each batch in parallel on the current
+/// rayon pool (deterministic whatever the thread count).
+pub fn warm_start<E: Evaluator + ?Sized>(
+    mut start: WarmStart,
+    plant: &E,
+) -> Result<WarmStartResult, WarmError> {
+    loop {
+        let thetas = start.ask()?.to_vec();
+        if thetas.is_empty() {
+            break;
+        }
+        start.tell(&crossing_velocities(&evaluate_all(plant, &thetas)))?;
+    }
+    Ok(start.result.expect("ask is empty only once the result is there"))
+}
