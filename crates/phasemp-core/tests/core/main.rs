@@ -14,3 +14,4 @@ mod plan;
 mod robustness;
 mod rwr;
 mod spline;
+mod warm;
