@@ -185,3 +185,50 @@ def plan(
 ) -> dict:
     """Convex phase planning: the timing that meets (joint, position, velocity) targets under
     ideal tracking, and its fit to [alpha_2..alpha_M, T, lambda] ("theta"). settings: PlanSettings fields."""
+
+class WarmStart:
+    """A warm start for Rwr from the convex plan of one velocity target, corrected on the plant.
+
+    The plan's amplitude lambda and the velocity it asks of the target joint
+    (ratio x target) are corrected by Levenberg-Marquardt on the crossing
+    velocities the plant measures (three rollouts a round: the trial and its
+    two forward-difference neighbours); then one batch of P rollouts, each
+    stepping one parameter, measures the sensitivities s_i = ||dv/dtheta_i||
+    and sets the initial covariance diagonal to
+    min((velocity_spread / s_i)^2, max_variance_i).
+
+    target: (joint, position, velocity), joint 0-based, velocity the target
+    crossing velocity of every joint (as target_velocity() returns).
+    settings: WarmStartSettings fields (max_rounds, tolerance, lambda_step,
+    ratio_step, max_lambda_change, max_ratio_change, velocity_spread,
+    sensitivity_step, max_variance); plan_settings: PlanSettings fields as
+    plan() takes them (lambda is the starting amplitude, fit the mode of
+    theta). Unknown keys raise PhasempError.
+    """
+
+    def __init__(
+        self,
+        primitive: Primitive,
+        dt: float,
+        target: Tuple[int, float, ArrayLike],
+        settings: Optional[dict] = None,
+        plan_settings: Optional[dict] = None,
+    ) -> None: ...
+    def ask(self) -> Array:
+        """Thetas to execute next, (n, P); the same until tell(); (0, P) once done."""
+    def tell(self, velocities: ArrayLike) -> None:
+        """The crossing velocity each asked theta measured, (n, D), in order; a row with a NaN
+        (any non-finite entry) where the target joint did not cross."""
+    @property
+    def done(self) -> bool: ...
+    @property
+    def rollouts(self) -> int:
+        """Rollouts told so far."""
+    @property
+    def result(self) -> Optional[dict]:
+        """None until done; then theta and variance (the initial mean and covariance diagonal
+        for Rwr), sensitivity, lambda, ratio, velocity (theta's crossing velocity on the plant),
+        error (||velocity - target||), rollouts, and rounds (dicts of lambda, ratio, error or
+        None, accepted)."""
+    def reward(self, beta: float = 10.0) -> float:
+        """exp(-beta error): the result theta's reward on the plant (raises until done)."""

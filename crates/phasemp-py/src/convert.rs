@@ -1,10 +1,12 @@
-//! numpy <-> nalgebra at the boundary, with errors that name the argument.
+//! numpy <-> nalgebra and dicts <-> settings at the boundary, with errors
+//! that name the argument.
 
 use crate::PhasempError;
 use nalgebra::DMatrix;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 /// `obj` as a float64 numpy array (lists and integer arrays are converted).
 fn as_float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
@@ -61,4 +63,28 @@ pub type PyCrossing<'py> = Option<(usize, f64, Bound<'py, PyArray1<f64>>)>;
 /// The crossing in its Python form.
 pub fn crossing_to_py(py: Python<'_>, c: Option<phasemp_core::crossing::Crossing>) -> PyCrossing<'_> {
     c.map(|c| (c.index, c.time, to_array1(py, c.velocity.as_slice().to_vec())))
+}
+
+/// A settings struct from a dict of its fields, through its serde form, so
+/// that unknown keys and wrong types are reported by name (the structs deny
+/// unknown fields). `what` prefixes the error; `parse` is
+/// `serde_json::from_value`, passed in so that this crate need not depend on
+/// serde to name the bound. numpy arrays and scalars are taken as the lists
+/// and numbers they hold.
+pub fn settings_from<T>(
+    d: &Bound<'_, PyDict>,
+    what: &str,
+    parse: fn(serde_json::Value) -> serde_json::Result<T>,
+) -> PyResult<T> {
+    let py = d.py();
+    let tolist = PyModule::import(py, "operator")?.call_method1("methodcaller", ("tolist",))?;
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("default", tolist)?;
+    let json: String = PyModule::import(py, "json")?
+        .call_method("dumps", PyTuple::new(py, [d])?, Some(&kwargs))
+        .and_then(|s| s.extract())
+        .map_err(|e| {
+            PhasempError::new_err(format!("{what}: expected numbers, strings, lists and dicts ({e})"))
+        })?;
+    serde_json::from_str(&json).and_then(parse).map_err(|e| PhasempError::new_err(format!("{what}: {e}")))
 }

@@ -1,6 +1,6 @@
 //! Whole experiments from TOML configs, as the `phasemp optimize` command runs them.
 
-use crate::{PhasempError, error};
+use crate::{PhasempError, error, error_with_causes};
 use phasemp_cli::config::LoadedConfig;
 use phasemp_cli::run::{self, Finished, RunOptions, Silent};
 use pyo3::prelude::*;
@@ -24,27 +24,12 @@ fn run_experiment<'py>(
             let loaded = LoadedConfig::read(&config_path)?;
             run::start(loaded, &options, &mut Silent)
         })
-        .map_err(|e| PhasempError::new_err(error_chain(&e)))?;
+        .map_err(error_with_causes)?;
     let Finished::Complete { summary, .. } = finished else {
         return Err(PhasempError::new_err("the run stopped before its last iteration"));
     };
     let json = serde_json::to_string(&summary).map_err(error)?;
     PyModule::import(py, "json")?.call_method1("loads", (json,))
-}
-
-/// An error with the causes its message does not already include, as the
-/// command prints it.
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut message = e.to_string();
-    let mut source = e.source();
-    while let Some(cause) = source {
-        let text = cause.to_string();
-        if !message.contains(&text) {
-            message = format!("{message}: {text}");
-        }
-        source = cause.source();
-    }
-    message
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

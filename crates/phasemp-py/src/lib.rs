@@ -16,6 +16,7 @@ mod functions;
 mod modes;
 mod optimizer;
 mod plan;
+mod warm;
 
 create_exception!(
     phasemp_rs,
@@ -29,6 +30,22 @@ pub(crate) fn error(e: impl std::fmt::Display) -> PyErr {
     PhasempError::new_err(e.to_string())
 }
 
+/// An error as a `PhasempError` with the causes its message does not
+/// already include, as the command prints it (for errors that wrap another
+/// as their source, such as a failed plan inside a warm start).
+pub(crate) fn error_with_causes(e: impl std::error::Error) -> PyErr {
+    let mut message = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            message = format!("{message}: {text}");
+        }
+        source = cause.source();
+    }
+    PhasempError::new_err(message)
+}
+
 #[pymodule]
 fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PhasempError", m.py().get_type::<PhasempError>())?;
@@ -40,5 +57,6 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     modes::register(m)?;
     optimizer::register(m)?;
     plan::register(m)?;
+    warm::register(m)?;
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! Convex phase planning (issue 6) for Python.
 
-use crate::convert::{to_array1, to_array2};
+use crate::convert::{settings_from, to_array1, to_array2};
+use crate::error;
 use crate::functions::Primitive;
-use crate::{PhasempError, error};
 use phasemp_core::plan::{PlanSettings, VelocityConstraint};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -27,7 +27,7 @@ fn plan<'py>(
     settings: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let settings = match settings {
-        Some(d) => settings_from(py, d)?,
+        Some(d) => plan_settings(d)?,
         None => PlanSettings::default(),
     };
     let constraints: Vec<VelocityConstraint> = constraints
@@ -59,11 +59,9 @@ fn plan<'py>(
     Ok(d)
 }
 
-/// PlanSettings from a dict, through its serde form (so unknown keys and
-/// wrong types are reported by name).
-fn settings_from(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<PlanSettings> {
-    let json: String = PyModule::import(py, "json")?.call_method1("dumps", (d,))?.extract()?;
-    serde_json::from_str(&json).map_err(|e| PhasempError::new_err(format!("plan settings: {e}")))
+/// PlanSettings from a dict of its fields, unknown keys rejected.
+pub(crate) fn plan_settings(d: &Bound<'_, PyDict>) -> PyResult<PlanSettings> {
+    settings_from(d, "plan settings", serde_json::from_value)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -1,0 +1,152 @@
+//! Warm starts (issue 6) with ask/tell: a convex plan corrected on the
+//! plant, then a sensitivity-scaled initial covariance for RWR.
+
+use crate::convert::{matrix, settings_from, to_array1, to_array2, vector};
+use crate::functions::Primitive;
+use crate::{error, error_with_causes};
+use nalgebra::{DMatrix, DVector};
+use numpy::PyArray2;
+use phasemp_core::plan::PlanSettings;
+use phasemp_core::reward::Target;
+use phasemp_core::warm::{self, WarmStartResult, WarmStartSettings};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+/// A warm start for RWR from the convex plan of one velocity target,
+/// corrected on the plant that runs the rollouts (ideal tracking, a
+/// simulator or a robot).
+///
+/// target: (joint, position, velocity), joint 0-based, velocity the target
+/// crossing velocity of every joint (as target_velocity() returns).
+/// settings: a dict of WarmStartSettings fields (max_rounds, tolerance,
+/// lambda_step, ratio_step, max_lambda_change, max_ratio_change,
+/// velocity_spread, sensitivity_step, max_variance); plan_settings: a dict
+/// of PlanSettings fields as plan() takes them (its lambda is the starting
+/// amplitude, its fit the mode of theta); unknown keys rejected.
+///
+/// ask() gives the thetas to execute, (n, P); tell(velocities) takes the
+/// crossing velocity each one measured, (n, D), a row with a NaN (or any
+/// non-finite entry) where the target joint did not cross. Once done, ask()
+/// is empty and result has the initial mean and covariance diagonal.
+#[pyclass(module = "phasemp_rs")]
+pub struct WarmStart {
+    inner: warm::WarmStart,
+}
+
+#[pymethods]
+impl WarmStart {
+    #[new]
+    #[pyo3(signature = (primitive, dt, target, settings = None, plan_settings = None))]
+    fn new(
+        primitive: &Primitive,
+        dt: f64,
+        target: (usize, f64, Bound<'_, PyAny>),
+        settings: Option<&Bound<'_, PyDict>>,
+        plan_settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let (joint, position, velocity) = target;
+        let velocity = DVector::from_vec(vector(&velocity, "target velocity")?);
+        let settings = match settings {
+            Some(d) => settings_from(d, "warm start settings", serde_json::from_value)?,
+            None => WarmStartSettings::default(),
+        };
+        let plan = match plan_settings {
+            Some(d) => crate::plan::plan_settings(d)?,
+            None => PlanSettings::default(),
+        };
+        let target = Target { joint, position, velocity };
+        let inner =
+            warm::WarmStart::new(primitive.inner.clone(), dt, primitive.samples, target, plan, settings)
+                .map_err(error_with_causes)?;
+        Ok(Self { inner })
+    }
+
+    /// The thetas to execute next, (n, P): the same until tell(); empty,
+    /// (0, P), once the warm start is done. Planning them (a few convex
+    /// programs) runs without the GIL.
+    fn ask<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let inner = &mut self.inner;
+        let thetas = py.detach(|| inner.ask().map(<[Vec<f64>]>::to_vec)).map_err(error_with_causes)?;
+        let p = thetas.first().map(Vec::len).or_else(|| self.inner.result().map(|r| r.theta.len()));
+        let p = p.expect("ask is empty only once the result is there");
+        Ok(to_array2(py, &DMatrix::from_fn(thetas.len(), p, |i, j| thetas[i][j])))
+    }
+
+    /// Tells the crossing velocities the plant measured for the thetas of
+    /// the last ask(), in order: (n, D), a row with a NaN (or any non-finite
+    /// entry) where the target joint did not cross.
+    fn tell(&mut self, py: Python<'_>, velocities: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = matrix(velocities, "velocities")?;
+        let rows: Vec<Option<DVector<f64>>> = v.row_iter().map(|r| Some(r.transpose())).collect();
+        let inner = &mut self.inner;
+        py.detach(|| inner.tell(&rows)).map_err(error_with_causes)
+    }
+
+    /// Whether the warm start is done (result is there).
+    #[getter]
+    fn done(&self) -> bool {
+        self.inner.is_done()
+    }
+
+    /// Rollouts told so far.
+    #[getter]
+    fn rollouts(&self) -> usize {
+        self.inner.rollouts()
+    }
+
+    /// None until done; then a dict: theta (the initial mean), variance
+    /// (the initial covariance diagonal), sensitivity (||dv/dtheta_i||),
+    /// lambda and ratio of the corrected plan, velocity (theta's crossing
+    /// velocity on the plant), error (||velocity - target||), rollouts, and
+    /// rounds (dicts of lambda, ratio, error or None, accepted).
+    #[getter]
+    fn result<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.inner.result().map(|r| result_to_py(py, r)).transpose()
+    }
+
+    /// The reward of the result's theta on the plant, exp(-beta error)
+    /// (eq. 7). Raises PhasempError until done.
+    #[pyo3(signature = (beta = 10.0))]
+    fn reward(&self, beta: f64) -> PyResult<f64> {
+        let r = self.inner.result().ok_or_else(|| error("the warm start is not done: no reward yet"))?;
+        Ok(r.reward(beta))
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.inner.target();
+        format!(
+            "WarmStart(joint={}, position={}, rollouts={}, done={})",
+            t.joint,
+            t.position,
+            self.inner.rollouts(),
+            if self.inner.is_done() { "True" } else { "False" }
+        )
+    }
+}
+
+fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("theta", to_array1(py, r.theta.clone()))?;
+    d.set_item("variance", to_array1(py, r.variance.clone()))?;
+    d.set_item("sensitivity", to_array1(py, r.sensitivity.clone()))?;
+    d.set_item("lambda", r.lambda)?;
+    d.set_item("ratio", r.ratio)?;
+    d.set_item("velocity", to_array1(py, r.velocity.clone()))?;
+    d.set_item("error", r.error)?;
+    d.set_item("rollouts", r.rollouts)?;
+    let rounds = PyList::empty(py);
+    for c in &r.rounds {
+        let round = PyDict::new(py);
+        round.set_item("lambda", c.lambda)?;
+        round.set_item("ratio", c.ratio)?;
+        round.set_item("error", c.error)?;
+        round.set_item("accepted", c.accepted)?;
+        rounds.append(round)?;
+    }
+    d.set_item("rounds", rounds)?;
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<WarmStart>()
+}
