@@ -32,6 +32,10 @@ pub struct Config {
     pub output: OutputConfig,
     /// The convex phase plan (`optimizer.init = "convex"`, `phasemp plan`).
     pub plan: PlanConfig,
+    /// The warm start from the plan (`optimizer.init = "convex"`):
+    /// `phasemp_core::warm::WarmStartSettings`, whose `max_variance`
+    /// defaults to the mode's `[optimizer.variance]`.
+    pub warm_start: phasemp_core::warm::WarmStartSettings,
 }
 
 /// `[demonstration]`: the recording, resampled to `resample` samples.
@@ -184,9 +188,11 @@ pub enum Init {
     /// `optimizer.variance`.
     #[default]
     Paper,
-    /// The convex phase plan (issue 6) for the run's target: `mu_0` is the
-    /// plan's fitted `theta`, covariance `optimizer.warm_variance`.
-    /// Multi-phase mode only.
+    /// The convex phase plan (issue 6) for the run's target, corrected on
+    /// the run's rollouts (`[warm_start]`, `phasemp_core::warm`): `mu_0` is
+    /// the corrected plan's `theta`, the covariance is scaled by how much
+    /// each parameter moves the crossing velocity there. Multi-phase mode
+    /// only.
     Convex,
 }
 
@@ -216,8 +222,6 @@ pub struct OptimizerConfig {
     pub seed: u64,
     /// Diagonal of the initial covariance.
     pub variance: VarianceConfig,
-    /// Diagonal of the initial covariance with `init = "convex"`.
-    pub warm_variance: WarmVarianceConfig,
     /// Added to the covariance diagonal after each update. Default 0.
     pub min_variance: f64,
 }
@@ -231,7 +235,6 @@ impl Default for OptimizerConfig {
             samples: 50,
             seed: 1,
             variance: VarianceConfig::default(),
-            warm_variance: WarmVarianceConfig::default(),
             min_variance: 0.0,
         }
     }
@@ -259,32 +262,6 @@ pub struct VarianceConfig {
 impl Default for VarianceConfig {
     fn default() -> Self {
         Self { alpha: 10.0, t: 1000.0, lambda: 0.1, w: 0.1 }
-    }
-}
-
-/// `[optimizer.warm_variance]`: initial variances around the convex plan's
-/// `theta` (`init = "convex"`). The plan already meets the target under
-/// ideal tracking, so RWR only has to correct what tracking changes: the
-/// defaults are 1/20 (alpha) and 1/10 (`T`, lambda) of the paper's V-A
-/// variances, i.e. standard deviations 0.7 per alpha (alphas of order 1),
-/// 10 steps of `T` (2% of 500) and 0.1 of lambda (the arm needs ~+20%
-/// amplitude at 2x speed). Measured on Sec. V-B (see
-/// `experiments/v_b_double_convex.toml`): this is not yet enough to match
-/// paper-init RWR after 20 iterations in 5; a narrower alpha (0.02) was worse.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WarmVarianceConfig {
-    /// Each `alpha_m`. Default 0.5.
-    pub alpha: f64,
-    /// `T`, in steps^2. Default 100.
-    pub t: f64,
-    /// `lambda`. Default 0.01.
-    pub lambda: f64,
-}
-
-impl Default for WarmVarianceConfig {
-    fn default() -> Self {
-        Self { alpha: 0.5, t: 100.0, lambda: 0.01 }
     }
 }
 
@@ -615,13 +592,17 @@ impl LoadedConfig {
                 o.mode.as_str()
             ),
         )?;
-        let v = &o.warm_variance;
-        for (key, value) in [("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda)] {
-            self.require(
-                value.is_finite() && value >= 0.0,
-                &format!("optimizer.warm_variance.{key}"),
-                format!("is {value}, expected a finite number >= 0"),
-            )?;
+        let dim = self.config.phase.m + 1;
+        if let Err(e) = self.config.warm_start.check(dim) {
+            let phasemp_core::warm::WarmError::BadSetting { what, value, expected } = e else {
+                return Err(self.error_at("warm_start", e.to_string()));
+            };
+            let message = if what == "max_variance" && expected.starts_with("one entry") {
+                format!("has {value} entries, expected {expected}: {dim} (alpha_2..alpha_M, T, lambda)")
+            } else {
+                format!("is {value}, expected {expected}")
+            };
+            return Err(self.error_at(&format!("warm_start.{what}"), message));
         }
         let p = &self.config.plan;
         self.require(
@@ -882,7 +863,7 @@ mod tests {
         let paper = shipped("v_b_double.toml");
         assert_eq!(c.optimizer.init, Init::Convex);
         assert_eq!((c.optimizer.iterations, c.optimizer.samples), (5, 30));
-        assert_eq!(c.optimizer.warm_variance, WarmVarianceConfig::default());
+        assert_eq!(c.warm_start, phasemp_core::warm::WarmStartSettings::default());
         assert_eq!((c.target, c.rollout, c.phase), (paper.target, paper.rollout, paper.phase));
     }
 

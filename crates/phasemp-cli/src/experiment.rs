@@ -298,44 +298,78 @@ impl Setup {
         self.rollout.param()
     }
 
-    /// The initial mean: the paper's (the demonstration's reproduction), or
-    /// the convex plan's `theta`.
-    pub fn initial_mean(&self) -> Vec<f64> {
-        match &self.planned {
-            Some(p) => p.plan.theta.clone(),
-            None => self.param().initial_mean(),
-        }
-    }
-
-    /// A fresh optimizer: `mu_0` is [`Setup::initial_mean`], `Sigma_0` is
-    /// the configured diagonal (`warm_variance` with a convex init).
-    pub fn optimizer(&self) -> Result<Rwr, Error> {
+    /// The cold start's covariance diagonal: `[optimizer.variance]` for the mode.
+    fn cold_variance(&self) -> Vec<f64> {
         let o = &self.loaded.config.optimizer;
-        let param = self.param();
         let v = &o.variance;
-        let variance = match o.mode {
+        match o.mode {
             Mode::MultiPhase => {
-                let (a, t, l) = match o.init {
-                    Init::Paper => (v.alpha, v.t, v.lambda),
-                    Init::Convex => (o.warm_variance.alpha, o.warm_variance.t, o.warm_variance.lambda),
-                };
-                let mut var = vec![a; self.loaded.config.phase.m - 1];
-                var.extend([t, l]);
+                let mut var = vec![v.alpha; self.loaded.config.phase.m - 1];
+                var.extend([v.t, v.lambda]);
                 var
             }
             Mode::UniformPhase => vec![v.t],
-            Mode::ShapeOnly => vec![v.w; param.dim()],
-        };
+            Mode::ShapeOnly => vec![v.w; self.param().dim()],
+        }
+    }
+
+    /// `optimizer.init = "convex"`: corrects the plan on the run's rollouts
+    /// and measures the initial covariance there (`phasemp_core::warm`), on
+    /// the current rayon pool; `None` for the paper's initialization.
+    pub fn warm_start(&self) -> Result<Option<WarmRecord>, Error> {
+        if self.loaded.config.optimizer.init != Init::Convex {
+            return Ok(None);
+        }
+        let mut settings = self.loaded.config.warm_start.clone();
+        settings.max_variance.get_or_insert_with(|| self.cold_variance());
+        let start = WarmStart::new(
+            self.demo.fit.primitive.clone(),
+            self.demo.sampled.dt,
+            self.loaded.config.demonstration.resample,
+            self.target.clone(),
+            self.loaded.plan_settings(),
+            settings,
+        )
+        .map_err(core("starting the warm start"))?;
+        let result = warm_start(start, &self.rollout).map_err(core("warm-starting from the plan"))?;
+        Ok(Some(WarmRecord { result, flags: self.rollout.take_flags() }))
+    }
+
+    /// The initial policy mean and covariance diagonal: the paper's (the
+    /// demonstration's reproduction, `[optimizer.variance]`), or `warm`'s.
+    pub fn initial_policy(&self, warm: Option<&WarmStartResult>) -> (Vec<f64>, Vec<f64>) {
+        match warm {
+            Some(w) => (w.theta.clone(), w.variance.clone()),
+            None => (self.param().initial_mean(), self.cold_variance()),
+        }
+    }
+
+    /// A fresh optimizer starting from [`Setup::initial_policy`].
+    pub fn optimizer(&self, warm: Option<&WarmStartResult>) -> Result<Rwr, Error> {
+        let o = &self.loaded.config.optimizer;
+        let (mean, variance) = self.initial_policy(warm);
         let settings = RwrSettings {
-            mean: self.initial_mean(),
+            mean,
             variance,
             samples: o.samples,
             seed: o.seed,
-            bounds: Some(param.bounds()),
+            bounds: Some(self.param().bounds()),
             min_variance: o.min_variance,
         };
         settings.check().map_err(core("starting the optimizer"))
     }
+}
+
+/// A warm start as a run records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarmRecord {
+    /// What the warm start found.
+    #[serde(flatten)]
+    pub result: WarmStartResult,
+    /// Arm rollouts: how many of the warm start's rollouts the tracker
+    /// flagged, by cause.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flags: Option<FlagCounts>,
 }
 
 /// The target, with the original velocities measured on `original` at step `dt`.
@@ -419,6 +453,9 @@ pub struct Checkpoint {
     /// started with.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
+    /// `optimizer.init = "convex"`: the warm start the optimizer started from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<WarmRecord>,
     /// The optimizer, random generator included.
     pub rwr: Rwr,
     /// Every completed iteration.

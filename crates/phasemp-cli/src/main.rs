@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use phasemp_cli::config::{ConfigError, LoadedConfig};
 use phasemp_cli::error::{EXIT_FAILURE, EXIT_USAGE, Error};
-use phasemp_cli::experiment::Record;
+use phasemp_cli::experiment::{Record, WarmRecord};
 use phasemp_cli::run::{self, Finished, Observer, RunOptions};
 use phasemp_cli::{arm, commands, summary, trajectory};
 use std::io::IsTerminal;
@@ -406,6 +406,22 @@ impl Progress {
 }
 
 impl Observer for Progress {
+    fn warm_starting(&mut self) {
+        if !matches!(self, Progress::Quiet) {
+            eprintln!("warm start: correcting the convex plan on the rollouts...");
+        }
+    }
+
+    fn warm_started(&mut self, record: &WarmRecord) {
+        if !matches!(self, Progress::Quiet) {
+            let w = &record.result;
+            eprintln!(
+                "warm start: {} rollouts, lambda {:.4}, joint velocity asked x{:.4}; crossing-velocity error {:.4} rad/s",
+                w.rollouts, w.lambda, w.ratio, w.error
+            );
+        }
+    }
+
     fn start(&mut self, done: usize, total: usize) {
         if let Progress::Bar(bar) = self {
             let b = ProgressBar::new(total as u64).with_position(done as u64);

@@ -11,7 +11,7 @@
 use crate::atomic::{self, IoError};
 use crate::config::LoadedConfig;
 use crate::error::{Error, core};
-use crate::experiment::{CONFIG, Checkpoint, Record, Setup};
+use crate::experiment::{CONFIG, Checkpoint, Record, Setup, WarmRecord};
 use crate::summary::{self, Summary};
 use crate::trajectory::{self, Trajectory};
 use phasemp_core::prelude::*;
@@ -32,6 +32,10 @@ pub struct RunOptions {
 
 /// What a run watcher is told.
 pub trait Observer {
+    /// The warm start from the plan (`optimizer.init = "convex"`) begins.
+    fn warm_starting(&mut self) {}
+    /// The warm start ended with `record`.
+    fn warm_started(&mut self, _record: &WarmRecord) {}
     /// The run starts with `done` of `total` iterations already done.
     fn start(&mut self, _done: usize, _total: usize) {}
     /// An iteration finished; `done` are done now.
@@ -98,7 +102,16 @@ pub fn start(
             .map_err(|e| IoError::new(&work, "cannot remove the interrupted run", e))?;
     }
     let setup = Setup::new(loaded)?;
-    let rwr = setup.optimizer()?;
+    let pool = thread_pool(options.threads)?;
+    let warm_start = if setup.planned.is_some() {
+        observer.warm_starting();
+        let record = pool.install(|| setup.warm_start())?;
+        record.iter().for_each(|r| observer.warm_started(r));
+        record
+    } else {
+        None
+    };
+    let rwr = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
     if let Some(parent) = options.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| IoError::new(parent, "cannot create the output directory", e))?;
@@ -112,12 +125,13 @@ pub fn start(
         format: 1,
         demonstration: setup.demo.digest(),
         model: setup.rollout.arm().map(|a| a.model_digest.clone()),
+        warm_start,
         rwr,
         records: Vec::new(),
     };
     checkpoint.write(&work, true)?;
     guard.keep = true;
-    continue_run(&setup, checkpoint, &work, options, observer)
+    continue_run(&setup, checkpoint, &work, options, &pool, observer)
 }
 
 /// Resumes the interrupted run of `dir` (its final directory or its
@@ -153,7 +167,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
             "the arm model changed since the run started (its digest differs); start a new run",
         ));
     }
-    let fresh = setup.optimizer()?;
+    let fresh = setup.optimizer(checkpoint.warm_start.as_ref().map(|w| &w.result))?;
     if checkpoint.rwr.mean().len() != fresh.mean().len()
         || checkpoint.rwr.samples() != fresh.samples()
         || checkpoint.rwr.seed() != fresh.seed()
@@ -165,7 +179,8 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         ));
     }
     let options = RunOptions { out, ..options.clone() };
-    continue_run(&setup, checkpoint, &work, &options, observer)
+    let pool = thread_pool(options.threads)?;
+    continue_run(&setup, checkpoint, &work, &options, &pool, observer)
 }
 
 fn continue_run(
@@ -173,12 +188,12 @@ fn continue_run(
     mut checkpoint: Checkpoint,
     work: &Path,
     options: &RunOptions,
+    pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
     observer.start(checkpoint.rwr.iteration(), total);
-    let pool = thread_pool(options.threads)?;
     let mut synced = std::time::Instant::now();
     while checkpoint.rwr.iteration() < stop {
         let rwr = &mut checkpoint.rwr;

@@ -16,7 +16,7 @@
 
 use crate::config::{Init, Mode, RolloutKind};
 use crate::error::{Error, core};
-use crate::experiment::{Checkpoint, Setup};
+use crate::experiment::{Checkpoint, Setup, WarmRecord};
 use nalgebra::DMatrix;
 use phasemp_core::metrics::trajectory_metrics;
 use phasemp_core::prelude::*;
@@ -79,9 +79,13 @@ pub struct Initialization {
     pub variance: Vec<f64>,
     /// Reward of `mu_0` with the run's rollouts (ideal or on the arm).
     pub reward: f64,
-    /// `convex`: the plan `mu_0` was fitted to.
+    /// `convex`: the plan for ideal tracking the warm start began from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan: Option<PlanSummary>,
+    /// `convex`: the warm start (the plan corrected on the run's rollouts,
+    /// the covariance measured there) that gave `mean` and `variance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<WarmRecord>,
 }
 
 /// The convex plan of a `convex` run, in short (`phasemp plan` writes it whole).
@@ -410,20 +414,20 @@ pub fn build(
         measured_on: Some(measured_on),
         executed_initial,
         arm_flags,
-        initialization: Some(initialization(setup)),
+        initialization: Some(initialization(setup, checkpoint)),
     })
 }
 
-fn initialization(setup: &Setup) -> Initialization {
-    let mean = setup.initial_mean();
-    let variance =
-        setup.optimizer().map(|r| r.cov().diagonal().iter().copied().collect()).unwrap_or_default();
+fn initialization(setup: &Setup, checkpoint: &Checkpoint) -> Initialization {
+    let warm = checkpoint.warm_start.clone();
+    let (mean, variance) = setup.initial_policy(warm.as_ref().map(|w| &w.result));
     Initialization {
         init: setup.loaded.config.optimizer.init,
         mean: Named::new(setup.param().names(), &mean),
         variance,
         reward: setup.rollout.evaluate(&mean).reward,
         plan: setup.planned.as_ref().map(PlanSummary::of),
+        warm_start: warm,
     }
 }
 

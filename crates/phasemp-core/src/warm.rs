@@ -130,8 +130,9 @@ pub enum WarmError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WarmStartSettings {
-    /// Largest number of correction rounds (3 rollouts each; default 8; 0
-    /// keeps the ideal plan and only measures the covariance).
+    /// Largest number of correction rounds after the first, which executes
+    /// the plan itself and its two neighbours (3 rollouts each; default 8;
+    /// 0 executes the plan alone, keeps it and only measures the covariance).
     pub max_rounds: usize,
     /// A round that improves `||v - v*||` by less than this, rad/s, ends the
     /// correction (default 1e-3).
@@ -221,7 +222,8 @@ pub struct CorrectionRound {
     pub lambda: f64,
     /// Asked over target velocity of the target joint.
     pub ratio: f64,
-    /// `||v - v*||` on the plant, rad/s (`None`: no crossing, or no plan).
+    /// `||v - v*||` on the plant, rad/s (`None`: no crossing, or no plan
+    /// could be made there, which costs no rollout).
     pub error: Option<f64>,
     /// Whether the trial became the current point.
     pub accepted: bool,
@@ -246,7 +248,7 @@ pub struct WarmStartResult {
     pub error: f64,
     /// Rollouts the warm start executed.
     pub rollouts: usize,
-    /// The correction rounds.
+    /// The correction rounds, the plan itself first.
     pub rounds: Vec<CorrectionRound>,
 }
 

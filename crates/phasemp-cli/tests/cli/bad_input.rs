@@ -246,6 +246,21 @@ fn bad_plan_section() {
 }
 
 #[test]
+fn bad_warm_start_section() {
+    let (t, config) = with_config("[warm_start]\nspread = 0.01\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:1:", "unknown field `spread`", "velocity_spread"]);
+    let (t, config) = with_config("[warm_start]\nvelocity_spread = 0.0\n");
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:5:19: warm_start.velocity_spread: is 0, expected finite and > 0"],
+    );
+    let (t, config) = with_config("[warm_start]\nmax_variance = [1.0, 2.0]\n");
+    optimize_fails(&t, &config, 2, &["e.toml:5:16: warm_start.max_variance: has 2 entries, expected", "10"]);
+}
+
+#[test]
 fn an_infeasible_plan_is_a_run_error_naming_the_target() {
     let extra = "[plan]\nspeed_limits = [1.0, 5.0, 5.0, 5.0]\n[optimizer]\ninit = \"convex\"\n";
     let (t, config) = with_config(extra);

@@ -275,11 +275,8 @@ fn convex_init_starts_rwr_from_the_plan() {
     let t = Tmp::new();
     let demo = t.csv_demo();
     let run = |name: &str, init: &str| {
-        // A narrow warm start: ideal tracking needs no correction of the plan.
-        let extra = format!(
-            "[optimizer]\nmode = \"multi_phase\"\ninit = \"{init}\"\niterations = 2\nsamples = 12\n\
-             [optimizer.warm_variance]\nalpha = 1e-4\nt = 1.0\nlambda = 1e-6\n"
-        );
+        let extra =
+            format!("[optimizer]\nmode = \"multi_phase\"\ninit = \"{init}\"\niterations = 2\nsamples = 12\n");
         let config = t.config(&format!("{name}.toml"), &demo, &extra);
         let out = t.path(name);
         phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
@@ -298,7 +295,17 @@ fn convex_init_starts_rwr_from_the_plan() {
     assert_eq!(plan["joint"], 1);
     assert!(plan["velocity_error"].as_f64().unwrap() < 5e-3, "{plan}");
     assert!(init["reward"].as_f64().unwrap() > 0.9, "{init}");
+    // mu_0 and Sigma_0 are the warm start's, which the run records.
+    let warm = &init["warm_start"];
+    let names = (2..=9).map(|m| format!("alpha_{m}")).chain(["T".into(), "lambda".into()]);
+    for (i, name) in names.enumerate() {
+        assert_eq!(warm["theta"][i], init["mean"][&name], "{name}");
+    }
+    assert_eq!(warm["variance"], init["variance"]);
+    let rounds = warm["rounds"].as_array().unwrap().len() as u64;
+    assert_eq!(warm["rollouts"].as_u64().unwrap(), 3 * rounds + 10);
     assert_eq!(json(&paper.join("summary.json"))["initialization"]["init"], "paper");
+    assert!(json(&paper.join("summary.json"))["initialization"].get("warm_start").is_none());
     assert!(json(&paper.join("summary.json"))["initialization"].get("plan").is_none());
 }
 
