@@ -306,6 +306,14 @@ fn convex_init_starts_rwr_from_the_plan() {
     assert_eq!(warm["rollouts"].as_u64().unwrap(), 3 * rounds + 10);
     assert_eq!(json(&paper.join("summary.json"))["initialization"]["init"], "paper");
     assert!(json(&paper.join("summary.json"))["initialization"].get("warm_start").is_none());
+    // A resumed convex run keeps its warm start: the same run, byte for byte.
+    let (config, parts) = (t.path("convex.toml"), t.path("parts"));
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&parts), "--quiet", "--stop-after", "1"])
+        .success();
+    phasemp(&["optimize", "--resume", s(&parts), "--quiet", "--threads", "1"]).success();
+    for file in ["summary.json", "history.csv", "checkpoint.json"] {
+        assert_eq!(fs::read(convex.join(file)).unwrap(), fs::read(parts.join(file)).unwrap(), "{file}");
+    }
     assert!(json(&paper.join("summary.json"))["initialization"].get("plan").is_none());
 }
 
