@@ -229,6 +229,6 @@ class WarmStart:
         """None until done; then theta and variance (the initial mean and covariance diagonal
         for Rwr), sensitivity, lambda, ratio, velocity (theta's crossing velocity on the plant),
         error (||velocity - target||), rollouts, and rounds (dicts of lambda, ratio, error or
-        None, accepted)."""
+        None, accepted, rollouts: 0 where no plan could be made)."""
     def reward(self, beta: float = 10.0) -> float:
         """exp(-beta error): the result theta's reward on the plant (raises until done)."""

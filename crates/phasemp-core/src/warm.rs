@@ -130,9 +130,10 @@ pub enum WarmError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WarmStartSettings {
-    /// Largest number of correction rounds after the first, which executes
-    /// the plan itself and its two neighbours (3 rollouts each; default 8;
-    /// 0 executes the plan alone, keeps it and only measures the covariance).
+    /// Largest number of executed correction rounds after the first, which
+    /// executes the plan itself and its two neighbours (3 rollouts each;
+    /// default 8; 0 executes the plan alone, keeps it and only measures the
+    /// covariance).
     pub max_rounds: usize,
     /// A round that improves `||v - v*||` by less than this, rad/s, ends the
     /// correction (default 1e-3).
@@ -142,7 +143,8 @@ pub struct WarmStartSettings {
     /// Forward-difference step of `rho`, the asked over the target velocity
     /// of the target joint (default 0.01).
     pub ratio_step: f64,
-    /// Largest change of `lambda` in one round (default 0.3).
+    /// Largest change of `lambda` in one round (default 0.3; halved after
+    /// each rejected round, doubled back after each kept one).
     pub max_lambda_change: f64,
     /// Largest change of `rho` in one round (default 0.25).
     pub max_ratio_change: f64,
@@ -223,10 +225,12 @@ pub struct CorrectionRound {
     /// Asked over target velocity of the target joint.
     pub ratio: f64,
     /// `||v - v*||` on the plant, rad/s (`None`: no crossing, or no plan
-    /// could be made there, which costs no rollout).
+    /// could be made there, which costs no rollout and no round).
     pub error: Option<f64>,
     /// Whether the trial became the current point.
     pub accepted: bool,
+    /// Rollouts the round executed (0 where no plan could be made).
+    pub rollouts: usize,
 }
 
 /// What a finished warm start hands to RWR.
@@ -304,6 +308,9 @@ pub struct WarmStart {
     bounds: Bounds,
     current: Option<Current>,
     damping: f64,
+    /// Fraction of the largest changes a round may make (a trust region:
+    /// damping alone cannot shorten a step that the limits clip).
+    trust: f64,
     pending: Option<Batch>,
     rounds: Vec<CorrectionRound>,
     correcting: bool,
@@ -336,6 +343,7 @@ impl WarmStart {
             bounds: mode.bounds(),
             current: None,
             damping: DAMPING_START,
+            trust: 1.0,
             pending: None,
             rounds: Vec::new(),
             correcting: true,
@@ -449,12 +457,14 @@ impl WarmStart {
                 Err(_) => {
                     // No plan there (e.g. the joint no longer passes the
                     // position): a rejected round, without a rollout.
-                    self.rounds.push(CorrectionRound {
+                    let round = CorrectionRound {
                         lambda: u[0],
                         ratio: u[1],
                         error: None,
                         accepted: false,
-                    });
+                        rollouts: 0,
+                    };
+                    self.rounds.push(round);
                     self.reject();
                     if !self.correcting {
                         return Ok(None);
@@ -471,13 +481,19 @@ impl WarmStart {
         Ok(Some(Batch { pending: Pending::Correction { trial: Box::new(trial), neighbours }, thetas }))
     }
 
-    /// A rejected round: more damping; the correction ends when the damping
-    /// or the rounds run out.
+    /// A rejected round: more damping, a smaller trust region; the
+    /// correction ends when the damping or the rounds run out.
     fn reject(&mut self) {
         self.damping *= 10.0;
-        if self.damping > DAMPING_MAX || self.rounds.len() > self.settings.max_rounds {
+        self.trust *= 0.5;
+        if self.damping > DAMPING_MAX || self.rounds_out() {
             self.correcting = false;
         }
+    }
+
+    /// Whether the executed rounds after the first reached `max_rounds`.
+    fn rounds_out(&self) -> bool {
+        self.rounds.iter().filter(|r| r.rollouts > 0).count() > self.settings.max_rounds
     }
 
     /// The damped Gauss-Newton step from `current`, limited per round.
@@ -489,10 +505,8 @@ impl WarmStart {
         let damped = a + Matrix2::from_diagonal(&(a.diagonal().map(|d| d.max(1e-12)) * self.damping));
         let step = damped.try_inverse().map_or(Vector2::zeros(), |inv| -(inv * g));
         let s = &self.settings;
-        let step = Vector2::new(
-            step[0].clamp(-s.max_lambda_change, s.max_lambda_change),
-            step[1].clamp(-s.max_ratio_change, s.max_ratio_change),
-        );
+        let (dl, dr) = (self.trust * s.max_lambda_change, self.trust * s.max_ratio_change);
+        let step = Vector2::new(step[0].clamp(-dl, dl), step[1].clamp(-dr, dr));
         let last = self.bounds.lower.len() - 1;
         let mut u = current.point.u + step;
         u[0] = u[0].clamp(self.bounds.lower[last], self.bounds.upper[last]);
@@ -500,6 +514,7 @@ impl WarmStart {
     }
 
     fn tell_correction(&mut self, trial: Point, neighbours: [bool; 2], velocities: &[Option<DVector<f64>>]) {
+        let rollouts = velocities.len();
         let error = velocities[0].as_ref().map(|v| (v - &self.target.velocity).norm());
         let previous = self.current.as_ref().map(|c| c.error);
         let accepted = match (error, previous) {
@@ -507,7 +522,13 @@ impl WarmStart {
             (Some(_), None) => true,
             (None, _) => false,
         };
-        self.rounds.push(CorrectionRound { lambda: trial.u[0], ratio: trial.u[1], error, accepted });
+        self.rounds.push(CorrectionRound {
+            lambda: trial.u[0],
+            ratio: trial.u[1],
+            error,
+            accepted,
+            rollouts,
+        });
         if accepted {
             let (velocity, error) =
                 (velocities[0].clone().expect("accepted trials crossed"), error.unwrap_or(0.0));
@@ -521,10 +542,11 @@ impl WarmStart {
             }
             self.current = Some(Current { point: trial, velocity, error, jacobian });
             self.damping = (self.damping / 3.0).max(1e-9);
+            self.trust = (2.0 * self.trust).min(1.0);
         } else {
             self.reject();
         }
-        if self.rounds.len() > self.settings.max_rounds {
+        if self.rounds_out() {
             self.correcting = false;
         }
     }

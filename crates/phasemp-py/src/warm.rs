@@ -98,7 +98,7 @@ impl WarmStart {
     /// (the initial covariance diagonal), sensitivity (||dv/dtheta_i||),
     /// lambda and ratio of the corrected plan, velocity (theta's crossing
     /// velocity on the plant), error (||velocity - target||), rollouts, and
-    /// rounds (dicts of lambda, ratio, error or None, accepted).
+    /// rounds (dicts of lambda, ratio, error or None, accepted, rollouts).
     #[getter]
     fn result<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         self.inner.result().map(|r| result_to_py(py, r)).transpose()
@@ -141,6 +141,7 @@ fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py
         round.set_item("ratio", c.ratio)?;
         round.set_item("error", c.error)?;
         round.set_item("accepted", c.accepted)?;
+        round.set_item("rollouts", c.rollouts)?;
         rounds.append(round)?;
     }
     d.set_item("rounds", rounds)?;

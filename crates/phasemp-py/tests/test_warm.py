@@ -86,6 +86,7 @@ def test_correction_keeps_only_improvements_and_reports_the_plant_velocity(setup
         error = np.linalg.norm(velocities[0] - target)
         assert round_["error"] == pytest.approx(error, rel=1e-12)
         assert round_["accepted"] == (best is None or error < best)
+        assert round_["rollouts"] == len(thetas)
         if round_["accepted"]:
             best, kept = error, (round_, thetas[0], velocities[0])
     assert rounds[0]["accepted"] and (rounds[0]["lambda"], rounds[0]["ratio"]) == (1.0, 1.0)

@@ -302,8 +302,9 @@ fn convex_init_starts_rwr_from_the_plan() {
         assert_eq!(warm["theta"][i], init["mean"][&name], "{name}");
     }
     assert_eq!(warm["variance"], init["variance"]);
-    let rounds = warm["rounds"].as_array().unwrap().len() as u64;
-    assert_eq!(warm["rollouts"].as_u64().unwrap(), 3 * rounds + 10);
+    let rounds = warm["rounds"].as_array().unwrap();
+    let executed: u64 = rounds.iter().map(|r| r["rollouts"].as_u64().unwrap()).sum();
+    assert_eq!(warm["rollouts"].as_u64().unwrap(), executed + 10);
     assert_eq!(json(&paper.join("summary.json"))["initialization"]["init"], "paper");
     assert!(json(&paper.join("summary.json"))["initialization"].get("warm_start").is_none());
     // A resumed convex run keeps its warm start: the same run, byte for byte.

@@ -106,7 +106,9 @@ fn the_covariance_follows_the_measured_sensitivities() {
         assert!((w.sensitivity[i] / sensitivity - 1.0).abs() < 1e-12, "parameter {i}");
         assert!((w.variance[i] / variance - 1.0).abs() < 1e-12, "parameter {i}");
     }
-    assert_eq!(w.rollouts, 3 * w.rounds.len() + w.theta.len());
+    let executed: usize = w.rounds.iter().map(|r| r.rollouts).sum();
+    assert!(w.rounds.iter().all(|r| r.rollouts == 3 || (r.rollouts == 0 && r.error.is_none())));
+    assert_eq!(w.rollouts, executed + w.theta.len());
 }
 
 #[test]
@@ -119,7 +121,7 @@ fn without_rounds_the_ideal_plan_is_kept() {
     let p = plan(&s.primitive, s.dt, s.t0, &[c], &PlanSettings::default()).unwrap();
     assert_eq!(w.theta, p.theta);
     assert_eq!(w.rollouts, 1 + p.theta.len());
-    assert_eq!((w.lambda, w.ratio, w.rounds.len()), (1.0, 1.0, 1));
+    assert_eq!((w.lambda, w.ratio, w.rounds.len(), w.rounds[0].rollouts), (1.0, 1.0, 1, 1));
 }
 
 #[test]
