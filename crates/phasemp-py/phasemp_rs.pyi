@@ -232,3 +232,7 @@ class WarmStart:
         None, accepted, rollouts: 0 where no plan could be made)."""
     def reward(self, beta: float = 10.0) -> float:
         """exp(-beta error): the result theta's reward on the plant (raises until done)."""
+    def state(self) -> str:
+        """What the warm start was told so far, as JSON (a checkpoint)."""
+    def replay(self, state: str) -> None:
+        """Restore state() on this fresh WarmStart built the same way, bit for bit, without a rollout."""

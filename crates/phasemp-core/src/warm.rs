@@ -30,7 +30,8 @@
 //!
 //! It is an ask/tell loop like [`Rwr`](crate::rwr::Rwr), so the plant may
 //! be a simulator or a real robot; [`warm_start`] runs it on an
-//! [`Evaluator`].
+//! [`Evaluator`]. [`WarmStart::state`] checkpoints it (what it was told;
+//! [`WarmStart::replay`] restores it without a rollout).
 //!
 //! ```
 //! use nalgebra::{DMatrix, DVector};
@@ -118,6 +119,14 @@ pub enum WarmError {
     /// `tell` without a pending `ask`.
     #[error("tell without a pending ask")]
     NothingAsked,
+    /// A replayed state asks other thetas than this warm start does.
+    #[error(
+        "the saved warm start does not match this one at batch {batch} (another primitive, target or settings, or this one is not fresh)"
+    )]
+    ReplayMismatch {
+        /// 0-based batch where they part.
+        batch: usize,
+    },
     /// The target does not fit the primitive.
     #[error(transparent)]
     Target(#[from] RewardError),
@@ -316,6 +325,27 @@ pub struct WarmStart {
     correcting: bool,
     rollouts: usize,
     result: Option<WarmStartResult>,
+    told: Vec<ToldBatch>,
+}
+
+/// One batch a warm start asked and was told.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToldBatch {
+    /// The thetas asked.
+    pub thetas: Vec<Vec<f64>>,
+    /// The crossing velocities told (`None`: no crossing).
+    pub velocities: Vec<Option<Vec<f64>>>,
+}
+
+/// What a warm start was told so far: replayed on a fresh [`WarmStart`] of
+/// the same primitive, target and settings ([`WarmStart::replay`]), it
+/// brings it back to the same point, bit for bit, without a rollout.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarmStartState {
+    /// Every told batch, in order.
+    pub batches: Vec<ToldBatch>,
 }
 
 /// Starting Levenberg-Marquardt damping (relative to `diag(J^T J)`), and
@@ -355,11 +385,10 @@ impl WarmStart {
             target,
             plan,
             settings,
+            told: Vec::new(),
         })
     }
-}
 
-impl WarmStart {
     /// The thetas to execute next (the same until [`WarmStart::tell`]);
     /// empty once the warm start is done.
     pub fn ask(&mut self) -> Result<&[Vec<f64>], WarmError> {
@@ -394,13 +423,39 @@ impl WarmStart {
         if first_round && velocities[0].is_none() {
             return Err(WarmError::NoCrossing { joint: self.target.joint, position: self.target.position });
         }
-        let pending = self.pending.take().expect("checked above").pending;
+        let batch = self.pending.take().expect("checked above");
+        let told = velocities.iter().map(|v| v.as_ref().map(|v| v.iter().copied().collect())).collect();
+        self.told.push(ToldBatch { thetas: batch.thetas, velocities: told });
         self.rollouts += velocities.len();
+        let pending = batch.pending;
         match pending {
             Pending::Correction { trial, neighbours } => {
                 self.tell_correction(*trial, neighbours, &velocities)
             }
             Pending::Sensitivity { steps } => self.tell_sensitivity(&steps, &velocities),
+        }
+        Ok(())
+    }
+
+    /// What the warm start was told so far, to checkpoint it (serde).
+    pub fn state(&self) -> WarmStartState {
+        WarmStartState { batches: self.told.clone() }
+    }
+
+    /// Replays `state` on this warm start, which must be fresh and of the
+    /// same primitive, target and settings as the one `state` came from:
+    /// every batch it asks must be the batch `state` recorded.
+    pub fn replay(&mut self, state: &WarmStartState) -> Result<(), WarmError> {
+        if !self.told.is_empty() || self.pending.is_some() {
+            return Err(WarmError::ReplayMismatch { batch: 0 });
+        }
+        for (batch, told) in state.batches.iter().enumerate() {
+            if self.ask()? != told.thetas.as_slice() {
+                return Err(WarmError::ReplayMismatch { batch });
+            }
+            let velocities: Vec<Option<DVector<f64>>> =
+                told.velocities.iter().map(|v| v.as_ref().map(|v| DVector::from_column_slice(v))).collect();
+            self.tell(&velocities)?;
         }
         Ok(())
     }

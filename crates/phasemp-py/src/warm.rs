@@ -82,6 +82,22 @@ impl WarmStart {
         py.detach(|| inner.tell(&rows)).map_err(error_with_causes)
     }
 
+    /// What the warm start was told so far, as JSON: checkpoint it, and
+    /// restore it with replay() on a fresh WarmStart built the same way.
+    fn state(&self) -> String {
+        serde_json::to_string(&self.inner.state()).expect("warm start states serialize")
+    }
+
+    /// Brings this fresh WarmStart (same primitive, dt, target and
+    /// settings as the saved one) to the point state() saved, bit for bit,
+    /// by replaying the told batches: no rollout, a few plans per batch.
+    fn replay(&mut self, py: Python<'_>, state: &str) -> PyResult<()> {
+        let state: warm::WarmStartState =
+            serde_json::from_str(state).map_err(|e| error(format!("not a saved warm start state: {e}")))?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.replay(&state)).map_err(error_with_causes)
+    }
+
     /// Whether the warm start is done (result is there).
     #[getter]
     fn done(&self) -> bool {

@@ -262,3 +262,23 @@ def test_repr(setup):
     assert repr(pm.WarmStart(prim, dt, (JOINT, POSITION, target))) == (
         "WarmStart(joint=0, position=0.1, rollouts=0, done=False)"
     )
+
+
+def test_a_saved_state_replays_bit_identically(setup, finished):
+    dt, prim, mode, target = setup
+    ws, _ = finished
+    partial = pm.WarmStart(prim, dt, (JOINT, POSITION, target))
+    for _ in range(2):
+        thetas = partial.ask()
+        partial.tell(np.array([crossing_velocity(mode, dt, th) for th in thetas]))
+    state = partial.state()
+    resumed = pm.WarmStart(prim, dt, (JOINT, POSITION, target))
+    resumed.replay(state)
+    assert resumed.rollouts == partial.rollouts
+    drive(resumed, mode, dt)
+    np.testing.assert_array_equal(resumed.result["theta"], ws.result["theta"])
+    np.testing.assert_array_equal(resumed.result["variance"], ws.result["variance"])
+    with pytest.raises(pm.PhasempError, match="does not match this one at batch 0"):
+        pm.WarmStart(prim, dt, (JOINT, 0.05, target)).replay(state)
+    with pytest.raises(pm.PhasempError, match="not a saved warm start state"):
+        pm.WarmStart(prim, dt, (JOINT, POSITION, target)).replay("{}x")

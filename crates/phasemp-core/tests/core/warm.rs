@@ -180,3 +180,35 @@ fn bad_settings_are_named() {
     let err = start.unwrap().ask().unwrap_err();
     assert!(matches!(err, WarmError::Plan { lambda: 1.0, .. }), "{err}");
 }
+
+#[test]
+fn a_replayed_state_resumes_bit_identically() {
+    let s = paper_setup();
+    let plant = plant(&s, &[1.08, 1.3, 0.8, 1.0]);
+    let whole = warm_start(start(&s, WarmStartSettings::default()), &plant).unwrap();
+    let mut first = start(&s, WarmStartSettings::default());
+    for _ in 0..2 {
+        let thetas = first.ask().unwrap().to_vec();
+        first
+            .tell(&crossing_velocities(&thetas.iter().map(|t| plant.evaluate(t)).collect::<Vec<_>>()))
+            .unwrap();
+    }
+    first.ask().unwrap(); // asked, not told: the state holds told batches only
+    let json = serde_json::to_string(&first.state()).unwrap();
+    let mut resumed = start(&s, WarmStartSettings::default());
+    resumed.replay(&serde_json::from_str(&json).unwrap()).unwrap();
+    assert_eq!(resumed.rollouts(), first.rollouts());
+    assert_eq!(warm_start(resumed, &plant).unwrap(), whole);
+    // Another target asks other thetas: the state does not belong to it.
+    let other = Target { position: 0.05, ..target(&s) };
+    let mut wrong = WarmStart::new(
+        s.primitive.clone(),
+        s.dt,
+        s.t0,
+        other,
+        PlanSettings::default(),
+        WarmStartSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(wrong.replay(&first.state()), Err(WarmError::ReplayMismatch { batch: 0 }));
+}
