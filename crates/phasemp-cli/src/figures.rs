@@ -64,6 +64,8 @@ pub struct Panel {
     pub points: Vec<(f64, f64, RGBColor, String)>,
     /// Horizontal reference lines.
     pub hlines: Vec<(f64, RGBColor)>,
+    /// The abscissa counts (iterations): label whole numbers only.
+    pub integer_x: bool,
 }
 
 /// Draws `panels` stacked vertically into the SVG `path`.
@@ -91,13 +93,13 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Pane
         .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(&panel.y_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let whole = |x: &f64| if x.fract() == 0.0 { format!("{x:.0}") } else { String::new() };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_label).y_desc(&panel.y_label).light_line_style(WHITE.mix(0.0));
+    if panel.integer_x {
+        mesh.x_labels(((x1 - x0).round() as usize + 1).min(11)).x_label_formatter(&whole);
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
     for (color, band) in &panel.bands {
         let mut poly: Vec<(f64, f64)> = band.iter().map(|(x, lo, _)| (*x, *lo)).collect();
         poly.extend(band.iter().rev().map(|(x, _, hi)| (*x, *hi)));
@@ -365,6 +367,7 @@ fn draw_reward(dir: &Path, path: &Path) -> Result<(), Error> {
             line("reward of the policy mean", ORIGINAL, &it, policy.into_iter()),
         ],
         bands: vec![(OPTIMIZED, band)],
+        integer_x: true,
         ..Panel::default()
     };
     draw(path, "iteration", &[p])
