@@ -6,7 +6,9 @@
 //! amplitude with reward-weighted regression. This crate is the math of the
 //! paper, exact to the project's SPEC: bases, phase, fit, resampling,
 //! crossings, metrics, reward, RWR with an ask/tell interface, and
-//! ideal-tracking rollouts.
+//! ideal-tracking rollouts; beyond the paper, convex phase planning
+//! ([`plan`]) and RWR's warm start from it, corrected on the plant
+//! ([`warm`]).
 //!
 //! Fit a primitive to a demonstration and ask for twice its speed where
 //! joint 1 passes 0.5:
