@@ -217,7 +217,7 @@ impl WarmStartSettings {
         Ok(())
     }
 
-    fn max_variance(&self, m: usize) -> Vec<f64> {
+    fn variance_cap(&self, m: usize) -> Vec<f64> {
         self.max_variance.clone().unwrap_or_else(|| {
             let mut v = vec![10.0; m - 1];
             v.extend([1000.0, 0.1]);
@@ -631,7 +631,7 @@ impl WarmStart {
     fn tell_sensitivity(&mut self, steps: &[f64], velocities: &[Option<DVector<f64>>]) {
         let current = self.current.as_ref().expect("the first round sets the current point");
         let v0 = &current.velocity;
-        let cap = self.settings.max_variance(self.plan.fit.m);
+        let cap = self.settings.variance_cap(self.plan.fit.m);
         // A step that loses the crossing counts as losing the whole velocity.
         let sensitivity: Vec<f64> =
             steps
