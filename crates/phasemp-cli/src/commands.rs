@@ -152,6 +152,7 @@ pub fn comparison_table(dirs: &[PathBuf], summaries: &[Summary]) -> String {
         let o = &s.optimized;
         let v = o
             .metrics
+            .trajectory
             .crossing_velocity
             .as_ref()
             .map(|v| format!("{:.4}", v[j]))
@@ -173,10 +174,10 @@ pub fn comparison_table(dirs: &[PathBuf], summaries: &[Summary]) -> String {
             v,
             s.target.velocity[j],
             err,
-            o.metrics.duration,
+            o.metrics.trajectory.duration,
             far,
-            o.metrics.path_deviation,
-            o.metrics.mean_sq_accel
+            o.metrics.trajectory.path_deviation,
+            o.metrics.trajectory.mean_sq_accel
         );
     }
     out

@@ -297,7 +297,7 @@ fn report_finish(finished: &Finished, elapsed: std::time::Duration) {
     match finished {
         Finished::Complete { dir, summary } => {
             let o = &summary.optimized;
-            let v = o.metrics.crossing_velocity.as_ref().map(|v| v[summary.target.joint - 1]);
+            let v = o.metrics.trajectory.crossing_velocity.as_ref().map(|v| v[summary.target.joint - 1]);
             let executed = if summary.executed_initial.is_some() { " (executed by the arm)" } else { "" };
             eprintln!(
                 "done in {:.2} s: reward {:.4}, joint {} velocity at the crossing{executed} {} (target {:.4} rad/s, error {}); results in {}",

@@ -196,20 +196,9 @@ pub struct TargetSummary {
 /// SPEC section 3 metrics of one trajectory, with its reward.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
-    /// Time of the first crossing, s (`null`: never crosses).
-    pub crossing_time: Option<f64>,
-    /// Velocity of every joint there, rad/s.
-    pub crossing_velocity: Option<Vec<f64>>,
-    /// Duration, s.
-    pub duration: f64,
-    /// Per joint, peak |velocity| within the window around the crossing.
-    pub peak_speed_near: Option<Vec<f64>>,
-    /// Per joint, peak |velocity| outside it.
-    pub peak_speed_far: Vec<f64>,
-    /// Largest joint-space distance from this path to the original path, rad.
-    pub path_deviation: f64,
-    /// Mean squared acceleration, rad^2/s^4.
-    pub mean_sq_accel: f64,
+    /// The metrics (`phasemp_core::metrics`); in JSON, fields of this object.
+    #[serde(flatten)]
+    pub trajectory: TrajectoryMetrics,
     /// Reward of this trajectory against the target.
     pub reward: f64,
 }
@@ -432,16 +421,7 @@ fn initialization(setup: &Setup, checkpoint: &Checkpoint) -> Initialization {
 }
 
 fn metrics(m: &TrajectoryMetrics, reward: f64) -> Metrics {
-    Metrics {
-        crossing_time: m.crossing_time,
-        crossing_velocity: m.crossing_velocity.clone(),
-        duration: m.duration,
-        peak_speed_near: m.peak_speed_near.clone(),
-        peak_speed_far: m.peak_speed_far.clone(),
-        path_deviation: m.path_deviation,
-        mean_sq_accel: m.mean_sq_accel,
-        reward,
-    }
+    Metrics { trajectory: m.clone(), reward }
 }
 
 fn finite(v: &[f64]) -> Vec<Option<f64>> {
