@@ -83,41 +83,11 @@ impl Default for PrimitiveConfig {
     }
 }
 
-/// `[phase]`: the phase basis and the feasible set of the phase parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PhaseConfig {
-    /// Number of phase basis functions `M`. Default 9.
-    pub m: usize,
-    /// `h_phi = k_phi * T`. Default 1.
-    pub k_phi: f64,
-    /// Smallest `alpha_m`. Default 1e-3.
-    pub alpha_min: f64,
-    /// Smallest `T`. Default `max(M + 1, 10)` (10 in uniform-phase mode).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub t_min: Option<usize>,
-    /// Largest `T`. Default `20 * resample`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub t_max: Option<usize>,
-    /// Smallest amplitude `lambda`. Default 1e-3.
-    pub lambda_min: f64,
-    /// Largest amplitude `lambda`. Default 1e3.
-    pub lambda_max: f64,
-}
-
-impl Default for PhaseConfig {
-    fn default() -> Self {
-        Self {
-            m: 9,
-            k_phi: 1.0,
-            alpha_min: 1e-3,
-            t_min: None,
-            t_max: None,
-            lambda_min: 1e-3,
-            lambda_max: 1e3,
-        }
-    }
-}
+/// `[phase]`: the phase basis and the feasible set of the phase parameters,
+/// the core's multi-phase settings (`m` 9, `k_phi` 1, `alpha_min` 1e-3,
+/// `t_min` default `max(M + 1, 10)` (10 in uniform-phase mode), `t_max`
+/// default `20 * resample`, `lambda_min` 1e-3, `lambda_max` 1e3).
+pub type PhaseConfig = phasemp_core::params::MultiPhaseSettings;
 
 /// `[target]`: joint `joint` passing `position` at `ratio` times its
 /// original velocity, the other joints at their original velocities.
@@ -639,15 +609,7 @@ impl LoadedConfig {
             refine_iterations: p.refine_iterations,
             refine_tolerance: p.refine_tolerance,
             fit_steps_range: p.fit_steps_range,
-            fit: phasemp_core::prelude::MultiPhaseSettings {
-                m: ph.m,
-                k_phi: ph.k_phi,
-                alpha_min: ph.alpha_min,
-                t_min: Some(t_min),
-                t_max: Some(t_max),
-                lambda_min: ph.lambda_min,
-                lambda_max: ph.lambda_max,
-            },
+            fit: PhaseConfig { t_min: Some(t_min), t_max: Some(t_max), ..ph.clone() },
         }
     }
 

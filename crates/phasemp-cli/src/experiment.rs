@@ -406,15 +406,7 @@ fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error>
     let ph = &c.phase;
     let boxed: Box<dyn Parameterization> = match c.optimizer.mode {
         Mode::MultiPhase => {
-            let s = MultiPhaseSettings {
-                m: ph.m,
-                k_phi: ph.k_phi,
-                alpha_min: ph.alpha_min,
-                t_min: Some(t_min),
-                t_max: Some(t_max),
-                lambda_min: ph.lambda_min,
-                lambda_max: ph.lambda_max,
-            };
+            let s = MultiPhaseSettings { t_min: Some(t_min), t_max: Some(t_max), ..ph.clone() };
             Box::new(s.check(primitive, dt, t0).map_err(core("building the multi-phase mode"))?)
         }
         Mode::UniformPhase => {
