@@ -9,7 +9,7 @@
 //! its working directory; after that it is kept for `--resume`.
 
 use crate::atomic::{self, IoError};
-use crate::config::LoadedConfig;
+use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
 use crate::experiment::{CONFIG, Checkpoint, Record, Setup, WarmRecord};
 use crate::summary::{self, Summary};
@@ -103,14 +103,13 @@ pub fn start(
     }
     let setup = Setup::new(loaded)?;
     let pool = thread_pool(options.threads)?;
-    let warm_start = if setup.planned.is_some() {
+    if setup.loaded.config.optimizer.init == Init::Convex {
         observer.warm_starting();
-        let record = pool.install(|| setup.warm_start())?;
-        record.iter().for_each(|r| observer.warm_started(r));
-        record
-    } else {
-        None
-    };
+    }
+    let warm_start = pool.install(|| setup.warm_start())?;
+    if let Some(record) = &warm_start {
+        observer.warm_started(record);
+    }
     let rwr = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
     if let Some(parent) = options.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
