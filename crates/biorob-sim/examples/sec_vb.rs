@@ -7,7 +7,12 @@
 //! ```text
 //! cargo run --release -p biorob-sim --example sec_vb -- --ratio 0.5
 //! cargo run --release -p biorob-sim --example sec_vb -- --ratio 2 [--iterations 20] [--samples 30] [--seed 1] [--threads N]
+//! cargo run --release -p biorob-sim --example sec_vb -- --ratio 2 --warm --iterations 5
 //! ```
+//!
+//! `--warm` starts RWR from the convex plan of the target corrected on the
+//! arm (`phasemp_core::warm`, issue 6) instead of the paper's `mu_0`, with
+//! the covariance measured there (capped by the paper's `Sigma_0`).
 //!
 //! Per iteration: mean, standard deviation and largest sample reward, the
 //! reward of the policy mean that drew the samples, the samples without a
@@ -28,10 +33,11 @@ struct Args {
     samples: usize,
     seed: u64,
     threads: Option<usize>,
+    warm: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
-    let mut a = Args { ratio: 2.0, iterations: 20, samples: 30, seed: 1, threads: None };
+    let mut a = Args { ratio: 2.0, iterations: 20, samples: 30, seed: 1, threads: None, warm: false };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         let mut value = || it.next().ok_or(format!("{flag} needs a value"));
@@ -42,6 +48,7 @@ fn parse_args() -> Result<Args, String> {
             "--samples" => a.samples = value()?.parse().map_err(|e| bad(&e))?,
             "--seed" => a.seed = value()?.parse().map_err(|e| bad(&e))?,
             "--threads" => a.threads = Some(value()?.parse().map_err(|e| bad(&e))?),
+            "--warm" => a.warm = true,
             _ => return Err(format!("unknown argument {flag}")),
         }
     }
@@ -50,7 +57,9 @@ fn parse_args() -> Result<Args, String> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = parse_args().inspect_err(|_| {
-        eprintln!("usage: sec_vb [--ratio 0.5|2] [--iterations 20] [--samples 30] [--seed 1] [--threads N]");
+        eprintln!(
+            "usage: sec_vb [--ratio 0.5|2] [--iterations 20] [--samples 30] [--seed 1] [--threads N] [--warm]"
+        );
     })?;
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
@@ -91,8 +100,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("at mu_0: v1 = {v0:.4} rad/s, reward {:.3e}\n", at_mu0.reward);
     rollout.take_flag_counts();
 
-    let settings = RwrSettings::new(mu0, setup.initial_variance(), args.samples, args.seed)
-        .with_bounds(setup.param.bounds());
+    let (mean, variance) = if args.warm {
+        let settings =
+            WarmStartSettings { max_variance: Some(setup.initial_variance()), ..Default::default() };
+        let t0 = setup.compressed.positions.nrows();
+        let primitive = setup.fit.primitive.clone();
+        let start = WarmStart::new(
+            primitive,
+            setup.compressed.dt,
+            t0,
+            setup.target.clone(),
+            PlanSettings::default(),
+            settings,
+        )?;
+        let warm = warm_start(start, &rollout)?;
+        println!(
+            "warm start: {} rollouts, lambda {:.4}, joint 1 asked x{:.4}, ||v - v*|| = {:.4} rad/s, reward {:.3}\n",
+            warm.rollouts,
+            warm.lambda,
+            warm.ratio,
+            warm.error,
+            warm.reward(10.0)
+        );
+        rollout.take_flag_counts();
+        (warm.theta, warm.variance)
+    } else {
+        (mu0, setup.initial_variance())
+    };
+    let settings =
+        RwrSettings::new(mean, variance, args.samples, args.seed).with_bounds(setup.param.bounds());
     let mut rwr = settings.check()?;
     println!(
         "{:>4} {:>9} {:>9} {:>9} {:>9} {:>6} {:>7} {:>7} {:>6} {:>7} {:>7} {:>6}",
