@@ -38,6 +38,8 @@
                                    centres of mass for the gravity estimate
     q_min, q_max                   link-angle range (rad); the controller
                                    clamps desired link angles into it
+  and the putting task's ball and hole (ball_*, hole_*; the geom
+  `putter_head` is the face that strikes the ball).
   The estimates are deliberately a few percent off the truth, as identified
   parameters would be.
 -->
@@ -75,6 +77,10 @@
                       <inertial pos="0.4 0 0" mass="0.05" diaginertia="0.000001 0.0026667 0.0026667"/>
                       <body name="putter_head" pos="0.8 0 0">
                         <inertial pos="0 0 0" mass="0.25" diaginertia="0.00004 0.00023 0.00023"/>
+                        <!-- the head's face: a box reaching 55 mm down the shaft, 30 mm thick
+                             along the swing (y), 100 mm toe to heel; it touches only the golf
+                             ball (docs/arm.md §5), friction = putter-ball sliding friction -->
+                        <geom name="putter_head" type="box" pos="0.03 0 0" size="0.025 0.015 0.05" friction="0.3"/>
                       </body>
                     </body>
                   </body>
@@ -124,5 +130,14 @@
     <numeric name="est_body_mass" data="0.60 0.51 0.34 0.255 0.05 0.245"/>
     <numeric name="q_min" data="-2.9 -1.7 -2.4 -1.9"/>
     <numeric name="q_max" data="2.9 1.7 2.4 1.9"/>
+    <!-- the putting task (docs/arm.md §5): a regulation ball (kg, m), the
+         putter-ball coefficient of restitution, the ball-green sliding
+         friction, the hole's diameter (m) and the centred capture speed (m/s) -->
+    <numeric name="ball_mass" data="0.04593"/>
+    <numeric name="ball_radius" data="0.02134"/>
+    <numeric name="ball_putter_restitution" data="0.8"/>
+    <numeric name="ball_green_friction" data="0.3"/>
+    <numeric name="hole_diameter" data="0.108"/>
+    <numeric name="hole_capture_speed" data="1.31"/>
   </custom>
 </mujoco>

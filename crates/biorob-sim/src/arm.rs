@@ -297,6 +297,23 @@ impl Arm {
         Ok(())
     }
 
+    /// The world's bodies and colliders, for a scene that adds its own.
+    pub(crate) fn world_mut(&mut self) -> (&mut RigidBodySet, &mut ColliderSet) {
+        (&mut self.bodies, &mut self.colliders)
+    }
+
+    /// The Rapier body of link `j` (0-based), whose frame is the model
+    /// file's frame of that link.
+    pub(crate) fn link_body(&self, j: usize) -> RigidBodyHandle {
+        self.stops.link_body[j]
+    }
+
+    /// True while the contact graph has an active contact between the
+    /// colliders `a` and `b`.
+    pub(crate) fn touching(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
+        self.narrow_phase.contact_pair(a, b).is_some_and(|p| p.has_any_active_contact())
+    }
+
     /// Advances the physics by one time step.
     pub fn step(&mut self) {
         self.apply_link_stops();

@@ -2,6 +2,8 @@
 //! are welded to, like MuJoCo's `fusestatic`. The physics is unchanged
 //! (same total mass, centre of mass and inertia), but the Rapier multibody
 //! gets fewer links, and its per-step cost grows with the link count.
+//! Geoms (the putter head's collision box) move with the inertia into the
+//! body that carries them, at the same pose in the world.
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d_mjcf::mjcf_rs::body::{InertiaSpec, Inertial};
@@ -10,9 +12,9 @@ use rapier3d_mjcf::mjcf_rs::{self, glam};
 
 /// Removes every body without a joint whose descendants have no joint
 /// either and which hangs (through joint-free bodies) from a moving body,
-/// folding its inertia into that body. Other model parts do not refer to
-/// these bodies in the arm's file (no geoms, sites, sensors or contacts
-/// are carried over, so the caller must only use this on such bodies).
+/// folding its inertia and its geoms into that body. Other model parts do
+/// not refer to these bodies in the arm's file (sites, sensors and
+/// contacts are not carried over, so bodies with sites are kept).
 pub(crate) fn fuse_static_leaves(model: &mut Model) {
     let n = model.bodies.len();
     let removable: Vec<bool> = (0..n).map(|id| is_fusable(model, id)).collect();
@@ -40,7 +42,7 @@ fn is_fusable(model: &Model, id: usize) -> bool {
         return false;
     }
     let body = &model.bodies[id].body;
-    if !body.geoms.is_empty() || !body.sites.is_empty() {
+    if !body.sites.is_empty() {
         return false;
     }
     let mut cur = model.bodies[id].parent;
@@ -65,10 +67,21 @@ fn has_jointed_descendant(model: &Model, id: usize) -> bool {
         .any(|(c, e)| !e.body.joints.is_empty() || has_jointed_descendant(model, c))
 }
 
-/// Adds body `id`'s inertial (moved by its pose) to its parent's.
+/// Adds body `id`'s inertial and geoms (moved by its pose) to its parent's.
 fn fold_into_parent(model: &mut Model, id: usize) {
     let Some(parent) = model.bodies[id].parent else { return };
-    let pose = iso(&model.bodies[id].body.pose);
+    let body_pose = model.bodies[id].body.pose;
+    let geoms: Vec<_> = model.bodies[id].body.geoms.drain(..).collect();
+    for mut g in geoms {
+        g.pose = body_pose * g.pose;
+        if let Some(ft) = &mut g.fromto {
+            let a = body_pose * glam::DVec3::new(ft[0], ft[1], ft[2]);
+            let b = body_pose * glam::DVec3::new(ft[3], ft[4], ft[5]);
+            *ft = [a.x, a.y, a.z, b.x, b.y, b.z];
+        }
+        model.bodies[parent].body.geoms.push(g);
+    }
+    let pose = iso(&body_pose);
     let Some(child) = model.bodies[id].body.inertial.clone() else { return };
     let child = MassFrame::from_inertial(&child, &pose);
     let merged = match &model.bodies[parent].body.inertial {

@@ -40,7 +40,7 @@ impl GravityModel {
     }
 
     /// World pose of every link frame at link angles `q`.
-    fn link_poses(&self, q: &Joints) -> [Isometry3<f64>; NJ] {
+    pub fn link_poses(&self, q: &Joints) -> [Isometry3<f64>; NJ] {
         let mut out = [Isometry3::identity(); NJ];
         let mut parent = Isometry3::identity();
         for (j, f) in self.frames.iter().enumerate() {

@@ -25,6 +25,7 @@ pub mod demo;
 pub mod desired;
 pub mod error;
 mod fuse;
+pub mod golf;
 mod gravity;
 pub mod model;
 pub mod rollout;
@@ -35,11 +36,14 @@ pub use controller::Compensation;
 pub use demo::{DemoConfig, demonstration, original_trajectory};
 pub use desired::DesiredTrajectory;
 pub use error::SimError;
-pub use model::{ArmModel, ControllerParams, JointParams, Joints, NJ, default_model_path};
+pub use model::{
+    ArmModel, BallParams, ControllerParams, GolfModel, JointParams, Joints, NJ, PutterHead,
+    default_model_path,
+};
 pub use rollout::{
     ArmRollout, ArmRolloutSettings, ArmRun, FlagCounts, RolloutError, executed_crossing, link_matrix,
 };
 pub use track::{
-    Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles,
+    Energy, Executed, InitialState, StopCondition, TrackOptions, TrackStatus, equilibrium_motor_angles,
     first_crossing, track, track_until,
 };

@@ -85,6 +85,49 @@ pub struct ControllerParams {
     pub q_max: Joints,
 }
 
+/// The putter head's collision box: the model file's
+/// `<geom name="putter_head" type="box">`, in the frame of the link that
+/// carries it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PutterHead {
+    /// The link (0-based joint index) the head moves with.
+    pub link: usize,
+    /// The box's pose in that link's frame.
+    pub pose: Isometry3<f64>,
+    /// Half extents of the box along its own axes, m.
+    pub half_extents: [f64; 3],
+    /// Putter-ball sliding friction (the geom's `friction`).
+    pub friction: f64,
+}
+
+/// The ball and hole of the putting task (the file's `<custom>` `ball_*`
+/// and `hole_*` entries; docs/arm.md §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BallParams {
+    /// Ball mass, kg (`ball_mass`).
+    pub mass: f64,
+    /// Ball radius, m (`ball_radius`).
+    pub radius: f64,
+    /// Putter-ball coefficient of restitution (`ball_putter_restitution`).
+    pub restitution: f64,
+    /// Ball-green sliding friction (`ball_green_friction`).
+    pub green_friction: f64,
+    /// Hole diameter, m (`hole_diameter`).
+    pub hole_diameter: f64,
+    /// Capture speed of a ball over the hole's centre, m/s
+    /// (`hole_capture_speed`).
+    pub capture_speed: f64,
+}
+
+/// What the putting task needs from the model file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GolfModel {
+    /// The striking face.
+    pub head: PutterHead,
+    /// Ball and hole.
+    pub ball: BallParams,
+}
+
 /// A loaded, validated arm model.
 #[derive(Clone, Debug)]
 pub struct ArmModel {
@@ -99,6 +142,7 @@ pub struct ArmModel {
     pub controller: ControllerParams,
     truth: GravityModel,
     estimate: GravityModel,
+    golf: Option<GolfModel>,
     pub(crate) robot: MjcfRobot,
 }
 
@@ -134,6 +178,7 @@ impl ArmModel {
         let truth = chain.gravity_model(&model, None, path)?;
         let est = (custom.names("est_body_names", path)?, custom.numeric("est_body_mass", None, path)?);
         let estimate = chain.gravity_model(&model, Some(est), path)?;
+        let golf = golf_model(&model, &chain, &custom, path)?;
         let opts = MjcfLoaderOptions {
             make_roots_fixed: true,
             create_colliders_from_collision_shapes: false,
@@ -156,8 +201,21 @@ impl ArmModel {
             controller,
             truth,
             estimate,
+            golf,
             robot,
         })
+    }
+
+    /// The putter head and the ball, if the file has them (both or neither).
+    pub fn golf(&self) -> Option<&GolfModel> {
+        self.golf.as_ref()
+    }
+
+    /// World pose of the putter head's box at link angles `q` (`None`: the
+    /// file has no putter head).
+    pub fn putter_head_pose(&self, q: &Joints) -> Option<Isometry3<f64>> {
+        let head = &self.golf.as_ref()?.head;
+        Some(self.truth.link_poses(q)[head.link] * head.pose)
     }
 
     /// The file this model was read from.
@@ -293,6 +351,10 @@ impl Custom {
         Ok(v.clone())
     }
 
+    fn has(&self, name: &str) -> bool {
+        self.numeric.iter().any(|(n, _)| n == name)
+    }
+
     fn joints(&self, name: &str, path: &Path) -> Result<Joints, SimError> {
         let v = self.numeric(name, Some(NJ), path)?;
         Ok([v[0], v[1], v[2], v[3]])
@@ -332,6 +394,100 @@ impl Custom {
             q_max: self.joints("q_max", path)?,
         })
     }
+}
+
+const BALL_KEYS: [&str; 6] = [
+    "ball_mass",
+    "ball_radius",
+    "ball_putter_restitution",
+    "ball_green_friction",
+    "hole_diameter",
+    "hole_capture_speed",
+];
+
+/// The putter head geom and the ball constants: both present, or neither.
+fn golf_model(
+    model: &Model,
+    chain: &Chain,
+    custom: &Custom,
+    path: &Path,
+) -> Result<Option<GolfModel>, SimError> {
+    let head = putter_head(model, chain, path)?;
+    let present: Vec<_> = BALL_KEYS.iter().filter(|k| custom.has(k)).collect();
+    let (head, ball) = match (head, present.len()) {
+        (None, 0) => return Ok(None),
+        (Some(head), n) if n == BALL_KEYS.len() => (head, ball_params(custom, path)?),
+        (Some(_), _) => {
+            let missing: Vec<_> = BALL_KEYS.iter().filter(|k| !custom.has(k)).copied().collect();
+            let message = format!("the putter_head geom needs <custom> numerics {}", missing.join(", "));
+            return Err(SimError::model(path, message));
+        }
+        (None, _) => {
+            let message = "the ball_* and hole_* numerics need a box geom named putter_head";
+            return Err(SimError::model(path, message));
+        }
+    };
+    Ok(Some(GolfModel { head, ball }))
+}
+
+fn ball_params(custom: &Custom, path: &Path) -> Result<BallParams, SimError> {
+    let positive = |name: &str| {
+        let x = custom.scalar(name, path)?;
+        if x.is_finite() && x > 0.0 {
+            Ok(x)
+        } else {
+            Err(SimError::model(path, format!("custom numeric {name} must be > 0, got {x}")))
+        }
+    };
+    let restitution = custom.scalar("ball_putter_restitution", path)?;
+    if !(0.0..=1.0).contains(&restitution) {
+        let message = format!("custom numeric ball_putter_restitution must be in [0, 1], got {restitution}");
+        return Err(SimError::model(path, message));
+    }
+    let ball = BallParams {
+        mass: positive("ball_mass")?,
+        radius: positive("ball_radius")?,
+        restitution,
+        green_friction: positive("ball_green_friction")?,
+        hole_diameter: positive("hole_diameter")?,
+        capture_speed: positive("hole_capture_speed")?,
+    };
+    if ball.hole_diameter <= 2.0 * ball.radius {
+        let message = format!(
+            "hole_diameter ({} m) must exceed the ball's diameter ({} m)",
+            ball.hole_diameter,
+            2.0 * ball.radius
+        );
+        return Err(SimError::model(path, message));
+    }
+    Ok(ball)
+}
+
+/// The box geom named `putter_head`, if any, in the frame of its link.
+fn putter_head(model: &Model, chain: &Chain, path: &Path) -> Result<Option<PutterHead>, SimError> {
+    let found = model.bodies_iter().find_map(|(id, e)| {
+        e.body.geoms.iter().find(|g| g.name.as_deref() == Some("putter_head")).map(|g| (id, g))
+    });
+    let Some((id, geom)) = found else { return Ok(None) };
+    let fail = |m: &str| Err(SimError::model(path, format!("geom putter_head: {m}")));
+    if geom.type_ != mjcf_rs::body::GeomType::Box || geom.fromto.is_some() {
+        return fail("must be a box given by pos and size (no fromto)");
+    }
+    if !geom.size.iter().all(|x| x.is_finite() && *x > 0.0) {
+        return fail("size must be three half extents > 0");
+    }
+    if !(geom.friction[0].is_finite() && geom.friction[0] >= 0.0) {
+        return fail("friction must be >= 0");
+    }
+    let (Some(link), pose) = chain.attachment(model, id) else {
+        return fail("must be on a body that moves with a link of the arm");
+    };
+    Ok(Some(PutterHead {
+        link,
+        pose: pose * pose_from(&geom.pose),
+        half_extents: geom.size,
+        friction: geom.friction[0],
+    }))
 }
 
 /// Ranges of the fixed tendons `q1..q4` (each `motor<i>` + `spring<i>`).

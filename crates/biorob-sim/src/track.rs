@@ -109,6 +109,37 @@ impl TrackStatus {
     }
 }
 
+/// What the motors spent over an execution, per joint, summed over every
+/// physics step (docs/arm.md §4): the positive mechanical work
+/// `sum max(tau thetadot, 0) dt` and the torque effort `sum tau^2 dt`, with
+/// `tau` the applied motor torque and `thetadot` the rotor velocity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energy {
+    /// Positive mechanical work, J.
+    pub positive_work: Joints,
+    /// Torque effort, N^2 m^2 s.
+    pub torque_squared: Joints,
+}
+
+impl Energy {
+    /// Positive mechanical work of all joints, J.
+    pub fn total_positive_work(&self) -> f64 {
+        self.positive_work.iter().sum()
+    }
+
+    /// Torque effort of all joints, N^2 m^2 s.
+    pub fn total_torque_squared(&self) -> f64 {
+        self.torque_squared.iter().sum()
+    }
+
+    fn add_step(&mut self, torque: &Joints, thetadot: &Joints, dt: f64) {
+        for j in 0..NJ {
+            self.positive_work[j] += (torque[j] * thetadot[j]).max(0.0) * dt;
+            self.torque_squared[j] += torque[j] * torque[j] * dt;
+        }
+    }
+}
+
 /// An executed trajectory, sampled by the sensors at `rate_hz`.
 ///
 /// All per-sample arrays have the same length; sample `i` is at time
@@ -128,6 +159,8 @@ pub struct Executed {
     pub torque: Vec<Joints>,
     /// Desired link angles at that time (before range clamping), rad.
     pub desired: Vec<Joints>,
+    /// What the motors spent up to the last sample's physics step.
+    pub energy: Energy,
     /// Flags.
     pub status: TrackStatus,
 }
@@ -190,10 +223,56 @@ pub fn track_until(
     model: &ArmModel,
     desired: &DesiredTrajectory,
     opts: &TrackOptions,
+    stop: impl FnMut(&Executed) -> bool,
+) -> Result<Executed, SimError> {
+    track_in_scene(model, desired, opts, &mut NoScene, stop)
+}
+
+/// More of the world than the arm (the golf ball and green): it is put into
+/// the arm's Rapier world before the first step, acts before and is read
+/// after every physics step, and may end the rollout.
+pub(crate) trait Scene {
+    /// Adds the scene's bodies to `arm`'s world; `desired_end` is when the
+    /// desired trajectory ends, s.
+    fn attach(&mut self, arm: &mut Arm, desired_end: f64) -> Result<(), SimError>;
+    /// Applies the scene's forces for the next step.
+    fn before_step(&mut self, arm: &mut Arm);
+    /// Reads the world after the step that ended at time `t`.
+    fn after_step(&mut self, arm: &mut Arm, t: f64);
+    /// Records the scene at sensor time `t`, a fraction `u` of the way
+    /// through the last step.
+    fn sample(&mut self, t: f64, u: f64);
+    /// True when the rollout may end at time `t`.
+    fn finished(&self, t: f64) -> bool;
+}
+
+/// The arm alone.
+struct NoScene;
+
+impl Scene for NoScene {
+    fn attach(&mut self, _: &mut Arm, _: f64) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn before_step(&mut self, _: &mut Arm) {}
+    fn after_step(&mut self, _: &mut Arm, _: f64) {}
+    fn sample(&mut self, _: f64, _: f64) {}
+    fn finished(&self, _: f64) -> bool {
+        false
+    }
+}
+
+/// [`track_until`] with `scene` in the arm's world; the rollout also ends
+/// when the scene is finished.
+pub(crate) fn track_in_scene(
+    model: &ArmModel,
+    desired: &DesiredTrajectory,
+    opts: &TrackOptions,
+    scene: &mut impl Scene,
     mut stop: impl FnMut(&Executed) -> bool,
 ) -> Result<Executed, SimError> {
     let mut run = Rollout::new(model, desired, opts)?;
-    run.run(&mut stop);
+    scene.attach(&mut run.arm, desired.duration())?;
+    run.run(scene, &mut stop);
     Ok(run.out)
 }
 
@@ -228,18 +307,20 @@ impl<'a> Rollout<'a> {
         Ok(Rollout { model, desired, opts, arm, ctrl, out, steps_per_tick, n_samples, crossing: None })
     }
 
-    fn run(&mut self, stop: &mut impl FnMut(&Executed) -> bool) {
+    fn run(&mut self, scene: &mut impl Scene, stop: &mut impl FnMut(&Executed) -> bool) {
         let dt = self.model.timestep;
         let rate = self.model.controller.sensor_rate_hz;
         let mut prev = self.arm.state();
         let mut cmd = self.tick(&prev, 0);
         let first_torque = self.ctrl.applied_torque(&cmd, &prev);
         self.out.push(0.0, &prev, &first_torque, &self.desired.at(0.0).0);
+        scene.sample(0.0, 0.0);
         let mut step: u64 = 0;
         while self.out.len() < self.n_samples {
             if step > 0 && step.is_multiple_of(self.steps_per_tick) {
                 cmd = self.tick(&prev, step);
             }
+            scene.before_step(&mut self.arm);
             self.arm.step();
             step += 1;
             let next = self.arm.state();
@@ -247,8 +328,10 @@ impl<'a> Rollout<'a> {
                 self.out.status.non_finite = true;
                 return;
             }
+            scene.after_step(&mut self.arm, step as f64 * dt);
             self.check_stops(&next);
             let torque = self.ctrl.applied_torque(&cmd, &next);
+            self.out.energy.add_step(&torque, &next.thetadot, dt);
             for (n, sat) in self.out.status.saturated_steps.iter_mut().zip(self.ctrl.saturated(&cmd, &next)) {
                 *n += sat as usize;
             }
@@ -258,9 +341,11 @@ impl<'a> Rollout<'a> {
                 if t > t1 + 1e-12 {
                     break;
                 }
-                let s = lerp_state(&prev, &next, ((t - t0) / dt).clamp(0.0, 1.0));
+                let u = ((t - t0) / dt).clamp(0.0, 1.0);
+                let s = lerp_state(&prev, &next, u);
                 self.out.push(t, &s, &torque, &self.desired.at(t).0);
-                if self.should_stop(stop) {
+                scene.sample(t, u);
+                if self.should_stop(stop) || scene.finished(t) {
                     self.out.status.stopped_early = true;
                     return;
                 }

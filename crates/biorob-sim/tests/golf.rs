@@ -1,0 +1,184 @@
+//! The putting task's physics against closed forms (docs/arm.md §5): the
+//! ball's rolling distance, the strike's momentum transfer, the hole's
+//! capture rule, and a putter at rest.
+
+use std::sync::OnceLock;
+
+use biorob_sim::golf::lab::BallLab;
+use biorob_sim::golf::{GreenSettings, Putt, PuttEnd, track_putt};
+use biorob_sim::{ArmModel, DemoConfig, DesiredTrajectory, Executed, TrackOptions, demonstration, track};
+
+fn model() -> &'static ArmModel {
+    static M: OnceLock<ArmModel> = OnceLock::new();
+    M.get_or_init(|| ArmModel::load_default().expect("shipped model"))
+}
+
+fn lab_putt(hole_distance: f64) -> Putt {
+    let green = GreenSettings { hole_distance, length: 12.0, ..GreenSettings::default() };
+    Putt::from_layout(model(), green, [0.3, -0.2], [0.6, 0.8]).expect("putt")
+}
+
+/// Distance the ball travelled along the putt.
+fn travelled(putt: &Putt, p: [f64; 3]) -> f64 {
+    putt.along_across([p[0], p[1]]).0
+}
+
+#[test]
+fn a_rolling_ball_stops_after_v_squared_over_2a() {
+    let putt = lab_putt(11.0);
+    let a = putt.green().deceleration();
+    for v in [0.5, 1.0, 2.0] {
+        let mut lab = BallLab::new(&putt);
+        lab.launch_rolling(v);
+        let r = lab.run(20.0);
+        assert_eq!(r.end, PuttEnd::Stopped, "v = {v}");
+        let (d, expected) = (travelled(&putt, r.final_position), v * v / (2.0 * a));
+        // Measured within 0.06 %; the task asks for 2 %.
+        assert!((d / expected - 1.0).abs() < 0.003, "v = {v}: {d} m, expected {expected} m");
+    }
+}
+
+#[test]
+fn a_sliding_ball_skids_then_rolls_as_the_closed_form_says() {
+    // Skid: friction mu m g at the contact slows the ball by mu g + a and
+    // spins it up by (5/2) mu g / r - a / r (a solid sphere, I = 2/5 m r^2,
+    // the resistance torque against the spin). They meet, v = w r, at
+    // t* = v0 / (7/2 mu g), at v1 = v0 - (mu g + a) t*; then it rolls
+    // v1^2 / (2 a).
+    let putt = lab_putt(11.0);
+    let a = putt.green().deceleration();
+    let mu_g = putt.ball().green_friction * 9.81;
+    let v0 = 2.0;
+    let mut lab = BallLab::new(&putt);
+    lab.launch_sliding(v0);
+    let r = lab.run(20.0);
+    let t_star = v0 / (3.5 * mu_g);
+    let v1 = v0 - (mu_g + a) * t_star;
+    let skid = v0 * t_star - 0.5 * (mu_g + a) * t_star * t_star;
+    let expected = skid + v1 * v1 / (2.0 * a);
+    let d = travelled(&putt, r.final_position);
+    // Measured within 0.08 %.
+    assert!((d / expected - 1.0).abs() < 0.003, "{d} m, expected {expected} m");
+}
+
+#[test]
+fn a_strike_transfers_momentum_as_restitution_says() {
+    let putt = lab_putt(11.0);
+    let (e, m) = (putt.ball().restitution, putt.ball().mass);
+    for (mass, speed) in [(0.3, 1.0), (1.0, 0.7), (5.0, 1.5)] {
+        let mut lab = BallLab::new(&putt);
+        lab.add_head(mass, speed, 0.002);
+        let mut fastest: f64 = 0.0;
+        for _ in 0..60 {
+            lab.step();
+            fastest = fastest.max(lab.ball_speed());
+        }
+        let expected = (1.0 + e) * mass / (mass + m) * speed;
+        // Measured within 0.01 %; the task asks for 5 %.
+        assert!((fastest / expected - 1.0).abs() < 0.001, "M = {mass}: {fastest} m/s, expected {expected}");
+        let head = lab.head_speed().unwrap();
+        let head_expected = (mass - e * m) / (mass + m) * speed;
+        assert!((head / head_expected - 1.0).abs() < 0.001, "head {head}, expected {head_expected}");
+    }
+}
+
+/// Launches a rolling ball so that its centre's path passes `offset`
+/// metres beside the hole's centre and comes over the hole at `arrival` m/s.
+fn roll_to_hole(arrival: f64, offset: f64) -> biorob_sim::golf::PuttResult {
+    let d = 1.0;
+    let putt = lab_putt(d);
+    let a = putt.green().deceleration();
+    let radius = putt.ball().hole_diameter / 2.0;
+    let angle = (offset / d).asin();
+    let entry = d * angle.cos() - (radius * radius - offset * offset).max(0.0).sqrt();
+    let v0 = (arrival * arrival + 2.0 * a * entry).sqrt();
+    let mut lab = BallLab::new(&putt);
+    lab.launch_rolling_along(v0, angle);
+    lab.run(20.0)
+}
+
+#[test]
+fn the_hole_captures_below_the_capture_speed_only() {
+    let v_c = model().golf().unwrap().ball.capture_speed;
+    assert_eq!(roll_to_hole(0.97 * v_c, 0.0).end, PuttEnd::Holed);
+    assert_ne!(roll_to_hole(1.03 * v_c, 0.0).end, PuttEnd::Holed);
+    // Off centre the chord is shorter: at 30 mm of a 54 mm radius the
+    // capture speed is v_c sqrt(1 - (30/54)^2) = 0.83 v_c.
+    assert_eq!(roll_to_hole(0.80 * v_c, 0.03).end, PuttEnd::Holed);
+    assert_ne!(roll_to_hole(0.86 * v_c, 0.03).end, PuttEnd::Holed);
+    // A ball beside the hole passes it at any speed.
+    assert_ne!(roll_to_hole(0.2, 0.06).end, PuttEnd::Holed);
+}
+
+fn recording() -> &'static (DesiredTrajectory, Executed) {
+    static R: OnceLock<(DesiredTrajectory, Executed)> = OnceLock::new();
+    R.get_or_init(|| {
+        let demo = demonstration(&DemoConfig::default()).unwrap();
+        let rec = track(model(), &demo, &TrackOptions::default()).unwrap();
+        (demo, rec)
+    })
+}
+
+#[test]
+fn a_putter_at_rest_does_not_move_the_ball() {
+    let (demo, rec) = recording();
+    let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
+    let start = demo.positions()[0];
+    let hold = DesiredTrajectory::new(rec.rate_hz, vec![start; 960]).unwrap();
+    let (_, r) = track_putt(model(), &hold, &TrackOptions::default(), &putt, false).unwrap();
+    assert_eq!(r.end, PuttEnd::NotStruck);
+    let b = putt.layout().ball;
+    let moved = (0..3).map(|i| (r.final_position[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    assert!(moved < 1e-4, "the ball moved {moved} m");
+}
+
+#[test]
+fn a_ball_inside_the_putter_at_the_start_is_refused() {
+    let (_, rec) = recording();
+    let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
+    // Start with the head 0.02 rad past the impact: the face is inside the ball.
+    let t = rec.crossing(0, 0.1).unwrap();
+    let mut q = rec.link[t];
+    q[0] += 0.02;
+    let hold = DesiredTrajectory::new(rec.rate_hz, vec![q; 10]).unwrap();
+    let err = track_putt(model(), &hold, &TrackOptions::default(), &putt, false).unwrap_err();
+    assert!(err.to_string().contains("inside the putter head"), "{err}");
+}
+
+#[test]
+fn the_head_box_moves_with_the_link_as_the_kinematics_say() {
+    // The f64 kinematics place the ball against the face at the impact of
+    // the recording: replaying the recording, the face first touches the
+    // ball within a few milliseconds of that time.
+    let (demo, rec) = recording();
+    let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
+    let (_, r) = track_putt(model(), demo, &TrackOptions::default(), &putt, false).unwrap();
+    let impact = r.impact_time.expect("the original putt strikes the ball");
+    let planned = putt.layout().impact_time;
+    // Measured 14 ms early (10 mm of head travel at 0.75 m/s: Rapier's
+    // contact turns active before the surfaces meet); a head box on the
+    // wrong link or at the wrong pose misses the ball or strikes it
+    // hundreds of milliseconds off.
+    assert!((impact - planned).abs() < 0.03, "impact at {impact} s, planned {planned} s");
+    assert!(r.launch_speed > putt.layout().head_speed, "{} vs {}", r.launch_speed, putt.layout().head_speed);
+}
+
+#[test]
+fn an_extreme_swing_gives_finite_results() {
+    let (_, rec) = recording();
+    let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
+    let start = rec.link[0];
+    let swing: Vec<_> = (0..240)
+        .map(|i| {
+            let mut q = start;
+            q[0] = -1.0 + 2.5 * (i as f64 / 60.0).min(1.0);
+            q[1] += 0.5 * (i as f64 / 60.0).min(1.0);
+            q
+        })
+        .collect();
+    let desired = DesiredTrajectory::new(rec.rate_hz, swing).unwrap();
+    let (ex, r) = track_putt(model(), &desired, &TrackOptions::default(), &putt, true).unwrap();
+    assert!(r.path.iter().flatten().all(|x| x.is_finite()));
+    assert!(r.final_distance.is_finite() || r.end == PuttEnd::NonFinite);
+    assert!(ex.energy.total_positive_work().is_finite() && ex.energy.total_torque_squared() > 0.0);
+}
