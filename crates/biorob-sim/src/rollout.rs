@@ -368,6 +368,12 @@ impl<P: Parameterization> ArmRollout<P> {
         Ok(Some(ArmRun { desired, executed, outcome }))
     }
 
+    /// Counts `status` in the flag counters, for a rollout tracked outside
+    /// [`ArmRollout::run`] (e.g. a putt).
+    pub fn record_flags(&self, status: &TrackStatus) {
+        self.counters.record(status);
+    }
+
     /// Tracks `desired` with this rollout's options and early stop.
     pub fn execute(&self, desired: &DesiredTrajectory) -> Result<Executed, RolloutError> {
         let (joint, p) = (self.target.joint, self.target.position);

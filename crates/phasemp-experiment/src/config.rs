@@ -115,17 +115,59 @@ pub enum Reference {
     Reproduction,
 }
 
-/// `[reward]`: `R = exp(-beta ||v - v*||)`.
+/// `[reward]`: the paper's `R = exp(-beta ||v - v*||)` (`kind =
+/// "velocity"`), or the putt's `1` when holed, else `exp(-beta_distance d)`
+/// for the final ball-to-hole distance `d` (`kind = "putt"`); either times
+/// `exp(-energy_weight W / W_0)` for the motors' positive work `W` over the
+/// whole movement and `W_0` that of the original movement (docs/arm.md §5).
+/// Keys left at their defaults are not written to a run's `config.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
+    /// What is rewarded. Default `velocity`.
+    #[serde(skip_serializing_if = "RewardKind::is_velocity")]
+    pub kind: RewardKind,
     /// `beta`. Default 10.
     pub beta: f64,
+    /// `beta_distance` of the putt reward, 1/m. Default 2.
+    #[serde(skip_serializing_if = "is_default_beta_distance")]
+    pub beta_distance: f64,
+    /// Weight of the energy term. Default 0 (no energy term).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub energy_weight: f64,
+}
+
+/// What a run rewards.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardKind {
+    /// The crossing velocity against the target (the paper's).
+    #[default]
+    Velocity,
+    /// The ball's final distance to the hole (the `putt` plant).
+    Putt,
+}
+
+impl RewardKind {
+    fn is_velocity(&self) -> bool {
+        *self == RewardKind::Velocity
+    }
+}
+
+/// Default `reward.beta_distance`, 1/m: a putt 0.35 m short earns 1/2.
+pub const DEFAULT_BETA_DISTANCE: f64 = 2.0;
+
+fn is_default_beta_distance(x: &f64) -> bool {
+    *x == DEFAULT_BETA_DISTANCE
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { beta: 10.0 }
+        Self { kind: RewardKind::Velocity, beta: 10.0, beta_distance: DEFAULT_BETA_DISTANCE, energy_weight: 0.0 }
     }
 }
 
@@ -440,6 +482,9 @@ impl LoadedConfig {
         self.positive("target.ratio", t.ratio)?;
         self.positive("target.half_window", t.half_window)?;
         self.positive("reward.beta", c.reward.beta)?;
+        self.positive("reward.beta_distance", c.reward.beta_distance)?;
+        let w = c.reward.energy_weight;
+        self.require(w.is_finite() && w >= 0.0, "reward.energy_weight", format!("is {w}, expected a finite number >= 0"))?;
         self.check_optimizer()?;
         self.check_plan()?;
         self.require(!c.rollout.kind.is_empty(), "rollout.kind", "expected a plant kind such as \"ideal\"")?;
@@ -897,6 +942,9 @@ mod tests {
             "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]",
             "expected finite and > 0",
         ),
+        ("reward", "beta_distance", "0.0", "expected a finite number > 0"),
+        ("reward", "energy_weight", "-0.5", "expected a finite number >= 0"),
+        ("reward", "kind", "\"distance\"", "unknown variant"),
         ("rollout", "kind", "\"\"", "expected a plant kind"),
         ("output", "topic", "\"\"", "expected a topic name"),
     ];

@@ -66,9 +66,119 @@ pub struct Summary {
     /// How the initial policy mean was chosen (`optimizer.init`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initialization: Option<Initialization>,
+    /// Plants with motors: what the motors spent on the original movement
+    /// (`mu_0` executed) and on the optimized one, over the whole movement.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy: Option<EnergySummary>,
+    /// Plants with a ball: the green, and where the original and the
+    /// optimized putts sent the ball.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub putt: Option<PuttSummary>,
     /// What the user should know about the run's setup.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+}
+
+/// The motors' energy of two executions (docs/arm.md §5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnergySummary {
+    /// The original movement, `mu_0` executed.
+    pub original: EnergyFigures,
+    /// The final policy mean executed.
+    pub optimized: EnergyFigures,
+    /// Optimized over original positive work.
+    pub positive_work_ratio: Option<f64>,
+    /// Optimized over original torque effort.
+    pub torque_squared_ratio: Option<f64>,
+}
+
+/// What the motors spent on one execution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnergyFigures {
+    /// Positive mechanical work `sum max(tau thetadot, 0) dt`, J.
+    pub positive_work: f64,
+    /// Torque effort `sum tau^2 dt`, N^2 m^2 s.
+    pub torque_squared: f64,
+    /// The positive work per joint, J.
+    pub positive_work_per_joint: Vec<f64>,
+    /// The torque effort per joint, N^2 m^2 s.
+    pub torque_squared_per_joint: Vec<f64>,
+}
+
+impl EnergyFigures {
+    fn of(e: &biorob_sim::Energy) -> Self {
+        Self {
+            positive_work: e.total_positive_work(),
+            torque_squared: e.total_torque_squared(),
+            positive_work_per_joint: e.positive_work.to_vec(),
+            torque_squared_per_joint: e.torque_squared.to_vec(),
+        }
+    }
+}
+
+/// The green and two putts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PuttSummary {
+    /// The green and the hole's distance (`[rollout.options]`).
+    pub green: biorob_sim::golf::GreenSettings,
+    /// Where the ball lies, the putt's line and the hole.
+    pub layout: biorob_sim::golf::PuttLayout,
+    /// The original movement's putt (`mu_0` executed).
+    pub original: PuttFigures,
+    /// The final policy mean's putt.
+    pub optimized: PuttFigures,
+}
+
+/// What one putt did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PuttFigures {
+    /// How it ended.
+    pub end: biorob_sim::golf::PuttEnd,
+    /// True if the ball dropped.
+    pub holed: bool,
+    /// Final distance from the ball's centre to the hole's centre, m (0 if holed).
+    pub final_distance: f64,
+    /// Angle from the putt's line to the ball's travel, rad (positive left).
+    pub aim_error: Option<f64>,
+    /// The ball's largest speed, m/s.
+    pub launch_speed: f64,
+    /// When the head struck the ball, s.
+    pub impact_time: Option<f64>,
+}
+
+impl PuttFigures {
+    fn of(r: &biorob_sim::golf::PuttResult) -> Self {
+        Self {
+            end: r.end,
+            holed: r.holed(),
+            final_distance: r.final_distance,
+            aim_error: r.aim_error,
+            launch_speed: r.launch_speed,
+            impact_time: r.impact_time,
+        }
+    }
+}
+
+fn energy_summary(executions: &Executions) -> Option<EnergySummary> {
+    let (o, p) = (executions.initial.energy.as_ref()?, executions.optimized.energy.as_ref()?);
+    let ratio = |a: f64, b: f64| (a != 0.0).then_some(b / a);
+    Some(EnergySummary {
+        original: EnergyFigures::of(o),
+        optimized: EnergyFigures::of(p),
+        positive_work_ratio: ratio(o.total_positive_work(), p.total_positive_work()),
+        torque_squared_ratio: ratio(o.total_torque_squared(), p.total_torque_squared()),
+    })
+}
+
+fn putt_summary(setup: &Setup, executions: &Executions) -> Option<PuttSummary> {
+    let putt = setup.plant.putt()?;
+    let (o, p) = (executions.initial.putt.as_ref()?, executions.optimized.putt.as_ref()?);
+    Some(PuttSummary {
+        green: putt.green().clone(),
+        layout: putt.layout().clone(),
+        original: PuttFigures::of(o),
+        optimized: PuttFigures::of(p),
+    })
 }
 
 /// How a run was initialized.
@@ -382,6 +492,8 @@ pub fn build(
         executed_initial,
         arm_flags,
         initialization: Some(initialization(setup, checkpoint)),
+        energy: energy_summary(executions),
+        putt: putt_summary(setup, executions),
         warnings: setup.warnings.clone(),
     })
 }

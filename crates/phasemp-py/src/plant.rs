@@ -43,6 +43,7 @@ struct PyPlant {
 }
 
 fn build(context: &PlantContext, kind: &str, callback: Arc<Py<PyAny>>) -> Result<Box<dyn Plant>, Error> {
+    phasemp_experiment::plant::require_velocity_reward(context, kind)?;
     Ok(Box::new(PyPlant {
         kind: kind.to_string(),
         callback,
@@ -106,7 +107,7 @@ impl Plant for PyPlant {
         let outcome = self.outcome(&positions, dt);
         let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
         let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution { trajectory, dt, executed: true, channels: Vec::new(), outcome })
+        Ok(Execution { trajectory, dt, executed: true, channels: Vec::new(), outcome, energy: None, putt: None })
     }
 
     fn describe(&self, what: &str) -> String {

@@ -73,30 +73,35 @@ impl GreenSettings {
 
     /// Checks the settings for a hole of radius `hole_radius`.
     pub fn check(&self, hole_radius: f64) -> Result<(), SimError> {
-        let bad = |m: String| Err(SimError::InvalidInput(m));
+        self.problem(hole_radius).map_err(|(field, m)| SimError::InvalidInput(format!("{field} {m}")))
+    }
+
+    /// The first setting out of range for a hole of radius `hole_radius`:
+    /// its field name and what is wrong.
+    pub fn problem(&self, hole_radius: f64) -> Result<(), (&'static str, String)> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
-        if !positive(self.stimpmeter) {
-            return bad(format!("stimpmeter must be a finite distance > 0 m, got {}", self.stimpmeter));
-        }
-        if !positive(self.length) || !positive(self.width) {
-            return bad(format!(
-                "the green's length and width must be > 0 m, got {} and {}",
-                self.length, self.width
-            ));
-        }
-        if !positive(self.hole_distance) {
-            return bad(format!("hole_distance must be > 0 m, got {}", self.hole_distance));
-        }
-        if self.hole_distance + hole_radius > self.length || 2.0 * hole_radius > self.width {
-            return bad(format!(
-                "the hole ({} m away, radius {hole_radius} m) is beyond the green ({} m long, {} m wide)",
+        let need = |ok: bool, field: &'static str, m: String| if ok { Ok(()) } else { Err((field, m)) };
+        need(positive(self.stimpmeter), "stimpmeter", format!("is {}, expected a distance > 0 m", self.stimpmeter))?;
+        need(positive(self.length), "length", format!("is {}, expected a length > 0 m", self.length))?;
+        need(positive(self.width), "width", format!("is {}, expected a width > 0 m", self.width))?;
+        need(
+            positive(self.hole_distance),
+            "hole_distance",
+            format!("is {}, expected a distance > 0 m", self.hole_distance),
+        )?;
+        need(
+            self.hole_distance + hole_radius <= self.length && 2.0 * hole_radius <= self.width,
+            "hole_distance",
+            format!(
+                "is {} m: the hole (radius {hole_radius} m) lies beyond the green ({} m long, {} m wide)",
                 self.hole_distance, self.length, self.width
-            ));
-        }
-        if !(self.max_roll_time.is_finite() && self.max_roll_time >= 0.0) {
-            return bad(format!("max_roll_time must be finite and >= 0 s, got {}", self.max_roll_time));
-        }
-        Ok(())
+            ),
+        )?;
+        need(
+            self.max_roll_time.is_finite() && self.max_roll_time >= 0.0,
+            "max_roll_time",
+            format!("is {}, expected a time >= 0 s", self.max_roll_time),
+        )
     }
 }
 

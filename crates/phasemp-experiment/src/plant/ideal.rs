@@ -15,6 +15,7 @@ pub struct Ideal {
 
 /// Builds the `ideal` plant.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    super::require_velocity_reward(context, "ideal")?;
     let beta = context.loaded.config.reward.beta;
     let rollout = IdealRollout::new(context.param.clone(), context.target.clone(), beta)
         .map_err(core("building the rollouts"))?;
@@ -34,7 +35,7 @@ impl Plant for Ideal {
         let dt = param.dt();
         let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
         let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution { trajectory, dt, executed: false, channels: Vec::new(), outcome: self.evaluate(theta) })
+        Ok(Execution { trajectory, dt, executed: false, channels: Vec::new(), outcome: self.evaluate(theta), energy: None, putt: None })
     }
 
     fn describe(&self, what: &str) -> String {

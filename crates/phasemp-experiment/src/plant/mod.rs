@@ -20,6 +20,7 @@
 
 pub mod arm;
 pub mod ideal;
+pub mod putt;
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
@@ -55,6 +56,11 @@ pub trait Plant: Evaluator + Send {
     fn model_file(&self) -> Option<&ModelFile> {
         None
     }
+
+    /// The putt the plant executes, for a plant with a ball and a hole.
+    fn putt(&self) -> Option<&biorob_sim::golf::Putt> {
+        None
+    }
 }
 
 /// A plant's model file and its digest.
@@ -82,6 +88,10 @@ pub struct Execution {
     pub channels: Vec<Channel>,
     /// Crossing and reward measured on this execution.
     pub outcome: Outcome,
+    /// What the motors spent, for a plant with motors.
+    pub energy: Option<biorob_sim::Energy>,
+    /// What the ball did, for a plant with a ball.
+    pub putt: Option<biorob_sim::golf::PuttResult>,
 }
 
 /// A signal an execution carries besides the joint positions.
@@ -128,6 +138,24 @@ impl PlantContext<'_> {
 /// Builds a plant of one kind.
 pub type BuildPlant = fn(&PlantContext) -> Result<Box<dyn Plant>, Error>;
 
+/// Rejects a reward that needs what a plant without motors or a ball
+/// cannot measure (`kind`: the plant's name, for the message).
+pub fn require_velocity_reward(context: &PlantContext, kind: &str) -> Result<(), Error> {
+    let r = &context.loaded.config.reward;
+    if r.kind == crate::config::RewardKind::Putt {
+        let message = format!("is \"putt\", but \"{kind}\" rollouts have no ball: use rollout.kind = \"putt\"");
+        return Err(context.loaded.error_at("reward.kind", message).into());
+    }
+    if r.energy_weight > 0.0 {
+        let message = format!(
+            "is {}, but \"{kind}\" rollouts report no motor energy: use rollout.kind = \"arm\" or \"putt\"",
+            r.energy_weight
+        );
+        return Err(context.loaded.error_at("reward.energy_weight", message).into());
+    }
+    Ok(())
+}
+
 /// A plant builder that may hold state of its own (e.g. a Python callable).
 type Builder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync>;
 
@@ -136,9 +164,9 @@ type Builder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send
 pub struct Plants(Vec<(String, Builder)>);
 
 impl Plants {
-    /// The built-in kinds: `ideal` and `arm`.
+    /// The built-in kinds: `ideal`, `arm` and `putt`.
     pub fn builtin() -> Self {
-        Self(Vec::new()).with("ideal", ideal::build).with("arm", arm::build)
+        Self(Vec::new()).with("ideal", ideal::build).with("arm", arm::build).with("putt", putt::build)
     }
 
     /// These kinds and `kind` (replacing a kind of that name), built by
