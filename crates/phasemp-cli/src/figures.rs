@@ -7,7 +7,10 @@
 //! - `velocities.svg`: joint velocities, crossings and the target velocity
 //!   marked (Figs. 3-5, 8-9, right);
 //! - `phase.svg`: the phase before and after (Figs. 6, 10);
-//! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7).
+//! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7);
+//! - `green.svg` (putt runs): the green seen from above in the putt's
+//!   frame, the ball's path for the original and the optimized movement,
+//!   and the hole.
 //!
 //! Arm runs add the optimized trajectory as the arm executed it, and mark
 //! the crossings on what was executed (where the reward is measured).
@@ -218,7 +221,44 @@ pub fn draw_run(dir: &Path) -> Result<(), Error> {
     draw_trajectories(&run, &dir.join("trajectories.svg"))?;
     draw_velocities(&run, &dir.join("velocities.svg"))?;
     draw_phase(dir, &run.summary, &dir.join("phase.svg"))?;
-    draw_reward(dir, &dir.join("reward.svg"))
+    draw_reward(dir, &dir.join("reward.svg"))?;
+    if let Some(putt) = &run.summary.putt {
+        draw_green(dir, putt, &dir.join("green.svg"))?;
+    }
+    Ok(())
+}
+
+/// The green from above: distance along the putt's line from the ball
+/// (x) and across it, positive to the left (y), both in metres.
+fn draw_green(dir: &Path, putt: &summary::PuttSummary, path: &Path) -> Result<(), Error> {
+    let (b, d) = (putt.layout.ball, putt.layout.direction);
+    let frame = |x: f64, y: f64| {
+        let (dx, dy) = (x - b[0], y - b[1]);
+        (dx * d[0] + dy * d[1], -dx * d[1] + dy * d[0])
+    };
+    let mut p = Panel {
+        title: "the green from above".into(),
+        y_label: "across the line (m)".into(),
+        ..Panel::default()
+    };
+    for (stem, label, color, figures) in [
+        (files::EXECUTED_INITIAL, "original", ORIGINAL, &putt.original),
+        (files::EXECUTED_OPTIMIZED, "optimized", OPTIMIZED, &putt.optimized),
+    ] {
+        let file = dir.join(format!("{}_{stem}.csv", files::BALL));
+        let ball = trajectory::read(&file, phasemp_experiment::run::BALL_TOPIC)?;
+        let (x, y): (Vec<f64>, Vec<f64>) = ball.positions.row_iter().map(|r| frame(r[0], r[1])).unzip();
+        let end = if figures.holed {
+            "holed".to_string()
+        } else {
+            format!("{:.2} m from the hole", figures.final_distance)
+        };
+        p.lines.push(Line { label: format!("{label} ({end})"), color, x, y });
+    }
+    let (hx, hy) = frame(putt.layout.hole[0], putt.layout.hole[1]);
+    p.points.push((hx, hy, TARGET, format!("hole, {:.2} m", putt.green.hole_distance)));
+    p.points.push((0.0, 0.0, RGBColor(0, 0, 0), "ball at rest".into()));
+    draw(path, "along the putt's line (m)", &[p])
 }
 
 fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -> Line {

@@ -167,7 +167,12 @@ fn is_zero(x: &f64) -> bool {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { kind: RewardKind::Velocity, beta: 10.0, beta_distance: DEFAULT_BETA_DISTANCE, energy_weight: 0.0 }
+        Self {
+            kind: RewardKind::Velocity,
+            beta: 10.0,
+            beta_distance: DEFAULT_BETA_DISTANCE,
+            energy_weight: 0.0,
+        }
     }
 }
 
@@ -484,7 +489,11 @@ impl LoadedConfig {
         self.positive("reward.beta", c.reward.beta)?;
         self.positive("reward.beta_distance", c.reward.beta_distance)?;
         let w = c.reward.energy_weight;
-        self.require(w.is_finite() && w >= 0.0, "reward.energy_weight", format!("is {w}, expected a finite number >= 0"))?;
+        self.require(
+            w.is_finite() && w >= 0.0,
+            "reward.energy_weight",
+            format!("is {w}, expected a finite number >= 0"),
+        )?;
         self.check_optimizer()?;
         self.check_plan()?;
         self.require(!c.rollout.kind.is_empty(), "rollout.kind", "expected a plant kind such as \"ideal\"")?;

@@ -33,6 +33,30 @@ int32 sec
 uint32 nanosec
 ";
 
+/// Schema name of point messages (the golf ball's centre).
+pub const POINT_SCHEMA_NAME: &str = "geometry_msgs/msg/PointStamped";
+
+/// The `ros2msg` schema text of `geometry_msgs/msg/PointStamped`.
+pub const POINT_SCHEMA_TEXT: &str = "std_msgs/Header header
+geometry_msgs/Point point
+
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+
+================================================================================
+MSG: geometry_msgs/Point
+float64 x
+float64 y
+float64 z
+";
+
 /// One decoded `JointState` message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointState {
@@ -85,6 +109,10 @@ mod cdr {
         pub fn strings(&mut self, v: &[String]) {
             self.u32(v.len() as u32);
             v.iter().for_each(|s| self.string(s));
+        }
+        pub fn f64(&mut self, v: f64) {
+            self.align(8);
+            self.buf.extend_from_slice(&v.to_le_bytes());
         }
         /// A float64 sequence; like Fast CDR, no alignment for an empty one.
         pub fn f64s(&mut self, v: &[f64]) {
@@ -304,10 +332,41 @@ pub struct Topic<'a> {
     pub effort: Option<&'a DMatrix<f64>>,
 }
 
+/// Points in time on a topic of their own: `PointStamped` messages.
+#[derive(Debug, Clone, Copy)]
+pub struct PointTopic<'a> {
+    /// Topic name.
+    pub name: &'a str,
+    /// The header's frame id.
+    pub frame_id: &'a str,
+    /// Time (s), x, y, z (m), one row a message.
+    pub samples: &'a [[f64; 4]],
+}
+
+/// The CDR serialization of a `PointStamped` at `t` seconds.
+pub fn encode_point(t: f64, frame_id: &str, p: [f64; 3]) -> Vec<u8> {
+    let ns = (t * 1e9).round().max(0.0) as u64;
+    let mut w = cdr::Writer::new();
+    w.i32((ns / 1_000_000_000) as i32);
+    w.u32((ns % 1_000_000_000) as u32);
+    w.string(frame_id);
+    p.iter().for_each(|&x| w.f64(x));
+    w.buf
+}
+
 /// Writes every topic into one MCAP file, atomically, messages interleaved
 /// by sample (sample `i` of every topic, then sample `i + 1`). Deterministic
 /// like [`write`].
 pub fn write_topics(path: &Path, topics: &[Topic]) -> Result<(), TrajectoryError> {
+    write_topics_and_points(path, topics, &[])
+}
+
+/// [`write_topics`] with point topics after the joint topics at each sample.
+pub fn write_topics_and_points(
+    path: &Path,
+    topics: &[Topic],
+    points: &[PointTopic],
+) -> Result<(), TrajectoryError> {
     for t in topics {
         crate::trajectory::check_names(&t.trajectory.names, path)?;
         if let Some(e) = t.effort
@@ -319,11 +378,11 @@ pub fn write_topics(path: &Path, topics: &[Topic]) -> Result<(), TrajectoryError
             });
         }
     }
-    atomic::write_file(path, |w| write_to(w, topics).map_err(std::io::Error::other))?;
+    atomic::write_file(path, |w| write_to(w, topics, points).map_err(std::io::Error::other))?;
     Ok(())
 }
 
-fn write_to<W: Write + Seek>(w: W, topics: &[Topic]) -> Result<(), mcap::McapError> {
+fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> Result<(), mcap::McapError> {
     let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0);
     let mut writer = options.create(w)?;
     let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
@@ -331,9 +390,17 @@ fn write_to<W: Write + Seek>(w: W, topics: &[Topic]) -> Result<(), mcap::McapErr
     for t in topics {
         channels.push(writer.add_channel(schema, t.name, "cdr", &BTreeMap::new())?);
     }
+    let mut point_channels = Vec::with_capacity(points.len());
+    if !points.is_empty() {
+        let schema = writer.add_schema(POINT_SCHEMA_NAME, "ros2msg", POINT_SCHEMA_TEXT.as_bytes())?;
+        for p in points {
+            point_channels.push(writer.add_channel(schema, p.name, "cdr", &BTreeMap::new())?);
+        }
+    }
     let velocities: Vec<DMatrix<f64>> = topics.iter().map(|t| t.trajectory.velocities()).collect();
-    let longest = topics.iter().map(|t| t.trajectory.len()).max().unwrap_or(0);
-    for i in 0..longest {
+    let longest =
+        topics.iter().map(|t| t.trajectory.len()).chain(points.iter().map(|p| p.samples.len())).max();
+    for i in 0..longest.unwrap_or(0) {
         for ((topic, &channel), velocity) in topics.iter().zip(&channels).zip(&velocities) {
             let trajectory = topic.trajectory;
             let Some(&t) = trajectory.times.get(i) else { continue };
@@ -354,6 +421,17 @@ fn write_to<W: Write + Seek>(w: W, topics: &[Topic]) -> Result<(), mcap::McapErr
                 publish_time: ns,
             };
             writer.write_to_known_channel(&header, &state.encode())?;
+        }
+        for (p, &channel) in points.iter().zip(&point_channels) {
+            let Some(&[t, x, y, z]) = p.samples.get(i) else { continue };
+            let ns = (t * 1e9).round().max(0.0) as u64;
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: i as u32,
+                log_time: ns,
+                publish_time: ns,
+            };
+            writer.write_to_known_channel(&header, &encode_point(t, p.frame_id, [x, y, z]))?;
         }
     }
     writer.finish()?;

@@ -479,6 +479,9 @@ pub mod files {
     /// Arm runs: the initial policy mean `mu_0` (the primitive's
     /// reproduction of the original) as the arm executed it.
     pub const EXECUTED_INITIAL: &str = "executed_initial";
+    /// Prefix of the golf ball's paths, `ball_executed_optimized.csv` and
+    /// `ball_executed_initial.csv` (putt runs).
+    pub const BALL: &str = "ball";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.
@@ -509,6 +512,9 @@ fn write_outputs(
         ] {
             for ext in ["csv", "mcap"] {
                 write_execution(&work.join(format!("{stem}.{ext}")), topic, ex)?;
+            }
+            if let Some(putt) = &ex.putt {
+                write_ball(&work.join(format!("{}_{stem}.csv", files::BALL)), &putt.path)?;
             }
         }
     }
@@ -546,9 +552,27 @@ fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<()
                 trajectory: &c.trajectory,
                 effort: c.effort.as_ref(),
             });
-            mcap_io::write_topics(path, &std::iter::once(main).chain(channels).collect::<Vec<_>>())?
+            let topics: Vec<_> = std::iter::once(main).chain(channels).collect();
+            let ball = execution.putt.as_ref().map(|p| mcap_io::PointTopic {
+                name: BALL_TOPIC,
+                frame_id: "world",
+                samples: &p.path,
+            });
+            mcap_io::write_topics_and_points(path, &topics, ball.as_slice())?
         }
     }
+    Ok(())
+}
+
+/// The MCAP topic of the golf ball's centre (`geometry_msgs/msg/PointStamped`).
+pub const BALL_TOPIC: &str = "/ball";
+
+/// The ball's path as CSV: time, x, y, z of its centre in the world (m).
+fn write_ball(path: &Path, samples: &[[f64; 4]]) -> Result<(), Error> {
+    let names = ["x", "y", "z"].map(String::from).to_vec();
+    let times = samples.iter().map(|s| s[0]).collect();
+    let positions = nalgebra::DMatrix::from_fn(samples.len(), 3, |i, j| samples[i][j + 1]);
+    trajectory::write(path, BALL_TOPIC, &Trajectory { names, times, positions })?;
     Ok(())
 }
 

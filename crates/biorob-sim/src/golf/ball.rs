@@ -185,6 +185,8 @@ impl<'a> BallOnGreen<'a> {
     /// Takes the ball out of the simulation where it ended.
     fn finish(&mut self, bodies: &mut RigidBodySet, end: PuttEnd) {
         self.state = State::Done(end);
+        // Later samples record where it ended.
+        self.prev = self.next;
         let body = &mut bodies[self.body];
         body.set_linvel(Vector::ZERO, false);
         body.set_angvel(Vector::ZERO, false);

@@ -81,7 +81,11 @@ impl GreenSettings {
     pub fn problem(&self, hole_radius: f64) -> Result<(), (&'static str, String)> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
         let need = |ok: bool, field: &'static str, m: String| if ok { Ok(()) } else { Err((field, m)) };
-        need(positive(self.stimpmeter), "stimpmeter", format!("is {}, expected a distance > 0 m", self.stimpmeter))?;
+        need(
+            positive(self.stimpmeter),
+            "stimpmeter",
+            format!("is {}, expected a distance > 0 m", self.stimpmeter),
+        )?;
         need(positive(self.length), "length", format!("is {}, expected a length > 0 m", self.length))?;
         need(positive(self.width), "width", format!("is {}, expected a width > 0 m", self.width))?;
         need(

@@ -517,6 +517,7 @@ fn check_rejects_what_optimize_rejects() {
 mod arm;
 mod bad_input;
 mod golden;
+mod putt;
 
 /// `mean_reward` of iteration `i` (1-based) in a run's `history.csv`.
 fn mean_reward(out: &std::path::Path, i: usize) -> f64 {

@@ -86,10 +86,15 @@ impl ArmParts {
             .with_early_stop(early_stop);
         let rollout = ArmRollout::new(context.param.clone(), arm_model, context.target.clone(), settings)
             .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
-        let mut parts =
-            ArmParts { rollout, model, names: demo.names().to_vec(), energy: EnergyTerm { weight, baseline: 1.0 } };
+        let mut parts = ArmParts {
+            rollout,
+            model,
+            names: demo.names().to_vec(),
+            energy: EnergyTerm { weight, baseline: 1.0 },
+        };
         if weight > 0.0 {
-            let original = parts.execute_arm(&context.param.initial_mean(), "the original movement (mu_0)")?;
+            let original =
+                parts.execute_arm(&context.param.initial_mean(), "the original movement (mu_0)")?;
             parts.energy.baseline = baseline_work(&original)?;
         }
         Ok(parts)
@@ -97,7 +102,10 @@ impl ArmParts {
 
     /// `theta`'s desired trajectory; errors name it `what`.
     pub fn desired(&self, theta: &[f64], what: &str) -> Result<DesiredTrajectory, Error> {
-        let failed = |e: biorob_sim::RolloutError| Error::Sim { what: format!("executing {what} on the arm"), source: e };
+        let failed = |e: biorob_sim::RolloutError| Error::Sim {
+            what: format!("executing {what} on the arm"),
+            source: e,
+        };
         self.rollout.desired(theta).map_err(failed)?.ok_or_else(|| {
             failed(SimError::InvalidInput("its desired trajectory is not finite".into()).into())
         })
@@ -132,7 +140,8 @@ pub(super) fn baseline_work(original: &Executed) -> Result<f64, Error> {
     if w.is_finite() && w > 0.0 {
         Ok(w)
     } else {
-        let e = SimError::InvalidInput(format!("the original movement's positive work is {w} J, expected > 0"));
+        let e =
+            SimError::InvalidInput(format!("the original movement's positive work is {w} J, expected > 0"));
         Err(sim_error("measuring the energy term's baseline")(e))
     }
 }

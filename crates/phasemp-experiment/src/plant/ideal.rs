@@ -35,7 +35,15 @@ impl Plant for Ideal {
         let dt = param.dt();
         let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
         let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution { trajectory, dt, executed: false, channels: Vec::new(), outcome: self.evaluate(theta), energy: None, putt: None })
+        Ok(Execution {
+            trajectory,
+            dt,
+            executed: false,
+            channels: Vec::new(),
+            outcome: self.evaluate(theta),
+            energy: None,
+            putt: None,
+        })
     }
 
     fn describe(&self, what: &str) -> String {

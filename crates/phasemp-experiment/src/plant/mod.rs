@@ -143,7 +143,8 @@ pub type BuildPlant = fn(&PlantContext) -> Result<Box<dyn Plant>, Error>;
 pub fn require_velocity_reward(context: &PlantContext, kind: &str) -> Result<(), Error> {
     let r = &context.loaded.config.reward;
     if r.kind == crate::config::RewardKind::Putt {
-        let message = format!("is \"putt\", but \"{kind}\" rollouts have no ball: use rollout.kind = \"putt\"");
+        let message =
+            format!("is \"putt\", but \"{kind}\" rollouts have no ball: use rollout.kind = \"putt\"");
         return Err(context.loaded.error_at("reward.kind", message).into());
     }
     if r.energy_weight > 0.0 {

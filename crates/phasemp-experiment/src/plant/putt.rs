@@ -36,12 +36,17 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     {
         return Err(loaded.error_at(&format!("rollout.options.{field}"), message).into());
     }
-    let recording = context.demo.recording.positions.row_iter().map(|r| std::array::from_fn(|j| r[j])).collect::<Vec<_>>();
+    let recording = context
+        .demo
+        .recording
+        .positions
+        .row_iter()
+        .map(|r| std::array::from_fn(|j| r[j]))
+        .collect::<Vec<_>>();
     let joint = c.target.joint - 1;
     let putt = Putt::new(&model, green, &recording, context.demo.rate, joint, c.target.position)
         .map_err(sim_error("placing the ball"))?;
-    let mut plant =
-        Putting { parts, putt, kind: c.reward.kind, beta_distance: c.reward.beta_distance };
+    let mut plant = Putting { parts, putt, kind: c.reward.kind, beta_distance: c.reward.beta_distance };
     let mu0 = context.param.initial_mean();
     let (original, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
     plant.putt = plant.putt.aimed_along(&result);

@@ -1,0 +1,136 @@
+//! The putt plant end to end: a short run of the shipped 1.5 m putt writes
+//! the ball's path (CSV and a `PointStamped` topic), reports the putt and
+//! the motors' energy, and draws the green; bad green settings are errors
+//! naming their key.
+
+use crate::helpers::*;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// The shipped `putt_1_5m_multi_phase.toml` with `edit` applied, next to a
+/// link to the repository's `data/`, as `name`.
+fn shipped_putt(t: &Tmp, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let data = t.path("data");
+    if !data.exists() {
+        std::os::unix::fs::symlink(fs::canonicalize(repo.join("data")).unwrap(), &data).unwrap();
+        fs::create_dir(t.path("experiments")).unwrap();
+    }
+    let text = fs::read_to_string(repo.join("experiments/putt_1_5m_multi_phase.toml")).unwrap();
+    let path = t.path(&format!("experiments/{name}"));
+    fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn short(text: String) -> String {
+    text.replace("iterations = 10", "iterations = 2").replace("samples = 20", "samples = 4")
+}
+
+/// The `PointStamped` messages on `/ball`: time and point, decoded by hand
+/// from CDR (header stamp, frame id, then three float64 at 8-byte alignment).
+fn ball_messages(path: &Path) -> Vec<[f64; 4]> {
+    let bytes = fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let channel = summary.channels.values().find(|c| c.topic == "/ball").expect("a /ball channel");
+    assert_eq!(channel.schema.as_ref().unwrap().name, "geometry_msgs/msg/PointStamped");
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/ball" {
+            continue;
+        }
+        let d = &m.data;
+        let u32_at = |i: usize| u32::from_le_bytes(d[i..i + 4].try_into().unwrap());
+        let f64_at = |i: usize| f64::from_le_bytes(d[i..i + 8].try_into().unwrap());
+        let t = u32_at(4) as f64 + u32_at(8) as f64 * 1e-9;
+        let len = u32_at(12) as usize;
+        let end = 16 + len - 4; // relative to the end of the 4-byte encapsulation
+        let x = 4 + end.div_ceil(8) * 8;
+        out.push([t, f64_at(x), f64_at(x + 8), f64_at(x + 16)]);
+    }
+    out
+}
+
+#[test]
+fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
+    let t = Tmp::new();
+    let config = shipped_putt(&t, "putt.toml", short);
+    let out = t.path("run");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+    let summary = json(&out.join("summary.json"));
+    let putt = &summary["putt"];
+    let hole = f64s(&putt["layout"]["hole"]);
+    let ball = f64s(&putt["layout"]["ball"]);
+    // The hole lies 1.5 m from the ball along the putt's line.
+    let spacing = ((hole[0] - ball[0]).powi(2) + (hole[1] - ball[1]).powi(2)).sqrt();
+    assert!((spacing - 1.5).abs() < 1e-12, "{spacing}");
+    for (stem, which) in [("executed_optimized", "optimized"), ("executed_initial", "original")] {
+        let csv =
+            phasemp_experiment::trajectory::read(&out.join(format!("ball_{stem}.csv")), "/ball").unwrap();
+        let last = csv.positions.row(csv.len() - 1);
+        let figures = &putt[which];
+        let distance = ((last[0] - hole[0]).powi(2) + (last[1] - hole[1]).powi(2)).sqrt();
+        if figures["holed"] == true {
+            assert!(distance < 0.054, "{which}: holed {distance} m from the centre");
+        } else {
+            let reported = figures["final_distance"].as_f64().unwrap();
+            assert!((distance - reported).abs() < 1e-9, "{which}: {distance} vs {reported}");
+        }
+        // The MCAP carries the same path beside the joint states.
+        let messages = ball_messages(&out.join(format!("{stem}.mcap")));
+        assert_eq!(messages.len(), csv.len());
+        for (m, i) in messages.iter().zip(0..) {
+            assert!((m[0] - csv.times[i]).abs() < 1e-9);
+            assert_eq!(&m[1..], csv.positions.row(i).iter().copied().collect::<Vec<_>>().as_slice());
+        }
+        // The ball rests on the green before the strike.
+        assert!((csv.positions[(0, 2)] - ball[2]).abs() < 1e-12);
+    }
+    // The original movement falls short: the ball stops before the hole.
+    assert_eq!(putt["original"]["end"], "stopped");
+    let energy = &summary["energy"];
+    for which in ["original", "optimized"] {
+        let per_joint = f64s(&energy[which]["positive_work_per_joint"]);
+        let total = energy[which]["positive_work"].as_f64().unwrap();
+        assert!(per_joint.iter().all(|w| *w > 0.0));
+        assert!((per_joint.iter().sum::<f64>() - total).abs() < 1e-12);
+    }
+    let ratio = energy["positive_work_ratio"].as_f64().unwrap();
+    let w = |x: &str| energy[x]["positive_work"].as_f64().unwrap();
+    assert_eq!(ratio, w("optimized") / w("original"));
+    let green = fs::read_to_string(out.join("green.svg")).unwrap();
+    assert!(green.contains("hole, 1.50 m") && green.contains("the green from above"));
+}
+
+#[test]
+fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
+    let t = Tmp::new();
+    let cases: [(&str, &str, &str); 6] = [
+        (
+            "hole_distance = 1.5",
+            "hole_distance = 0.0",
+            "rollout.options.hole_distance: is 0, expected a distance > 0 m",
+        ),
+        ("hole_distance = 1.5", "hole_distance = 9.0", "lies beyond the green (8 m long, 4 m wide)"),
+        ("stimpmeter = 3.05", "stimpmeter = -3.05", "rollout.options.stimpmeter: is -3.05"),
+        ("stimpmeter = 3.05", "stimp = 3.05", "rollout.options.stimp: unknown field `stimp`"),
+        ("kind = \"putt\"\nmodel", "kind = \"arm\"\nmodel", "reward.kind: is \"putt\", which needs the ball"),
+        (
+            "kind = \"putt\"\nbeta_distance = 2.0",
+            "energy_weight = 1.0",
+            "but \"ideal\" rollouts report no motor energy",
+        ),
+    ];
+    for (i, (from, to, says)) in cases.into_iter().enumerate() {
+        let config = shipped_putt(&t, &format!("bad{i}.toml"), |text| {
+            assert!(text.contains(from), "{from}");
+            let text = text.replace(from, to);
+            if says.contains("ideal") {
+                text.replace("kind = \"putt\"\nmodel", "kind = \"ideal\"\nmodel")
+            } else {
+                text
+            }
+        });
+        phasemp(&["check", "--config", s(&config)]).fails(2, says);
+    }
+}
