@@ -831,7 +831,10 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 8] = [
+    const OPTIONAL: [&str; 11] = [
+        "reward.kind",
+        "reward.beta_distance",
+        "reward.energy_weight",
         "phase.t_min",
         "phase.t_max",
         "rollout.model",
