@@ -107,7 +107,15 @@ impl Plant for PyPlant {
         let outcome = self.outcome(&positions, dt);
         let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
         let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution { trajectory, dt, executed: true, channels: Vec::new(), outcome, energy: None, putt: None })
+        Ok(Execution {
+            trajectory,
+            dt,
+            executed: true,
+            channels: Vec::new(),
+            outcome,
+            energy: None,
+            putt: None,
+        })
     }
 
     fn describe(&self, what: &str) -> String {
