@@ -308,10 +308,10 @@ impl Arm {
         self.stops.link_body[j]
     }
 
-    /// True while the contact graph has an active contact between the
-    /// colliders `a` and `b`.
+    /// True while the colliders `a` and `b` touch: a contact point within
+    /// [`TOUCH`] (Rapier's contacts act a little before the surfaces meet).
     pub(crate) fn touching(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
-        self.narrow_phase.contact_pair(a, b).is_some_and(|p| p.has_any_active_contact())
+        touching(&self.narrow_phase, a, b)
     }
 
     /// Advances the physics by one time step.
@@ -398,6 +398,15 @@ impl Arm {
             }
         }
     }
+}
+
+/// Two colliders closer than this touch, m.
+pub(crate) const TOUCH: f64 = 1e-3;
+
+/// True while the colliders `a` and `b` have a contact point within [`TOUCH`].
+pub(crate) fn touching(narrow_phase: &NarrowPhase, a: ColliderHandle, b: ColliderHandle) -> bool {
+    let pair = narrow_phase.contact_pair(a, b);
+    pair.and_then(|p| p.find_deepest_contact()).is_some_and(|(_, c)| (c.dist as f64) <= TOUCH)
 }
 
 fn link_of(set: &MultibodyJointSet, h: MultibodyJointHandle) -> (MultibodyIndex, usize) {

@@ -121,15 +121,20 @@ fn recording() -> &'static (DesiredTrajectory, Executed) {
 
 #[test]
 fn a_putter_at_rest_does_not_move_the_ball() {
-    let (demo, rec) = recording();
+    // The head held 5.6 mm behind the impact (0.01 rad of joint 1 at a
+    // 0.56 m radius): the ball is simulated beside it, and must stay put.
+    let (_, rec) = recording();
     let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
-    let start = demo.positions()[0];
-    let hold = DesiredTrajectory::new(rec.rate_hz, vec![start; 960]).unwrap();
+    let t = rec.crossing(0, 0.1).unwrap();
+    let mut q = rec.link[t];
+    q[0] -= 0.01;
+    let hold = DesiredTrajectory::new(rec.rate_hz, vec![q; 960]).unwrap();
     let (_, r) = track_putt(model(), &hold, &TrackOptions::default(), &putt, false).unwrap();
     assert_eq!(r.end, PuttEnd::NotStruck);
     let b = putt.layout().ball;
     let moved = (0..3).map(|i| (r.final_position[i] - b[i]).powi(2)).sum::<f64>().sqrt();
     assert!(moved < 1e-4, "the ball moved {moved} m");
+    assert!(r.final_position[2] < b[2], "the ball was never simulated (it settles into the green)");
 }
 
 #[test]
@@ -149,17 +154,17 @@ fn a_ball_inside_the_putter_at_the_start_is_refused() {
 fn the_head_box_moves_with_the_link_as_the_kinematics_say() {
     // The f64 kinematics place the ball against the face at the impact of
     // the recording: replaying the recording, the face first touches the
-    // ball within a few milliseconds of that time.
+    // ball within a millisecond or two of that time.
     let (demo, rec) = recording();
     let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
     let (_, r) = track_putt(model(), demo, &TrackOptions::default(), &putt, false).unwrap();
     let impact = r.impact_time.expect("the original putt strikes the ball");
     let planned = putt.layout().impact_time;
-    // Measured 14 ms early (10 mm of head travel at 0.75 m/s: Rapier's
-    // contact turns active before the surfaces meet); a head box on the
-    // wrong link or at the wrong pose misses the ball or strikes it
-    // hundreds of milliseconds off.
-    assert!((impact - planned).abs() < 0.03, "impact at {impact} s, planned {planned} s");
+    // Measured 0.7 ms late (the ball first moves in the step after the
+    // contact); a head box on the wrong link or at the wrong pose misses
+    // the ball or strikes it tens of milliseconds off (1 ms is 0.75 mm of
+    // head travel).
+    assert!((impact - planned).abs() < 0.004, "impact at {impact} s, planned {planned} s");
     assert!(r.launch_speed > putt.layout().head_speed, "{} vs {}", r.launch_speed, putt.layout().head_speed);
 }
 

@@ -35,33 +35,15 @@ pub(super) struct BallOnGreen<'a> {
 
 impl<'a> BallOnGreen<'a> {
     /// Inserts the green (a fixed box whose top is the plane `z = 0`) and the
-    /// ball at rest at the layout's position. The ball's friction and
-    /// restitution are 1 under the `Min` rule, so each contact takes the
-    /// other surface's: the green's friction and no bounce, the head's
-    /// friction and the putter-ball restitution.
+    /// ball at rest at the layout's position, held fixed until
+    /// [`BallOnGreen::release`] (a ball at rest far from the head has
+    /// nothing to compute). The ball's friction and restitution are 1 under
+    /// the `Min` rule, so each contact takes the other surface's: the
+    /// green's friction and no bounce, the head's friction and the
+    /// putter-ball restitution.
     pub fn insert(bodies: &mut RigidBodySet, colliders: &mut ColliderSet, putt: &'a Putt, dt: f64) -> Self {
-        let ball = putt.ball();
-        let b = putt.layout().ball;
-        let reach = (putt.green().length + putt.green().width + GREEN_BEHIND) as Real;
-        let green = ColliderBuilder::cuboid(reach, reach, 0.05)
-            .translation(Vector::new(b[0] as Real, b[1] as Real, -0.05))
-            .friction(ball.green_friction as Real)
-            .restitution(0.0)
-            .collision_groups(InteractionGroups::new(GREEN, BALL, InteractionTestMode::And));
-        colliders.insert(green);
-        let rigid = RigidBodyBuilder::dynamic()
-            .translation(Vector::new(b[0] as Real, b[1] as Real, b[2] as Real))
-            .can_sleep(false);
-        let body = bodies.insert(rigid);
-        let collider = ColliderBuilder::ball(ball.radius as Real)
-            .mass(ball.mass as Real)
-            .friction(1.0)
-            .friction_combine_rule(CoefficientCombineRule::Min)
-            .restitution(1.0)
-            .restitution_combine_rule(CoefficientCombineRule::Min)
-            .collision_groups(InteractionGroups::new(BALL, HEAD | GREEN, InteractionTestMode::And));
-        let collider = colliders.insert_with_parent(collider, body, bodies);
-        let at = Vector3::from(b);
+        let (body, collider) = insert_ball(bodies, colliders, putt, RigidBodyBuilder::fixed());
+        let at = Vector3::from(putt.layout().ball);
         BallOnGreen {
             putt,
             body,
@@ -75,6 +57,28 @@ impl<'a> BallOnGreen<'a> {
             launch_speed: 0.0,
             path: Vec::new(),
         }
+    }
+
+    /// Lets the ball move: from now on it is simulated.
+    pub fn release(&mut self, bodies: &mut RigidBodySet) {
+        bodies[self.body].set_body_type(RigidBodyType::Dynamic, true);
+    }
+
+    /// True once [`BallOnGreen::release`]d.
+    pub fn released(&self, bodies: &RigidBodySet) -> bool {
+        bodies[self.body].is_dynamic()
+    }
+
+    /// Moves the ball, as it is now, and a green into `to`, and takes it out
+    /// of `from`.
+    pub fn move_to(&mut self, from: &mut RigidBodySet, to: &mut BallWorld) {
+        let old = &mut from[self.body];
+        let builder =
+            RigidBodyBuilder::dynamic().pose(*old.position()).linvel(old.linvel()).angvel(old.angvel());
+        old.set_enabled(false);
+        let (body, collider) = insert_ball(&mut to.bodies, &mut to.colliders, self.putt, builder);
+        self.body = body;
+        self.collider = collider;
     }
 
     /// The putter head's box as a collider that touches only the ball
@@ -93,6 +97,7 @@ impl<'a> BallOnGreen<'a> {
     /// Sets the ball rolling with these velocities (m/s, rad/s).
     pub fn launch(&mut self, bodies: &mut RigidBodySet, linvel: [f64; 3], angvel: [f64; 3]) {
         let v = |a: [f64; 3]| Vector::new(a[0] as Real, a[1] as Real, a[2] as Real);
+        self.release(bodies);
         let body = &mut bodies[self.body];
         body.set_linvel(v(linvel), true);
         body.set_angvel(v(angvel), true);
@@ -133,7 +138,7 @@ impl<'a> BallOnGreen<'a> {
         let p = bodies[self.body].translation();
         self.prev = self.next;
         self.next = Vector3::new(p.x as f64, p.y as f64, p.z as f64);
-        if self.state == State::Resting && touching {
+        if self.state == State::Resting && speed_of(&bodies[self.body]) > STRUCK {
             self.state = State::Rolling;
             self.impact_time = Some(t);
         }
@@ -148,7 +153,7 @@ impl<'a> BallOnGreen<'a> {
     fn roll_end(&mut self, body: &RigidBody, touching: bool) -> Option<PuttEnd> {
         let v = body.linvel();
         let (vx, vy) = (v.x as f64, v.y as f64);
-        let speed = (vx * vx + vy * vy).sqrt();
+        let speed = speed_of(body);
         self.launch_speed = self.launch_speed.max(speed);
         let (along, across) = self.putt.along_across([self.next.x, self.next.y]);
         let green = self.putt.green();
@@ -200,6 +205,16 @@ impl<'a> BallOnGreen<'a> {
         self.path.push([t, p.x, p.y, p.z]);
     }
 
+    /// The ball's centre at the end of the last step.
+    pub fn centre(&self) -> Vector3<f64> {
+        self.next
+    }
+
+    /// True once the putt has ended.
+    pub fn done(&self) -> bool {
+        matches!(self.state, State::Done(_))
+    }
+
     /// What the putt did.
     pub fn result(&self) -> PuttResult {
         let end = match self.state {
@@ -222,5 +237,107 @@ impl<'a> BallOnGreen<'a> {
             launch_speed: self.launch_speed,
             path: self.path.clone(),
         }
+    }
+}
+
+/// A resting ball moving faster than this has been struck, m/s (a ball at
+/// rest on the green moves about 1e-6 m/s).
+const STRUCK: f64 = 0.01;
+
+/// The horizontal speed of a body, m/s.
+fn speed_of(body: &RigidBody) -> f64 {
+    let v = body.linvel();
+    (v.x as f64).hypot(v.y as f64)
+}
+
+/// The green and the ball's body and collider, `builder` saying where and
+/// how the body starts.
+fn insert_ball(
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    putt: &Putt,
+    builder: RigidBodyBuilder,
+) -> (RigidBodyHandle, ColliderHandle) {
+    let ball = putt.ball();
+    let b = putt.layout().ball;
+    let reach = (putt.green().length + putt.green().width + GREEN_BEHIND) as Real;
+    let green = ColliderBuilder::cuboid(reach, reach, 0.05)
+        .translation(Vector::new(b[0] as Real, b[1] as Real, -0.05))
+        .friction(ball.green_friction as Real)
+        .restitution(0.0)
+        .collision_groups(InteractionGroups::new(GREEN, BALL, InteractionTestMode::And));
+    colliders.insert(green);
+    let at = Vector::new(b[0] as Real, b[1] as Real, b[2] as Real);
+    let builder = if builder.body_type == RigidBodyType::Fixed { builder.translation(at) } else { builder };
+    let body = bodies.insert(builder.can_sleep(false));
+    let collider = ColliderBuilder::ball(ball.radius as Real)
+        .mass(ball.mass as Real)
+        .friction(1.0)
+        .friction_combine_rule(CoefficientCombineRule::Min)
+        .restitution(1.0)
+        .restitution_combine_rule(CoefficientCombineRule::Min)
+        .collision_groups(InteractionGroups::new(BALL, HEAD | GREEN, InteractionTestMode::And));
+    let collider = colliders.insert_with_parent(collider, body, bodies);
+    (body, collider)
+}
+
+/// A Rapier world of its own for the ball and the green (and, in the lab, a
+/// free head), stepped at the arm's 1 ms.
+pub(super) struct BallWorld {
+    gravity: Vector,
+    pub bodies: RigidBodySet,
+    pub colliders: ColliderSet,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    impulse_joints: ImpulseJointSet,
+    multibodies: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    pipeline: PhysicsPipeline,
+}
+
+impl BallWorld {
+    /// An empty world under the putt's gravity.
+    pub fn new(putt: &Putt) -> Self {
+        let g = putt.gravity;
+        BallWorld {
+            gravity: Vector::new(g[0] as Real, g[1] as Real, g[2] as Real),
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibodies: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            pipeline: PhysicsPipeline::new(),
+        }
+    }
+
+    /// One step of `dt` seconds.
+    pub fn step(&mut self, dt: f64) {
+        let params = IntegrationParameters { dt: dt as Real, ..IntegrationParameters::default() };
+        self.pipeline.step(
+            self.gravity,
+            &params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibodies,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+
+    /// True while `a` and `b` are in contact.
+    pub fn touching(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
+        crate::arm::touching(&self.narrow_phase, a, b)
     }
 }

@@ -19,31 +19,17 @@
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
-use super::ball::{BallOnGreen, State};
+use super::ball::{BallOnGreen, BallWorld};
 use super::{Putt, PuttResult};
 
 /// A Rapier world holding only the green, the ball and, optionally, a free
-/// putter head; stepped at 1 ms with the arm's solver settings.
+/// putter head; stepped at 1 ms with Rapier's default solver settings.
 pub struct BallLab<'a> {
     putt: &'a Putt,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    world: World,
+    world: BallWorld,
     ball: BallOnGreen<'a>,
     head: Option<(RigidBodyHandle, ColliderHandle)>,
     time: f64,
-}
-
-#[derive(Default)]
-struct World {
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    impulse_joints: ImpulseJointSet,
-    multibodies: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd: CCDSolver,
-    pipeline: PhysicsPipeline,
 }
 
 const DT: f64 = 1e-3;
@@ -51,12 +37,11 @@ const DT: f64 = 1e-3;
 impl<'a> BallLab<'a> {
     /// The green with the ball at rest at `putt`'s layout.
     pub fn new(putt: &'a Putt) -> Self {
-        let mut bodies = RigidBodySet::new();
-        let mut colliders = ColliderSet::new();
-        let ball = BallOnGreen::insert(&mut bodies, &mut colliders, putt, DT);
-        BallLab { putt, bodies, colliders, world: World::default(), ball, head: None, time: 0.0 }
+        let mut world = BallWorld::new(putt);
+        let mut ball = BallOnGreen::insert(&mut world.bodies, &mut world.colliders, putt, DT);
+        ball.release(&mut world.bodies);
+        BallLab { putt, world, ball, head: None, time: 0.0 }
     }
-
     /// Sets the ball rolling along the putt at `speed` m/s, spinning at
     /// `speed / r` (no skid).
     pub fn launch_rolling(&mut self, speed: f64) {
@@ -72,7 +57,7 @@ impl<'a> BallLab<'a> {
         let spin = speed / self.putt.ball().radius;
         // Rolling along d: the angular velocity is z x d times v / r.
         self.ball.launch(
-            &mut self.bodies,
+            &mut self.world.bodies,
             [speed * d[0], speed * d[1], 0.0],
             [-spin * d[1], spin * d[0], 0.0],
         );
@@ -81,7 +66,7 @@ impl<'a> BallLab<'a> {
     /// Sets the ball sliding along the putt at `speed` m/s without spin.
     pub fn launch_sliding(&mut self, speed: f64) {
         let d = self.putt.layout().direction;
-        self.ball.launch(&mut self.bodies, [speed * d[0], speed * d[1], 0.0], [0.0; 3]);
+        self.ball.launch(&mut self.world.bodies, [speed * d[0], speed * d[1], 0.0], [0.0; 3]);
     }
 
     /// A free putter head (the model's box and contact, `mass` kg, no
@@ -107,50 +92,33 @@ impl<'a> BallLab<'a> {
             .linvel(Vector::new((speed * d[0]) as Real, (speed * d[1]) as Real, 0.0))
             .gravity_scale(0.0)
             .can_sleep(false);
-        let body = self.bodies.insert(body);
+        let w = &mut self.world;
+        let body = w.bodies.insert(body);
         let head = BallOnGreen::head_collider(self.putt).position(Pose::IDENTITY).mass(mass as Real);
-        let collider = self.colliders.insert_with_parent(head, body, &mut self.bodies);
+        let collider = w.colliders.insert_with_parent(head, body, &mut w.bodies);
         self.head = Some((body, collider));
     }
 
     /// The free head's velocity along the putt, m/s.
     pub fn head_speed(&self) -> Option<f64> {
         let d = self.putt.layout().direction;
-        let v = self.bodies[self.head?.0].linvel();
+        let v = self.world.bodies[self.head?.0].linvel();
         Some(v.x as f64 * d[0] + v.y as f64 * d[1])
     }
 
     /// The ball's horizontal speed now, m/s.
     pub fn ball_speed(&self) -> f64 {
-        let v = self.bodies[self.ball.body].linvel();
+        let v = self.world.bodies[self.ball.body].linvel();
         ((v.x as f64).powi(2) + (v.y as f64).powi(2)).sqrt()
     }
 
     /// One 1 ms step.
     pub fn step(&mut self) {
-        self.ball.before_step(&mut self.bodies);
-        let params = IntegrationParameters { dt: DT as Real, ..IntegrationParameters::default() };
-        let w = &mut self.world;
-        w.pipeline.step(
-            Vector::new(0.0, 0.0, -9.81),
-            &params,
-            &mut w.islands,
-            &mut w.broad_phase,
-            &mut w.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut w.impulse_joints,
-            &mut w.multibodies,
-            &mut w.soft_bodies,
-            &mut w.ccd,
-            &(),
-            &(),
-        );
+        self.ball.before_step(&mut self.world.bodies);
+        self.world.step(DT);
         self.time += DT;
-        let touching = self.head.is_some_and(|(_, h)| {
-            w.narrow_phase.contact_pair(h, self.ball.collider).is_some_and(|p| p.has_any_active_contact())
-        });
-        self.ball.after_step(&mut self.bodies, touching, self.time);
+        let touching = self.head.is_some_and(|(_, h)| self.world.touching(h, self.ball.collider));
+        self.ball.after_step(&mut self.world.bodies, touching, self.time);
     }
 
     /// Steps until the ball's putt has ended or `seconds` have passed, and
@@ -158,7 +126,7 @@ impl<'a> BallLab<'a> {
     pub fn run(&mut self, seconds: f64) -> PuttResult {
         let steps = (seconds / DT).round() as usize;
         for _ in 0..steps {
-            if matches!(self.ball.state, State::Done(_)) {
+            if self.ball.done() {
                 break;
             }
             self.step();

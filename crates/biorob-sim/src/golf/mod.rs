@@ -131,6 +131,8 @@ pub struct Putt {
     golf: GolfModel,
     green: GreenSettings,
     layout: PuttLayout,
+    /// The model's gravity, m/s^2.
+    gravity: [f64; 3],
 }
 
 impl Putt {
@@ -162,7 +164,7 @@ impl Putt {
         let velocity = (next.translation.vector - head(&a).translation.vector) * rate_hz;
         let layout = layout_at(&golf, &green, &pose, &velocity)?;
         let layout = PuttLayout { impact_time: (t as f64 + u) / rate_hz, ..layout };
-        Ok(Putt { golf, green, layout })
+        Ok(Putt { golf, green, layout, gravity: model.gravity() })
     }
 
     /// A putt with the ball at rest at `ball` (horizontal position, m) on
@@ -191,7 +193,7 @@ impl Putt {
             impact_time: 0.0,
             head_speed: 0.0,
         };
-        Ok(Putt { golf, green, layout })
+        Ok(Putt { golf, green, layout, gravity: model.gravity() })
     }
 
     /// The same putt with the hole (and the green) turned about the ball to
@@ -359,7 +361,7 @@ pub fn track_putt(
     let opts = TrackOptions { extra_time: putt.green.max_roll_time, ..opts.clone() };
     let mut scene = PuttScene::new(model, putt, full_movement);
     let executed = track_in_scene(model, desired, &opts, &mut scene, |_| false)?;
-    Ok((executed, scene.result()))
+    Ok((executed, scene.finish()))
 }
 
 fn to_pose(p: &Isometry3<f64>) -> Pose {

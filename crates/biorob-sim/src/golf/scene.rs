@@ -5,72 +5,154 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::ColliderHandle;
 
 use super::Putt;
-use super::ball::{BallOnGreen, State};
+use super::ball::{BallOnGreen, BallWorld, State};
 use crate::arm::Arm;
 use crate::error::SimError;
 use crate::model::ArmModel;
 use crate::track::Scene;
 
-/// A putt executed by the arm.
+/// The ball is released (simulated) once the head's box comes this close, m.
+const APPROACH: f64 = 0.02;
+/// After the strike, the ball rolls on in a world of its own once it is
+/// this far from the head's box, out of contact, m.
+const SEPARATED: f64 = 0.05;
+
+/// A putt executed by the arm. The ball is held fixed until the head comes
+/// near, is simulated with the arm through the strike, and rolls on in a
+/// world of its own once clear of the head (the arm then no longer touches
+/// it, and a rollout without an energy term need not simulate the arm).
 pub(super) struct PuttScene<'a> {
     model: &'a ArmModel,
     putt: &'a Putt,
     full_movement: bool,
     ball: Option<BallOnGreen<'a>>,
     head: Option<ColliderHandle>,
+    alone: Option<BallWorld>,
     desired_end: f64,
+    dt: f64,
+    time: f64,
+    rate: f64,
+    samples: usize,
 }
 
 impl<'a> PuttScene<'a> {
     pub fn new(model: &'a ArmModel, putt: &'a Putt, full_movement: bool) -> Self {
-        PuttScene { model, putt, full_movement, ball: None, head: None, desired_end: 0.0 }
+        PuttScene {
+            model,
+            putt,
+            full_movement,
+            ball: None,
+            head: None,
+            alone: None,
+            desired_end: 0.0,
+            dt: model.timestep(),
+            time: 0.0,
+            rate: model.controller.sensor_rate_hz,
+            samples: 0,
+        }
     }
 
-    pub fn result(&self) -> super::PuttResult {
-        self.ball.as_ref().expect("attached").result()
+    /// What the putt did, after rolling the ball on to its end if the
+    /// rollout stopped first.
+    pub fn finish(mut self) -> super::PuttResult {
+        let end = self.desired_end + self.putt.green().max_roll_time;
+        let mut ball = self.ball.take().expect("attached");
+        if let Some(world) = &mut self.alone {
+            while !ball.done() && self.time + self.dt <= end + 1e-9 {
+                let t0 = self.time;
+                roll_alone(&mut ball, world, self.dt, t0 + self.dt);
+                self.time = t0 + self.dt;
+                while (self.samples as f64) / self.rate <= self.time + 1e-12 {
+                    let t = self.samples as f64 / self.rate;
+                    ball.sample(t, ((t - t0) / self.dt).clamp(0.0, 1.0));
+                    self.samples += 1;
+                }
+            }
+        }
+        ball.result()
     }
 
-    fn touching(&self, arm: &Arm) -> bool {
-        let (ball, head) = (self.ball.as_ref().expect("attached"), self.head.expect("attached"));
-        arm.touching(head, ball.collider)
+    /// The gap between the head's box and the ball, from the arm's link
+    /// angles.
+    fn gap(&self, arm: &Arm, centre: &Vector3<f64>) -> f64 {
+        let golf = &self.putt.golf;
+        let pose = self.model.putter_head_pose(&arm.state().q).expect("a Putt has a golf model");
+        box_sphere_gap(&pose, golf.head.half_extents, centre, golf.ball.radius)
     }
+}
+
+/// One step of the ball in its own world.
+fn roll_alone(ball: &mut BallOnGreen, world: &mut BallWorld, dt: f64, t: f64) {
+    ball.before_step(&mut world.bodies);
+    world.step(dt);
+    ball.after_step(&mut world.bodies, false, t);
 }
 
 impl<'a> Scene for PuttScene<'a> {
     fn attach(&mut self, arm: &mut Arm, desired_end: f64) -> Result<(), SimError> {
         self.desired_end = desired_end;
-        let golf = &self.putt.golf;
-        let head_pose = self.model.putter_head_pose(&arm.state().q).expect("a Putt has a golf model");
         let centre = Vector3::from(self.putt.layout().ball);
-        let gap = box_sphere_gap(&head_pose, golf.head.half_extents, &centre, golf.ball.radius);
+        let gap = self.gap(arm, &centre);
         if gap <= 0.0 {
             return Err(SimError::InvalidInput(format!(
                 "the ball starts inside the putter head ({:.1} mm of overlap at the start pose)",
                 -gap * 1e3
             )));
         }
-        let link = arm.link_body(golf.head.link);
+        let link = arm.link_body(self.putt.golf.head.link);
         let dt = arm.timestep();
         let (bodies, colliders) = arm.world_mut();
         self.ball = Some(BallOnGreen::insert(bodies, colliders, self.putt, dt));
-        self.head = Some(colliders.insert_with_parent(BallOnGreen::head_collider(self.putt), link, bodies));
+        let head = BallOnGreen::head_collider(self.putt).enabled(false);
+        self.head = Some(colliders.insert_with_parent(head, link, bodies));
         Ok(())
     }
 
     fn before_step(&mut self, arm: &mut Arm) {
-        let ball = self.ball.as_ref().expect("attached");
-        ball.before_step(arm.world_mut().0);
+        if self.alone.is_some() {
+            return;
+        }
+        let centre = self.ball.as_ref().expect("attached").centre();
+        let near = self.gap(arm, &centre) < APPROACH;
+        let head = self.head.expect("attached");
+        let (bodies, colliders) = arm.world_mut();
+        let ball = self.ball.as_mut().expect("attached");
+        if !ball.released(bodies) && near {
+            ball.release(bodies);
+            colliders[head].set_enabled(true);
+        }
+        ball.before_step(bodies);
     }
 
     fn after_step(&mut self, arm: &mut Arm, t: f64) {
-        let touching = self.touching(arm);
+        self.time = t;
+        if let Some(world) = &mut self.alone {
+            return roll_alone(self.ball.as_mut().expect("attached"), world, self.dt, t);
+        }
+        let head = self.head.expect("attached");
+        let ball = self.ball.as_ref().expect("attached");
+        if !ball.released(arm.world_mut().0) {
+            return;
+        }
+        let touching = arm.touching(head, ball.collider);
         let ball = self.ball.as_mut().expect("attached");
         ball.after_step(arm.world_mut().0, touching, t);
+        let centre = ball.centre();
+        let struck = ball.state == State::Rolling;
+        if struck && !touching && self.gap(arm, &centre) > SEPARATED {
+            let mut world = BallWorld::new(self.putt);
+            let (bodies, colliders) = arm.world_mut();
+            let ball = self.ball.as_mut().expect("attached");
+            ball.move_to(bodies, &mut world);
+            colliders[head].set_enabled(false);
+            self.alone = Some(world);
+        }
     }
 
     fn sample(&mut self, t: f64, u: f64) {
         if let Some(ball) = &mut self.ball {
             ball.sample(t, u);
+            self.samples += 1;
         }
     }
 
@@ -78,7 +160,8 @@ impl<'a> Scene for PuttScene<'a> {
         let ball_done = match self.ball.as_ref().map(|b| b.state) {
             Some(State::Done(_)) => true,
             Some(State::Resting) => t >= self.desired_end,
-            _ => false,
+            // Rolling alone: the rest of the roll needs no arm.
+            _ => self.alone.is_some(),
         };
         ball_done && (!self.full_movement || t >= self.desired_end)
     }
