@@ -3,7 +3,11 @@
 //! rollout tracks). One whole Sec. V-B arm rollout (trajectory,
 //! decompression, tracking, crossing and reward), set up from the shipped
 //! config, is benched in `phasemp-experiment` (`benches/arm_rollout.rs`).
+//! The putting task: one putt of the default movement towards a hole 1.5 m
+//! away, until the ball stops (what a putt rollout without an energy term
+//! costs), and with the whole movement.
 
+use biorob_sim::golf::{GreenSettings, Putt, track_putt};
 use biorob_sim::{ArmModel, DemoConfig, StopCondition, TrackOptions, demonstration, track};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -20,6 +24,12 @@ fn rollouts(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("full_putt_12.4s", |b| b.iter(|| track(&model, black_box(&demo), &full).unwrap()));
     g.bench_function("stop_after_crossing", |b| b.iter(|| track(&model, black_box(&demo), &early).unwrap()));
+    let recording = track(&model, &demo, &full).expect("recording");
+    let green = GreenSettings { hole_distance: 1.5, ..GreenSettings::default() };
+    let putt = Putt::new(&model, green, &recording.link, recording.rate_hz, 0, 0.1).expect("putt");
+    for (name, whole) in [("putt_until_the_ball_stops", false), ("putt_whole_movement", true)] {
+        g.bench_function(name, |b| b.iter(|| track_putt(&model, black_box(&demo), &full, &putt, whole).unwrap()));
+    }
     g.finish();
 }
 
