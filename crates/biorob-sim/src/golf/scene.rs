@@ -81,8 +81,11 @@ impl<'a> PuttScene<'a> {
     }
 }
 
-/// One step of the ball in its own world.
+/// One step of the ball in its own world (none once its putt has ended).
 fn roll_alone(ball: &mut BallOnGreen, world: &mut BallWorld, dt: f64, t: f64) {
+    if ball.done() {
+        return;
+    }
     ball.before_step(&mut world.bodies);
     world.step(dt);
     ball.after_step(&mut world.bodies, false, t);
