@@ -28,7 +28,9 @@ fn rollouts(c: &mut Criterion) {
     let green = GreenSettings { hole_distance: 1.5, ..GreenSettings::default() };
     let putt = Putt::new(&model, green, &recording.link, recording.rate_hz, 0, 0.1).expect("putt");
     for (name, whole) in [("putt_until_the_ball_stops", false), ("putt_whole_movement", true)] {
-        g.bench_function(name, |b| b.iter(|| track_putt(&model, black_box(&demo), &full, &putt, whole).unwrap()));
+        g.bench_function(name, |b| {
+            b.iter(|| track_putt(&model, black_box(&demo), &full, &putt, whole).unwrap())
+        });
     }
     g.finish();
 }

@@ -161,6 +161,9 @@ pub struct Executed {
     pub desired: Vec<Joints>,
     /// What the motors spent up to the last sample's physics step.
     pub energy: Energy,
+    /// The motors' positive work so far at each sample (at the end of the
+    /// physics step the sample falls in), per joint, J.
+    pub work: Vec<Joints>,
     /// Flags.
     pub status: TrackStatus,
 }
@@ -194,6 +197,7 @@ impl Executed {
         self.motor.push(s.theta);
         self.torque.push(*torque);
         self.desired.push(*desired);
+        self.work.push(self.energy.positive_work);
     }
 }
 

@@ -8,6 +8,9 @@
 //!   marked (Figs. 3-5, 8-9, right);
 //! - `phase.svg`: the phase before and after (Figs. 6, 10);
 //! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7);
+//! - `energy.svg` (plants with motors): each motor's torque and the
+//!   motors' positive work so far, for the original and the optimized
+//!   movement as executed;
 //! - `green.svg` (putt runs): the green seen from above in the putt's
 //!   frame, the ball's path for the original and the optimized movement,
 //!   and the hole.
@@ -222,10 +225,49 @@ pub fn draw_run(dir: &Path) -> Result<(), Error> {
     draw_velocities(&run, &dir.join("velocities.svg"))?;
     draw_phase(dir, &run.summary, &dir.join("phase.svg"))?;
     draw_reward(dir, &dir.join("reward.svg"))?;
+    if run.summary.energy.is_some() {
+        draw_energy(dir, &dir.join("energy.svg"))?;
+    }
     if let Some(putt) = &run.summary.putt {
         draw_green(dir, putt, &dir.join("green.svg"))?;
     }
     Ok(())
+}
+
+/// Torque per joint, then the positive work of all motors so far, from
+/// `motors_executed_{initial,optimized}.csv`.
+fn draw_energy(dir: &Path, path: &Path) -> Result<(), Error> {
+    let read = |stem: &str| {
+        let file = dir.join(format!("{}_{stem}.csv", files::MOTORS));
+        trajectory::read(&file, trajectory::DEFAULT_TOPIC)
+    };
+    let runs = [
+        ("original", ORIGINAL, read(files::EXECUTED_INITIAL)?),
+        ("optimized", OPTIMIZED, read(files::EXECUTED_OPTIMIZED)?),
+    ];
+    let joints = runs[0].2.names.len() / 2;
+    let mut panels = Vec::new();
+    for j in 0..joints {
+        let name = runs[0].2.names[j].trim_start_matches("tau_").to_string();
+        let mut p = Panel {
+            title: format!("motor torque, joint {} ({name})", j + 1),
+            y_label: "N m".into(),
+            ..Panel::default()
+        };
+        for (label, color, t) in &runs {
+            p.lines.push(line(label, *color, &t.times, t.positions.column(j).iter().copied()));
+        }
+        panels.push(p);
+    }
+    let mut work =
+        Panel { title: "positive work of all motors so far".into(), y_label: "J".into(), ..Panel::default() };
+    for (label, color, t) in &runs {
+        let total = t.positions.row_iter().map(|r| r.iter().skip(joints).sum::<f64>());
+        let last = t.positions.row(t.len() - 1).iter().skip(joints).sum::<f64>();
+        work.lines.push(line(&format!("{label} ({last:.3} J)"), *color, &t.times, total));
+    }
+    panels.push(work);
+    draw(path, "time (s)", &panels)
 }
 
 /// The green from above: distance along the putt's line from the ball

@@ -482,6 +482,9 @@ pub mod files {
     /// Prefix of the golf ball's paths, `ball_executed_optimized.csv` and
     /// `ball_executed_initial.csv` (putt runs).
     pub const BALL: &str = "ball";
+    /// Prefix of the motors' torques and work, `motors_executed_optimized.csv`
+    /// and `motors_executed_initial.csv` (plants with motors).
+    pub const MOTORS: &str = "motors";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.
@@ -515,6 +518,9 @@ fn write_outputs(
             }
             if let Some(putt) = &ex.putt {
                 write_ball(&work.join(format!("{}_{stem}.csv", files::BALL)), &putt.path)?;
+            }
+            if let Some(motors) = &ex.motors {
+                trajectory::write(&work.join(format!("{}_{stem}.csv", files::MOTORS)), topic, motors)?;
             }
         }
     }

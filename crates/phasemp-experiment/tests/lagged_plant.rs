@@ -75,6 +75,7 @@ impl Plant for Lagged {
             channels: Vec::new(),
             outcome: self.evaluate(theta),
             energy: None,
+            motors: None,
             putt: None,
         })
     }

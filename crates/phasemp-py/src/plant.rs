@@ -114,6 +114,7 @@ impl Plant for PyPlant {
             channels: Vec::new(),
             outcome,
             energy: None,
+            motors: None,
             putt: None,
         })
     }

@@ -95,6 +95,25 @@ fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
         assert!(per_joint.iter().all(|w| *w > 0.0));
         assert!((per_joint.iter().sum::<f64>() - total).abs() < 1e-12);
     }
+    // The motors' file ends at the reported work, joint by joint.
+    for (stem, which) in [("executed_optimized", "optimized"), ("executed_initial", "original")] {
+        let file = out.join(format!("motors_{stem}.csv"));
+        let motors = phasemp_experiment::trajectory::read(&file, "/joint_states").unwrap();
+        assert_eq!(motors.names[0], "tau_joint1");
+        assert_eq!(motors.names[4], "work_joint1");
+        let last = motors.positions.row(motors.len() - 1);
+        let reported = f64s(&energy[which]["positive_work_per_joint"]);
+        for j in 0..4 {
+            assert!(
+                (last[4 + j] - reported[j]).abs() < 1e-12,
+                "{which} joint {j}: {} vs {}",
+                last[4 + j],
+                reported[j]
+            );
+        }
+    }
+    let svg = fs::read_to_string(out.join("energy.svg")).unwrap();
+    assert!(svg.contains("positive work of all motors so far") && svg.contains("motor torque, joint 4"));
     let ratio = energy["positive_work_ratio"].as_f64().unwrap();
     let w = |x: &str| energy[x]["positive_work"].as_f64().unwrap();
     assert_eq!(ratio, w("optimized") / w("original"));

@@ -129,8 +129,21 @@ impl ArmParts {
             channels: vec![motor],
             outcome,
             energy: Some(executed.energy),
+            motors: Some(motors_table(&self.names, executed)),
             putt: None,
         }
+    }
+}
+
+/// Each motor's torque, then its positive work so far, one row a sample.
+fn motors_table(names: &[String], executed: &Executed) -> crate::trajectory::Trajectory {
+    let tau = names.iter().map(|n| format!("tau_{n}"));
+    let work = names.iter().map(|n| format!("work_{n}"));
+    let columns = |i: usize, c: usize| if c < NJ { executed.torque[i][c] } else { executed.work[i][c - NJ] };
+    crate::trajectory::Trajectory {
+        names: tau.chain(work).collect(),
+        times: executed.time.clone(),
+        positions: nalgebra::DMatrix::from_fn(executed.len(), 2 * NJ, columns),
     }
 }
 

@@ -42,6 +42,7 @@ impl Plant for Ideal {
             channels: Vec::new(),
             outcome: self.evaluate(theta),
             energy: None,
+            motors: None,
             putt: None,
         })
     }

@@ -90,6 +90,10 @@ pub struct Execution {
     pub outcome: Outcome,
     /// What the motors spent, for a plant with motors.
     pub energy: Option<biorob_sim::Energy>,
+    /// For a plant with motors, one row a sample: each motor's torque
+    /// (`tau_<joint>`, N m), then its positive work so far (`work_<joint>`,
+    /// J); the run writes it as `motors_<execution>.csv`.
+    pub motors: Option<Trajectory>,
     /// What the ball did, for a plant with a ball.
     pub putt: Option<biorob_sim::golf::PuttResult>,
 }
