@@ -198,6 +198,33 @@ class Arm:
         """Track desired link angles (T, 4) given at `rate` Hz from rest at their first pose.
         Returns time (n,), link, motor, torque, desired (n, 4) at 480 Hz, rate, and flagged."""
 
+class Putt:
+    """The golf task on the simulated arm (docs/arm.md §5): a ball where the putter's face meets it
+    when `joint` (1-based) crosses `position` in `reference` (link angles (T, 4) at `rate` Hz), a
+    hole `hole_distance` m along the face's normal on a green of Stimpmeter reading `stimpmeter` m."""
+
+    def __init__(
+        self,
+        reference: ArrayLike,
+        rate: float,
+        hole_distance: float = 2.0,
+        stimpmeter: float = 3.05,
+        joint: int = 1,
+        position: float = 0.1,
+        model_path: Optional[str] = None,
+    ) -> None: ...
+    @property
+    def layout(self) -> dict[str, Any]:
+        """ball (x, y, z), direction (unit, horizontal), hole (x, y), impact_time, head_speed."""
+    def aimed_along(self, q_des: ArrayLike, rate: float) -> "Putt":
+        """This putt with the hole on the line executing q_des sends the ball along."""
+    def execute(
+        self, q_des: ArrayLike, rate: float, beta_distance: float = 2.0, whole_movement: bool = False
+    ) -> dict[str, Any]:
+        """Execute desired link angles (T, 4) at `rate` Hz with the ball on the green. Returns end,
+        holed, final_distance, aim_error, launch_speed, impact_time, reward, ball (n, 4: t, x, y, z),
+        time, link, torque, positive_work and torque_squared (per joint), flagged."""
+
 def run_experiment(
     config_path: str,
     out_dir: str,

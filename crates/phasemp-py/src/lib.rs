@@ -17,6 +17,7 @@ mod modes;
 mod optimizer;
 mod plan;
 mod plant;
+mod putt;
 mod warm;
 
 create_exception!(
@@ -59,5 +60,6 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     optimizer::register(m)?;
     plan::register(m)?;
     warm::register(m)?;
+    putt::register(m)?;
     Ok(())
 }

@@ -38,3 +38,57 @@ def test_bad_arm_input_raises():
         arm.track(np.zeros((100, 4)), 0.0)
     with pytest.raises(pm.PhasempError):
         arm.track(np.full((100, 4), np.nan), 480.0)
+
+
+DATA = MODEL.parent
+
+
+def _csv(name):
+    table = np.loadtxt(DATA / name, delimiter=",", skiprows=1)
+    return table[:, 1:]
+
+
+def test_a_putt_reports_where_the_ball_went_and_what_the_motors_spent():
+    recording = _csv("original_trajectory.csv")
+    demonstration = _csv("demonstration.csv")
+    putt = pm.Putt(recording, 480.0, hole_distance=1.5)
+    layout = putt.layout
+    ball, hole, d = np.array(layout["ball"]), np.array(layout["hole"]), np.array(layout["direction"])
+    # The hole is 1.5 m from the ball along a unit horizontal direction.
+    assert abs(np.linalg.norm(d) - 1.0) < 1e-12
+    np.testing.assert_allclose(hole, ball[:2] + 1.5 * d, atol=1e-12)
+    out = putt.execute(demonstration, 480.0)
+    assert out["end"] == "stopped" and not out["holed"]
+    # The final distance and the reward follow from the ball's last position.
+    last = out["ball"][-1]
+    distance = np.hypot(last[1] - hole[0], last[2] - hole[1])
+    assert abs(out["final_distance"] - distance) < 1e-12
+    assert abs(out["reward"] - np.exp(-2.0 * distance)) < 1e-12
+    # The ball rolled on a straight-ish line: its travel is the aim error off the putt's line.
+    travel = last[1:3] - ball[:2]
+    across = -travel[0] * d[1] + travel[1] * d[0]
+    assert abs(np.arctan2(across, travel @ d) - out["aim_error"]) < 1e-12
+    # The motors did positive work on every joint; a whole movement costs more than one stopped
+    # once the ball has stopped.
+    whole = putt.execute(demonstration, 480.0, whole_movement=True)
+    assert all(w > 0 for w in out["positive_work"])
+    assert sum(whole["positive_work"]) > sum(out["positive_work"])
+    assert len(whole["time"]) == len(demonstration)
+    # Aimed along its own putt, the ball travels along the new line.
+    aimed = putt.aimed_along(demonstration, 480.0)
+    again = aimed.execute(demonstration, 480.0)
+    assert abs(again["aim_error"]) < 1e-9
+
+
+def test_bad_putt_input_raises():
+    recording = _csv("original_trajectory.csv")
+    with pytest.raises(pm.PhasempError, match="hole_distance"):
+        pm.Putt(recording, 480.0, hole_distance=0.0)
+    with pytest.raises(pm.PhasempError, match="stimpmeter"):
+        pm.Putt(recording, 480.0, stimpmeter=-3.05)
+    with pytest.raises(pm.PhasempError, match="beyond the green"):
+        pm.Putt(recording, 480.0, hole_distance=20.0)
+    with pytest.raises(pm.PhasempError, match="never crosses"):
+        pm.Putt(recording, 480.0, position=2.5)
+    with pytest.raises(pm.PhasempError, match="columns"):
+        pm.Putt(recording[:, :3], 480.0)

@@ -1,0 +1,150 @@
+//! The putting task (biorob-sim's golf, docs/arm.md §5) for Python: the
+//! simulated arm putts a ball towards a hole, for `run_experiment`'s
+//! `rollout.kind = "putt"` and for an ask/tell loop of one's own.
+
+use crate::convert::{matrix, to_array1, to_array2};
+use crate::{PhasempError, error};
+use biorob_sim::golf::{GreenSettings, Putt as SimPutt, PuttResult, track_putt};
+use biorob_sim::{ArmModel, DesiredTrajectory, Joints, NJ, TrackOptions};
+use nalgebra::DMatrix;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+
+/// A putt on the simulated arm: the ball lies where the putter's face meets
+/// it when `joint` (1-based) first crosses `position` in `reference` (link
+/// angles (T, 4) at `rate` Hz, e.g. the recording), the hole
+/// `hole_distance` m further along the face's normal (see `aimed_along`).
+#[pyclass(module = "phasemp_rs", frozen)]
+pub struct Putt {
+    model: ArmModel,
+    putt: SimPutt,
+}
+
+#[pymethods]
+impl Putt {
+    #[new]
+    #[pyo3(signature = (reference, rate, hole_distance = 2.0, stimpmeter = 3.05, joint = 1, position = 0.1, model_path = None))]
+    fn new(
+        reference: &Bound<'_, PyAny>,
+        rate: f64,
+        hole_distance: f64,
+        stimpmeter: f64,
+        joint: usize,
+        position: f64,
+        model_path: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let model = match model_path {
+            Some(path) => ArmModel::from_file(&path),
+            None => ArmModel::load_default(),
+        }
+        .map_err(error)?;
+        if !(1..=NJ).contains(&joint) {
+            return Err(PhasempError::new_err(format!("joint: is {joint}, expected 1 to {NJ}")));
+        }
+        let reference = joints_of(&matrix(reference, "reference")?, "reference")?;
+        let green = GreenSettings { hole_distance, stimpmeter, ..GreenSettings::default() };
+        if let Some(golf) = model.golf()
+            && let Err((field, message)) = green.problem(golf.ball.hole_diameter / 2.0)
+        {
+            return Err(PhasempError::new_err(format!("{field}: {message}")));
+        }
+        let putt = SimPutt::new(&model, green, &reference, rate, joint - 1, position).map_err(error)?;
+        Ok(Self { model, putt })
+    }
+
+    /// Where the ball lies, the putt's unit direction and the hole's centre
+    /// (world frame, m), as a dict.
+    #[getter]
+    fn layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let l = self.putt.layout();
+        let d = PyDict::new(py);
+        d.set_item("ball", l.ball.to_vec())?;
+        d.set_item("direction", l.direction.to_vec())?;
+        d.set_item("hole", l.hole.to_vec())?;
+        d.set_item("impact_time", l.impact_time)?;
+        d.set_item("head_speed", l.head_speed)?;
+        Ok(d)
+    }
+
+    /// This putt with the hole on the line along which executing `q_des`
+    /// (T, 4 at `rate` Hz) sends the ball, as the `putt` plant aims along
+    /// the original movement.
+    fn aimed_along(&self, py: Python<'_>, q_des: &Bound<'_, PyAny>, rate: f64) -> PyResult<Self> {
+        let desired = desired(q_des, rate)?;
+        let (_, result) = py
+            .detach(|| track_putt(&self.model, &desired, &TrackOptions::default(), &self.putt, false))
+            .map_err(error)?;
+        Ok(Self { model: self.model.clone(), putt: self.putt.aimed_along(&result) })
+    }
+
+    /// Executes the desired link angles `q_des` (T, 4) at `rate` Hz with
+    /// the ball on the green, until the ball has stopped, dropped or left
+    /// the green (`whole_movement`: and not before the movement's end).
+    /// Returns a dict: end, holed, final_distance (m), aim_error (rad or
+    /// None), launch_speed (m/s), impact_time (s or None), reward (1 if
+    /// holed, else exp(-beta_distance * final_distance)), ball (n, 4: time,
+    /// x, y, z), time, link, torque (the arm at 480 Hz), positive_work and
+    /// torque_squared (per joint), flagged.
+    #[pyo3(signature = (q_des, rate, beta_distance = 2.0, whole_movement = false))]
+    fn execute<'py>(
+        &self,
+        py: Python<'py>,
+        q_des: &Bound<'py, PyAny>,
+        rate: f64,
+        beta_distance: f64,
+        whole_movement: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if !(beta_distance.is_finite() && beta_distance > 0.0) {
+            return Err(PhasempError::new_err(format!("beta_distance: is {beta_distance}, expected > 0")));
+        }
+        let desired = desired(q_des, rate)?;
+        let (executed, result) = py
+            .detach(|| {
+                track_putt(&self.model, &desired, &TrackOptions::default(), &self.putt, whole_movement)
+            })
+            .map_err(error)?;
+        let d = PyDict::new(py);
+        put_result(&d, &result, beta_distance)?;
+        let rows = |v: &[Joints]| DMatrix::from_fn(v.len(), NJ, |i, j| v[i][j]);
+        d.set_item("time", to_array1(py, executed.time.clone()))?;
+        d.set_item("link", to_array2(py, &rows(&executed.link)))?;
+        d.set_item("torque", to_array2(py, &rows(&executed.torque)))?;
+        d.set_item("positive_work", executed.energy.positive_work.to_vec())?;
+        d.set_item("torque_squared", executed.energy.torque_squared.to_vec())?;
+        d.set_item("flagged", executed.status.flagged())?;
+        let ball = DMatrix::from_fn(result.path.len(), 4, |i, j| result.path[i][j]);
+        d.set_item("ball", to_array2(py, &ball))?;
+        Ok(d)
+    }
+}
+
+fn put_result(d: &Bound<'_, PyDict>, r: &PuttResult, beta_distance: f64) -> PyResult<()> {
+    let end = serde_json::to_value(r.end).map_err(error)?;
+    d.set_item("end", end.as_str().unwrap_or_default())?;
+    d.set_item("holed", r.holed())?;
+    d.set_item("final_distance", r.final_distance)?;
+    d.set_item("aim_error", r.aim_error)?;
+    d.set_item("launch_speed", r.launch_speed)?;
+    d.set_item("impact_time", r.impact_time)?;
+    d.set_item("reward", r.reward(beta_distance))
+}
+
+fn desired(q_des: &Bound<'_, PyAny>, rate: f64) -> PyResult<DesiredTrajectory> {
+    let rows = joints_of(&matrix(q_des, "q_des")?, "q_des")?;
+    DesiredTrajectory::new(rate, rows).map_err(error)
+}
+
+fn joints_of(m: &DMatrix<f64>, name: &str) -> PyResult<Vec<Joints>> {
+    if m.ncols() != NJ {
+        return Err(PhasempError::new_err(format!(
+            "{name}: expected {NJ} columns (joints), got {}",
+            m.ncols()
+        )));
+    }
+    Ok((0..m.nrows()).map(|i| std::array::from_fn(|j| m[(i, j)])).collect())
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Putt>()
+}
