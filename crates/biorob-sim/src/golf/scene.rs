@@ -68,6 +68,10 @@ impl<'a> PuttScene<'a> {
                     self.samples += 1;
                 }
             }
+            if ball.done() {
+                // One sample more, at rest where it ended.
+                ball.sample(self.samples as f64 / self.rate, 1.0);
+            }
         }
         ball.result()
     }
