@@ -13,7 +13,8 @@
 //!   movement as executed;
 //! - `green.svg` (putt runs): the green seen from above in the putt's
 //!   frame, the ball's path for the original and the optimized movement,
-//!   and the hole.
+//!   for the policy mean after every iteration and the best sample, and
+//!   the hole.
 //!
 //! Arm runs add the optimized trajectory as the arm executed it, and mark
 //! the crossings on what was executed (where the reward is measured).
@@ -120,14 +121,18 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Pane
     }
     for line in &panel.lines {
         let color = line.color;
-        chart
+        let series = chart
             .draw_series(LineSeries::new(
                 line.x.iter().copied().zip(line.y.iter().copied()),
                 color.stroke_width(2),
             ))
-            .map_err(|e| e.to_string())?
-            .label(line.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            .map_err(|e| e.to_string())?;
+        // An unlabelled line (one of a family) has no legend entry.
+        if !line.label.is_empty() {
+            series
+                .label(line.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
     }
     for (x, y, color, label) in &panel.points {
         let c = *color;
@@ -234,6 +239,48 @@ pub fn draw_run(dir: &Path) -> Result<(), Error> {
     Ok(())
 }
 
+/// The ball's path for every iteration's policy mean (grey, darker for
+/// later iterations) and for the best sample, from `ball_learning.csv`.
+fn learning_paths(path: &Path, frame: &dyn Fn(f64, f64) -> (f64, f64), p: &mut Panel) -> Result<(), Error> {
+    let (header, rows) = read_table(path)?;
+    if header != ["putt", "time", "x", "y", "z"] {
+        return Err(Error::run_file(
+            path,
+            format!("header is {}, expected putt,time,x,y,z", header.join(",")),
+        ));
+    }
+    let mut putts: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        let number = |c: usize| {
+            row[c]
+                .parse::<f64>()
+                .map_err(|_| Error::run_file(path, format!("row {}: {:?} is not a number", i + 2, row[c])))
+        };
+        let point = frame(number(2)?, number(3)?);
+        match putts.last_mut() {
+            Some((name, points)) if *name == row[0] => points.push(point),
+            _ => putts.push((row[0].clone(), vec![point])),
+        }
+    }
+    let iterations = putts.iter().filter(|(n, _)| n != "best").count().max(1);
+    for (k, (name, points)) in putts.into_iter().enumerate() {
+        let (x, y) = points.into_iter().unzip();
+        let (label, color) = if name == "best" {
+            ("best sample".to_string(), TARGET)
+        } else {
+            let shade = (200.0 - 150.0 * k as f64 / iterations as f64) as u8;
+            let label = if k == 0 {
+                "policy mean after each iteration (darker: later)".into()
+            } else {
+                String::new()
+            };
+            (label, RGBColor(shade, shade, shade))
+        };
+        p.lines.push(Line { label, color, x, y });
+    }
+    Ok(())
+}
+
 /// Torque per joint, then the positive work of all motors so far, from
 /// `motors_executed_{initial,optimized}.csv`.
 fn draw_energy(dir: &Path, path: &Path) -> Result<(), Error> {
@@ -283,6 +330,10 @@ fn draw_green(dir: &Path, putt: &summary::PuttSummary, path: &Path) -> Result<()
         y_label: "across the line (m)".into(),
         ..Panel::default()
     };
+    let learning = dir.join(files::BALL_LEARNING);
+    if learning.exists() {
+        learning_paths(&learning, &frame, &mut p)?;
+    }
     for (stem, label, color, figures) in [
         (files::EXECUTED_INITIAL, "original", ORIGINAL, &putt.original),
         (files::EXECUTED_OPTIMIZED, "optimized", OPTIMIZED, &putt.optimized),

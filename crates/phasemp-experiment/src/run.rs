@@ -485,6 +485,9 @@ pub mod files {
     /// Prefix of the motors' torques and work, `motors_executed_optimized.csv`
     /// and `motors_executed_initial.csv` (plants with motors).
     pub const MOTORS: &str = "motors";
+    /// The ball's path for every iteration's policy mean and the best
+    /// sample (putt runs).
+    pub const BALL_LEARNING: &str = "ball_learning.csv";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.
@@ -523,6 +526,9 @@ fn write_outputs(
                 trajectory::write(&work.join(format!("{}_{stem}.csv", files::MOTORS)), topic, motors)?;
             }
         }
+    }
+    if setup.plant.putt().is_some() {
+        write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING))?;
     }
     let summary = summary::build(setup, checkpoint, &theta, &executions)?;
     let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
@@ -567,6 +573,34 @@ fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<()
             mcap_io::write_topics_and_points(path, &topics, ball.as_slice())?
         }
     }
+    Ok(())
+}
+
+/// The ball's path for the policy mean after every iteration and for the
+/// best sample, as CSV: `putt,time,x,y,z` with `putt` = `iteration_<k>`
+/// (1-based) or `best`.
+fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> Result<(), Error> {
+    use rayon::prelude::*;
+    let mut putts: Vec<(String, Vec<f64>)> = checkpoint
+        .records
+        .iter()
+        .enumerate()
+        .map(|(k, r)| (format!("iteration_{}", k + 1), r.mean.clone()))
+        .collect();
+    if let Some(best) = checkpoint.rwr.best() {
+        putts.push(("best".into(), best.theta.clone()));
+    }
+    let paths: Vec<_> = putts
+        .par_iter()
+        .map(|(_, theta)| setup.plant.ball_path(theta).expect("a plant with a putt"))
+        .collect::<Result<_, Error>>()?;
+    let mut csv = String::from("putt,time,x,y,z\n");
+    for ((name, _), path) in putts.iter().zip(&paths) {
+        for [t, x, y, z] in path {
+            csv.push_str(&format!("{name},{t},{x},{y},{z}\n"));
+        }
+    }
+    atomic::write_bytes(path, csv.as_bytes())?;
     Ok(())
 }
 

@@ -117,8 +117,20 @@ fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
     let ratio = energy["positive_work_ratio"].as_f64().unwrap();
     let w = |x: &str| energy[x]["positive_work"].as_f64().unwrap();
     assert_eq!(ratio, w("optimized") / w("original"));
+    // The ball's path for the policy mean after each of the 2 iterations
+    // and for the best sample, each starting at rest at the ball's place.
+    let learning = fs::read_to_string(out.join("ball_learning.csv")).unwrap();
+    let mut putts: Vec<&str> = learning.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    putts.dedup();
+    assert_eq!(putts, ["iteration_1", "iteration_2", "best"]);
+    for name in putts {
+        let first = learning.lines().find(|l| l.starts_with(&format!("{name},"))).unwrap();
+        let xyz: Vec<f64> = first.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
+        assert_eq!(xyz, ball, "{name}");
+    }
     let green = fs::read_to_string(out.join("green.svg")).unwrap();
     assert!(green.contains("hole, 1.50 m") && green.contains("the green from above"));
+    assert!(green.contains("best sample") && green.contains("policy mean after each iteration"));
 }
 
 #[test]

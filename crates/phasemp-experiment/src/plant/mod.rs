@@ -61,6 +61,12 @@ pub trait Plant: Evaluator + Send {
     fn putt(&self) -> Option<&biorob_sim::golf::Putt> {
         None
     }
+
+    /// For a plant with a ball: the ball's path (time, x, y, z) when
+    /// `theta` is putted as in a rollout.
+    fn ball_path(&self, _theta: &[f64]) -> Option<Result<Vec<[f64; 4]>, Error>> {
+        None
+    }
 }
 
 /// A plant's model file and its digest.

@@ -119,4 +119,8 @@ impl Plant for Putting {
     fn putt(&self) -> Option<&Putt> {
         Some(&self.putt)
     }
+
+    fn ball_path(&self, theta: &[f64]) -> Option<Result<Vec<[f64; 4]>, Error>> {
+        Some(self.putt_of(theta, "a policy mean", false).map(|(_, r)| r.path))
+    }
 }
