@@ -136,11 +136,12 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Pane
     }
     for (x, y, color, label) in &panel.points {
         let c = *color;
-        chart
+        let series = chart
             .draw_series(std::iter::once(Circle::new((*x, *y), 5, c.filled())))
-            .map_err(|e| e.to_string())?
-            .label(label.clone())
-            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+            .map_err(|e| e.to_string())?;
+        if !label.is_empty() {
+            series.label(label.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        }
     }
     chart
         .configure_series_labels()
@@ -555,4 +556,60 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
         }
     }
     draw(path, "time (s)", &[pos, vel])
+}
+
+/// `sweep.svg` from a sweep's `sweep.csv`: with a `target.ratio` column,
+/// the velocity ratio achieved at the crossing against the one asked for,
+/// one colour per `optimizer.mode`, and the line where they are equal;
+/// else each case's reward.
+pub fn draw_sweep(table: &Path, path: &Path) -> Result<(), Error> {
+    let (header, rows) = read_table(table)?;
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let (Some(status), Some(reward), Some(achieved)) = (col("status"), col("reward"), col("achieved_ratio"))
+    else {
+        return Err(Error::run_file(table, "not a sweep table (no status, reward or achieved_ratio column)"));
+    };
+    let done: Vec<&Vec<String>> = rows.iter().filter(|r| r[status] == "complete").collect();
+    let number = |r: &Vec<String>, c: usize| r[c].parse::<f64>().ok();
+    let mode = |r: &Vec<String>| col("optimizer.mode").map_or("all cases".to_string(), |c| r[c].clone());
+    let mut modes: Vec<String> = done.iter().map(|r| mode(r)).collect();
+    modes.dedup();
+    modes.sort();
+    modes.dedup();
+    let mut p = Panel::default();
+    match col("target.ratio") {
+        Some(asked) => {
+            p.title = "velocity ratio at the crossing: achieved against asked".into();
+            p.y_label = "achieved ratio".into();
+            let xs: Vec<f64> = done.iter().filter_map(|r| number(r, asked)).collect();
+            let (lo, hi) =
+                xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            if lo.is_finite() {
+                p.lines.push(Line { label: "asked".into(), color: TARGET, x: vec![lo, hi], y: vec![lo, hi] });
+            }
+            for (k, m) in modes.iter().enumerate() {
+                let color = PALETTE[k % PALETTE.len()];
+                let mut first = true;
+                for r in done.iter().filter(|r| &mode(r) == m) {
+                    if let (Some(x), Some(y)) = (number(r, asked), number(r, achieved)) {
+                        p.points.push((x, y, color, if first { m.clone() } else { String::new() }));
+                        first = false;
+                    }
+                }
+            }
+            draw(path, "asked ratio", &[p])
+        }
+        None => {
+            p.title = "reward of each case".into();
+            p.y_label = "reward".into();
+            for (i, r) in done.iter().enumerate() {
+                if let Some(y) = number(r, reward) {
+                    let k = modes.iter().position(|m| *m == mode(r)).unwrap_or(0);
+                    p.points.push((i as f64 + 1.0, y, PALETTE[k % PALETTE.len()], String::new()));
+                }
+            }
+            p.integer_x = true;
+            draw(path, "case", &[p])
+        }
+    }
 }

@@ -45,6 +45,10 @@ enum Command {
     },
     /// Compare runs (e.g. the three Sec. V-A modes): a table and a figure.
     Compare(CompareArgs),
+    /// Run a sweep: a base experiment with a grid or list of overrides, each
+    /// case a run directory, the key figures of all in sweep.csv and sweep.svg.
+    /// Re-running it skips complete cases and resumes interrupted ones.
+    Sweep(SweepArgs),
     /// Convert a trajectory file between MCAP and CSV (by extension).
     Convert {
         /// Input trajectory (.mcap or .csv).
@@ -181,6 +185,25 @@ struct SimulateArgs {
 }
 
 #[derive(Args)]
+struct SweepArgs {
+    /// The sweep file (TOML: base = "config.toml", [grid] and/or [[case]]).
+    #[arg(long)]
+    config: PathBuf,
+    /// Sweep directory (default: runs/NAME for sweep file NAME.toml).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Cases run at once (default 1).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: u16,
+    /// Rollout threads of each case (default: the cores shared among the jobs).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
 struct CompareArgs {
     /// Run directories.
     #[arg(required = true, num_args = 1..)]
@@ -242,6 +265,7 @@ fn run() -> anyhow::Result<()> {
         }
         Command::Report { dir } => Ok(commands::report(&dir)?),
         Command::Compare(args) => compare(args),
+        Command::Sweep(args) => sweep(args),
         Command::Convert { input, output, topic, joints } => {
             let t = trajectory::read(&input, &topic)?.select(&joints, &input)?;
             trajectory::write(&output, &topic, &t)?;
@@ -296,6 +320,50 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     };
     if !args.quiet {
         report_finish(&finished, started.elapsed());
+    }
+    Ok(())
+}
+
+fn sweep(args: SweepArgs) -> anyhow::Result<()> {
+    use phasemp_experiment::sweep::{self, CaseOutcome};
+    let plan = sweep::Sweep::read(&args.config)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(args.config.file_stem().unwrap_or_default()));
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(plan.cases.len() as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} cases, {elapsed} {msg}").expect("template"),
+    );
+    let options = RunOptions { threads: args.threads.map(usize::from), ..Default::default() };
+    let started = std::time::Instant::now();
+    let report = sweep::run(&plan, &out, usize::from(args.jobs), &options, &|case, outcome| {
+        let what = match outcome {
+            CaseOutcome::Skipped => "complete already".to_string(),
+            CaseOutcome::Ran { wall, .. } => format!("done in {wall:.1} s"),
+            CaseOutcome::Failed(e) => format!("FAILED: {e}"),
+        };
+        bar.inc(1);
+        let failed = matches!(outcome, CaseOutcome::Failed(_));
+        if !args.quiet && (!std::io::stderr().is_terminal() || failed) {
+            bar.suspend(|| eprintln!("{}: {what}", case.name));
+        }
+    })?;
+    bar.finish_and_clear();
+    let svg = out.join("sweep.svg");
+    figures::draw_sweep(&report.table, &svg)?;
+    let failed = report.outcomes.iter().filter(|(_, o)| matches!(o, CaseOutcome::Failed(_))).count();
+    if !args.quiet {
+        eprintln!(
+            "{} cases ({failed} failed) in {:.1} s: {} and {}",
+            report.outcomes.len(),
+            started.elapsed().as_secs_f64(),
+            report.table.display(),
+            svg.display()
+        );
+    }
+    if failed > 0 {
+        anyhow::bail!("{failed} of {} cases failed; see {}", report.outcomes.len(), report.table.display());
     }
     Ok(())
 }

@@ -52,6 +52,9 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A bad sweep file or case (exit code 2).
+    #[error(transparent)]
+    Sweep(#[from] crate::sweep::SweepError),
     /// A figure could not be drawn (exit code 1).
     #[error("{}: cannot draw the figure: {message}", path.display())]
     Figure {
@@ -66,7 +69,7 @@ impl Error {
     /// The process exit code for this error.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Config(_) | Error::Usage(_) => EXIT_USAGE,
+            Error::Config(_) | Error::Usage(_) | Error::Sweep(_) => EXIT_USAGE,
             _ => EXIT_FAILURE,
         }
     }
@@ -85,4 +88,19 @@ pub fn core<E: Into<phasemp_core::Error>>(what: &str) -> impl FnOnce(E) -> Error
 /// Converts a simulator error into [`Error::Sim`] for `what`.
 pub fn sim<E: Into<biorob_sim::RolloutError>>(what: &str) -> impl FnOnce(E) -> Error + '_ {
     move |e| Error::Sim { what: what.to_string(), source: e.into() }
+}
+
+/// `e` and its causes, each once (a cause its parent already quotes is
+/// left out).
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let c_text = c.to_string();
+        if !text.contains(&c_text) {
+            text = format!("{text}: {c_text}");
+        }
+        cause = c.source();
+    }
+    text
 }

@@ -30,4 +30,5 @@ pub mod mcap_io;
 pub mod plant;
 pub mod run;
 pub mod summary;
+pub mod sweep;
 pub mod trajectory;

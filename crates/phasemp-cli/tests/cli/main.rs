@@ -518,6 +518,7 @@ mod arm;
 mod bad_input;
 mod golden;
 mod putt;
+mod sweep;
 
 /// `mean_reward` of iteration `i` (1-based) in a run's `history.csv`.
 fn mean_reward(out: &std::path::Path, i: usize) -> f64 {
