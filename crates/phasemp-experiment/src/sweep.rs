@@ -117,8 +117,10 @@ impl Sweep {
     }
 
     /// Writes every case's config into `out/cases/` (atomically, each), so
-    /// that a runner needs only the file and its run directory `out/<case>`.
+    /// that a runner needs only the file and its run directory `out/<case>`;
+    /// `out` must be new, empty, or a sweep's directory.
     pub fn prepare(&self, out: &Path) -> Result<Vec<PathBuf>, Error> {
+        check_sweep_dir(out)?;
         let dir = out.join(CASES);
         std::fs::create_dir_all(&dir).map_err(|e| atomic::IoError::new(&dir, "cannot create", e))?;
         let mut paths = Vec::with_capacity(self.cases.len());
@@ -435,7 +437,6 @@ pub fn run(
     options: &RunOptions,
     progress: &(dyn Fn(&Case, &CaseOutcome) + Sync),
 ) -> Result<SweepReport, Error> {
-    check_sweep_dir(out)?;
     let configs = sweep.prepare(out)?;
     let jobs = jobs.clamp(1, sweep.cases.len());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

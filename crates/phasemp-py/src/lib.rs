@@ -18,6 +18,7 @@ mod optimizer;
 mod plan;
 mod plant;
 mod putt;
+mod sweep;
 mod warm;
 
 create_exception!(
@@ -49,6 +50,7 @@ pub(crate) fn error_with_causes(e: impl std::error::Error) -> PyErr {
 }
 
 #[pymodule]
+#[pyo3(name = "_native")]
 fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PhasempError", m.py().get_type::<PhasempError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -61,5 +63,6 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plan::register(m)?;
     warm::register(m)?;
     putt::register(m)?;
+    sweep::register(m)?;
     Ok(())
 }

@@ -12,7 +12,7 @@ import pytest
 import phasemp_rs as pm
 from conftest import RATE
 
-STUB = pathlib.Path(__file__).resolve().parents[1] / "phasemp_rs.pyi"
+STUB = pathlib.Path(__file__).resolve().parents[1] / "python" / "phasemp_rs" / "_native.pyi"
 # Keyword arguments of the stubs that are not settings of the section.
 NOT_SETTINGS = {"dt", "lam", "mode", "plan_settings"}
 
