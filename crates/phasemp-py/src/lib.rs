@@ -37,16 +37,7 @@ pub(crate) fn error(e: impl std::fmt::Display) -> PyErr {
 /// already include, as the command prints it (for errors that wrap another
 /// as their source, such as a failed plan inside a warm start).
 pub(crate) fn error_with_causes(e: impl std::error::Error) -> PyErr {
-    let mut message = e.to_string();
-    let mut source = e.source();
-    while let Some(cause) = source {
-        let text = cause.to_string();
-        if !message.contains(&text) {
-            message = format!("{message}: {text}");
-        }
-        source = cause.source();
-    }
-    PhasempError::new_err(message)
+    PhasempError::new_err(phasemp_experiment::error::chain(&e))
 }
 
 #[pymodule]
