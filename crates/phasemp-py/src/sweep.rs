@@ -59,7 +59,12 @@ fn sweep_run_case<'py>(
 /// Gathers `out/sweep.csv` from the cases' run directories; `failures`
 /// maps the names of cases that failed to their errors. Returns its path.
 #[pyfunction]
-fn sweep_collect(py: Python<'_>, config: PathBuf, out: PathBuf, failures: HashMap<String, String>) -> PyResult<PathBuf> {
+fn sweep_collect(
+    py: Python<'_>,
+    config: PathBuf,
+    out: PathBuf,
+    failures: HashMap<String, String>,
+) -> PyResult<PathBuf> {
     py.detach(|| {
         let plan = Sweep::read(&config)?;
         let mut failures: Vec<(String, String)> = failures.into_iter().collect();
