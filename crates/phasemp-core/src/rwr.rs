@@ -481,10 +481,60 @@ impl Rwr {
         serde_json::to_string(self).expect("the state holds only finite numbers and strings")
     }
 
+    /// This optimizer with `history` as its per-iteration statistics, one a
+    /// completed iteration: for a caller that keeps them itself and saves
+    /// the rest with [`Lean`] (whose size does not grow with the iterations).
+    pub fn with_history(mut self, history: Vec<IterationStats>) -> Result<Self, RwrError> {
+        check_len("history", history.len(), self.iteration)?;
+        self.history = history;
+        Ok(self)
+    }
+
     /// The optimizer saved by [`Rwr::to_json`]; a corrupt or inconsistent
     /// state is an error that says what is wrong.
     pub fn from_json(json: &str) -> Result<Self, RwrError> {
         serde_json::from_str(json).map_err(|e| RwrError::State(e.to_string()))
+    }
+}
+
+/// An optimizer's state without its history, serialized as [`Rwr`] is with
+/// an empty one: it reads back as an [`Rwr`] to give [`Rwr::with_history`]
+/// the history kept elsewhere.
+pub struct Lean<'a>(pub &'a Rwr);
+
+impl Serialize for Lean<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct State<'a> {
+            mean: &'a DVector<f64>,
+            cov: &'a DMatrix<f64>,
+            samples: usize,
+            seed: u64,
+            bounds: &'a Bounds,
+            min_variance: f64,
+            rng: &'a ChaCha8Rng,
+            iteration: usize,
+            pending: &'a Option<DMatrix<f64>>,
+            pending_jitter: f64,
+            history: [IterationStats; 0],
+            best: &'a Option<Best>,
+        }
+        let r = self.0;
+        State {
+            mean: &r.mean,
+            cov: &r.cov,
+            samples: r.samples,
+            seed: r.seed,
+            bounds: &r.bounds,
+            min_variance: r.min_variance,
+            rng: &r.rng,
+            iteration: r.iteration,
+            pending: &r.pending,
+            pending_jitter: r.pending_jitter,
+            history: [],
+            best: &r.best,
+        }
+        .serialize(s)
     }
 }
 

@@ -467,7 +467,12 @@ pub struct Record {
     pub flags: Option<FlagCounts>,
 }
 
-/// The resumable state of a run, written atomically after every iteration.
+/// The resumable state of a run after every iteration: `checkpoint.json`
+/// (written whole and atomically; its size does not grow with the
+/// iterations) and `records.jsonl`, one line a completed iteration,
+/// appended. The checkpoint holds the running digest of the record lines
+/// it covers, so a resume finds exactly its records (a line appended just
+/// before a kill, not yet covered, is dropped).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Checkpoint {
@@ -487,39 +492,158 @@ pub struct Checkpoint {
     pub warm_start: Option<WarmRecord>,
     /// The optimizer, random generator included.
     pub rwr: Rwr,
-    /// Every completed iteration.
+    /// FNV-1a digest of the first `rwr.iteration()` lines of
+    /// `records.jsonl`, continued line by line.
+    pub records_digest: String,
+    /// Every completed iteration (in `records.jsonl`).
+    #[serde(skip)]
     pub records: Vec<Record>,
 }
+
+/// The iteration records' file inside a run's working directory.
+pub const RECORDS: &str = "records.jsonl";
 
 /// Checkpoint file name inside a run's working directory.
 pub const CHECKPOINT: &str = "checkpoint.json";
 /// Resolved config file name inside a run directory.
 pub const CONFIG: &str = "config.toml";
 /// Format version of checkpoints.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 
 impl Checkpoint {
-    /// Reads the checkpoint in `dir`.
-    pub fn read(dir: &Path) -> Result<Self, Error> {
+    /// The digest of no records.
+    pub fn no_records() -> String {
+        crate::arm::digest(b"")
+    }
+
+    /// Reads the checkpoint in `dir` and its records, dropping a record
+    /// line the checkpoint does not cover yet (appended before a kill).
+    pub fn recover(dir: &Path) -> Result<Self, Error> {
         let path = dir.join(CHECKPOINT);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| IoError::new(&path, "cannot read the checkpoint", e))?;
-        let c: Checkpoint = serde_json::from_str(&text)
+        #[derive(Deserialize)]
+        struct Format {
+            format: u32,
+        }
+        let format: Format = serde_json::from_str(&text)
             .map_err(|e| Error::run_file(&path, format!("not a usable checkpoint: {e}")))?;
-        if c.format != FORMAT {
-            return Err(Error::run_file(&path, format!("checkpoint format {} is not {FORMAT}", c.format)));
+        if format.format != FORMAT {
+            let message = format!("checkpoint format {} is not {FORMAT}; start a new run", format.format);
+            return Err(Error::run_file(&path, message));
         }
-        if c.records.len() != c.rwr.iteration() {
-            return Err(Error::run_file(&path, "checkpoint records and optimizer disagree on the iteration"));
+        let mut c: Checkpoint = serde_json::from_str(&text)
+            .map_err(|e| Error::run_file(&path, format!("not a usable checkpoint: {e}")))?;
+        let (records, covered) = read_records(dir, c.rwr.iteration(), &c.records_digest)?;
+        let history = records.iter().map(|r| r.report.stats.clone()).collect();
+        c.rwr = c.rwr.with_history(history).map_err(|e| Error::run_file(&path, e.to_string()))?;
+        let file = dir.join(RECORDS);
+        let length = std::fs::metadata(&file).map_err(|e| IoError::new(&file, "cannot read", e))?.len();
+        if length > covered {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&file)
+                .map_err(|e| IoError::new(&file, "cannot open", e))?;
+            f.set_len(covered).map_err(|e| IoError::new(&file, "cannot truncate", e))?;
         }
+        c.records = records;
         Ok(c)
     }
 
+    /// Appends `record` to `records.jsonl` in `dir` and writes the
+    /// checkpoint with the optimizer `rwr` after it; both fsynced if
+    /// `durable`. (The checkpoint's own `rwr` is left as it is: the caller
+    /// holds the current one.)
+    pub fn append(&mut self, dir: &Path, record: Record, rwr: &Rwr, durable: bool) -> Result<(), Error> {
+        let mut line = serde_json::to_string(&record).expect("records serialize");
+        line.push('\n');
+        let file = dir.join(RECORDS);
+        let io = |e| IoError::new(&file, "cannot append to", e);
+        let mut f = std::fs::OpenOptions::new().append(true).create(true).open(&file).map_err(io)?;
+        std::io::Write::write_all(&mut f, line.as_bytes()).map_err(io)?;
+        if durable {
+            f.sync_data().map_err(io)?;
+        }
+        self.records_digest = continue_digest(&self.records_digest, line.as_bytes());
+        self.records.push(record);
+        self.write_with(rwr, dir, durable)
+    }
+
     /// Writes the checkpoint into `dir`, atomically, and fsynced if `durable`
-    /// (see [`atomic::write_file_with`]).
+    /// (see [`atomic::write_file_with`]); an empty `records.jsonl` beside it
+    /// if there is none yet.
     pub fn write(&self, dir: &Path, durable: bool) -> Result<(), Error> {
-        let json = serde_json::to_vec(self).expect("checkpoints serialize");
+        self.write_with(&self.rwr, dir, durable)
+    }
+
+    /// [`Checkpoint::write`] with `rwr` for the optimizer, saved without its
+    /// history (the records hold it): the file's size does not grow.
+    fn write_with(&self, rwr: &Rwr, dir: &Path, durable: bool) -> Result<(), Error> {
+        let records = dir.join(RECORDS);
+        if !records.exists() {
+            atomic::write_bytes(&records, b"")?;
+        }
+        #[derive(Serialize)]
+        struct File<'a> {
+            format: u32,
+            config: &'a str,
+            demonstration: &'a str,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            model: &'a Option<String>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            warm_start: &'a Option<WarmRecord>,
+            rwr: phasemp_core::rwr::Lean<'a>,
+            records_digest: &'a str,
+        }
+        let file = File {
+            format: self.format,
+            config: &self.config,
+            demonstration: &self.demonstration,
+            model: &self.model,
+            warm_start: &self.warm_start,
+            rwr: phasemp_core::rwr::Lean(rwr),
+            records_digest: &self.records_digest,
+        };
+        let json = serde_json::to_vec(&file).expect("checkpoints serialize");
         let path = dir.join(CHECKPOINT);
         Ok(atomic::write_file_with(&path, durable, |w| std::io::Write::write_all(w, &json))?)
     }
+}
+
+/// The first `n` records of `dir/records.jsonl`, checked against `digest`,
+/// and the byte length they take.
+fn read_records(dir: &Path, n: usize, digest: &str) -> Result<(Vec<Record>, u64), Error> {
+    let file = dir.join(RECORDS);
+    let text = std::fs::read_to_string(&file)
+        .map_err(|e| IoError::new(&file, "cannot read the run's records", e))?;
+    let mut records = Vec::with_capacity(n);
+    let mut covered = 0usize;
+    let mut running = Checkpoint::no_records();
+    for line in text.split_inclusive('\n').take(n) {
+        if !line.ends_with('\n') {
+            break;
+        }
+        let record: Record = serde_json::from_str(line)
+            .map_err(|e| Error::run_file(&file, format!("record {}: {e}", records.len() + 1)))?;
+        running = continue_digest(&running, line.as_bytes());
+        covered += line.len();
+        records.push(record);
+    }
+    if records.len() != n || running != digest {
+        let message = format!(
+            "holds {} whole records that do not match the checkpoint's {n}; the run cannot be resumed",
+            records.len()
+        );
+        return Err(Error::run_file(&file, message));
+    }
+    Ok((records, covered as u64))
+}
+
+/// FNV-1a continued from the state `hex` over `bytes`, as 16 hex digits.
+fn continue_digest(hex: &str, bytes: &[u8]) -> String {
+    let mut h = u64::from_str_radix(hex, 16).unwrap_or(0xcbf2_9ce4_8422_2325);
+    for b in bytes {
+        h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }

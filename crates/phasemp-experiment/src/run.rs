@@ -187,6 +187,7 @@ pub fn start(
         model: setup.plant.model_file().map(|m| m.digest.clone()),
         warm_start,
         rwr,
+        records_digest: Checkpoint::no_records(),
         records: Vec::new(),
     };
     checkpoint.write(&work, true)?;
@@ -213,7 +214,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
     let lock = RunLock::acquire(&work)?;
     remove_temporaries(&work)?;
     let loaded = LoadedConfig::read(&work.join(CONFIG))?;
-    let checkpoint = Checkpoint::read(&work)?;
+    let checkpoint = Checkpoint::recover(&work)?;
     if let Some(change) = config_change(&checkpoint.config, &loaded.source) {
         return Err(Error::run_file(
             &work.join(CONFIG),
@@ -401,7 +402,8 @@ struct Saver<'a> {
     total: usize,
     synced: std::time::Instant,
     observer: &'a mut dyn Observer,
-    /// The checkpoint; its `rwr` is replaced by the executor's on saving.
+    /// The checkpoint; its `rwr` is the one the run started (or resumed)
+    /// with: each save writes the executor's.
     header: Checkpoint,
 }
 
@@ -411,12 +413,10 @@ impl phasemp_core::driver::Checkpoint for &mut Saver<'_> {
     fn save(&mut self, rwr: &Rwr, report: &IterationReport) -> Result<(), Error> {
         let mean = rwr.mean().iter().copied().collect();
         let flags = self.setup.plant.take_flags();
-        self.header.records.push(Record { report: report.clone(), mean, flags });
-        self.header.rwr = rwr.clone();
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts) one a second and the last.
         let durable = self.synced.elapsed() >= DURABLE_INTERVAL || rwr.iteration() == self.stop;
-        self.header.write(self.work, durable)?;
+        self.header.append(self.work, Record { report: report.clone(), mean, flags }, rwr, durable)?;
         if durable {
             self.synced = std::time::Instant::now();
         }

@@ -154,8 +154,9 @@ fn resumed_run_equals_an_uninterrupted_one_whatever_the_threads() {
     assert!(stopped.stderr.contains("stopped after 4 iterations"), "{}", stopped.stderr);
     assert!(!parts.exists(), "an unfinished run must not have its final directory");
     let partial = t.path("parts.partial");
-    let history = json(&partial.join("checkpoint.json"));
-    assert_eq!(history["records"].as_array().unwrap().len(), 4);
+    let records = fs::read_to_string(partial.join("records.jsonl")).unwrap();
+    assert_eq!(records.lines().count(), 4);
+    assert_eq!(json(&partial.join("checkpoint.json"))["rwr"]["iteration"], 4);
     let resolved = partial.join("config.toml");
     let text = fs::read_to_string(&resolved).unwrap();
     // Any edit of the resolved config is refused, naming the first changed
@@ -203,7 +204,10 @@ fn a_run_killed_at_any_moment_resumes_to_the_same_result() {
         .spawn()
         .unwrap();
     let checkpoint = t.path("killed.partial/checkpoint.json");
-    let records = |path: &std::path::Path| json(path)["records"].as_array().unwrap().len();
+    // Whole lines of the run's records (the one being appended may be cut).
+    let records = |path: &std::path::Path| {
+        fs::read_to_string(path.with_file_name("records.jsonl")).map_or(0, |t| t.matches('\n').count())
+    };
     let started = std::time::Instant::now();
     while !checkpoint.exists() || records(&checkpoint) == 0 {
         assert!(started.elapsed().as_secs() < 60, "no checkpoint appeared");
@@ -219,7 +223,7 @@ fn a_run_killed_at_any_moment_resumes_to_the_same_result() {
     leftovers.sort();
     // The config, the checkpoint, and the lock of the killed process, which
     // the resume takes over.
-    assert_eq!(leftovers, ["checkpoint.json", "config.toml", "run.lock"], "{leftovers:?}");
+    assert_eq!(leftovers, ["checkpoint.json", "config.toml", "records.jsonl", "run.lock"], "{leftovers:?}");
     phasemp(&["optimize", "--resume", s(&killed), "--quiet"]).success();
     assert!(!killed.join("run.lock").exists());
     phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet"]).success();
@@ -607,4 +611,46 @@ fn plan_writes_the_planned_trajectory_and_figures() {
     let bad = t.config("bad.toml", &demo, "[plan]\nhold_steps = -1.0\n");
     phasemp(&["plan", "--config", s(&bad), "--out", s(&t.path("bad"))])
         .fails(2, "bad.toml:5:14: plan.hold_steps");
+}
+
+/// The checkpoint keeps its size whatever the iterations: the history is
+/// appended to `records.jsonl`, which the checkpoint covers by a running
+/// digest. A record appended just before a kill, and not yet covered, is
+/// dropped on resume; a covered record that was changed stops the resume.
+#[test]
+fn the_checkpoint_stays_small_and_covers_exactly_its_records() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config = t.config("e.toml", &demo, &few_iterations("multi_phase"));
+    let (whole, parts) = (t.path("whole"), t.path("parts"));
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet"]).success();
+    let partial = t.path("parts.partial");
+    let size_at = |n: &str| {
+        phasemp(&["optimize", "--resume", s(&parts), "--quiet", "--stop-after", n]).success();
+        fs::metadata(partial.join("checkpoint.json")).unwrap().len()
+    };
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&parts), "--quiet", "--stop-after", "1"])
+        .success();
+    let (one, five) = (fs::metadata(partial.join("checkpoint.json")).unwrap().len(), size_at("5"));
+    assert!(five < one + 300, "checkpoint.json grew from {one} to {five} bytes over 4 iterations");
+    let checkpoint = json(&partial.join("checkpoint.json"));
+    assert_eq!(checkpoint["rwr"]["history"].as_array().unwrap().len(), 0);
+    // A line appended after the checkpoint of iteration 5 was written.
+    let records = partial.join("records.jsonl");
+    let text = fs::read_to_string(&records).unwrap();
+    let last = text.lines().last().unwrap().to_string();
+    fs::write(&records, format!("{text}{last}\n")).unwrap();
+    phasemp(&["optimize", "--resume", s(&parts), "--quiet"]).success();
+    for file in ["summary.json", "history.csv", "checkpoint.json", "records.jsonl"] {
+        assert!(fs::read(whole.join(file)).unwrap() == fs::read(parts.join(file)).unwrap(), "{file} differs");
+    }
+    // A covered record edited: the resume refuses, naming the file.
+    let other = t.path("other");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&other), "--quiet", "--stop-after", "3"])
+        .success();
+    let records = t.path("other.partial/records.jsonl");
+    let text = fs::read_to_string(&records).unwrap();
+    fs::write(&records, text.replacen("\"no_crossing\":0", "\"no_crossing\":1", 1)).unwrap();
+    phasemp(&["optimize", "--resume", s(&other), "--quiet"])
+        .fails(1, "records.jsonl: holds 3 whole records that do not match");
 }
