@@ -91,6 +91,32 @@ pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
     Ok(phasemp_experiment::atomic::write_bytes(path, svg.as_bytes())?)
 }
 
+/// Most points a curve is drawn with: a longer one keeps, in each of
+/// `MAX_POINTS / 2` equal runs of its samples, the lowest and the highest
+/// (in their order), so its envelope and extremes stay as they are.
+pub const MAX_POINTS: usize = 4000;
+
+/// The points of a curve to draw (see [`MAX_POINTS`]).
+pub fn decimated(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    let n = x.len().min(y.len());
+    if n <= MAX_POINTS {
+        return x.iter().copied().zip(y.iter().copied()).take(n).collect();
+    }
+    let buckets = MAX_POINTS / 2;
+    let mut out = Vec::with_capacity(MAX_POINTS);
+    for b in 0..buckets {
+        let (lo, hi) = (b * n / buckets, ((b + 1) * n / buckets).max(b * n / buckets + 1));
+        let run = lo..hi.min(n);
+        let lowest = run.clone().min_by(|&i, &j| y[i].total_cmp(&y[j])).expect("non-empty run");
+        let highest = run.max_by(|&i, &j| y[i].total_cmp(&y[j])).expect("non-empty run");
+        out.push((x[lowest.min(highest)], y[lowest.min(highest)]));
+        if lowest != highest {
+            out.push((x[lowest.max(highest)], y[lowest.max(highest)]));
+        }
+    }
+    out
+}
+
 fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Panel) -> Result<(), String> {
     let (x0, x1, y0, y1) = extent(panel);
     let mut chart = ChartBuilder::on(area)
@@ -122,10 +148,7 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Pane
     for line in &panel.lines {
         let color = line.color;
         let series = chart
-            .draw_series(LineSeries::new(
-                line.x.iter().copied().zip(line.y.iter().copied()),
-                color.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(decimated(&line.x, &line.y), color.stroke_width(2)))
             .map_err(|e| e.to_string())?;
         // An unlabelled line (one of a family) has no legend entry.
         if !line.label.is_empty() {
@@ -611,5 +634,28 @@ pub fn draw_sweep(table: &Path, path: &Path) -> Result<(), Error> {
             p.integer_x = true;
             draw(path, "case", &[p])
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_curve_keeps_its_extremes_in_at_most_max_points() {
+        let n = 1_000_000;
+        let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut y: Vec<f64> = x.iter().map(|t| (t * 1e-4).sin()).collect();
+        y[123_457] = 5.0; // a spike of one sample
+        y[987_653] = -7.0;
+        let d = decimated(&x, &y);
+        assert!(d.len() <= MAX_POINTS, "{}", d.len());
+        assert!(d.contains(&(123_457.0, 5.0)) && d.contains(&(987_653.0, -7.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "points stay in time order");
+        let (lo, hi) =
+            d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        assert_eq!((lo, hi), (-7.0, 5.0));
+        // A short curve is drawn as it is.
+        assert_eq!(decimated(&x[..10], &y[..10]).len(), 10);
     }
 }
