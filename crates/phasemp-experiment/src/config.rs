@@ -379,6 +379,11 @@ impl LoadedConfig {
             let offset = e.span().map(|s| s.start);
             let message = plain_types(e.message().trim_end());
             let key = offset.and_then(|o| key_at(&source, o));
+            // A wrong type at an integer key with bounds says the bounds.
+            let message = match key.as_deref().and_then(integer_range) {
+                Some(range) => message.replace("expected an integer >= 0", &format!("expected {range}")),
+                None => message,
+            };
             ConfigError {
                 file: file.to_path_buf(),
                 place: offset.map(|o| line_column(&source, o)),
@@ -667,6 +672,19 @@ fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option
 }
 
 /// Serde's Rust type names in words.
+/// What the integer keys whose bounds are not just `>= 0` accept, in the
+/// words of their checks.
+fn integer_range(key: &str) -> Option<String> {
+    Some(match key {
+        "demonstration.resample" => "an integer from 2 to 1000000".into(),
+        "primitive.n" | "phase.t_min" => "an integer >= 2".into(),
+        "phase.m" => "an integer >= 1".into(),
+        "optimizer.samples" => format!("an integer from 1 to {MAX_SAMPLES}"),
+        "optimizer.iterations" => "an integer from 0 to 1000000".into(),
+        _ => return None,
+    })
+}
+
 fn plain_types(message: &str) -> String {
     let mut m = message.to_string();
     for (rust, plain) in [
@@ -712,7 +730,17 @@ mod tests {
         assert!(e.message.contains("unknown field `bogus`"), "{e}");
         let e = parse("[optimizer]\nsamples = \"many\"\n").unwrap_err();
         assert_eq!(e.place, Some((2, 11)));
-        assert_eq!(e.message, "optimizer.samples: invalid type: string \"many\", expected an integer >= 0");
+        assert_eq!(
+            e.message,
+            "optimizer.samples: invalid type: string \"many\", expected an integer from 1 to 100000"
+        );
+        let e = parse("[optimizer]\nsamples = 2.5\n").unwrap_err();
+        assert_eq!(
+            e.message,
+            "optimizer.samples: invalid type: floating point `2.5`, expected an integer from 1 to 100000"
+        );
+        let e = parse("[optimizer]\nseed = -1\n").unwrap_err();
+        assert!(e.message.ends_with("expected an integer >= 0"), "{}", e.message);
         let e = parse("[optimizer.variance]\nt = true\n").unwrap_err();
         assert_eq!(
             e.to_string(),

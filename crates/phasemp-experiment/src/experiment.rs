@@ -250,7 +250,9 @@ impl Setup {
         let (reference, dt) = reference_trajectory(&demo, c.target.reference);
         let target = target(&loaded, &demo, reference, dt, joint)?;
         let original_velocity = original_velocity(&demo, joint, c.target.position)?;
-        let warnings = reproduction_warning(&loaded, &demo, &original_velocity, joint)?.into_iter().collect();
+        let mut warnings: Vec<String> =
+            reproduction_warning(&loaded, &demo, &original_velocity, joint)?.into_iter().collect();
+        warnings.extend(underflow_warning(&loaded, &original_velocity, &target));
         let param = param(&loaded, &demo)?;
         let context = PlantContext { loaded: &loaded, demo: &demo, param: param.clone(), target: &target };
         let plant = plants.build(&context)?;
@@ -346,6 +348,26 @@ fn original_velocity(demo: &Demonstration, joint: usize, position: f64) -> Resul
     Ok(OriginalVelocity {
         recording: velocity(Reference::Recording)?,
         reproduction: velocity(Reference::Reproduction)?,
+    })
+}
+
+/// `exp(-x)` is 0 in `f64` for `x` beyond this (745.1): a reward this far
+/// from its target is exactly 0.
+const REWARD_UNDERFLOW: f64 = 745.0;
+
+/// A warning when the original movement's reward is exactly 0 (`beta`
+/// times its distance to the target beyond [`REWARD_UNDERFLOW`]): then so
+/// is every sample's near it, and reward-weighted regression cannot move.
+fn underflow_warning(loaded: &LoadedConfig, original: &OriginalVelocity, target: &Target) -> Option<String> {
+    let v = original.recording.as_ref()?;
+    let distance = v.iter().zip(target.velocity.iter()).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let beta = loaded.config.reward.beta;
+    (loaded.config.reward.kind == crate::config::RewardKind::Velocity && beta * distance > REWARD_UNDERFLOW).then(|| {
+        format!(
+            "the target is {distance:.4} rad/s from the original crossing velocity: with reward.beta = {beta} every reward near the original is exactly 0 (beta x distance = {:.1} > {REWARD_UNDERFLOW}), so the optimizer cannot learn; lower reward.beta below {:.3e} or ask for a nearer target.ratio",
+            beta * distance,
+            REWARD_UNDERFLOW / distance
+        )
     })
 }
 

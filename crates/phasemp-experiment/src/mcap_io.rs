@@ -222,7 +222,11 @@ impl JointState {
 
 /// Reads the `JointState` messages on `topic`, in log-time order. Times are
 /// seconds from the first message; every message must carry the same joint
-/// names with one position each.
+/// names with one position each. An MCAP file's order of messages is not
+/// their time order (a recorder may write chunks out of order; readers
+/// order by log time, as MCAP specifies), so messages are sorted by log
+/// time; two at the same log time are an error, as a CSV row that does not
+/// advance in time is.
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
@@ -283,6 +287,14 @@ fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
         return Err("message 1 names no joints".into());
     }
     let start = samples[0].0;
+    if let Some(i) = samples.windows(2).position(|w| w[0].0 == w[1].0) {
+        return Err(format!(
+            "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
+            i + 1,
+            i + 2,
+            samples[i].0
+        ));
+    }
     let mut values = Vec::with_capacity(samples.len() * names.len());
     let mut times = Vec::with_capacity(samples.len());
     for (i, (t, s)) in samples.iter().enumerate() {
@@ -469,6 +481,28 @@ mod tests {
         let bytes = state().encode();
         let e = JointState::decode(&bytes[..bytes.len() - 3]).unwrap_err();
         assert!(e.contains("effort"), "{e}");
+    }
+
+    #[test]
+    fn messages_are_ordered_by_log_time_and_a_repeated_time_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        let q = DMatrix::from_row_slice(3, 1, &[1.0, 2.0, 3.0]);
+        let names = vec!["a".to_string()];
+        let out_of_order =
+            Trajectory { names: names.clone(), times: vec![0.0, 0.2, 0.1], positions: q.clone() };
+        write(&path, "/joint_states", &out_of_order).unwrap();
+        let back = read(&path, "/joint_states").unwrap();
+        assert_eq!(back.times.len(), 3);
+        assert!((back.times[1] - 0.1).abs() < 1e-9 && (back.times[2] - 0.2).abs() < 1e-9);
+        assert_eq!(back.positions.as_slice(), &[1.0, 3.0, 2.0], "each position keeps its time");
+        let repeated = Trajectory { names, times: vec![0.0, 0.1, 0.1], positions: q };
+        write(&path, "/joint_states", &repeated).unwrap();
+        let e = read(&path, "/joint_states").unwrap_err().to_string();
+        assert!(
+            e.contains("messages 2 and 3 (in log-time order) have the same log time, 100000000 ns"),
+            "{e}"
+        );
     }
 
     #[test]

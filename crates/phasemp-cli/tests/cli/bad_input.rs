@@ -111,7 +111,12 @@ fn arm_rollouts_need_four_joints() {
         &t,
         &config,
         2,
-        &["e.toml:3:10: demonstration.joints:", "need the arm's 4 joints", "j1, j2, j3"],
+        &[
+            "e.toml:3:10: demonstration.joints:",
+            "need the arm's 4 joints",
+            "demonstration.joints selects 3 of",
+            "(j1, j2, j3)",
+        ],
     );
 }
 
@@ -270,4 +275,22 @@ fn an_infeasible_plan_is_a_run_error_naming_the_target() {
         1,
         &["planning the timing for the target: joint 1 (j1) through 0.1 rad", "speed limit"],
     );
+}
+
+/// A target so far that every reward underflows to 0 runs (the user may
+/// mean it) but says, on stderr and in the summary, why nothing is learnt.
+#[test]
+fn a_target_whose_rewards_all_underflow_is_warned_about() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let config =
+        t.config("far.toml", &demo, "[target]\nratio = 1e6\n[optimizer]\niterations = 2\nsamples = 4\n");
+    let out = t.path("far");
+    let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&out)]);
+    run.success();
+    let says = "so the optimizer cannot learn; lower reward.beta below";
+    assert!(run.stderr.contains(says), "{}", run.stderr);
+    let summary = json(&out.join("summary.json"));
+    assert!(summary["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(says)));
+    assert_eq!(summary["optimized"]["reward"].as_f64(), Some(0.0));
 }

@@ -65,13 +65,19 @@ impl ArmParts {
         }
         let joints = demo.names().len();
         if joints != NJ {
+            let names = demo.names().join(", ");
+            let (has, key) = if c.demonstration.joints.is_empty() {
+                (format!("{} has {joints} ({names})", demo.path.display()), "rollout.kind")
+            } else {
+                (
+                    format!("demonstration.joints selects {joints} of {} ({names})", demo.path.display()),
+                    "demonstration.joints",
+                )
+            };
             let message = format!(
-                "\"{}\" rollouts need the arm's {NJ} joints, but {} has {joints} ({}); choose them, in the arm's order, with demonstration.joints",
-                c.rollout.kind,
-                demo.path.display(),
-                demo.names().join(", ")
+                "\"{}\" rollouts need the arm's {NJ} joints, but {has}; choose them, in the arm's order, with demonstration.joints",
+                c.rollout.kind
             );
-            let key = if c.demonstration.joints.is_empty() { "rollout.kind" } else { "demonstration.joints" };
             return Err(loaded.error_at(key, message).into());
         }
         let path = loaded.model_path();
