@@ -239,23 +239,44 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
             bytes.len()
         )));
     }
-    let stream = mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::ValidateChunkCrcs.into())
-        .map_err(|e| bad(format!("not an MCAP file: {e}")))?;
     let mut topics = BTreeMap::new();
     let mut samples: Vec<(u64, JointState)> = Vec::new();
-    for (index, message) in stream.enumerate() {
-        let message =
-            message.map_err(|e| bad(format!("truncated or corrupt MCAP after {index} messages: {e}")))?;
-        *topics.entry(message.channel.topic.clone()).or_insert(0usize) += 1;
-        if message.channel.topic != topic {
-            continue;
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
+    let mut messages = 0usize;
+    for_each_record(&bytes, |record| {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, .. } => {
+                schemas.insert(header.id, header.name);
+            }
+            Record::Channel(channel) => {
+                channels.insert(channel.id, channel);
+            }
+            Record::Message { header, data } => {
+                messages += 1;
+                let Some(channel) = channels.get(&header.channel_id) else {
+                    return Err(format!(
+                        "message {messages} is on channel {}, which no channel record defines",
+                        header.channel_id
+                    ));
+                };
+                *topics.entry(channel.topic.clone()).or_insert(0usize) += 1;
+                if channel.topic != topic {
+                    return Ok(());
+                }
+                check_channel(channel, schemas.get(&channel.schema_id))
+                    .map_err(|m| format!("topic {topic}: {m}"))?;
+                let state = JointState::decode(&data).map_err(|m| {
+                    format!("message {} on {topic} (log time {} ns): {m}", samples.len() + 1, header.log_time)
+                })?;
+                samples.push((header.log_time, state));
+            }
+            _ => {}
         }
-        check_channel(&message.channel).map_err(|m| bad(format!("topic {topic}: {m}")))?;
-        let state = JointState::decode(&message.data).map_err(|m| {
-            bad(format!("message {} on {topic} (log time {} ns): {m}", samples.len() + 1, message.log_time))
-        })?;
-        samples.push((message.log_time, state));
-    }
+        Ok(())
+    })
+    .map_err(bad)?;
     if samples.is_empty() {
         let available =
             topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
@@ -270,16 +291,58 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
     to_trajectory(&samples).map_err(|m| bad(format!("topic {topic}: {m}")))
 }
 
-fn check_channel(channel: &mcap::Channel) -> Result<(), String> {
+fn check_channel(channel: &mcap::records::Channel, schema: Option<&String>) -> Result<(), String> {
     if channel.message_encoding != "cdr" {
         return Err(format!("message encoding is {:?}, expected \"cdr\"", channel.message_encoding));
     }
-    match &channel.schema {
-        Some(s) if s.name == SCHEMA_NAME || s.name == "sensor_msgs/JointState" => Ok(()),
-        Some(s) => Err(format!("schema is {:?}, expected {SCHEMA_NAME:?}", s.name)),
+    match schema {
+        Some(name) if name == SCHEMA_NAME || name == "sensor_msgs/JointState" => Ok(()),
+        Some(name) => Err(format!("schema is {name:?}, expected {SCHEMA_NAME:?}")),
         None => Err(format!("channel has no schema, expected {SCHEMA_NAME:?}")),
     }
 }
+
+/// Calls `f` on every record of the MCAP file `bytes`, chunks unpacked, in
+/// file order. No record may be longer than the file itself, whether in a
+/// chunk or not, and every chunk's CRC is checked before its records are
+/// read: the mcap crate's own message stream leaves records inside chunks
+/// unbounded, so a corrupt length there would abort the process on
+/// allocation instead of giving an error.
+fn for_each_record(
+    bytes: &[u8],
+    mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>,
+) -> Result<(), String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_record_length_limit(bytes.len().max(MAX_RECORD_BYTES))
+        .with_validate_chunk_crcs(true)
+        .with_prevalidate_chunk_crcs(true);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    let mut index = 0usize;
+    let corrupt =
+        |index: usize, e: mcap::McapError| format!("truncated or corrupt MCAP after {index} records: {e}");
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| corrupt(index, e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                let record = mcap::parse_record(opcode, data).map_err(|e| corrupt(index, e))?;
+                index += 1;
+                f(record)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Longest record inside a chunk: a chunk decompresses to more than the
+/// file's size, but no JointState message of a trajectory comes near this.
+const MAX_RECORD_BYTES: usize = 64 << 20;
 
 fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
     let names = samples[0].1.name.clone();
