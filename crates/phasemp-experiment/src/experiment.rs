@@ -360,11 +360,18 @@ const REWARD_UNDERFLOW: f64 = 745.0;
 /// is every sample's near it, and reward-weighted regression cannot move.
 fn underflow_warning(loaded: &LoadedConfig, original: &OriginalVelocity, target: &Target) -> Option<String> {
     let v = original.recording.as_ref()?;
-    let distance = v.iter().zip(target.velocity.iter()).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    // Scaled so that a far target (ratio 1e300) does not overflow to inf.
+    let gaps: Vec<f64> = v.iter().zip(target.velocity.iter()).map(|(a, b)| (a - b).abs()).collect();
+    let largest = gaps.iter().copied().fold(0.0, f64::max);
+    let distance = if largest > 0.0 {
+        largest * gaps.iter().map(|g| (g / largest).powi(2)).sum::<f64>().sqrt()
+    } else {
+        0.0
+    };
     let beta = loaded.config.reward.beta;
     (loaded.config.reward.kind == crate::config::RewardKind::Velocity && beta * distance > REWARD_UNDERFLOW).then(|| {
         format!(
-            "the target is {distance:.4} rad/s from the original crossing velocity: with reward.beta = {beta} every reward near the original is exactly 0 (beta x distance = {:.1} > {REWARD_UNDERFLOW}), so the optimizer cannot learn; lower reward.beta below {:.3e} or ask for a nearer target.ratio",
+            "the target is {distance:.4e} rad/s from the original crossing velocity: with reward.beta = {beta} every reward near the original is exactly 0 (beta x distance = {:.4e} > {REWARD_UNDERFLOW}), so the optimizer cannot learn; lower reward.beta below {:.3e} or ask for a nearer target.ratio",
             beta * distance,
             REWARD_UNDERFLOW / distance
         )
