@@ -212,6 +212,18 @@ pub struct MultiPhase {
     screen: Screen,
 }
 
+/// Buffers of a multi-phase rollout, reused by the rollouts of a thread so
+/// that the hot path does not allocate.
+#[derive(Default)]
+struct Scratch {
+    alpha: Vec<f64>,
+    sums: Vec<f64>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+}
+
 /// Matrix elements of phase-rate bases a [`MultiPhase`] keeps: 32 MiB, about
 /// 900 distinct `T` around 500.
 const PHASE_CACHE_CAPACITY: usize = 1 << 22;
@@ -317,8 +329,17 @@ impl Parameterization for MultiPhase {
         joint: usize,
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
-        let (z, lambda) = self.phase_and_amplitude(theta)?;
-        crossing_on_phase(self.primitive(), &self.screen, &z, lambda, self.dt(), joint, position)
+        self.check_len(theta)?;
+        let steps = self.steps.steps_of(theta[self.m - 1])?;
+        let lambda = theta[self.m];
+        SCRATCH.with_borrow_mut(|Scratch { alpha, sums }| {
+            alpha.clear();
+            alpha.push(1.0);
+            alpha.extend_from_slice(&theta[..self.m - 1]);
+            let z = self.cache.running(alpha, steps, sums)?;
+            let (primitive, dt) = (self.primitive(), self.dt());
+            crossing_on_phase(primitive, &self.screen, (|t| z.at(t), z.len()), lambda, dt, joint, position)
+        })
     }
 }
 
@@ -400,8 +421,8 @@ impl Parameterization for UniformPhase {
         joint: usize,
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
-        let (primitive, dt) = (self.demo.primitive(), self.demo.dt());
-        crossing_on_phase(primitive, &self.screen, &self.z(theta)?, 1.0, dt, joint, position)
+        let (primitive, dt, z) = (self.demo.primitive(), self.demo.dt(), self.z(theta)?);
+        crossing_on_phase(primitive, &self.screen, (|t| z[t], z.len()), 1.0, dt, joint, position)
     }
 }
 
@@ -521,15 +542,15 @@ fn check_theta_len(
     }
 }
 
-/// The first crossing of `lambda * Psi(z) w`, with the same result as
-/// [`crate::crossing::first_crossing`] of the full trajectory: the crossing
-/// joint is evaluated only where `screen` cannot tell which side of
-/// `position` it is on, and every joint only at the two samples the velocity
-/// needs (with the arithmetic of [`Primitive::trajectory`]).
+/// The first crossing of `lambda * Psi(z) w` over the phase `z(0..len)`,
+/// with the same result as [`crate::crossing::first_crossing`] of the full
+/// trajectory: the crossing joint is evaluated only where `screen` cannot
+/// tell which side of `position` it is on, and every joint only at the two
+/// samples the velocity needs (with the arithmetic of [`Primitive::trajectory`]).
 fn crossing_on_phase(
     primitive: &Primitive,
     screen: &Screen,
-    z: &[f64],
+    (z, len): (impl Fn(usize) -> f64, usize),
     lambda: f64,
     dt: f64,
     joint: usize,
@@ -539,46 +560,37 @@ fn crossing_on_phase(
     if !lambda.is_finite() {
         return Err(PrimitiveError::BadAmplitude(lambda).into());
     }
-    let sample = |t: usize| Sample::new(primitive, screen, z[t], lambda, joint, position);
-    let mut previous = sample(0);
-    for t in 0..z.len() - 1 {
-        let mut next = sample(t + 1);
-        if previous.may_cross(&next) && crosses(previous.exact(), next.exact(), position) {
-            let d = primitive.joints();
-            let (mut a, mut b) = (vec![0.0; d], vec![0.0; d]);
-            primitive.position_into(z[t], lambda, &mut a);
-            primitive.position_into(z[t + 1], lambda, &mut b);
-            let velocity = DVector::from_iterator(d, a.iter().zip(&b).map(|(a, b)| (b - a) / dt));
-            return Ok(Some(Crossing { index: t, time: t as f64 * dt, velocity }));
+    let level = screen.level(joint, lambda, position);
+    let exact = |t: usize| primitive.joint_position(z(t), lambda, joint);
+    let mut previous = level.side(z(0));
+    // The exact position of sample `t` when the last step needed it.
+    let mut previous_exact = None;
+    for t in 0..len - 1 {
+        let next = level.side(z(t + 1));
+        // Two samples certified strictly on the same side cannot cross.
+        if previous == Side::Unknown || previous != next {
+            let a = previous_exact.unwrap_or_else(|| exact(t));
+            let b = exact(t + 1);
+            if crosses(a, b, position) {
+                let velocity = velocity_between(primitive, z(t), z(t + 1), lambda, dt);
+                return Ok(Some(Crossing { index: t, time: t as f64 * dt, velocity }));
+            }
+            previous_exact = Some(b);
+        } else {
+            previous_exact = None;
         }
         previous = next;
     }
     Ok(None)
 }
 
-/// One sample of the crossing joint: the side the screen certifies, and the
-/// exact position once something needed it.
-struct Sample<'a> {
-    primitive: &'a Primitive,
-    z: f64,
-    lambda: f64,
-    joint: usize,
-    side: Side,
-    exact: Option<f64>,
-}
-
-impl<'a> Sample<'a> {
-    fn new(primitive: &'a Primitive, screen: &Screen, z: f64, lambda: f64, joint: usize, p: f64) -> Self {
-        let side = screen.side(joint, z, lambda, p);
-        Self { primitive, z, lambda, joint, side, exact: None }
-    }
-
-    /// False only when both samples are certified strictly on the same side.
-    fn may_cross(&self, next: &Sample) -> bool {
-        self.side == Side::Unknown || self.side != next.side
-    }
-
-    fn exact(&mut self) -> f64 {
-        *self.exact.get_or_insert_with(|| self.primitive.joint_position(self.z, self.lambda, self.joint))
-    }
+/// `(q(z_b) - q(z_a)) / dt` for every joint.
+fn velocity_between(primitive: &Primitive, z_a: f64, z_b: f64, lambda: f64, dt: f64) -> DVector<f64> {
+    let d = primitive.joints();
+    let mut a = DVector::zeros(d);
+    let mut b = DVector::zeros(d);
+    primitive.position_into(z_a, lambda, a.as_mut_slice());
+    primitive.position_into(z_b, lambda, b.as_mut_slice());
+    a.iter_mut().zip(&b).for_each(|(a, b)| *a = (b - *a) / dt);
+    a
 }

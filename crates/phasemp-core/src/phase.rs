@@ -92,16 +92,88 @@ pub fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
 /// The Euler step `dt` cancels in the normalization (6), so the integration
 /// runs in units of `dt`: the result does not depend on it, bit for bit.
 fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Vec<f64> {
-    let mut z = vec![0.0; basis.nrows() + 1];
-    accumulate_rate(basis, alpha, &mut z[1..]);
-    for i in 1..z.len() {
-        z[i] += z[i - 1];
+    RunningPhase::integrate(basis, alpha, &mut Vec::new()).to_vec()
+}
+
+/// The phase as the running sums `s_t` of its rate (`s_1 = 0`,
+/// `s_{t+1} = s_t + zdot_t`, in units of `dt`) and the scale `Z / s_T` of the
+/// normalization (6): `z_t = s_t Z / s_T`, the last exactly `Z`.
+///
+/// A rollout needs `z_t` only up to its crossing, so it reads them one at a
+/// time from here instead of normalizing all `T`; [`phase`] reads them all,
+/// with the same arithmetic.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RunningPhase<'a> {
+    sums: &'a [f64],
+    scale: f64,
+}
+
+impl<'a> RunningPhase<'a> {
+    /// Integrates `zdot = Phi alpha` into `sums` (reused, so that a rollout
+    /// does not allocate).
+    pub(crate) fn integrate(basis: &DMatrix<f64>, alpha: &[f64], sums: &'a mut Vec<f64>) -> Self {
+        running_sums(basis, alpha, sums);
+        let scale = PHASE_RANGE / sums[sums.len() - 1];
+        Self { sums, scale }
     }
-    let last = z.len() - 1;
-    let scale = PHASE_RANGE / z[last];
-    z.iter_mut().for_each(|v| *v *= scale);
-    z[last] = PHASE_RANGE;
-    z
+
+    /// Number of samples `T`.
+    pub(crate) fn len(&self) -> usize {
+        self.sums.len()
+    }
+
+    /// Every `z_t`.
+    pub(crate) fn to_vec(self) -> Vec<f64> {
+        (0..self.len()).map(|t| self.at(t)).collect()
+    }
+
+    /// `z_t` (0-based `t`).
+    #[inline]
+    pub(crate) fn at(&self, t: usize) -> f64 {
+        if t + 1 == self.sums.len() { PHASE_RANGE } else { self.sums[t] * self.scale }
+    }
+}
+
+/// Rows of `Phi` whose rates are summed together: few enough that the block
+/// stays in registers, many enough to vectorize.
+const RATE_BLOCK: usize = 8;
+
+/// `sums = [0, r_1, r_1 + r_2, ...]` with `r = Phi alpha` (`sums` gets `T`
+/// entries).
+///
+/// Each rate is `0 + alpha_1 phi_1 + alpha_2 phi_2 + ...` in that order, as in
+/// [`accumulate_rate`], and the running sum is one register: a block of rates
+/// is computed column by column (contiguous, so it vectorizes) and then
+/// added up, which lets the sequential additions overlap the products.
+fn running_sums(basis: &DMatrix<f64>, alpha: &[f64], sums: &mut Vec<f64>) {
+    let rows = basis.nrows();
+    sums.clear();
+    sums.resize(rows + 1, 0.0);
+    let mut total = 0.0;
+    for (start, block) in (0..rows).step_by(RATE_BLOCK).zip(sums[1..].chunks_mut(RATE_BLOCK)) {
+        // A full block has a length known at compile time: unrolled, in registers.
+        let rate = if block.len() == RATE_BLOCK {
+            block_rate(basis, alpha, start, RATE_BLOCK)
+        } else {
+            block_rate(basis, alpha, start, block.len())
+        };
+        for (s, r) in block.iter_mut().zip(&rate) {
+            total += r;
+            *s = total;
+        }
+    }
+}
+
+/// The rates of rows `start..start + len` (`len <= RATE_BLOCK`, the rest 0).
+#[inline(always)]
+fn block_rate(basis: &DMatrix<f64>, alpha: &[f64], start: usize, len: usize) -> [f64; RATE_BLOCK] {
+    let mut rate = [0.0; RATE_BLOCK];
+    for (column, a) in basis.as_slice().chunks_exact(basis.nrows()).zip(alpha) {
+        for (r, phi) in rate[..len].iter_mut().zip(&column[start..start + len]) {
+            *r += a * phi;
+        }
+    }
+    rate
 }
 
 /// `rate += Phi alpha`, column by column (contiguous in memory, so it vectorizes).
@@ -157,11 +229,21 @@ impl PhaseCache {
 
     /// The phase for weights `alpha` (length `M`) and `t_steps` samples.
     pub fn phase(&self, alpha: &[f64], t_steps: usize) -> Result<Vec<f64>, PhaseError> {
+        Ok(self.running(alpha, t_steps, &mut Vec::new())?.to_vec())
+    }
+
+    /// The phase of [`PhaseCache::phase`] as a [`RunningPhase`] over `sums`.
+    pub(crate) fn running<'a>(
+        &self,
+        alpha: &[f64],
+        t_steps: usize,
+        sums: &'a mut Vec<f64>,
+    ) -> Result<RunningPhase<'a>, PhaseError> {
         if alpha.len() != self.m {
             return Err(PhaseError::AlphaLength { got: alpha.len(), expected: self.m });
         }
         check_alpha(alpha)?;
-        Ok(phase_from_basis(self.basis(t_steps)?.as_ref(), alpha))
+        Ok(RunningPhase::integrate(self.basis(t_steps)?.as_ref(), alpha, sums))
     }
 }
 

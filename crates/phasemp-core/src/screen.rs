@@ -78,21 +78,44 @@ impl Screen {
         Self { tables, reach }
     }
 
-    /// Which side of `p` the position `lambda * qt(z)` of `joint` is on.
+    /// The screen of `joint` against `p` for amplitude `lambda`.
+    pub(crate) fn level(&self, joint: usize, lambda: f64, p: f64) -> Level<'_> {
+        match self.tables.get(joint) {
+            Some(table) => {
+                let margin = lambda.abs() * self.reach[joint] + 1e-12 * p.abs();
+                Level { table, lambda, p, margin }
+            }
+            None => Level { table: &[], lambda, p, margin: 0.0 },
+        }
+    }
+}
+
+/// One joint's table against one position and amplitude, with the margin
+/// worked out once per rollout rather than once per sample.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Level<'a> {
+    /// Empty when the screen is off.
+    table: &'a [f64],
+    lambda: f64,
+    p: f64,
+    margin: f64,
+}
+
+impl Level<'_> {
+    /// Which side of `p` the position `lambda * qt(z)` is on.
     #[inline]
-    pub(crate) fn side(&self, joint: usize, z: f64, lambda: f64, p: f64) -> Side {
-        let Some(table) = self.tables.get(joint) else {
+    pub(crate) fn side(&self, z: f64) -> Side {
+        if self.table.is_empty() {
             return Side::Unknown;
-        };
+        }
         let x = (z * (INTERVALS as f64 / PHASE_RANGE)).clamp(0.0, INTERVALS as f64);
         let k = (x as usize).min(INTERVALS - 1);
         let frac = x - k as f64;
-        let interpolated = table[k] + (table[k + 1] - table[k]) * frac;
-        let margin = lambda.abs() * self.reach[joint] + 1e-12 * p.abs();
-        let d = lambda * interpolated - p;
-        if d > margin {
+        let interpolated = self.table[k] + (self.table[k + 1] - self.table[k]) * frac;
+        let d = self.lambda * interpolated - self.p;
+        if d > self.margin {
             Side::Above
-        } else if d < -margin {
+        } else if d < -self.margin {
             Side::Below
         } else {
             Side::Unknown
