@@ -38,6 +38,7 @@ pub mod basis;
 pub mod crossing;
 pub mod driver;
 pub mod metrics;
+mod nearest;
 pub mod params;
 pub mod phase;
 pub mod plan;

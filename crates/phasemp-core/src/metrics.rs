@@ -3,6 +3,7 @@
 //! squared acceleration, for the original and the optimized trajectory.
 
 use crate::crossing::{CrossingError, check_dt, check_target, first_crossing, velocities};
+use crate::nearest::Polyline;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -126,46 +127,28 @@ pub fn peak_speeds(
 /// Largest distance from a point of `path` to the polyline through
 /// `reference` (both `T x D`, any lengths): the directed Hausdorff distance
 /// of the sampled path to the reference curve, independent of timing.
+///
+/// It is the largest over the points of the smallest over the segments of
+/// the squared distance to the segment's nearest point, square-rooted, NaN distances left out
+/// (as by `f64::min` and `f64::max`); the smallest is found in a tree of the
+/// segments ([`crate::nearest`]), to the same bits, in `O(T log T)` for
+/// paths that stay near the reference. Only the first `min(D)` coordinates
+/// count when the two have different numbers of columns.
 pub fn path_deviation(path: &DMatrix<f64>, reference: &DMatrix<f64>) -> f64 {
-    let pts = rows_of(path);
-    let reference = rows_of(reference);
-    pts.iter().map(|p| distance_to_polyline(p, &reference)).fold(0.0, f64::max)
-}
-
-fn rows_of(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
-}
-
-fn distance_to_polyline(p: &[f64], polyline: &[Vec<f64>]) -> f64 {
-    if polyline.len() == 1 {
-        return squared_distance(p, &polyline[0]).sqrt();
-    }
-    polyline
-        .windows(2)
-        .map(|seg| squared_distance_to_segment(p, &seg[0], &seg[1]))
-        .fold(f64::INFINITY, f64::min)
-        .sqrt()
-}
-
-fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
-}
-
-fn squared_distance_to_segment(p: &[f64], a: &[f64], b: &[f64]) -> f64 {
-    let (mut ab_ab, mut ap_ab) = (0.0, 0.0);
-    for ((pi, ai), bi) in p.iter().zip(a).zip(b) {
-        ab_ab += (bi - ai) * (bi - ai);
-        ap_ab += (pi - ai) * (bi - ai);
-    }
-    let s = if ab_ab > 0.0 { (ap_ab / ab_ab).clamp(0.0, 1.0) } else { 0.0 };
-    p.iter()
-        .zip(a)
-        .zip(b)
-        .map(|((pi, ai), bi)| {
-            let d = pi - (ai + s * (bi - ai));
-            d * d
+    let dims = path.ncols().min(reference.ncols());
+    let mut polyline = Polyline::new(rows_of(reference, dims), reference.nrows(), dims);
+    let mut point = vec![0.0; dims];
+    (0..path.nrows())
+        .map(|i| {
+            point.iter_mut().enumerate().for_each(|(k, x)| *x = path[(i, k)]);
+            polyline.distance(&point)
         })
-        .sum()
+        .fold(0.0, f64::max)
+}
+
+/// The first `dims` coordinates of every row, one row after another.
+fn rows_of(m: &DMatrix<f64>, dims: usize) -> Vec<f64> {
+    (0..m.nrows()).flat_map(|i| (0..dims).map(move |k| m[(i, k)])).collect()
 }
 
 /// Mean over `t` of `||(q_{t+2} - 2 q_{t+1} + q_t) / dt^2||^2` (0 for fewer than 3 samples).

@@ -1,0 +1,281 @@
+//! The nearest point of a polyline, for the path deviation (docs/method.md
+//! §3): the smallest squared distance from a point to any segment of the
+//! polyline, exactly the value (to the bit) of taking the smallest over all
+//! segments, found in about `log` of their number.
+//!
+//! The segments are kept in a tree of index ranges (consecutive samples of
+//! a path are close, so a range's bounding box is tight), searched branch
+//! and bound from the segment that was nearest to the previous point. A
+//! box is passed over only when every segment in it is certainly farther,
+//! in floating point, than the nearest found so far (see [`Tree::margin`]):
+//! the segment that attains the minimum is always examined, and the minimum
+//! of the same computed values is the same number whatever the order.
+
+/// Segments per leaf of the tree.
+const LEAF: usize = 8;
+
+/// Coordinate magnitudes within which the pruning margin is worked out; the
+/// search examines every segment outside them (values that close to the
+/// limits of `f64` would make the rounding bounds themselves overflow or
+/// underflow).
+const SMALLEST_SCALE: f64 = power_of_two(-400);
+const LARGEST_SCALE: f64 = power_of_two(400);
+
+/// `2^-500`: covers, in the margin, errors of the order of the smallest subnormal.
+const TINY: f64 = power_of_two(-500);
+
+/// `2^e` for a normal `e`.
+const fn power_of_two(e: i32) -> f64 {
+    f64::from_bits(((1023 + e) as u64) << 52)
+}
+
+/// Distances from points to a polyline, each the square root of the
+/// smallest over the segments of [`squared_distance_to_segment`] (NaN
+/// distances left out, as by `f64::min`).
+#[derive(Debug)]
+pub(crate) struct Polyline(Shape);
+
+#[derive(Debug)]
+enum Shape {
+    /// No vertex: every point is infinitely far.
+    Empty,
+    /// One vertex: the distance to it.
+    Point(Vec<f64>),
+    /// Segments, and where the last point's nearest one was.
+    Segments { tree: Tree, hint: usize, stack: Vec<(f64, usize)> },
+}
+
+impl Polyline {
+    /// The polyline through `count` vertices, one after another in
+    /// `vertices`, `dims` coordinates each.
+    pub(crate) fn new(vertices: Vec<f64>, count: usize, dims: usize) -> Self {
+        Self(match count {
+            0 => Shape::Empty,
+            1 => Shape::Point(vertices),
+            _ => Shape::Segments { tree: Tree::new(vertices, count, dims), hint: 0, stack: Vec::new() },
+        })
+    }
+
+    /// Distance from `p` (`dims` coordinates) to the polyline; quickest
+    /// when `p` is near the previous point.
+    pub(crate) fn distance(&mut self, p: &[f64]) -> f64 {
+        match &mut self.0 {
+            Shape::Empty => f64::INFINITY,
+            Shape::Point(vertex) => squared_distance(p, vertex).sqrt(),
+            // Every segment is at an infinite or NaN distance from a point
+            // with a coordinate that is not finite.
+            Shape::Segments { .. } if !p.iter().all(|x| x.is_finite()) => f64::INFINITY,
+            Shape::Segments { tree, hint, stack } => {
+                let nearest = tree.nearest(p, *hint, stack);
+                *hint = nearest.segment;
+                nearest.squared.sqrt()
+            }
+        }
+    }
+}
+
+/// The segments of a polyline in a bounding-box tree.
+#[derive(Debug)]
+struct Tree {
+    dims: usize,
+    /// The vertices, one after another, `dims` coordinates each.
+    vertices: Vec<f64>,
+    nodes: Vec<Node>,
+    /// Per node, the smallest then the largest coordinates of its finite
+    /// segments' vertices.
+    boxes: Vec<f64>,
+    /// The largest magnitude of a finite vertex coordinate.
+    scale: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// Segments `first..end` (segment `s` joins vertices `s` and `s + 1`).
+    first: usize,
+    end: usize,
+    /// Child nodes, or `None` for a leaf.
+    children: Option<(usize, usize)>,
+    /// Whether some segment in the range has two finite vertices; the others
+    /// are at NaN distance from every finite point, so they never count.
+    any_finite: bool,
+}
+
+/// The nearest segment found for a point.
+#[derive(Debug, Clone, Copy)]
+struct Nearest {
+    /// Its squared distance ([`f64::INFINITY`] when no segment has a number).
+    squared: f64,
+    /// Its index: where the next, nearby, point starts looking.
+    segment: usize,
+}
+
+impl Tree {
+    /// The tree of the polyline through `count >= 2` vertices.
+    fn new(vertices: Vec<f64>, count: usize, dims: usize) -> Self {
+        let scale = vertices.iter().filter(|v| v.is_finite()).fold(0.0f64, |s, v| s.max(v.abs()));
+        let mut tree = Self { dims, vertices, nodes: Vec::new(), boxes: Vec::new(), scale };
+        tree.build(0, count - 1);
+        tree
+    }
+
+    /// Vertex `i`.
+    fn vertex(&self, i: usize) -> &[f64] {
+        &self.vertices[i * self.dims..(i + 1) * self.dims]
+    }
+
+    /// Adds the node of segments `first..end` and its descendants; returns its index.
+    fn build(&mut self, first: usize, end: usize) -> usize {
+        let index = self.nodes.len();
+        self.nodes.push(Node { first, end, children: None, any_finite: false });
+        self.boxes.extend(std::iter::repeat_n(f64::INFINITY, self.dims));
+        self.boxes.extend(std::iter::repeat_n(f64::NEG_INFINITY, self.dims));
+        if end - first > LEAF {
+            let middle = first + (end - first) / 2;
+            let left = self.build(first, middle);
+            let right = self.build(middle, end);
+            self.nodes[index].children = Some((left, right));
+            self.nodes[index].any_finite = self.nodes[left].any_finite || self.nodes[right].any_finite;
+            for child in [left, right] {
+                self.widen(index, child);
+            }
+        } else {
+            for s in first..end {
+                self.include_segment(index, s);
+            }
+        }
+        index
+    }
+
+    /// Widens the box of `node` over the box of `child`.
+    fn widen(&mut self, node: usize, child: usize) {
+        let d = self.dims;
+        for k in 0..d {
+            let (lo, hi) = (self.boxes[2 * d * child + k], self.boxes[2 * d * child + d + k]);
+            let b = &mut self.boxes[2 * d * node..2 * d * (node + 1)];
+            b[k] = b[k].min(lo);
+            b[d + k] = b[d + k].max(hi);
+        }
+    }
+
+    /// Widens the box of leaf `node` over segment `s`, if both its vertices are finite.
+    fn include_segment(&mut self, node: usize, s: usize) {
+        let d = self.dims;
+        if !(self.vertex(s).iter().chain(self.vertex(s + 1)).all(|v| v.is_finite())) {
+            return;
+        }
+        self.nodes[node].any_finite = true;
+        for k in 0..d {
+            let (a, b) = (self.vertices[s * d + k], self.vertices[(s + 1) * d + k]);
+            let bounds = &mut self.boxes[2 * d * node..2 * d * (node + 1)];
+            bounds[k] = bounds[k].min(a.min(b));
+            bounds[d + k] = bounds[d + k].max(a.max(b));
+        }
+    }
+
+    /// Squared distance from `p` to the box of `node`: no segment in it is
+    /// nearer, in exact arithmetic.
+    fn box_distance(&self, node: usize, p: &[f64]) -> f64 {
+        let d = self.dims;
+        let (lo, hi) = self.boxes[2 * d * node..2 * d * (node + 1)].split_at(d);
+        p.iter()
+            .zip(lo.iter().zip(hi))
+            .map(|(x, (lo, hi))| {
+                let gap = (lo - x).max(x - hi).max(0.0);
+                gap * gap
+            })
+            .sum()
+    }
+
+    /// How much smaller than a box's computed distance a segment's computed
+    /// distance can be, for a finite point whose coordinates (and the
+    /// polyline's) are at most `scale` in magnitude.
+    ///
+    /// A computed segment distance is the distance to a point
+    /// `a + s (b - a)` with some `s` in `[0, 1]`, which lies in the box, up
+    /// to the rounding of that point (`~5 eps scale` a coordinate) and of
+    /// the squares and their sum (`~(D + 2) eps`, relative); the box
+    /// distance rounds likewise. With `|p - q|^2 <= 4 D scale^2`, the two can
+    /// differ by at most `(8 D^2 + 41 D) eps scale^2`, plus terms of the
+    /// order of the smallest subnormal that the `2^-500 scale` term covers
+    /// for scales from 2^-400 up. The margin is 30 times or more that bound.
+    fn margin(&self, scale: f64) -> f64 {
+        if scale == 0.0 {
+            // Every distance is exactly 0: the first segment is a nearest one.
+            return 0.0;
+        }
+        if !(SMALLEST_SCALE..=LARGEST_SCALE).contains(&scale) {
+            return f64::INFINITY;
+        }
+        let factor = 256.0 * ((self.dims + 2) * (self.dims + 2)) as f64;
+        factor * (f64::EPSILON * scale * scale + scale * TINY)
+    }
+
+    /// The nearest segment to the finite point `p`, starting from segment `hint`.
+    fn nearest(&self, p: &[f64], hint: usize, stack: &mut Vec<(f64, usize)>) -> Nearest {
+        let scale = p.iter().fold(self.scale, |s, v| s.max(v.abs()));
+        let margin = self.margin(scale);
+        let mut best = Nearest { squared: f64::INFINITY, segment: hint };
+        self.examine(p, hint, &mut best);
+        stack.clear();
+        stack.push((0.0, 0));
+        while let Some((bound, node)) = stack.pop() {
+            if best.squared == 0.0 {
+                break;
+            }
+            if bound > best.squared + margin {
+                continue;
+            }
+            let Node { first, end, children, .. } = self.nodes[node];
+            match children {
+                None => (first..end).for_each(|s| self.examine(p, s, &mut best)),
+                Some((left, right)) => self.push_children(p, [left, right], stack),
+            }
+        }
+        best
+    }
+
+    /// Pushes the children that hold finite segments, the nearer on top so
+    /// that it is searched first.
+    fn push_children(&self, p: &[f64], children: [usize; 2], stack: &mut Vec<(f64, usize)>) {
+        let [a, b] = children.map(|c| (self.box_distance(c, p), c));
+        let (near, far) = if a.0 <= b.0 { (a, b) } else { (b, a) };
+        for (bound, c) in [far, near] {
+            if self.nodes[c].any_finite {
+                stack.push((bound, c));
+            }
+        }
+    }
+
+    /// Updates `best` with segment `s` (a NaN distance never counts, as
+    /// with `f64::min`).
+    fn examine(&self, p: &[f64], s: usize, best: &mut Nearest) {
+        let squared = squared_distance_to_segment(p, self.vertex(s), self.vertex(s + 1));
+        if squared < best.squared {
+            *best = Nearest { squared, segment: s };
+        }
+    }
+}
+
+/// Squared distance between two points.
+fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// Squared distance from `p` to the segment from `a` to `b`: to its point
+/// `a + s (b - a)` nearest to `p`, `s` clamped to `[0, 1]`.
+fn squared_distance_to_segment(p: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    let (mut ab_ab, mut ap_ab) = (0.0, 0.0);
+    for ((pi, ai), bi) in p.iter().zip(a).zip(b) {
+        ab_ab += (bi - ai) * (bi - ai);
+        ap_ab += (pi - ai) * (bi - ai);
+    }
+    let s = if ab_ab > 0.0 { (ap_ab / ab_ab).clamp(0.0, 1.0) } else { 0.0 };
+    p.iter()
+        .zip(a)
+        .zip(b)
+        .map(|((pi, ai), bi)| {
+            let d = pi - (ai + s * (bi - ai));
+            d * d
+        })
+        .sum()
+}
