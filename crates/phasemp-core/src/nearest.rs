@@ -84,6 +84,8 @@ struct Tree {
     /// Per node, the smallest then the largest coordinates of its finite
     /// segments' vertices.
     boxes: Vec<f64>,
+    /// The leaf of every segment.
+    leaf_of: Vec<usize>,
     /// The largest magnitude of a finite vertex coordinate.
     scale: f64,
 }
@@ -95,6 +97,8 @@ struct Node {
     end: usize,
     /// Child nodes, or `None` for a leaf.
     children: Option<(usize, usize)>,
+    /// `None` for the root.
+    parent: Option<usize>,
     /// Whether some segment in the range has two finite vertices; the others
     /// are at NaN distance from every finite point, so they never count.
     any_finite: bool,
@@ -113,8 +117,9 @@ impl Tree {
     /// The tree of the polyline through `count >= 2` vertices.
     fn new(vertices: Vec<f64>, count: usize, dims: usize) -> Self {
         let scale = vertices.iter().filter(|v| v.is_finite()).fold(0.0f64, |s, v| s.max(v.abs()));
-        let mut tree = Self { dims, vertices, nodes: Vec::new(), boxes: Vec::new(), scale };
-        tree.build(0, count - 1);
+        let leaf_of = vec![0; count - 1];
+        let mut tree = Self { dims, vertices, nodes: Vec::new(), boxes: Vec::new(), leaf_of, scale };
+        tree.build(0, count - 1, None);
         tree
     }
 
@@ -124,15 +129,15 @@ impl Tree {
     }
 
     /// Adds the node of segments `first..end` and its descendants; returns its index.
-    fn build(&mut self, first: usize, end: usize) -> usize {
+    fn build(&mut self, first: usize, end: usize, parent: Option<usize>) -> usize {
         let index = self.nodes.len();
-        self.nodes.push(Node { first, end, children: None, any_finite: false });
+        self.nodes.push(Node { first, end, children: None, parent, any_finite: false });
         self.boxes.extend(std::iter::repeat_n(f64::INFINITY, self.dims));
         self.boxes.extend(std::iter::repeat_n(f64::NEG_INFINITY, self.dims));
         if end - first > LEAF {
             let middle = first + (end - first) / 2;
-            let left = self.build(first, middle);
-            let right = self.build(middle, end);
+            let left = self.build(first, middle, Some(index));
+            let right = self.build(middle, end, Some(index));
             self.nodes[index].children = Some((left, right));
             self.nodes[index].any_finite = self.nodes[left].any_finite || self.nodes[right].any_finite;
             for child in [left, right] {
@@ -140,6 +145,7 @@ impl Tree {
             }
         } else {
             for s in first..end {
+                self.leaf_of[s] = index;
                 self.include_segment(index, s);
             }
         }
@@ -172,20 +178,6 @@ impl Tree {
         }
     }
 
-    /// Squared distance from `p` to the box of `node`: no segment in it is
-    /// nearer, in exact arithmetic.
-    fn box_distance(&self, node: usize, p: &[f64]) -> f64 {
-        let d = self.dims;
-        let (lo, hi) = self.boxes[2 * d * node..2 * d * (node + 1)].split_at(d);
-        p.iter()
-            .zip(lo.iter().zip(hi))
-            .map(|(x, (lo, hi))| {
-                let gap = (lo - x).max(x - hi).max(0.0);
-                gap * gap
-            })
-            .sum()
-    }
-
     /// How much smaller than a box's computed distance a segment's computed
     /// distance can be, for a finite point whose coordinates (and the
     /// polyline's) are at most `scale` in magnitude.
@@ -210,50 +202,92 @@ impl Tree {
         factor * (f64::EPSILON * scale * scale + scale * TINY)
     }
 
-    /// The nearest segment to the finite point `p`, starting from segment `hint`.
+    /// The nearest segment to the finite point `p`, searched first in the
+    /// leaf of segment `hint` and then in the subtrees beside the path from
+    /// that leaf up to the root: each of them is passed over in one box test
+    /// unless it comes near `p`.
     fn nearest(&self, p: &[f64], hint: usize, stack: &mut Vec<(f64, usize)>) -> Nearest {
         let scale = p.iter().fold(self.scale, |s, v| s.max(v.abs()));
         let margin = self.margin(scale);
         let mut best = Nearest { squared: f64::INFINITY, segment: hint };
-        self.examine(p, hint, &mut best);
-        stack.clear();
-        stack.push((0.0, 0));
-        while let Some((bound, node)) = stack.pop() {
-            if best.squared == 0.0 {
-                break;
-            }
-            if bound > best.squared + margin {
-                continue;
-            }
-            let Node { first, end, children, .. } = self.nodes[node];
-            match children {
-                None => (first..end).for_each(|s| self.examine(p, s, &mut best)),
-                Some((left, right)) => self.push_children(p, [left, right], stack),
-            }
+        let mut node = self.leaf_of[hint];
+        self.examine_leaf(p, node, margin, &mut best);
+        while let Some(parent) = self.nodes[node].parent {
+            let Some((left, right)) = self.nodes[parent].children else {
+                unreachable!("a parent has children")
+            };
+            let sibling = if left == node { right } else { left };
+            self.search(p, sibling, margin, &mut best, stack);
+            node = parent;
         }
         best
     }
 
-    /// Pushes the children that hold finite segments, the nearer on top so
-    /// that it is searched first.
-    fn push_children(&self, p: &[f64], children: [usize; 2], stack: &mut Vec<(f64, usize)>) {
-        let [a, b] = children.map(|c| (self.box_distance(c, p), c));
-        let (near, far) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-        for (bound, c) in [far, near] {
-            if self.nodes[c].any_finite {
-                stack.push((bound, c));
+    /// Searches the subtree of `root` for a segment nearer than `best`, depth
+    /// first, the nearer child first.
+    fn search(&self, p: &[f64], root: usize, margin: f64, best: &mut Nearest, stack: &mut Vec<(f64, usize)>) {
+        stack.clear();
+        stack.push((self.bound(root, p), root));
+        while let Some((bound, node)) = stack.pop() {
+            if best.squared == 0.0 {
+                return;
+            }
+            if bound > best.squared + margin {
+                continue;
+            }
+            match self.nodes[node].children {
+                None => self.examine_leaf(p, node, margin, best),
+                Some((left, right)) => {
+                    let a = (self.bound(left, p), left);
+                    let b = (self.bound(right, p), right);
+                    let (near, far) = if a.0 <= b.0 { (a, b) } else { (b, a) };
+                    stack.extend([far, near]);
+                }
             }
         }
     }
 
-    /// Updates `best` with segment `s` (a NaN distance never counts, as
-    /// with `f64::min`).
-    fn examine(&self, p: &[f64], s: usize, best: &mut Nearest) {
-        let squared = squared_distance_to_segment(p, self.vertex(s), self.vertex(s + 1));
-        if squared < best.squared {
-            *best = Nearest { squared, segment: s };
+    /// The box distance of `node` (no segment in it is nearer, in exact
+    /// arithmetic), infinite when it holds no finite segment.
+    #[inline]
+    fn bound(&self, node: usize, p: &[f64]) -> f64 {
+        if !self.nodes[node].any_finite {
+            return f64::INFINITY;
+        }
+        let d = self.dims;
+        let (lo, hi) = self.boxes[2 * d * node..2 * d * (node + 1)].split_at(d);
+        box_distance(p, lo.iter().zip(hi).map(|(lo, hi)| (*lo, *hi)))
+    }
+
+    /// Updates `best` with the segments of leaf `node`, each first tested
+    /// against its own box (which saves the division of most).
+    fn examine_leaf(&self, p: &[f64], node: usize, margin: f64, best: &mut Nearest) {
+        let Node { first, end, .. } = self.nodes[node];
+        for s in first..end {
+            let (a, b) = (self.vertex(s), self.vertex(s + 1));
+            // A NaN coordinate drops out of the box (`f64::min` and `max`),
+            // and such a segment's distance is NaN, which never counts.
+            if box_distance(p, a.iter().zip(b).map(|(a, b)| (a.min(*b), a.max(*b)))) > best.squared + margin {
+                continue;
+            }
+            let squared = squared_distance_to_segment(p, a, b);
+            if squared < best.squared {
+                *best = Nearest { squared, segment: s };
+            }
         }
     }
+}
+
+/// Squared distance from `p` to the box with per-coordinate `(lo, hi)`.
+#[inline]
+fn box_distance(p: &[f64], bounds: impl Iterator<Item = (f64, f64)>) -> f64 {
+    p.iter()
+        .zip(bounds)
+        .map(|(x, (lo, hi))| {
+            let gap = (lo - x).max(x - hi).max(0.0);
+            gap * gap
+        })
+        .sum()
 }
 
 /// Squared distance between two points.
