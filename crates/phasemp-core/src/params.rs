@@ -8,7 +8,7 @@ use crate::crossing::{Crossing, CrossingError, check_target, crosses};
 use crate::phase::{PhaseCache, PhaseError, uniform_phase};
 use crate::primitive::{FittedDemo, Primitive, PrimitiveError};
 use crate::rwr::Bounds;
-use crate::screen::{Screen, Side};
+use crate::screen::{Level, Screen, Side};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -562,26 +562,54 @@ fn crossing_on_phase(
     }
     let level = screen.level(joint, lambda, position);
     let exact = |t: usize| primitive.joint_position(z(t), lambda, joint);
+    Ok(first_crossing_index(&level, (&z, len), exact, position).map(|t| {
+        let velocity = velocity_between(primitive, z(t), z(t + 1), lambda, dt);
+        Crossing { index: t, time: t as f64 * dt, velocity }
+    }))
+}
+
+/// The first `t` at which the exact positions `exact(t)`, `exact(t + 1)`
+/// cross `position`, evaluating them only where `level` cannot certify
+/// both samples strictly on the same side.
+fn first_crossing_index(
+    level: &Level,
+    (z, len): (&impl Fn(usize) -> f64, usize),
+    exact: impl Fn(usize) -> f64,
+    position: f64,
+) -> Option<usize> {
     let mut previous = level.side(z(0));
     // The exact position of sample `t` when the last step needed it.
     let mut previous_exact = None;
-    for t in 0..len - 1 {
+    let mut t = 0;
+    while t + 1 < len {
+        if let Some(run) = level.run(z(t)) {
+            // Samples in a run of blocks certified on one side (sample `t`
+            // among them) cannot cross one another: on to the last of them.
+            previous = run.side;
+            while t + 1 < len && run.contains(z(t + 1)) {
+                t += 1;
+                previous_exact = None;
+            }
+            if t + 1 == len {
+                return None;
+            }
+        }
         let next = level.side(z(t + 1));
         // Two samples certified strictly on the same side cannot cross.
         if previous == Side::Unknown || previous != next {
             let a = previous_exact.unwrap_or_else(|| exact(t));
             let b = exact(t + 1);
             if crosses(a, b, position) {
-                let velocity = velocity_between(primitive, z(t), z(t + 1), lambda, dt);
-                return Ok(Some(Crossing { index: t, time: t as f64 * dt, velocity }));
+                return Some(t);
             }
             previous_exact = Some(b);
         } else {
             previous_exact = None;
         }
         previous = next;
+        t += 1;
     }
-    Ok(None)
+    None
 }
 
 /// `(q(z_b) - q(z_a)) / dt` for every joint.

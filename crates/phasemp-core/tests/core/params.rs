@@ -74,10 +74,11 @@ fn fast_crossings_equal_crossings_of_the_full_trajectory() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
     let original = mp.trajectory(&mp.initial_mean()).unwrap();
     let extremes = [original.column(0).max(), original.column(0).min(), original[(0, 0)]];
-    for i in 0..400 {
+    for i in 0..700 {
         let mut theta: Vec<f64> = (0..8).map(|_| rng.random_range(0.001..12.0)).collect();
         theta.push(rng.random_range(20.0..1500.0f64).round());
-        theta.push(rng.random_range(0.2..2.0));
+        // A negative amplitude mirrors the movement (and the screen's blocks).
+        theta.push(if i % 7 == 3 { rng.random_range(-2.0..-0.2) } else { rng.random_range(0.2..2.0) });
         let joint = i % 4;
         let q = mp.trajectory(&theta).unwrap();
         let position = if i % 5 == 0 {
