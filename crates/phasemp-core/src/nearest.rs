@@ -4,12 +4,14 @@
 //! segments, found in about `log` of their number.
 //!
 //! The segments are kept in a tree of index ranges (consecutive samples of
-//! a path are close, so a range's bounding box is tight), searched branch
-//! and bound from the segment that was nearest to the previous point. A
-//! box is passed over only when every segment in it is certainly farther,
-//! in floating point, than the nearest found so far (see [`Tree::margin`]):
-//! the segment that attains the minimum is always examined, and the minimum
-//! of the same computed values is the same number whatever the order.
+//! a path are close, so a range's bounding box is tight). A point is looked
+//! up branch and bound, first in the leaf of the segment nearest to the
+//! previous point (the points of a path come in order too), then in the
+//! subtrees beside the way from there up to the root. A box is passed over
+//! only when every segment in it is certainly farther, in floating point,
+//! than the nearest found so far (see [`Tree::margin`]): the segment that
+//! attains the minimum is always examined, and the minimum of the same
+//! computed values is the same number whatever the order.
 
 /// Segments per leaf of the tree.
 const LEAF: usize = 8;
