@@ -209,7 +209,7 @@ impl Tree {
     /// that leaf up to the root: each of them is passed over in one box test
     /// unless it comes near `p`.
     fn nearest(&self, p: &[f64], hint: usize, stack: &mut Vec<(f64, usize)>) -> Nearest {
-        let scale = p.iter().fold(self.scale, |s, v| s.max(v.abs()));
+        let scale = p.iter().fold(self.scale, |s, v| larger(s, v.abs()));
         let margin = self.margin(scale);
         let mut best = Nearest { squared: f64::INFINITY, segment: hint };
         let mut node = self.leaf_of[hint];
@@ -267,9 +267,10 @@ impl Tree {
         let Node { first, end, .. } = self.nodes[node];
         for s in first..end {
             let (a, b) = (self.vertex(s), self.vertex(s + 1));
-            // A NaN coordinate drops out of the box (`f64::min` and `max`),
-            // and such a segment's distance is NaN, which never counts.
-            if box_distance(p, a.iter().zip(b).map(|(a, b)| (a.min(*b), a.max(*b)))) > best.squared + margin {
+            // A NaN coordinate gives that coordinate no gap, and such a
+            // segment's distance is NaN, which never counts anyway.
+            let bounds = a.iter().zip(b).map(|(a, b)| if a < b { (*a, *b) } else { (*b, *a) });
+            if box_distance(p, bounds) > best.squared + margin {
                 continue;
             }
             let squared = squared_distance_to_segment(p, a, b);
@@ -280,16 +281,31 @@ impl Tree {
     }
 }
 
-/// Squared distance from `p` to the box with per-coordinate `(lo, hi)`.
+/// Squared distance from `p` to the box with per-coordinate `(lo, hi)`; a
+/// NaN anywhere gives that coordinate no gap, so the result stays a lower
+/// bound.
 #[inline]
 fn box_distance(p: &[f64], bounds: impl Iterator<Item = (f64, f64)>) -> f64 {
     p.iter()
         .zip(bounds)
         .map(|(x, (lo, hi))| {
-            let gap = (lo - x).max(x - hi).max(0.0);
+            let gap = positive_part(larger(lo - x, x - hi));
             gap * gap
         })
         .sum()
+}
+
+/// `a` if it is the larger, else `b` (one instruction, unlike `f64::max`,
+/// which also decides what a NaN gives).
+#[inline]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// `x` if it is above 0, else 0 (also for NaN).
+#[inline]
+fn positive_part(x: f64) -> f64 {
+    if x > 0.0 { x } else { 0.0 }
 }
 
 /// Squared distance between two points.
