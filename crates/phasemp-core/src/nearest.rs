@@ -76,34 +76,29 @@ impl Polyline {
     }
 }
 
-/// The segments of a polyline in a bounding-box tree.
+/// The segments of a polyline in a bounding-box tree: leaf `j` holds
+/// segments `j LEAF..(j + 1) LEAF` (segment `s` joins vertices `s` and
+/// `s + 1`), and the tree over the leaves, padded with empty ones to a power
+/// of two, is laid out as a heap (the children of node `i` are `2i + 1` and
+/// `2i + 2`, the leaves last): no pointers, little memory to go through.
 #[derive(Debug)]
 struct Tree {
     dims: usize,
     /// The vertices, one after another, `dims` coordinates each.
     vertices: Vec<f64>,
-    nodes: Vec<Node>,
+    /// Number of segments.
+    segments: usize,
+    /// Index of the first leaf (the number of inner nodes).
+    first_leaf: usize,
     /// Per node, the smallest then the largest coordinates of its finite
     /// segments' vertices.
     boxes: Vec<f64>,
-    /// The leaf of every segment.
-    leaf_of: Vec<usize>,
+    /// Per node, whether it holds a segment with two finite vertices; the
+    /// others are at NaN distance from every finite point, so they never
+    /// count.
+    any_finite: Vec<bool>,
     /// The largest magnitude of a finite vertex coordinate.
     scale: f64,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Node {
-    /// Segments `first..end` (segment `s` joins vertices `s` and `s + 1`).
-    first: usize,
-    end: usize,
-    /// Child nodes, or `None` for a leaf.
-    children: Option<(usize, usize)>,
-    /// `None` for the root.
-    parent: Option<usize>,
-    /// Whether some segment in the range has two finite vertices; the others
-    /// are at NaN distance from every finite point, so they never count.
-    any_finite: bool,
 }
 
 /// The nearest segment found for a point.
@@ -118,10 +113,23 @@ struct Nearest {
 impl Tree {
     /// The tree of the polyline through `count >= 2` vertices.
     fn new(vertices: Vec<f64>, count: usize, dims: usize) -> Self {
-        let scale = vertices.iter().filter(|v| v.is_finite()).fold(0.0f64, |s, v| s.max(v.abs()));
-        let leaf_of = vec![0; count - 1];
-        let mut tree = Self { dims, vertices, nodes: Vec::new(), boxes: Vec::new(), leaf_of, scale };
-        tree.build(0, count - 1, None);
+        let scale = vertices.iter().filter(|v| v.is_finite()).fold(0.0, |s, v| larger(s, v.abs()));
+        let segments = count - 1;
+        let first_leaf = segments.div_ceil(LEAF).next_power_of_two() - 1;
+        let nodes = 2 * first_leaf + 1;
+        let empty =
+            std::iter::repeat_n(f64::INFINITY, dims).chain(std::iter::repeat_n(f64::NEG_INFINITY, dims));
+        let boxes = empty.cycle().take(nodes * 2 * dims).collect();
+        let any_finite = vec![false; nodes];
+        let mut tree = Self { dims, vertices, segments, first_leaf, boxes, any_finite, scale };
+        for s in 0..segments {
+            tree.include_segment(first_leaf + s / LEAF, s);
+        }
+        for node in (0..first_leaf).rev() {
+            tree.any_finite[node] = tree.any_finite[2 * node + 1] || tree.any_finite[2 * node + 2];
+            tree.widen(node, 2 * node + 1);
+            tree.widen(node, 2 * node + 2);
+        }
         tree
     }
 
@@ -130,28 +138,10 @@ impl Tree {
         &self.vertices[i * self.dims..(i + 1) * self.dims]
     }
 
-    /// Adds the node of segments `first..end` and its descendants; returns its index.
-    fn build(&mut self, first: usize, end: usize, parent: Option<usize>) -> usize {
-        let index = self.nodes.len();
-        self.nodes.push(Node { first, end, children: None, parent, any_finite: false });
-        self.boxes.extend(std::iter::repeat_n(f64::INFINITY, self.dims));
-        self.boxes.extend(std::iter::repeat_n(f64::NEG_INFINITY, self.dims));
-        if end - first > LEAF {
-            let middle = first + (end - first) / 2;
-            let left = self.build(first, middle, Some(index));
-            let right = self.build(middle, end, Some(index));
-            self.nodes[index].children = Some((left, right));
-            self.nodes[index].any_finite = self.nodes[left].any_finite || self.nodes[right].any_finite;
-            for child in [left, right] {
-                self.widen(index, child);
-            }
-        } else {
-            for s in first..end {
-                self.leaf_of[s] = index;
-                self.include_segment(index, s);
-            }
-        }
-        index
+    /// The segments of leaf `node`.
+    fn leaf_segments(&self, node: usize) -> std::ops::Range<usize> {
+        let first = (node - self.first_leaf) * LEAF;
+        first.min(self.segments)..(first + LEAF).min(self.segments)
     }
 
     /// Widens the box of `node` over the box of `child`.
@@ -171,7 +161,7 @@ impl Tree {
         if !(self.vertex(s).iter().chain(self.vertex(s + 1)).all(|v| v.is_finite())) {
             return;
         }
-        self.nodes[node].any_finite = true;
+        self.any_finite[node] = true;
         for k in 0..d {
             let (a, b) = (self.vertices[s * d + k], self.vertices[(s + 1) * d + k]);
             let bounds = &mut self.boxes[2 * d * node..2 * d * (node + 1)];
@@ -212,15 +202,12 @@ impl Tree {
         let scale = p.iter().fold(self.scale, |s, v| larger(s, v.abs()));
         let margin = self.margin(scale);
         let mut best = Nearest { squared: f64::INFINITY, segment: hint };
-        let mut node = self.leaf_of[hint];
+        let mut node = self.first_leaf + hint / LEAF;
         self.examine_leaf(p, node, margin, &mut best);
-        while let Some(parent) = self.nodes[node].parent {
-            let Some((left, right)) = self.nodes[parent].children else {
-                unreachable!("a parent has children")
-            };
-            let sibling = if left == node { right } else { left };
+        while node > 0 {
+            let sibling = if node % 2 == 1 { node + 1 } else { node - 1 };
             self.search(p, sibling, margin, &mut best, stack);
-            node = parent;
+            node = (node - 1) / 2;
         }
         best
     }
@@ -237,14 +224,14 @@ impl Tree {
             if bound > best.squared + margin {
                 continue;
             }
-            match self.nodes[node].children {
-                None => self.examine_leaf(p, node, margin, best),
-                Some((left, right)) => {
-                    let a = (self.bound(left, p), left);
-                    let b = (self.bound(right, p), right);
-                    let (near, far) = if a.0 <= b.0 { (a, b) } else { (b, a) };
-                    stack.extend([far, near]);
-                }
+            if node >= self.first_leaf {
+                self.examine_leaf(p, node, margin, best);
+            } else {
+                let (left, right) = (2 * node + 1, 2 * node + 2);
+                let a = (self.bound(left, p), left);
+                let b = (self.bound(right, p), right);
+                let (near, far) = if a.0 <= b.0 { (a, b) } else { (b, a) };
+                stack.extend([far, near]);
             }
         }
     }
@@ -253,7 +240,7 @@ impl Tree {
     /// arithmetic), infinite when it holds no finite segment.
     #[inline]
     fn bound(&self, node: usize, p: &[f64]) -> f64 {
-        if !self.nodes[node].any_finite {
+        if !self.any_finite[node] {
             return f64::INFINITY;
         }
         let d = self.dims;
@@ -264,8 +251,7 @@ impl Tree {
     /// Updates `best` with the segments of leaf `node`, each first tested
     /// against its own box (which saves the division of most).
     fn examine_leaf(&self, p: &[f64], node: usize, margin: f64, best: &mut Nearest) {
-        let Node { first, end, .. } = self.nodes[node];
-        for s in first..end {
+        for s in self.leaf_segments(node) {
             let (a, b) = (self.vertex(s), self.vertex(s + 1));
             // A NaN coordinate gives that coordinate no gap, and such a
             // segment's distance is NaN, which never counts anyway.
