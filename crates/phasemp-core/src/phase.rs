@@ -92,7 +92,7 @@ pub fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
 /// The Euler step `dt` cancels in the normalization (6), so the integration
 /// runs in units of `dt`: the result does not depend on it, bit for bit.
 fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Vec<f64> {
-    RunningPhase::integrate(basis, alpha, &mut Vec::new()).to_vec()
+    RunningPhase::integrate(&BlockedBasis::new(basis), alpha, &mut Vec::new()).to_vec()
 }
 
 /// The phase as the running sums `s_t` of its rate (`s_1 = 0`,
@@ -111,7 +111,7 @@ pub(crate) struct RunningPhase<'a> {
 impl<'a> RunningPhase<'a> {
     /// Integrates `zdot = Phi alpha` into `sums` (reused, so that a rollout
     /// does not allocate).
-    pub(crate) fn integrate(basis: &DMatrix<f64>, alpha: &[f64], sums: &'a mut Vec<f64>) -> Self {
+    pub(crate) fn integrate(basis: &BlockedBasis, alpha: &[f64], sums: &'a mut Vec<f64>) -> Self {
         running_sums(basis, alpha, sums);
         let scale = PHASE_RANGE / sums[sums.len() - 1];
         Self { sums, scale }
@@ -145,18 +145,17 @@ const RATE_BLOCK: usize = 8;
 /// [`accumulate_rate`], and the running sum is one register: a block of rates
 /// is computed column by column (contiguous, so it vectorizes) and then
 /// added up, which lets the sequential additions overlap the products.
-fn running_sums(basis: &DMatrix<f64>, alpha: &[f64], sums: &mut Vec<f64>) {
-    let rows = basis.nrows();
+fn running_sums(basis: &BlockedBasis, alpha: &[f64], sums: &mut Vec<f64>) {
     sums.clear();
-    sums.resize(rows + 1, 0.0);
+    sums.resize(basis.rows + 1, 0.0);
     let mut total = 0.0;
-    for (start, block) in (0..rows).step_by(RATE_BLOCK).zip(sums[1..].chunks_mut(RATE_BLOCK)) {
-        // A full block has a length known at compile time: unrolled, in registers.
-        let rate = if block.len() == RATE_BLOCK {
-            block_rate(basis, alpha, start, RATE_BLOCK)
-        } else {
-            block_rate(basis, alpha, start, block.len())
-        };
+    for (block, phi) in sums[1..].chunks_mut(RATE_BLOCK).zip(basis.blocks()) {
+        let mut rate = [0.0; RATE_BLOCK];
+        for (column, a) in phi.chunks_exact(RATE_BLOCK).zip(alpha) {
+            for (r, phi) in rate.iter_mut().zip(column) {
+                *r += a * phi;
+            }
+        }
         for (s, r) in block.iter_mut().zip(&rate) {
             total += r;
             *s = total;
@@ -164,16 +163,48 @@ fn running_sums(basis: &DMatrix<f64>, alpha: &[f64], sums: &mut Vec<f64>) {
     }
 }
 
-/// The rates of rows `start..start + len` (`len <= RATE_BLOCK`, the rest 0).
-#[inline(always)]
-fn block_rate(basis: &DMatrix<f64>, alpha: &[f64], start: usize, len: usize) -> [f64; RATE_BLOCK] {
-    let mut rate = [0.0; RATE_BLOCK];
-    for (column, a) in basis.as_slice().chunks_exact(basis.nrows()).zip(alpha) {
-        for (r, phi) in rate[..len].iter_mut().zip(&column[start..start + len]) {
-            *r += a * phi;
+/// `Phi` laid out for [`running_sums`]: blocks of `RATE_BLOCK` rows one
+/// after another, each block column by column, the last padded with zeros.
+///
+/// The phase then reads `Phi` as one stream rather than `M` streams beside
+/// the one it writes: with columns a whole matrix height apart, how fast
+/// that went depended on where the allocator had put them (up to 2x at
+/// some `T`), since loads that share their low 12 address bits with a
+/// recent store wait for it.
+#[derive(Debug)]
+pub(crate) struct BlockedBasis {
+    rows: usize,
+    columns: usize,
+    data: Vec<f64>,
+}
+
+impl BlockedBasis {
+    /// The blocked layout of `phi`.
+    fn new(phi: &DMatrix<f64>) -> Self {
+        let (rows, columns) = phi.shape();
+        let mut data = vec![0.0; rows.div_ceil(RATE_BLOCK) * RATE_BLOCK * columns];
+        for (k, column) in phi.column_iter().enumerate() {
+            for (t, v) in column.iter().enumerate() {
+                data[Self::index(columns, t, k)] = *v;
+            }
         }
+        Self { rows, columns, data }
     }
-    rate
+
+    /// Where element `(t, k)` is in `data`.
+    fn index(columns: usize, t: usize, k: usize) -> usize {
+        (t / RATE_BLOCK * columns + k) * RATE_BLOCK + t % RATE_BLOCK
+    }
+
+    /// The blocks of `RATE_BLOCK` rows, each `RATE_BLOCK * M` values.
+    fn blocks(&self) -> std::slice::ChunksExact<'_, f64> {
+        self.data.chunks_exact(RATE_BLOCK * self.columns)
+    }
+
+    /// The matrix again.
+    fn to_matrix(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.rows, self.columns, |t, k| self.data[Self::index(self.columns, t, k)])
+    }
 }
 
 /// `rate += Phi alpha`, column by column (contiguous in memory, so it vectorizes).
@@ -202,26 +233,32 @@ pub struct PhaseCache {
 
 #[derive(Debug, Default)]
 struct Stored {
-    bases: HashMap<usize, Arc<DMatrix<f64>>>,
+    bases: HashMap<usize, Arc<BlockedBasis>>,
     elements: usize,
 }
 
 impl PhaseCache {
     /// Matrices of bases with `m` functions and variance factor `k_phi`,
-    /// keeping at most `capacity` matrix elements (8 bytes each) in all.
+    /// keeping at most `capacity` matrix elements (8 bytes each, up to 7
+    /// rows of padding a matrix included) in all.
     pub fn new(m: usize, k_phi: f64, capacity: usize) -> Self {
         Self { m, k_phi, capacity, bases: RwLock::new(Stored::default()) }
     }
 
     /// `Phi` for `t_steps` samples.
     pub fn basis(&self, t_steps: usize) -> Result<Arc<DMatrix<f64>>, PhaseError> {
+        Ok(Arc::new(self.blocked(t_steps)?.to_matrix()))
+    }
+
+    /// `Phi` for `t_steps` samples as the phase reads it, kept if it fits.
+    fn blocked(&self, t_steps: usize) -> Result<Arc<BlockedBasis>, PhaseError> {
         if let Some(b) = self.bases.read().unwrap_or_else(|e| e.into_inner()).bases.get(&t_steps) {
             return Ok(Arc::clone(b));
         }
-        let basis = Arc::new(phase_rate_basis(t_steps, self.m, self.k_phi)?);
+        let basis = Arc::new(BlockedBasis::new(&phase_rate_basis(t_steps, self.m, self.k_phi)?));
         let mut stored = self.bases.write().unwrap_or_else(|e| e.into_inner());
-        if stored.elements + basis.len() <= self.capacity {
-            stored.elements += basis.len();
+        if stored.elements + basis.data.len() <= self.capacity {
+            stored.elements += basis.data.len();
             stored.bases.insert(t_steps, Arc::clone(&basis));
         }
         Ok(basis)
@@ -243,7 +280,7 @@ impl PhaseCache {
             return Err(PhaseError::AlphaLength { got: alpha.len(), expected: self.m });
         }
         check_alpha(alpha)?;
-        Ok(RunningPhase::integrate(self.basis(t_steps)?.as_ref(), alpha, sums))
+        Ok(RunningPhase::integrate(self.blocked(t_steps)?.as_ref(), alpha, sums))
     }
 }
 

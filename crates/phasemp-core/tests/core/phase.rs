@@ -106,6 +106,17 @@ fn cached_and_fresh_phases_agree_to_the_bit() {
 }
 
 #[test]
+fn the_cached_basis_is_the_phase_rate_basis() {
+    // Row counts on and off the cache's blocks of rows.
+    for (t, m) in [(2, 1), (9, 3), (10, 9), (17, 4), (500, 9), (777, 2)] {
+        let cache = PhaseCache::new(m, 1.5, 1 << 20);
+        for _ in 0..2 {
+            assert_eq!(*cache.basis(t).unwrap(), phasemp_core::basis::phase_rate_basis(t, m, 1.5).unwrap());
+        }
+    }
+}
+
+#[test]
 fn bad_phase_input_is_rejected() {
     assert!(matches!(phase(&[1.0, 0.0], 10, 0.1, 1.0), Err(PhaseError::BadAlpha { index: 1, .. })));
     assert!(matches!(phase(&[1.0, -1.0], 10, 0.1, 1.0), Err(PhaseError::BadAlpha { index: 1, .. })));
