@@ -204,7 +204,8 @@ impl Tree {
         let mut best = Nearest { squared: f64::INFINITY, segment: hint };
         let mut node = self.first_leaf + hint / LEAF;
         self.examine_leaf(p, node, margin, &mut best);
-        while node > 0 {
+        // A distance of 0 cannot be beaten.
+        while node > 0 && best.squared > 0.0 {
             let sibling = if node % 2 == 1 { node + 1 } else { node - 1 };
             self.search(p, sibling, margin, &mut best, stack);
             node = (node - 1) / 2;
