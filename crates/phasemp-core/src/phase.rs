@@ -183,9 +183,10 @@ impl BlockedBasis {
     fn new(phi: &DMatrix<f64>) -> Self {
         let (rows, columns) = phi.shape();
         let mut data = vec![0.0; rows.div_ceil(RATE_BLOCK) * RATE_BLOCK * columns];
-        for (k, column) in phi.column_iter().enumerate() {
-            for (t, v) in column.iter().enumerate() {
-                data[Self::index(columns, t, k)] = *v;
+        for (k, column) in phi.as_slice().chunks_exact(rows.max(1)).enumerate() {
+            for (b, rows) in column.chunks(RATE_BLOCK).enumerate() {
+                let start = Self::index(columns, b * RATE_BLOCK, k);
+                data[start..start + rows.len()].copy_from_slice(rows);
             }
         }
         Self { rows, columns, data }
