@@ -92,16 +92,120 @@ pub fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
 /// The Euler step `dt` cancels in the normalization (6), so the integration
 /// runs in units of `dt`: the result does not depend on it, bit for bit.
 fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Vec<f64> {
-    let mut z = vec![0.0; basis.nrows() + 1];
-    accumulate_rate(basis, alpha, &mut z[1..]);
-    for i in 1..z.len() {
-        z[i] += z[i - 1];
+    RunningPhase::integrate(&BlockedBasis::new(basis), alpha, &mut Vec::new()).to_vec()
+}
+
+/// The phase as the running sums `s_t` of its rate (`s_1 = 0`,
+/// `s_{t+1} = s_t + zdot_t`, in units of `dt`) and the scale `Z / s_T` of the
+/// normalization (6): `z_t = s_t Z / s_T`, the last exactly `Z`.
+///
+/// A rollout needs `z_t` only up to its crossing, so it reads them one at a
+/// time from here instead of normalizing all `T`; [`phase`] reads them all,
+/// with the same arithmetic.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RunningPhase<'a> {
+    sums: &'a [f64],
+    scale: f64,
+}
+
+impl<'a> RunningPhase<'a> {
+    /// Integrates `zdot = Phi alpha` into `sums` (reused, so that a rollout
+    /// does not allocate).
+    pub(crate) fn integrate(basis: &BlockedBasis, alpha: &[f64], sums: &'a mut Vec<f64>) -> Self {
+        running_sums(basis, alpha, sums);
+        let scale = PHASE_RANGE / sums[sums.len() - 1];
+        Self { sums, scale }
     }
-    let last = z.len() - 1;
-    let scale = PHASE_RANGE / z[last];
-    z.iter_mut().for_each(|v| *v *= scale);
-    z[last] = PHASE_RANGE;
-    z
+
+    /// Number of samples `T`.
+    pub(crate) fn len(&self) -> usize {
+        self.sums.len()
+    }
+
+    /// Every `z_t`.
+    pub(crate) fn to_vec(self) -> Vec<f64> {
+        (0..self.len()).map(|t| self.at(t)).collect()
+    }
+
+    /// `z_t` (0-based `t`).
+    #[inline]
+    pub(crate) fn at(&self, t: usize) -> f64 {
+        if t + 1 == self.sums.len() { PHASE_RANGE } else { self.sums[t] * self.scale }
+    }
+}
+
+/// Rows of `Phi` whose rates are summed together: few enough that the block
+/// stays in registers, many enough to vectorize.
+const RATE_BLOCK: usize = 8;
+
+/// `sums = [0, r_1, r_1 + r_2, ...]` with `r = Phi alpha` (`sums` gets `T`
+/// entries).
+///
+/// Each rate is `0 + alpha_1 phi_1 + alpha_2 phi_2 + ...` in that order, as in
+/// [`accumulate_rate`], and the running sum is one register: a block of rates
+/// is computed column by column (contiguous, so it vectorizes) and then
+/// added up, which lets the sequential additions overlap the products.
+fn running_sums(basis: &BlockedBasis, alpha: &[f64], sums: &mut Vec<f64>) {
+    sums.clear();
+    sums.resize(basis.rows + 1, 0.0);
+    let mut total = 0.0;
+    for (block, phi) in sums[1..].chunks_mut(RATE_BLOCK).zip(basis.blocks()) {
+        let mut rate = [0.0; RATE_BLOCK];
+        for (column, a) in phi.chunks_exact(RATE_BLOCK).zip(alpha) {
+            for (r, phi) in rate.iter_mut().zip(column) {
+                *r += a * phi;
+            }
+        }
+        for (s, r) in block.iter_mut().zip(&rate) {
+            total += r;
+            *s = total;
+        }
+    }
+}
+
+/// `Phi` laid out for [`running_sums`]: blocks of `RATE_BLOCK` rows one
+/// after another, each block column by column, the last padded with zeros.
+///
+/// The phase then reads `Phi` as one stream rather than `M` streams beside
+/// the one it writes: with columns a whole matrix height apart, how fast
+/// that went depended on where the allocator had put them (up to 2x at
+/// some `T`), since loads that share their low 12 address bits with a
+/// recent store wait for it.
+#[derive(Debug)]
+pub(crate) struct BlockedBasis {
+    rows: usize,
+    columns: usize,
+    data: Vec<f64>,
+}
+
+impl BlockedBasis {
+    /// The blocked layout of `phi`.
+    fn new(phi: &DMatrix<f64>) -> Self {
+        let (rows, columns) = phi.shape();
+        let mut data = vec![0.0; rows.div_ceil(RATE_BLOCK) * RATE_BLOCK * columns];
+        for (k, column) in phi.as_slice().chunks_exact(rows.max(1)).enumerate() {
+            for (b, rows) in column.chunks(RATE_BLOCK).enumerate() {
+                let start = Self::index(columns, b * RATE_BLOCK, k);
+                data[start..start + rows.len()].copy_from_slice(rows);
+            }
+        }
+        Self { rows, columns, data }
+    }
+
+    /// Where element `(t, k)` is in `data`.
+    fn index(columns: usize, t: usize, k: usize) -> usize {
+        (t / RATE_BLOCK * columns + k) * RATE_BLOCK + t % RATE_BLOCK
+    }
+
+    /// The blocks of `RATE_BLOCK` rows, each `RATE_BLOCK * M` values.
+    fn blocks(&self) -> std::slice::ChunksExact<'_, f64> {
+        self.data.chunks_exact(RATE_BLOCK * self.columns)
+    }
+
+    /// The matrix again.
+    fn to_matrix(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.rows, self.columns, |t, k| self.data[Self::index(self.columns, t, k)])
+    }
 }
 
 /// `rate += Phi alpha`, column by column (contiguous in memory, so it vectorizes).
@@ -130,26 +234,32 @@ pub struct PhaseCache {
 
 #[derive(Debug, Default)]
 struct Stored {
-    bases: HashMap<usize, Arc<DMatrix<f64>>>,
+    bases: HashMap<usize, Arc<BlockedBasis>>,
     elements: usize,
 }
 
 impl PhaseCache {
     /// Matrices of bases with `m` functions and variance factor `k_phi`,
-    /// keeping at most `capacity` matrix elements (8 bytes each) in all.
+    /// keeping at most `capacity` matrix elements (8 bytes each, up to 7
+    /// rows of padding a matrix included) in all.
     pub fn new(m: usize, k_phi: f64, capacity: usize) -> Self {
         Self { m, k_phi, capacity, bases: RwLock::new(Stored::default()) }
     }
 
     /// `Phi` for `t_steps` samples.
     pub fn basis(&self, t_steps: usize) -> Result<Arc<DMatrix<f64>>, PhaseError> {
+        Ok(Arc::new(self.blocked(t_steps)?.to_matrix()))
+    }
+
+    /// `Phi` for `t_steps` samples as the phase reads it, kept if it fits.
+    fn blocked(&self, t_steps: usize) -> Result<Arc<BlockedBasis>, PhaseError> {
         if let Some(b) = self.bases.read().unwrap_or_else(|e| e.into_inner()).bases.get(&t_steps) {
             return Ok(Arc::clone(b));
         }
-        let basis = Arc::new(phase_rate_basis(t_steps, self.m, self.k_phi)?);
+        let basis = Arc::new(BlockedBasis::new(&phase_rate_basis(t_steps, self.m, self.k_phi)?));
         let mut stored = self.bases.write().unwrap_or_else(|e| e.into_inner());
-        if stored.elements + basis.len() <= self.capacity {
-            stored.elements += basis.len();
+        if stored.elements + basis.data.len() <= self.capacity {
+            stored.elements += basis.data.len();
             stored.bases.insert(t_steps, Arc::clone(&basis));
         }
         Ok(basis)
@@ -157,11 +267,21 @@ impl PhaseCache {
 
     /// The phase for weights `alpha` (length `M`) and `t_steps` samples.
     pub fn phase(&self, alpha: &[f64], t_steps: usize) -> Result<Vec<f64>, PhaseError> {
+        Ok(self.running(alpha, t_steps, &mut Vec::new())?.to_vec())
+    }
+
+    /// The phase of [`PhaseCache::phase`] as a [`RunningPhase`] over `sums`.
+    pub(crate) fn running<'a>(
+        &self,
+        alpha: &[f64],
+        t_steps: usize,
+        sums: &'a mut Vec<f64>,
+    ) -> Result<RunningPhase<'a>, PhaseError> {
         if alpha.len() != self.m {
             return Err(PhaseError::AlphaLength { got: alpha.len(), expected: self.m });
         }
         check_alpha(alpha)?;
-        Ok(phase_from_basis(self.basis(t_steps)?.as_ref(), alpha))
+        Ok(RunningPhase::integrate(self.blocked(t_steps)?.as_ref(), alpha, sums))
     }
 }
 
