@@ -37,7 +37,7 @@ impl Arm {
         q_des: &Bound<'py, PyAny>,
         rate: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let desired = joints_of(&matrix(q_des, "q_des")?)?;
+        let desired = joints_of(&matrix(q_des, "q_des")?, "q_des")?;
         let desired = DesiredTrajectory::new(rate, desired).map_err(error)?;
         let executed = py.detach(|| track(&self.model, &desired, &TrackOptions::default())).map_err(error)?;
         let d = PyDict::new(py);
@@ -52,10 +52,11 @@ impl Arm {
     }
 }
 
-fn joints_of(m: &DMatrix<f64>) -> PyResult<Vec<Joints>> {
+/// The rows of the argument `name` as the arm's joint arrays.
+pub(crate) fn joints_of(m: &DMatrix<f64>, name: &str) -> PyResult<Vec<Joints>> {
     if m.ncols() != NJ {
         return Err(PhasempError::new_err(format!(
-            "q_des: expected {NJ} columns (joints), got {}",
+            "{name}: expected {NJ} columns (joints), got {}",
             m.ncols()
         )));
     }

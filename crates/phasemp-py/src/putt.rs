@@ -2,6 +2,7 @@
 //! simulated arm putts a ball towards a hole, for `run_experiment`'s
 //! `rollout.kind = "putt"` and for an ask/tell loop of one's own.
 
+use crate::arm::joints_of;
 use crate::convert::{matrix, to_array1, to_array2};
 use crate::{PhasempError, error};
 use biorob_sim::golf::{GreenSettings, Putt as SimPutt, PuttResult, track_putt};
@@ -133,16 +134,6 @@ fn put_result(d: &Bound<'_, PyDict>, r: &PuttResult, beta_distance: f64) -> PyRe
 fn desired(q_des: &Bound<'_, PyAny>, rate: f64) -> PyResult<DesiredTrajectory> {
     let rows = joints_of(&matrix(q_des, "q_des")?, "q_des")?;
     DesiredTrajectory::new(rate, rows).map_err(error)
-}
-
-fn joints_of(m: &DMatrix<f64>, name: &str) -> PyResult<Vec<Joints>> {
-    if m.ncols() != NJ {
-        return Err(PhasempError::new_err(format!(
-            "{name}: expected {NJ} columns (joints), got {}",
-            m.ncols()
-        )));
-    }
-    Ok((0..m.nrows()).map(|i| std::array::from_fn(|j| m[(i, j)])).collect())
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

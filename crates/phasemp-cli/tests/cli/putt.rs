@@ -30,7 +30,7 @@ fn short(text: String) -> String {
 /// from CDR (header stamp, frame id, then three float64 at 8-byte alignment).
 fn ball_messages(path: &Path) -> Vec<[f64; 4]> {
     let bytes = fs::read(path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("the MCAP has a summary section");
     let channel = summary.channels.values().find(|c| c.topic == "/ball").expect("a /ball channel");
     assert_eq!(channel.schema.as_ref().unwrap().name, "geometry_msgs/msg/PointStamped");
     let mut out = Vec::new();
