@@ -83,6 +83,14 @@ pub enum RolloutError {
     Sim(#[from] SimError),
 }
 
+impl RolloutError {
+    /// Whether `theta` was valid but its movement overflowed (a rollout
+    /// outcome, [`Status::NonFinite`], rather than a failure).
+    pub fn is_non_finite(&self) -> bool {
+        matches!(self, Self::Param(e) if e.is_non_finite())
+    }
+}
+
 /// Settings of [`ArmRollout`]. `Default`: desired trajectories decompressed
 /// to 480 Hz, stop 4 samples after the crossing, default [`TrackOptions`],
 /// `beta = 10`.
@@ -395,7 +403,7 @@ impl<P: Parameterization> ArmRollout<P> {
     /// the state blew up.
     pub fn outcome_of(&self, executed: &Executed) -> Outcome {
         if executed.status.non_finite {
-            return Outcome { reward: 0.0, status: Status::NonFinite, crossing: None };
+            return Outcome::non_finite();
         }
         match executed_crossing(executed, self.target.joint, self.target.position) {
             Ok(c) => Outcome::from_crossing(c, &self.target, self.settings.beta),
@@ -408,7 +416,8 @@ impl<P: Parameterization> Evaluator for ArmRollout<P> {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
         match self.run(theta) {
             Ok(Some(run)) => run.outcome,
-            Ok(None) => Outcome { reward: 0.0, status: Status::NonFinite, crossing: None },
+            Ok(None) => Outcome::non_finite(),
+            Err(e) if e.is_non_finite() => Outcome::non_finite(),
             Err(e) => Outcome::failed(e),
         }
     }

@@ -12,7 +12,7 @@ pub enum CrossingError {
     #[error("time step dt must be finite and > 0, got {0}")]
     BadTimeStep(f64),
     /// The joint index was out of range.
-    #[error("joint index {joint} is out of range for a trajectory with {joints} joints")]
+    #[error("joint {} (index {joint}) is out of range for a trajectory with {joints} joints", .joint + 1)]
     NoSuchJoint {
         /// Requested 0-based joint.
         joint: usize,

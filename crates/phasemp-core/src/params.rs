@@ -53,6 +53,22 @@ pub enum ParamError {
     /// The crossing could not be computed.
     #[error(transparent)]
     Crossing(#[from] CrossingError),
+    /// The trajectory of `theta` has a NaN or infinite position.
+    #[error("the trajectory has a non-finite position (sample {sample}, joint {})", .joint + 1)]
+    NonFinite {
+        /// 0-based sample.
+        sample: usize,
+        /// 0-based joint.
+        joint: usize,
+    },
+}
+
+impl ParamError {
+    /// Whether `theta` was valid but its movement overflowed (a NaN or
+    /// infinite phase or position): a rollout outcome, not bad input.
+    pub fn is_non_finite(&self) -> bool {
+        matches!(self, Self::NonFinite { .. } | Self::Phase(PhaseError::NonFinite(_)))
+    }
 }
 
 impl From<BasisError> for ParamError {
@@ -94,7 +110,14 @@ pub trait Parameterization: Send + Sync {
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
         let q = self.trajectory(theta)?;
-        Ok(crate::crossing::first_crossing(&q, self.dt(), joint, position)?)
+        match crate::crossing::first_crossing(&q, self.dt(), joint, position)? {
+            // Comparisons with NaN are false: no crossing found may be one hidden.
+            None => match q.iter().position(|v| !v.is_finite()) {
+                Some(i) => Err(ParamError::NonFinite { sample: i % q.nrows(), joint: i / q.nrows() }),
+                None => Ok(None),
+            },
+            crossing => Ok(crossing),
+        }
     }
 
     /// Number of parameters.

@@ -32,6 +32,10 @@ pub enum PhaseError {
     /// The time step was not a finite number > 0.
     #[error("time step dt must be finite and > 0, got {0}")]
     BadTimeStep(f64),
+    /// The integrated phase rate is not a finite number > 0 (weights so
+    /// large that their sum overflows), so the phase cannot be normalized.
+    #[error("the integrated phase rate is {0}, expected a finite number > 0 (phase weights too large)")]
+    NonFinite(f64),
 }
 
 /// The multi-parameter phase `z_norm` (docs/method.md §2.4) of a movement of `t_steps`
@@ -55,7 +59,7 @@ pub fn phase(alpha: &[f64], t_steps: usize, dt: f64, k_phi: f64) -> Result<Vec<f
     }
     let basis = phase_rate_basis(t_steps, alpha.len(), k_phi)?;
     check_alpha(alpha)?;
-    Ok(phase_from_basis(&basis, alpha))
+    phase_from_basis(&basis, alpha)
 }
 
 /// The phase rate `zdot_t = sum_m phi_m(t) alpha_m` at `t = 1..T-1` (eq. 4).
@@ -91,8 +95,8 @@ pub fn check_alpha(alpha: &[f64]) -> Result<(), PhaseError> {
 ///
 /// The Euler step `dt` cancels in the normalization (6), so the integration
 /// runs in units of `dt`: the result does not depend on it, bit for bit.
-fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Vec<f64> {
-    RunningPhase::integrate(&BlockedBasis::new(basis), alpha, &mut Vec::new()).to_vec()
+fn phase_from_basis(basis: &DMatrix<f64>, alpha: &[f64]) -> Result<Vec<f64>, PhaseError> {
+    Ok(RunningPhase::integrate(&BlockedBasis::new(basis), alpha, &mut Vec::new())?.to_vec())
 }
 
 /// The phase as the running sums `s_t` of its rate (`s_1 = 0`,
@@ -110,11 +114,19 @@ pub(crate) struct RunningPhase<'a> {
 
 impl<'a> RunningPhase<'a> {
     /// Integrates `zdot = Phi alpha` into `sums` (reused, so that a rollout
-    /// does not allocate).
-    pub(crate) fn integrate(basis: &BlockedBasis, alpha: &[f64], sums: &'a mut Vec<f64>) -> Self {
+    /// does not allocate). The rates are `>= 0`, so a finite, positive total
+    /// makes every `z_t` finite.
+    pub(crate) fn integrate(
+        basis: &BlockedBasis,
+        alpha: &[f64],
+        sums: &'a mut Vec<f64>,
+    ) -> Result<Self, PhaseError> {
         running_sums(basis, alpha, sums);
-        let scale = PHASE_RANGE / sums[sums.len() - 1];
-        Self { sums, scale }
+        let total = sums[sums.len() - 1];
+        if !(total.is_finite() && total > 0.0) {
+            return Err(PhaseError::NonFinite(total));
+        }
+        Ok(Self { sums, scale: PHASE_RANGE / total })
     }
 
     /// Number of samples `T`.
@@ -281,7 +293,7 @@ impl PhaseCache {
             return Err(PhaseError::AlphaLength { got: alpha.len(), expected: self.m });
         }
         check_alpha(alpha)?;
-        Ok(RunningPhase::integrate(self.blocked(t_steps)?.as_ref(), alpha, sums))
+        RunningPhase::integrate(self.blocked(t_steps)?.as_ref(), alpha, sums)
     }
 }
 

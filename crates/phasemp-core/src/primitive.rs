@@ -25,7 +25,7 @@ pub enum PrimitiveError {
     #[error("demonstration has no joints (0 columns)")]
     NoJoints,
     /// A demonstration value was NaN or infinite.
-    #[error("demonstration sample {sample}, joint {joint} is {value}, expected a finite number")]
+    #[error("demonstration sample {}, joint {} is {value}, expected a finite number", .sample + 1, .joint + 1)]
     NonFinite {
         /// 0-based sample index.
         sample: usize,

@@ -15,7 +15,7 @@ pub enum RewardError {
     #[error(transparent)]
     Crossing(#[from] CrossingError),
     /// The original trajectory never crosses the target position.
-    #[error("the original trajectory's joint {joint} never crosses {position}")]
+    #[error("the original trajectory's joint {} never crosses {position}", .joint + 1)]
     OriginalDoesNotCross {
         /// 0-based joint.
         joint: usize,

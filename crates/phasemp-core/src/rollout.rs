@@ -47,6 +47,11 @@ impl Outcome {
         }
     }
 
+    /// The outcome of a rollout whose movement overflowed before any crossing.
+    pub fn non_finite() -> Self {
+        Self { reward: 0.0, status: Status::NonFinite, crossing: None }
+    }
+
     /// The outcome of a rollout that failed with `error`.
     pub fn failed(error: impl std::fmt::Display) -> Self {
         Self { reward: 0.0, status: Status::Failed(error.to_string()), crossing: None }
@@ -97,6 +102,7 @@ impl<P: Parameterization> Evaluator for IdealRollout<P> {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
         match self.crossing(theta) {
             Ok(crossing) => Outcome::from_crossing(crossing, &self.target, self.beta),
+            Err(e) if e.is_non_finite() => Outcome::non_finite(),
             Err(e) => Outcome::failed(e),
         }
     }

@@ -93,7 +93,8 @@ pub enum WarmError {
     },
     /// The plan's `theta` does not cross the target position on the plant.
     #[error(
-        "the plan's theta does not pass joint {joint} through {position} rad on the rollouts: there is no crossing velocity to correct"
+        "the plan's theta does not pass joint {} through {position} rad on the rollouts: there is no crossing velocity to correct",
+        .joint + 1
     )]
     NoCrossing {
         /// 0-based joint.

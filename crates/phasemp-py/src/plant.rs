@@ -83,7 +83,7 @@ impl PyPlant {
 
     fn outcome(&self, q: &DMatrix<f64>, dt: f64) -> Outcome {
         if q.iter().any(|x| !x.is_finite()) {
-            return Outcome { reward: 0.0, status: Status::NonFinite, crossing: None };
+            return Outcome::non_finite();
         }
         match first_crossing(q, dt, self.target.joint, self.target.position) {
             Ok(crossing) => Outcome::from_crossing(crossing, &self.target, self.beta),

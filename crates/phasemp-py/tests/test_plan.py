@@ -67,9 +67,9 @@ def test_settings_as_a_dict_or_keywords_and_the_problem_apart(setup):
 
 def test_plan_errors_name_the_target(setup):
     dt, prim, target = setup
-    with pytest.raises(pm.PhasempError, match=r"velocity target 0 \(joint 0 through 0.1 rad at -"):
+    with pytest.raises(pm.PhasempError, match=r"velocity target 1 \(joint 1 through 0.1 rad at -"):
         pm.plan(prim, dt, [(0, 0.1, -target[0])])  # wrong direction
-    with pytest.raises(pm.PhasempError, match=r"velocity target 0 \(joint 7 through 0.1 rad\): joint out of range"):
+    with pytest.raises(pm.PhasempError, match=r"velocity target 1 \(joint 8 through 0.1 rad\): joint index 7 out of range"):
         pm.plan(prim, dt, [(7, 0.1, target[0])])
     with pytest.raises(pm.PhasempError, match="plan settings: unknown field `surprise`"):
         pm.plan(prim, dt, [(0, 0.1, target[0])], {"surprise": 1})

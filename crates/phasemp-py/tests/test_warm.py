@@ -269,7 +269,7 @@ def test_bad_input_names_the_problem(setup):
         make({"max_variance": [1.0] * 9})
     with pytest.raises(pm.PhasempError):
         make(target=target[:3])
-    with pytest.raises(pm.PhasempError, match="joint index 7"):
+    with pytest.raises(pm.PhasempError, match=r"joint 8 \(index 7\) is out of range"):
         make(joint=7)
     # A target the plan cannot meet fails at the first ask, with the plan's reason.
     with pytest.raises(pm.PhasempError, match="planning the warm start .*never crosses"):

@@ -11,9 +11,10 @@ use crate::reward::Target;
 use thiserror::Error;
 
 /// Errors from planning. Every variant that concerns one velocity target
-/// names it by its 0-based index in [`PlanProblem::targets`](super::PlanProblem::targets)
-/// and shows it: joint (0-based), position and the velocity asked of
-/// that joint.
+/// names it by its index in [`PlanProblem::targets`](super::PlanProblem::targets)
+/// and shows it: joint, position and the velocity asked of that joint.
+/// Fields hold 0-based indices; messages count targets and joints from 1,
+/// as configs and the paper do.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PlanError {
     /// A [`PlanSettings`](super::PlanSettings) field out of range.
@@ -49,7 +50,7 @@ pub enum PlanError {
     },
     /// A velocity target that cannot mean anything (bad joint, velocity of
     /// the wrong length, non-finite or zero velocity).
-    #[error("velocity target {index} ({}): {reason}", Named(.target))]
+    #[error("velocity target {} ({}): {reason}", .index + 1, Named(.target))]
     BadConstraint {
         /// Index of the target.
         index: usize,
@@ -59,7 +60,7 @@ pub enum PlanError {
         reason: String,
     },
     /// The joint never crosses the position along the path.
-    #[error("velocity target {index} ({}): the path never crosses that position", Named(.target))]
+    #[error("velocity target {} ({}): the path never crosses that position", .index + 1, Named(.target))]
     NoCrossing {
         /// Index of the target.
         index: usize,
@@ -69,9 +70,9 @@ pub enum PlanError {
     /// The path passes the position in the other direction than the target
     /// velocity (retiming cannot reverse a path), or turns right there.
     #[error(
-        "velocity target {index} ({}): the path moves joint {joint} at {slope} rad per \
+        "velocity target {} ({}): the path moves joint {joint} at {slope} rad per \
          phase unit at phase {phase:.3}, which no positive phase rate turns into {velocity} rad/s",
-        Named(.target), joint = .target.joint, velocity = goal(.target)
+        .index + 1, Named(.target), joint = .target.joint + 1, velocity = goal(.target)
     )]
     WrongDirection {
         /// Index of the target.
@@ -85,9 +86,9 @@ pub enum PlanError {
     },
     /// The target needs a phase rate below the minimum.
     #[error(
-        "velocity target {index} ({}) needs a phase rate {rate:.4}/s below the minimum \
+        "velocity target {} ({}) needs a phase rate {rate:.4}/s below the minimum \
          {min_rate:.4}/s (min_rate_ratio)",
-        Named(.target)
+        .index + 1, Named(.target)
     )]
     BelowMinimumRate {
         /// Index of the target.
@@ -101,9 +102,9 @@ pub enum PlanError {
     },
     /// A speed limit is below what a target needs.
     #[error(
-        "velocity target {index} ({}) needs joint {joint} at {required:.4} rad/s, above \
+        "velocity target {} ({}) needs joint {} at {required:.4} rad/s, above \
          its speed limit {limit}",
-        Named(.target)
+        .index + 1, Named(.target), .joint + 1
     )]
     SpeedLimit {
         /// Index of the target.
@@ -119,9 +120,9 @@ pub enum PlanError {
     },
     /// An acceleration limit is below what holding a target needs.
     #[error(
-        "velocity target {index} ({}) needs joint {joint} at {required:.4} rad/s^2 near \
+        "velocity target {} ({}) needs joint {} at {required:.4} rad/s^2 near \
          the crossing, above its acceleration limit {limit}",
-        Named(.target)
+        .index + 1, Named(.target), .joint + 1
     )]
     AccelLimit {
         /// Index of the target.
@@ -137,8 +138,9 @@ pub enum PlanError {
     },
     /// Two targets need different phase rates at the same point of the path.
     #[error(
-        "velocity targets {first} and {second} need different phase rates at phase {phase:.3} \
-         ({first_rate:.4}/s and {second_rate:.4}/s)"
+        "velocity targets {} and {} need different phase rates at phase {phase:.3} \
+         ({first_rate:.4}/s and {second_rate:.4}/s)",
+        .first + 1, .second + 1
     )]
     Conflict {
         /// Index of the first target.
@@ -157,7 +159,7 @@ pub enum PlanError {
     /// the first target that is infeasible on its own with the limits, if any.
     #[error(
         "no timing meets the velocity targets within the limits (solver: {status}){}",
-        match .target { Some(i) => format!("; target {i} alone is already infeasible"), None => String::new() }
+        match .target { Some(i) => format!("; target {} alone is already infeasible", i + 1), None => String::new() }
     )]
     Infeasible {
         /// The first target infeasible on its own with the limits.

@@ -17,13 +17,13 @@ pub(super) fn goal(t: &Target) -> f64 {
 }
 
 /// How an error names a target: `joint j through p rad at v rad/s`, with
-/// the velocity of its joint (what the plan constrains), 0-based joint.
+/// the velocity of its joint (what the plan constrains), joints counted from 1.
 pub(super) struct Named<'a>(pub(super) &'a Target);
 
 impl fmt::Display for Named<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let t = self.0;
-        write!(f, "joint {} through {} rad", t.joint, t.position)?;
+        write!(f, "joint {} through {} rad", t.joint + 1, t.position)?;
         match t.velocity.get(t.joint) {
             Some(v) => write!(f, " at {v} rad/s"),
             None => Ok(()),
@@ -34,7 +34,7 @@ impl fmt::Display for Named<'_> {
 /// Why `t` cannot be a plan target for `joints` joints, if it cannot.
 fn problem_with(t: &Target, joints: usize) -> Option<String> {
     if t.joint >= joints {
-        return Some(format!("joint out of range for {joints} joints"));
+        return Some(format!("joint index {} out of range for {joints} joints", t.joint));
     }
     if t.velocity.len() != joints {
         return Some(format!("velocity has {} entries, expected one per joint ({joints})", t.velocity.len()));
@@ -48,7 +48,7 @@ fn problem_with(t: &Target, joints: usize) -> Option<String> {
         return Some(if d == t.joint {
             "velocity is not finite".into()
         } else {
-            format!("velocity of joint {d} is not finite")
+            format!("velocity of joint {} is not finite", d + 1)
         });
     }
     (goal(t) == 0.0).then(|| "a zero velocity would stop the phase (not a retiming)".into())

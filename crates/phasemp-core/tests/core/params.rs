@@ -5,6 +5,8 @@ use phasemp_core::params::{
 };
 use phasemp_core::phase::uniform_phase;
 use phasemp_core::primitive::FittedDemo;
+use phasemp_core::reward::Target;
+use phasemp_core::rollout::{Evaluator, IdealRollout, Status};
 use rand::{RngExt, SeedableRng};
 
 #[test]
@@ -139,4 +141,40 @@ fn bad_thetas_are_errors() {
     for (dt, t0) in [(-1.0, s.t0), (f64::NAN, s.t0), (s.dt, 1)] {
         assert!(FittedDemo::new(s.primitive.clone(), dt, t0).is_err(), "dt {dt}, T0 {t0}");
     }
+}
+
+/// A valid `theta` whose phase weights are so large that the integrated
+/// rate overflows has no phase: its rollout is `non_finite`, never a
+/// movement that merely does not cross.
+#[test]
+fn an_overflowing_phase_is_a_non_finite_rollout() {
+    let s = paper_setup();
+    let multi = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let original = multi.trajectory(&multi.initial_mean()).unwrap();
+    let target = Target::velocity_ratio(&original, s.dt, 0, 0.1, 2.0).unwrap();
+    let rollout = IdealRollout::new(multi.clone(), target, 10.0).unwrap();
+    let mut theta = multi.initial_mean();
+    theta[..8].fill(f64::MAX);
+    let outcome = rollout.evaluate(&theta);
+    assert_eq!((outcome.status, outcome.reward), (Status::NonFinite, 0.0));
+    assert!(multi.trajectory(&theta).is_err_and(|e| e.is_non_finite()));
+    // One large weight among ordinary ones is still a movement.
+    theta[..8].fill(1.0);
+    theta[3] = 1e300;
+    assert_eq!(rollout.evaluate(&theta).status, Status::Crossed);
+}
+
+/// The default crossing search reads the whole trajectory: a NaN position
+/// before any crossing makes the rollout `non_finite`.
+#[test]
+fn a_non_finite_shape_is_a_non_finite_rollout() {
+    let s = paper_setup();
+    let shape = ShapeOnly::new(&s.demo).unwrap();
+    let mut theta = shape.initial_mean();
+    let original = shape.trajectory(&theta).unwrap();
+    let target = Target::velocity_ratio(&original, s.dt, 0, 0.1, 2.0).unwrap();
+    let rollout = IdealRollout::new(shape, target, 10.0).unwrap();
+    // Finite weights whose weighted sum overflows.
+    theta.fill(f64::MAX);
+    assert_eq!(rollout.evaluate(&theta).status, Status::NonFinite);
 }

@@ -217,7 +217,7 @@ fn infeasible_targets_name_the_offending_constraint() {
     let backwards = asked(0, 0.1, -fast);
     let e = run(&[good.clone(), backwards], &defaults);
     assert!(matches!(e, PlanError::WrongDirection { index: 1, .. }), "{e}");
-    let named = format!("velocity target 1 (joint 0 through 0.1 rad at {} rad/s)", -fast);
+    let named = format!("velocity target 2 (joint 1 through 0.1 rad at {} rad/s)", -fast);
     assert!(e.to_string().starts_with(&named), "{e}");
 
     // A speed limit below the target.
@@ -235,7 +235,10 @@ fn infeasible_targets_name_the_offending_constraint() {
     assert!(matches!(e, PlanError::NoCrossing { index: 1, .. }), "{e}");
     let e = run(&[Target { joint: 4, ..good.clone() }], &defaults);
     assert!(matches!(e, PlanError::BadConstraint { index: 0, .. }), "{e}");
-    assert!(e.to_string().ends_with("(joint 4 through 0.1 rad): joint out of range for 4 joints"), "{e}");
+    assert!(
+        e.to_string().ends_with("(joint 5 through 0.1 rad): joint index 4 out of range for 4 joints"),
+        "{e}"
+    );
     let short = Target { velocity: DVector::from_element(3, 2.0 * fast), ..good.clone() };
     let e = run(&[short], &defaults);
     assert!(e.to_string().contains("velocity has 3 entries, expected one per joint (4)"), "{e}");
@@ -243,7 +246,7 @@ fn infeasible_targets_name_the_offending_constraint() {
     nan.velocity[2] = f64::NAN;
     let e = run(&[good.clone(), nan], &defaults);
     assert!(matches!(e, PlanError::BadConstraint { index: 1, .. }), "{e}");
-    assert!(e.to_string().contains("velocity of joint 2 is not finite"), "{e}");
+    assert!(e.to_string().contains("velocity of joint 3 is not finite"), "{e}");
     // The other entries do not change the plan.
     let mut other = good.clone();
     other.velocity[1] = 0.3;

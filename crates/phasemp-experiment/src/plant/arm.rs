@@ -174,7 +174,8 @@ impl Evaluator for Arm {
         let p = &self.parts;
         let run = match p.rollout.run(theta) {
             Ok(Some(run)) => run,
-            Ok(None) => return Outcome { reward: 0.0, status: Status::NonFinite, crossing: None },
+            Ok(None) => return Outcome::non_finite(),
+            Err(e) if e.is_non_finite() => return Outcome::non_finite(),
             Err(e) => return Outcome::failed(e),
         };
         let mut outcome = run.outcome;
