@@ -54,7 +54,7 @@ use nalgebra::DMatrix;
 use phasemp_core::crossing::{self, Crossing, crosses};
 use phasemp_core::params::{ParamError, Parameterization};
 use phasemp_core::reward::{DEFAULT_BETA, RewardError, Target};
-use phasemp_core::rollout::{Evaluator, Outcome, Status};
+use phasemp_core::rollout::{Evaluator, Outcome};
 use phasemp_core::spline::{Sampled, SplineError, decompress};
 use serde::{Deserialize, Serialize};
 
@@ -85,7 +85,8 @@ pub enum RolloutError {
 
 impl RolloutError {
     /// Whether `theta` was valid but its movement overflowed (a rollout
-    /// outcome, [`Status::NonFinite`], rather than a failure).
+    /// outcome, [`Status::NonFinite`](phasemp_core::rollout::Status::NonFinite),
+    /// rather than a failure).
     pub fn is_non_finite(&self) -> bool {
         matches!(self, Self::Param(e) if e.is_non_finite())
     }
