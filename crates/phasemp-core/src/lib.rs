@@ -97,7 +97,7 @@ pub mod prelude {
     };
     pub use crate::phase::{phase, uniform_phase};
     pub use crate::plan::{Plan, PlanProblem, PlanSettings, plan};
-    pub use crate::primitive::{Fit, FitSettings, FittedDemo, Primitive};
+    pub use crate::primitive::{Amplitude, AmplitudeForm, Fit, FitSettings, FittedDemo, Primitive};
     pub use crate::reward::{Target, reward};
     pub use crate::rollout::{Evaluator, IdealRollout, Outcome, Status};
     pub use crate::rwr::{Bounds, IterationStats, Rwr, RwrSettings};

@@ -6,7 +6,7 @@
 use crate::basis::BasisError;
 use crate::crossing::{Crossing, CrossingError, check_target, crosses};
 use crate::phase::{PhaseCache, PhaseError, uniform_phase};
-use crate::primitive::{FittedDemo, Primitive, PrimitiveError};
+use crate::primitive::{Amplitude, AmplitudeForm, FittedDemo, Primitive, PrimitiveError};
 use crate::rwr::Bounds;
 use crate::screen::{Level, Screen, Side};
 use nalgebra::{DMatrix, DVector};
@@ -53,6 +53,14 @@ pub enum ParamError {
     /// The crossing could not be computed.
     #[error(transparent)]
     Crossing(#[from] CrossingError),
+    /// `amplitude_joints` names a joint twice or one the demonstration does not have.
+    #[error("amplitude_joints is {given:?}, expected distinct joint numbers from 1 to {joints}")]
+    AmplitudeJoints {
+        /// Joints of the demonstration.
+        joints: usize,
+        /// What was given.
+        given: Vec<usize>,
+    },
     /// The trajectory of `theta` has a NaN or infinite position.
     #[error("the trajectory has a non-finite position (sample {sample}, joint {})", .joint + 1)]
     NonFinite {
@@ -177,6 +185,16 @@ pub struct MultiPhaseSettings {
     pub lambda_min: f64,
     /// Largest amplitude (default 1e3).
     pub lambda_max: f64,
+    /// What `lambda` scales the movement about: `zero` (the paper's,
+    /// default) or `start`, the start pose (docs/method.md §2.2). Not
+    /// written at its default.
+    #[serde(skip_serializing_if = "AmplitudeForm::is_zero")]
+    pub amplitude: AmplitudeForm,
+    /// The joints `lambda` scales, numbered from 1 as in configs; the others
+    /// keep amplitude 1. Empty (the default): every joint. Not written at
+    /// its default.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub amplitude_joints: Vec<usize>,
 }
 
 impl Default for MultiPhaseSettings {
@@ -189,6 +207,8 @@ impl Default for MultiPhaseSettings {
             t_max: None,
             lambda_min: 1e-3,
             lambda_max: 1e3,
+            amplitude: AmplitudeForm::Zero,
+            amplitude_joints: Vec::new(),
         }
     }
 }
@@ -218,9 +238,24 @@ impl MultiPhaseSettings {
         }
         let (t_min, t_max) = self.step_range(demo.t0());
         let steps = StepRange::new(t_min, t_max)?;
+        let amplitude = self.amplitude_of(demo.primitive())?;
         let cache = PhaseCache::new(self.m, self.k_phi, PHASE_CACHE_CAPACITY);
         let screen = Screen::new(demo.primitive());
-        Ok(MultiPhase { demo: demo.clone(), m: self.m, settings: self.clone(), steps, cache, screen })
+        let settings = self.clone();
+        Ok(MultiPhase { demo: demo.clone(), m: self.m, settings, steps, amplitude, cache, screen })
+    }
+
+    /// The amplitude these settings give `primitive`'s trajectories.
+    pub fn amplitude_of(&self, primitive: &Primitive) -> Result<Amplitude, ParamError> {
+        let joints = primitive.joints();
+        for (i, &j) in self.amplitude_joints.iter().enumerate() {
+            if j == 0 || j > joints || self.amplitude_joints[..i].contains(&j) {
+                return Err(ParamError::AmplitudeJoints { joints, given: self.amplitude_joints.clone() });
+            }
+        }
+        let chosen: Vec<usize> = self.amplitude_joints.iter().map(|j| j - 1).collect();
+        let chosen = (!chosen.is_empty()).then_some(chosen.as_slice());
+        Ok(Amplitude::new(self.amplitude, chosen, primitive)?)
     }
 }
 
@@ -231,6 +266,7 @@ pub struct MultiPhase {
     m: usize,
     settings: MultiPhaseSettings,
     steps: StepRange,
+    amplitude: Amplitude,
     cache: PhaseCache,
     screen: Screen,
 }
@@ -293,6 +329,11 @@ impl MultiPhase {
         self.settings.k_phi
     }
 
+    /// What `lambda` scales.
+    pub fn amplitude(&self) -> &Amplitude {
+        &self.amplitude
+    }
+
     fn check_len(&self, theta: &[f64]) -> Result<(), ParamError> {
         check_theta_len(theta, self.m + 1, || self.names())
     }
@@ -343,7 +384,7 @@ impl Parameterization for MultiPhase {
 
     fn trajectory(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
         let (z, lambda) = self.phase_and_amplitude(theta)?;
-        Ok(self.primitive().trajectory(&z, lambda)?)
+        Ok(self.primitive().trajectory_with(&z, lambda, &self.amplitude)?)
     }
 
     fn first_crossing(
@@ -360,8 +401,8 @@ impl Parameterization for MultiPhase {
             alpha.push(1.0);
             alpha.extend_from_slice(&theta[..self.m - 1]);
             let z = self.cache.running(alpha, steps, sums)?;
-            let (primitive, dt) = (self.primitive(), self.dt());
-            crossing_on_phase(primitive, &self.screen, (|t| z.at(t), z.len()), lambda, dt, joint, position)
+            let scaled = Scaled { primitive: self.primitive(), lambda, amplitude: &self.amplitude };
+            crossing_on_phase(scaled, &self.screen, (|t| z.at(t), z.len()), self.dt(), joint, position)
         })
     }
 }
@@ -444,8 +485,9 @@ impl Parameterization for UniformPhase {
         joint: usize,
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
-        let (primitive, dt, z) = (self.demo.primitive(), self.demo.dt(), self.z(theta)?);
-        crossing_on_phase(primitive, &self.screen, (|t| z[t], z.len()), 1.0, dt, joint, position)
+        let z = self.z(theta)?;
+        let scaled = Scaled { primitive: self.demo.primitive(), lambda: 1.0, amplitude: &Amplitude::paper() };
+        crossing_on_phase(scaled, &self.screen, (|t| z[t], z.len()), self.demo.dt(), joint, position)
     }
 }
 
@@ -565,28 +607,38 @@ fn check_theta_len(
     }
 }
 
-/// The first crossing of `lambda * Psi(z) w` over the phase `z(0..len)`,
+/// A primitive with its amplitude: what a crossing scan evaluates.
+#[derive(Clone, Copy)]
+struct Scaled<'a> {
+    primitive: &'a Primitive,
+    lambda: f64,
+    amplitude: &'a Amplitude,
+}
+
+/// The first crossing of the scaled primitive over the phase `z(0..len)`,
 /// with the same result as [`crate::crossing::first_crossing`] of the full
 /// trajectory: the crossing joint is evaluated only where `screen` cannot
 /// tell which side of `position` it is on, and every joint only at the two
-/// samples the velocity needs (with the arithmetic of [`Primitive::trajectory`]).
+/// samples the velocity needs (with the arithmetic of [`Primitive::trajectory_with`]).
 fn crossing_on_phase(
-    primitive: &Primitive,
+    scaled: Scaled,
     screen: &Screen,
     (z, len): (impl Fn(usize) -> f64, usize),
-    lambda: f64,
     dt: f64,
     joint: usize,
     position: f64,
 ) -> Result<Option<Crossing>, ParamError> {
+    let Scaled { primitive, lambda, amplitude } = scaled;
     check_target(joint, primitive.joints(), position)?;
     if !lambda.is_finite() {
         return Err(PrimitiveError::BadAmplitude(lambda).into());
     }
-    let level = screen.level(joint, lambda, position);
-    let exact = |t: usize| primitive.joint_position(z(t), lambda, joint);
+    // The screen tabulates the paper's form at amplitude 1.
+    let l = amplitude.of(joint, lambda);
+    let level = screen.level(joint, l, amplitude.paper_position(joint, l, position));
+    let exact = |t: usize| primitive.joint_position(z(t), lambda, amplitude, joint);
     Ok(first_crossing_index(&level, (&z, len), exact, position).map(|t| {
-        let velocity = velocity_between(primitive, z(t), z(t + 1), lambda, dt);
+        let velocity = velocity_between(scaled, z(t), z(t + 1), dt);
         Crossing { index: t, time: t as f64 * dt, velocity }
     }))
 }
@@ -636,12 +688,13 @@ fn first_crossing_index(
 }
 
 /// `(q(z_b) - q(z_a)) / dt` for every joint.
-fn velocity_between(primitive: &Primitive, z_a: f64, z_b: f64, lambda: f64, dt: f64) -> DVector<f64> {
+fn velocity_between(scaled: Scaled, z_a: f64, z_b: f64, dt: f64) -> DVector<f64> {
+    let Scaled { primitive, lambda, amplitude } = scaled;
     let d = primitive.joints();
     let mut a = DVector::zeros(d);
     let mut b = DVector::zeros(d);
-    primitive.position_into(z_a, lambda, a.as_mut_slice());
-    primitive.position_into(z_b, lambda, b.as_mut_slice());
+    primitive.position_into(z_a, lambda, amplitude, a.as_mut_slice());
+    primitive.position_into(z_b, lambda, amplitude, b.as_mut_slice());
     a.iter_mut().zip(&b).for_each(|(a, b)| *a = (b - *a) / dt);
     a
 }

@@ -57,6 +57,22 @@ pub enum PrimitiveError {
     /// The amplitude was not finite.
     #[error("amplitude lambda must be finite, got {0}")]
     BadAmplitude(f64),
+    /// An amplitude for a joint the primitive does not have.
+    #[error("the amplitude is for joint index {joint}, but the primitive has {joints} joints")]
+    AmplitudeJoint {
+        /// The 0-based joint.
+        joint: usize,
+        /// Joints of the primitive.
+        joints: usize,
+    },
+    /// An amplitude made for a primitive with another number of joints.
+    #[error("the amplitude was made for {got} joints, the primitive has {expected}")]
+    AmplitudeLength {
+        /// Joints of the amplitude.
+        got: usize,
+        /// Joints of the primitive.
+        expected: usize,
+    },
     /// The least-squares solve failed.
     #[error("least-squares solve failed: {0}")]
     Solve(String),
@@ -159,17 +175,29 @@ impl Primitive {
 
     /// The trajectory `lambda * Psi(z) w`: `len(z) x D`.
     pub fn trajectory(&self, z: &[f64], lambda: f64) -> Result<DMatrix<f64>, PrimitiveError> {
+        self.trajectory_with(z, lambda, &Amplitude::paper())
+    }
+
+    /// The trajectory with amplitude `lambda` applied as `amplitude` says
+    /// (docs/method.md §2.2): `len(z) x D`.
+    pub fn trajectory_with(
+        &self,
+        z: &[f64],
+        lambda: f64,
+        amplitude: &Amplitude,
+    ) -> Result<DMatrix<f64>, PrimitiveError> {
         if !lambda.is_finite() {
             return Err(PrimitiveError::BadAmplitude(lambda));
         }
         if let Some(index) = z.iter().position(|v| !v.is_finite()) {
             return Err(BasisError::BadPoint { index, value: z[index] }.into());
         }
+        amplitude.check(self.joints())?;
         let d = self.joints();
         let mut q = DMatrix::zeros(z.len(), d);
         let mut out = vec![0.0; d];
         for (t, &zt) in z.iter().enumerate() {
-            self.position_into(zt, lambda, &mut out);
+            self.position_into(zt, lambda, amplitude, &mut out);
             q.row_mut(t).copy_from_slice(&out);
         }
         Ok(q)
@@ -177,7 +205,7 @@ impl Primitive {
 
     /// Position of every joint at phase `z` into `out` (length `D`). No
     /// validation: hot path.
-    pub(crate) fn position_into(&self, z: f64, lambda: f64, out: &mut [f64]) {
+    pub(crate) fn position_into(&self, z: f64, lambda: f64, amplitude: &Amplitude, out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
         let mut sum = 0.0;
         let w = &self.weights;
@@ -187,12 +215,12 @@ impl Primitive {
                 *o += b * w[(k, d)];
             }
         });
-        out.iter_mut().for_each(|o| *o = lambda * *o / sum);
+        out.iter_mut().enumerate().for_each(|(d, o)| *o = amplitude.apply(d, lambda, *o, sum));
     }
 
     /// Position of one joint at phase `z`, with the arithmetic of
     /// [`Primitive::position_into`] (so that both agree to the bit).
-    pub(crate) fn joint_position(&self, z: f64, lambda: f64, joint: usize) -> f64 {
+    pub(crate) fn joint_position(&self, z: f64, lambda: f64, amplitude: &Amplitude, joint: usize) -> f64 {
         let (mut dot, mut sum) = (0.0, 0.0);
         let n = self.basis.len();
         let column = &self.weights.as_slice()[joint * n..(joint + 1) * n];
@@ -200,7 +228,125 @@ impl Primitive {
             sum += b;
             dot += b * column[k];
         });
-        lambda * dot / sum
+        amplitude.apply(joint, lambda, dot, sum)
+    }
+}
+
+/// What the amplitude `lambda` scales (docs/method.md §2.2): every joint's
+/// position about 0 rad (the paper's `lambda Psi(z) w`), or about the pose
+/// `q_0 = Psi(0) w` the primitive starts in (`q_0 + lambda (Psi(z) w - q_0)`,
+/// so that `q(0) = q_0` whatever `lambda`); either for every joint or only
+/// for chosen ones, the others keeping amplitude 1.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use phasemp_core::primitive::{Amplitude, AmplitudeForm, FitSettings, Primitive};
+/// let demo = DMatrix::from_fn(200, 2, |t, d| 0.3 + (d as f64 + 1.0) * (t as f64 * 0.015).sin());
+/// let primitive = Primitive::fit(&demo, &FitSettings::default()).unwrap().primitive;
+/// let about_start = Amplitude::new(AmplitudeForm::Start, None, &primitive).unwrap();
+/// let z = [0.0, 50.0, 100.0];
+/// let q = primitive.trajectory_with(&z, 2.0, &about_start).unwrap();
+/// let q1 = primitive.trajectory(&z, 1.0).unwrap();
+/// assert_eq!(q.row(0), q1.row(0)); // the start pose, exactly
+/// let moved = 2.0 * (q1[(1, 1)] - q1[(0, 1)]);
+/// assert!((q[(1, 1)] - q1[(0, 1)] - moved).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Amplitude {
+    /// `q_0` for the start form; `None` for the paper's form.
+    about: Option<Vec<f64>>,
+    /// Per joint, whether `lambda` applies; `None`: every joint.
+    scaled: Option<Vec<bool>>,
+}
+
+/// The pose [`Amplitude`] scales about.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AmplitudeForm {
+    /// About 0 rad: `lambda Psi(z) w` (the paper's).
+    #[default]
+    Zero,
+    /// About the start pose `q_0 = Psi(0) w`.
+    Start,
+}
+
+impl AmplitudeForm {
+    /// Whether this is the paper's form (the default).
+    pub fn is_zero(&self) -> bool {
+        *self == AmplitudeForm::Zero
+    }
+}
+
+impl Amplitude {
+    /// The paper's amplitude: every joint scaled about 0 rad.
+    pub fn paper() -> Self {
+        Self { about: None, scaled: None }
+    }
+
+    /// `form` for the 0-based `joints` (`None`: every joint) of `primitive`.
+    pub fn new(form: AmplitudeForm, joints: Option<&[usize]>, primitive: &Primitive) -> Result<Self, PrimitiveError> {
+        let d = primitive.joints();
+        let scaled = match joints {
+            None => None,
+            Some(joints) => {
+                if let Some(&joint) = joints.iter().find(|&&j| j >= d) {
+                    return Err(PrimitiveError::AmplitudeJoint { joint, joints: d });
+                }
+                Some((0..d).map(|j| joints.contains(&j)).collect())
+            }
+        };
+        let about = match form {
+            AmplitudeForm::Zero => None,
+            AmplitudeForm::Start => {
+                let mut start = vec![0.0; d];
+                primitive.position_into(0.0, 1.0, &Self::paper(), &mut start);
+                Some(start)
+            }
+        };
+        Ok(Self { about, scaled })
+    }
+
+    /// The amplitude of `joint`: `lambda`, or 1 for a joint it leaves alone.
+    #[inline]
+    pub fn of(&self, joint: usize, lambda: f64) -> f64 {
+        match &self.scaled {
+            Some(scaled) if !scaled[joint] => 1.0,
+            _ => lambda,
+        }
+    }
+
+    /// The start pose it scales about, if any.
+    pub fn about(&self) -> Option<&[f64]> {
+        self.about.as_deref()
+    }
+
+    /// The position of `joint` whose unscaled position is `dot / sum`.
+    /// The paper's form keeps the paper's arithmetic, `lambda dot / sum`.
+    #[inline]
+    pub(crate) fn apply(&self, joint: usize, lambda: f64, dot: f64, sum: f64) -> f64 {
+        let l = self.of(joint, lambda);
+        match &self.about {
+            None => l * dot / sum,
+            Some(start) => start[joint] + l * (dot / sum - start[joint]),
+        }
+    }
+
+    /// The position `p'` that the paper's form of the same joint and
+    /// amplitude `l` must cross for this form to cross `p`:
+    /// `q_0 + l (x - q_0) = p` exactly when `l x = p - (1 - l) q_0`.
+    pub(crate) fn paper_position(&self, joint: usize, l: f64, p: f64) -> f64 {
+        match &self.about {
+            None => p,
+            Some(start) => p - (1.0 - l) * start[joint],
+        }
+    }
+
+    fn check(&self, joints: usize) -> Result<(), PrimitiveError> {
+        let len = self.about.as_ref().map(Vec::len).or(self.scaled.as_ref().map(Vec::len));
+        match len {
+            Some(got) if got != joints => Err(PrimitiveError::AmplitudeLength { got, expected: joints }),
+            _ => Ok(()),
+        }
     }
 }
 

@@ -23,7 +23,7 @@
 //! so that a scan passes the long stretches away from `p` quickly.
 
 use crate::basis::PHASE_RANGE;
-use crate::primitive::Primitive;
+use crate::primitive::{Amplitude, Primitive};
 
 /// Grid intervals over the phase range.
 const INTERVALS: usize = 8192;
@@ -70,7 +70,7 @@ impl Screen {
         let mut tables = vec![Vec::with_capacity(INTERVALS + 1); joints];
         let mut q = vec![0.0; joints];
         for k in 0..=INTERVALS {
-            primitive.position_into(k as f64 * spacing, 1.0, &mut q);
+            primitive.position_into(k as f64 * spacing, 1.0, &Amplitude::paper(), &mut q);
             for (table, v) in tables.iter_mut().zip(&q) {
                 table.push(*v);
             }

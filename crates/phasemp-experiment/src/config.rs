@@ -532,6 +532,28 @@ impl LoadedConfig {
             t_max >= t0 && t_min <= t0,
             if t_max < t0 { "phase.t_max" } else { "phase.t_min" },
             format!("the range {t_min}..={t_max} must hold demonstration.resample = {t0}"),
+        )?;
+        self.check_amplitude()
+    }
+
+    /// `phase.amplitude` and `phase.amplitude_joints`; that the joints exist
+    /// is checked once the demonstration is read.
+    fn check_amplitude(&self) -> Result<(), ConfigError> {
+        let ph = &self.config.phase;
+        let key = "phase.amplitude_joints";
+        for (i, &j) in ph.amplitude_joints.iter().enumerate() {
+            self.require(j >= 1, key, "joint numbers count from 1 (1 = the first joint), got 0")?;
+            self.require(!ph.amplitude_joints[..i].contains(&j), key, format!("joint {j} is listed twice"))?;
+        }
+        let paper = ph.amplitude.is_zero() && ph.amplitude_joints.is_empty();
+        let mode = self.config.optimizer.mode;
+        self.require(
+            paper || mode == Mode::MultiPhase,
+            if ph.amplitude.is_zero() { key } else { "phase.amplitude" },
+            format!(
+                "applies to optimizer.mode = \"multi_phase\" only (mode {:?} has no amplitude)",
+                mode.as_str()
+            ),
         )
     }
 
@@ -859,7 +881,9 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 11] = [
+    const OPTIONAL: [&str; 13] = [
+        "phase.amplitude",
+        "phase.amplitude_joints",
         "reward.kind",
         "reward.beta_distance",
         "reward.energy_weight",
@@ -940,6 +964,9 @@ mod tests {
         ("phase", "t_min", "1", "is 1, expected an integer >= 2"),
         ("phase", "t_max", "499", "must hold demonstration.resample = 500"),
         ("phase", "t_min", "501", "must hold demonstration.resample = 500"),
+        ("phase", "amplitude", "\"pose\"", "unknown variant `pose`, expected `zero` or `start`"),
+        ("phase", "amplitude_joints", "[0]", "joint numbers count from 1"),
+        ("phase", "amplitude_joints", "[2, 2]", "joint 2 is listed twice"),
         ("target", "joint", "0", "expected a 1-based joint number"),
         ("target", "position", "nan", "expected a finite number"),
         ("target", "ratio", "0.0", "expected a finite number > 0"),
@@ -1033,6 +1060,16 @@ mod tests {
         "rollout",
         "output",
     ];
+
+    #[test]
+    fn the_amplitude_is_for_the_multi_phase_mode() {
+        let e = parse("[optimizer]\nmode = \"uniform_phase\"\n[phase]\namplitude = \"start\"\n").unwrap_err();
+        assert!(e.to_string().starts_with("e.toml:4:13: phase.amplitude: applies to optimizer.mode"), "{e}");
+        let e = parse("[optimizer]\nmode = \"shape_only\"\n[phase]\namplitude_joints = [1]\n").unwrap_err();
+        assert!(e.to_string().contains("phase.amplitude_joints: applies to"), "{e}");
+        let c = parse("[phase]\namplitude = \"start\"\namplitude_joints = [2, 1]\n").unwrap();
+        assert_eq!(c.config.phase.amplitude_joints, vec![2, 1]);
+    }
 
     #[test]
     fn line_column_counts_characters() {

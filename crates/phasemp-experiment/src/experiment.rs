@@ -12,6 +12,7 @@ use crate::trajectory::{self, Trajectory};
 use biorob_sim::FlagCounts;
 use nalgebra::DMatrix;
 use phasemp_core::crossing::Crossing;
+use phasemp_core::params::ParamError;
 use phasemp_core::plan::{Plan, PlanProblem};
 use phasemp_core::prelude::*;
 use phasemp_core::rwr::Bounds;
@@ -470,9 +471,14 @@ fn target(
 fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error> {
     let fitted = &demo.fitted;
     let boxed: Box<dyn Parameterization> = match loaded.config.optimizer.mode {
-        Mode::MultiPhase => Box::new(
-            multi_phase_settings(loaded).check(fitted).map_err(core("building the multi-phase mode"))?,
-        ),
+        Mode::MultiPhase => Box::new(multi_phase_settings(loaded).check(fitted).map_err(|e| match e {
+            ParamError::AmplitudeJoints { joints, .. } => {
+                let names = demo.names().join(", ");
+                let message = format!("expected joint numbers from 1 to {joints}, the demonstration's joints ({names})");
+                loaded.error_at("phase.amplitude_joints", message).into()
+            }
+            e => core("building the multi-phase mode")(e),
+        })?),
         Mode::UniformPhase => {
             let (t_min, t_max) = loaded.step_range();
             let s = UniformPhaseSettings { t_min: Some(t_min), t_max: Some(t_max) };

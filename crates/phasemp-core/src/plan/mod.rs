@@ -151,11 +151,13 @@ pub fn plan(problem: &PlanProblem, settings: &PlanSettings) -> Result<Plan, Plan
     settings.check()?;
     let multi = problem.check(settings)?;
     let (demo, targets) = (&problem.demo, problem.targets.as_slice());
-    let path = Path::new(demo.primitive(), settings.grid, problem.lambda)?;
+    let amplitude = multi.amplitude();
+    let path = Path::new(demo.primitive(), settings.grid, problem.lambda, amplitude)?;
     let program = Program {
         path: &path,
         settings,
         lambda: problem.lambda,
+        amplitude,
         rate0: problem.rate0(),
         dt: demo.dt(),
         joints: demo.joints(),
@@ -210,7 +212,8 @@ fn refine(
         let b = program.solve(targets, crossings, &goals)?;
         solves += 1;
         let sampled = sample(program.path, &b, dt, t_max)?;
-        let trajectory = problem.demo.primitive().trajectory(&sampled.phase, problem.lambda)?;
+        let trajectory =
+            problem.demo.primitive().trajectory_with(&sampled.phase, problem.lambda, program.amplitude)?;
         let achieved = measure(&trajectory, dt, targets)?;
         let error = velocity_error(&achieved, targets);
         if best.as_ref().is_none_or(|(e, ..)| error < *e) {

@@ -1,17 +1,24 @@
-//! The fixed path `q(z) = lambda Psi(z) w` and its analytic derivatives
+//! The fixed path `q(z)` (`lambda Psi(z) w`, or about the start pose as the
+//! mode's amplitude says, docs/method.md §2.2) and its analytic derivatives
 //! `q'(z)`, `q''(z)` with respect to the phase, at one phase and on the
 //! planning grid `z_0 = 0 < ... < z_{G-1} = Z`.
 
 use super::PlanError;
 use crate::basis::{BasisError, PHASE_RANGE};
-use crate::primitive::{Primitive, PrimitiveError};
+use crate::primitive::{Amplitude, Primitive, PrimitiveError};
 
-/// The path `q(z)`, `q'(z)` and `q''(z)` (per phase unit) of `lambda Psi(z) w`
-/// at phase `z`, each of length `D`, from the analytic derivatives of the
+/// The path `q(z)`, `q'(z)` and `q''(z)` (per phase unit) of the primitive
+/// with amplitude `lambda` applied as `amplitude` says, at phase `z`, each
+/// of length `D`, from the analytic derivatives of the
 /// normalized Gaussian basis: with `u_k = -(z - c_k)/h` and
 /// `ubar = sum_k psi_k u_k`, `psi_k' = psi_k (u_k - ubar)` and
 /// `psi_k'' = psi_k' (u_k - ubar) - psi_k sum_j psi_j' u_j`.
-pub fn path_derivatives(primitive: &Primitive, z: f64, lambda: f64) -> Result<[Vec<f64>; 3], PrimitiveError> {
+pub fn path_derivatives(
+    primitive: &Primitive,
+    z: f64,
+    lambda: f64,
+    amplitude: &Amplitude,
+) -> Result<[Vec<f64>; 3], PrimitiveError> {
     if !lambda.is_finite() {
         return Err(PrimitiveError::BadAmplitude(lambda));
     }
@@ -29,10 +36,12 @@ pub fn path_derivatives(primitive: &Primitive, z: f64, lambda: f64) -> Result<[V
     let s1: f64 = d1.iter().zip(&u).map(|(p, u)| p * u).sum();
     let d2: Vec<f64> = (0..n).map(|k| d1[k] * (u[k] - ubar) - psi[k] * s1).collect();
     let w = primitive.weights();
-    let combine = |row: &[f64]| -> Vec<f64> {
-        (0..w.ncols()).map(|d| lambda * (0..n).map(|k| row[k] * w[(k, d)]).sum::<f64>()).collect()
-    };
-    Ok([combine(&psi), combine(&d1), combine(&d2)])
+    let unscaled = |row: &[f64], d: usize| (0..n).map(|k| row[k] * w[(k, d)]).sum::<f64>();
+    let joints = 0..w.ncols();
+    let position = joints.clone().map(|d| amplitude.apply(d, lambda, unscaled(&psi, d), 1.0)).collect();
+    let derivative =
+        |row: &[f64]| joints.clone().map(|d| amplitude.of(d, lambda) * unscaled(row, d)).collect::<Vec<f64>>();
+    Ok([position, derivative(&d1), derivative(&d2)])
 }
 
 /// The path and its derivatives on the grid.
@@ -45,13 +54,18 @@ pub(super) struct Path {
 }
 
 impl Path {
-    pub(super) fn new(primitive: &Primitive, grid: usize, lambda: f64) -> Result<Self, PlanError> {
+    pub(super) fn new(
+        primitive: &Primitive,
+        grid: usize,
+        lambda: f64,
+        amplitude: &Amplitude,
+    ) -> Result<Self, PlanError> {
         let dz = PHASE_RANGE / (grid - 1) as f64;
         let z: Vec<f64> =
             (0..grid).map(|i| if i + 1 == grid { PHASE_RANGE } else { i as f64 * dz }).collect();
         let (mut q, mut d1, mut d2) = (Vec::new(), Vec::new(), Vec::new());
         for &zi in &z {
-            let [a, b, c] = path_derivatives(primitive, zi, lambda)?;
+            let [a, b, c] = path_derivatives(primitive, zi, lambda, amplitude)?;
             q.push(a);
             d1.push(b);
             d2.push(c);

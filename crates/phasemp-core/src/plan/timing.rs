@@ -10,7 +10,7 @@ use super::target::goal;
 use super::{PlanError, PlanSettings, is_positive};
 use crate::basis::PHASE_RANGE;
 use crate::crossing::crosses;
-use crate::primitive::Primitive;
+use crate::primitive::{Amplitude, Primitive};
 use crate::reward::Target;
 use clarabel::solver::SolverStatus;
 use std::collections::BTreeMap;
@@ -25,8 +25,9 @@ struct Hold {
 pub(super) struct Program<'a> {
     pub(super) path: &'a Path,
     pub(super) settings: &'a PlanSettings,
-    /// Amplitude of the path (the problem's).
+    /// Amplitude of the path (the problem's) and what it scales (the mode's).
     pub(super) lambda: f64,
+    pub(super) amplitude: &'a Amplitude,
     /// Original phase rate `zdot_0`.
     pub(super) rate0: f64,
     pub(super) dt: f64,
@@ -52,7 +53,7 @@ impl Program<'_> {
         let below = path.q[i][j] < c.position;
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            let q = path_derivatives(primitive, mid, self.lambda)?[0][j];
+            let q = path_derivatives(primitive, mid, self.lambda, self.amplitude)?[0][j];
             if (q < c.position) == below {
                 lo = mid;
             } else {
@@ -60,7 +61,7 @@ impl Program<'_> {
             }
         }
         let z_star = 0.5 * (lo + hi);
-        let slope = path_derivatives(primitive, z_star, self.lambda)?[1][j];
+        let slope = path_derivatives(primitive, z_star, self.lambda, self.amplitude)?[1][j];
         if !is_positive(slope * goal(c)) {
             return Err(PlanError::WrongDirection {
                 index,

@@ -1,4 +1,5 @@
 use crate::common::{max_abs_diff, paper_setup};
+use nalgebra::DMatrix;
 use phasemp_core::crossing::first_crossing;
 use phasemp_core::params::{
     MultiPhaseSettings, ParamError, Parameterization, ShapeOnly, UniformPhaseSettings,
@@ -177,4 +178,84 @@ fn a_non_finite_shape_is_a_non_finite_rollout() {
     // Finite weights whose weighted sum overflows.
     theta.fill(f64::MAX);
     assert_eq!(rollout.evaluate(&theta).status, Status::NonFinite);
+}
+
+/// The amplitude forms against their definitions (docs/method.md §2.2),
+/// written from the paper's form at amplitude 1: about the start pose,
+/// `q = q_0 + lambda (q_1 - q_0)` with `q(0) = q_0` exactly; for chosen
+/// joints only, the others exactly `q_1`.
+#[test]
+fn the_amplitude_scales_about_the_chosen_pose_and_joints() {
+    use phasemp_core::primitive::AmplitudeForm;
+    let s = paper_setup();
+    let paper = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let mode = |amplitude, joints: &[usize]| {
+        let settings = MultiPhaseSettings { amplitude, amplitude_joints: joints.to_vec(), ..Default::default() };
+        settings.check(&s.demo).unwrap()
+    };
+    let mut theta = vec![0.7, 1.4, 1.0, 2.2, 0.5, 1.0, 1.3, 0.9, 430.0, 1.7];
+    let q = |m: &phasemp_core::params::MultiPhase, theta: &[f64]| m.trajectory(theta).unwrap();
+    let lambda = theta[9];
+    theta[9] = 1.0;
+    let q1 = q(&paper, &theta);
+    theta[9] = lambda;
+    let q0: Vec<f64> = q1.row(0).iter().copied().collect();
+
+    let start = q(&mode(AmplitudeForm::Start, &[]), &theta);
+    assert_eq!(start.row(0).iter().copied().collect::<Vec<_>>(), q0);
+    let expected = DMatrix::from_fn(q1.nrows(), 4, |t, d| q0[d] + lambda * (q1[(t, d)] - q0[d]));
+    assert!(max_abs_diff(start.as_slice(), expected.as_slice()) < 1e-12);
+
+    let start_13 = q(&mode(AmplitudeForm::Start, &[1, 3]), &theta);
+    for d in 0..4 {
+        let (got, want) = (start_13.column(d), if d == 0 || d == 2 { expected.column(d) } else { q1.column(d) });
+        assert!(max_abs_diff(got.as_slice(), want.as_slice()) < 1e-12, "joint {d}");
+    }
+    let zero_2 = q(&mode(AmplitudeForm::Zero, &[2]), &theta);
+    assert_eq!(zero_2.column(0), q1.column(0));
+    let scaled = q1.column(1) * lambda;
+    assert!(max_abs_diff(zero_2.column(1).as_slice(), scaled.as_slice()) < 1e-12);
+    // The paper's form for every joint, named or by default, is the paper's trajectory.
+    assert_eq!(q(&mode(AmplitudeForm::Zero, &[1, 2, 3, 4]), &theta), q(&paper, &theta));
+}
+
+/// The screened crossing scan finds what a scan of the whole trajectory
+/// finds, to the bit, for every amplitude form, on random parameters and
+/// positions all along joint 1's range.
+#[test]
+fn every_amplitude_form_crosses_where_its_trajectory_does() {
+    use phasemp_core::primitive::AmplitudeForm;
+    let s = paper_setup();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    for (amplitude, joints) in [
+        (AmplitudeForm::Start, vec![]),
+        (AmplitudeForm::Start, vec![1]),
+        (AmplitudeForm::Start, vec![2, 3]),
+        (AmplitudeForm::Zero, vec![1, 4]),
+    ] {
+        let settings = MultiPhaseSettings { amplitude, amplitude_joints: joints, ..Default::default() };
+        let mode = settings.check(&s.demo).unwrap();
+        for _ in 0..60 {
+            let mut theta: Vec<f64> = (0..8).map(|_| rng.random_range(0.2..3.0)).collect();
+            theta.push(rng.random_range(100.0..900.0));
+            theta.push(rng.random_range(0.3..2.5));
+            let position = rng.random_range(-0.6..0.4);
+            let q = mode.trajectory(&theta).unwrap();
+            for joint in [0, 2] {
+                let scanned = first_crossing(&q, s.dt, joint, position).unwrap();
+                assert_eq!(mode.first_crossing(&theta, joint, position).unwrap(), scanned);
+            }
+        }
+    }
+}
+
+#[test]
+fn amplitude_joints_are_checked() {
+    let s = paper_setup();
+    for joints in [vec![0], vec![5], vec![2, 2]] {
+        let settings = MultiPhaseSettings { amplitude_joints: joints.clone(), ..Default::default() };
+        let e = settings.check(&s.demo).unwrap_err();
+        assert!(matches!(e, ParamError::AmplitudeJoints { joints: 4, .. }), "{joints:?}: {e}");
+        assert!(e.to_string().contains("from 1 to 4"), "{e}");
+    }
 }

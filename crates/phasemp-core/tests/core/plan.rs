@@ -67,16 +67,24 @@ fn derivatives_match_finite_differences() {
     let s = paper_setup();
     // Not smaller: the trajectory's own rounding is ~1e-12.
     let h = 1e-2;
-    for z in [0.0, 3.3, 47.0, 61.2, 99.9, 100.0] {
-        let [q, d1, d2] = path_derivatives(&s.primitive, z, 1.3).unwrap();
-        let at = |z: f64| s.primitive.trajectory(&[z], 1.3).unwrap();
-        let (lo, mid, hi) = (at(z - h), at(z), at(z + h));
-        for d in 0..4 {
-            assert!((q[d] - mid[(0, d)]).abs() < 1e-10, "q at {z}: {} vs {}", q[d], mid[(0, d)]);
-            let fd1 = (hi[(0, d)] - lo[(0, d)]) / (2.0 * h);
-            let fd2 = (hi[(0, d)] - 2.0 * mid[(0, d)] + lo[(0, d)]) / (h * h);
-            assert!((d1[d] - fd1).abs() < 1e-6 * (1.0 + fd1.abs()), "q' at {z}: {} vs {fd1}", d1[d]);
-            assert!((d2[d] - fd2).abs() < 1e-6 * (1.0 + fd2.abs()), "q'' at {z}: {} vs {fd2}", d2[d]);
+    let amplitudes = [
+        Amplitude::paper(),
+        Amplitude::new(AmplitudeForm::Start, None, &s.primitive).unwrap(),
+        Amplitude::new(AmplitudeForm::Start, Some(&[0, 2]), &s.primitive).unwrap(),
+        Amplitude::new(AmplitudeForm::Zero, Some(&[1]), &s.primitive).unwrap(),
+    ];
+    for amplitude in &amplitudes {
+        for z in [0.0, 3.3, 47.0, 61.2, 99.9, 100.0] {
+            let [q, d1, d2] = path_derivatives(&s.primitive, z, 1.3, amplitude).unwrap();
+            let at = |z: f64| s.primitive.trajectory_with(&[z], 1.3, amplitude).unwrap();
+            let (lo, mid, hi) = (at(z - h), at(z), at(z + h));
+            for d in 0..4 {
+                assert!((q[d] - mid[(0, d)]).abs() < 1e-10, "q at {z}: {} vs {}", q[d], mid[(0, d)]);
+                let fd1 = (hi[(0, d)] - lo[(0, d)]) / (2.0 * h);
+                let fd2 = (hi[(0, d)] - 2.0 * mid[(0, d)] + lo[(0, d)]) / (h * h);
+                assert!((d1[d] - fd1).abs() < 1e-6 * (1.0 + fd1.abs()), "q' at {z}: {} vs {fd1}", d1[d]);
+                assert!((d2[d] - fd2).abs() < 1e-6 * (1.0 + fd2.abs()), "q'' at {z}: {} vs {fd2}", d2[d]);
+            }
         }
     }
 }
