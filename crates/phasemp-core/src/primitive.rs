@@ -284,7 +284,11 @@ impl Amplitude {
     }
 
     /// `form` for the 0-based `joints` (`None`: every joint) of `primitive`.
-    pub fn new(form: AmplitudeForm, joints: Option<&[usize]>, primitive: &Primitive) -> Result<Self, PrimitiveError> {
+    pub fn new(
+        form: AmplitudeForm,
+        joints: Option<&[usize]>,
+        primitive: &Primitive,
+    ) -> Result<Self, PrimitiveError> {
         let d = primitive.joints();
         let scaled = match joints {
             None => None,

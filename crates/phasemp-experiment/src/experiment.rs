@@ -474,7 +474,9 @@ fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error>
         Mode::MultiPhase => Box::new(multi_phase_settings(loaded).check(fitted).map_err(|e| match e {
             ParamError::AmplitudeJoints { joints, .. } => {
                 let names = demo.names().join(", ");
-                let message = format!("expected joint numbers from 1 to {joints}, the demonstration's joints ({names})");
+                let message = format!(
+                    "expected joint numbers from 1 to {joints}, the demonstration's joints ({names})"
+                );
                 loaded.error_at("phase.amplitude_joints", message).into()
             }
             e => core("building the multi-phase mode")(e),

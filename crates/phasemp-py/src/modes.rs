@@ -82,8 +82,11 @@ impl Mode {
 ///
 /// Its settings are the keys of a config's [phase] section (m = 9, k_phi =
 /// 1, alpha_min = 1e-3, t_min = max(m + 1, 10), t_max = 20 T0, lambda_min =
-/// 1e-3, lambda_max = 1e3 by default), as a dict `settings` or as keyword
-/// arguments; an unknown key raises PhasempError naming it.
+/// 1e-3, lambda_max = 1e3, amplitude = "zero", amplitude_joints = [] by
+/// default; amplitude = "start" scales the movement about its start pose,
+/// amplitude_joints lists the 1-based joints lambda scales), as a dict
+/// `settings` or as keyword arguments; an unknown key raises PhasempError
+/// naming it.
 #[pyclass(module = "phasemp_rs", extends = Mode, frozen)]
 pub struct MultiPhase;
 

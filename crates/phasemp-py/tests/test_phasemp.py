@@ -105,6 +105,27 @@ def test_multi_phase_mode(putt):
     np.testing.assert_allclose(c[2], expected[2], atol=1e-9)
 
 
+def test_amplitude_about_the_start_pose(putt):
+    """amplitude = "start" against its definition, in numpy from the paper's
+    form at lambda = 1: q = q0 + lambda (q1 - q0), q(0) = q0; amplitude_joints
+    scales only the joints it lists (1-based)."""
+    dt, tau = pm.compress(putt, RATE, 500)
+    prim = pm.fit(tau)
+    theta = np.array([2, 1, 0.5, 1, 3, 1, 1, 0.2, 420, 1.6])
+    q1 = pm.MultiPhase(prim, dt=dt).trajectory(np.concatenate([theta[:9], [1.0]]))
+    q0 = q1[0]
+    start = pm.MultiPhase(prim, dt=dt, amplitude="start").trajectory(theta)
+    np.testing.assert_array_equal(start[0], q0)
+    np.testing.assert_allclose(start, q0 + 1.6 * (q1 - q0), rtol=0, atol=1e-12)
+    only_1 = pm.MultiPhase(prim, {"amplitude": "start", "amplitude_joints": [1]}, dt=dt).trajectory(theta)
+    np.testing.assert_allclose(only_1[:, 0], start[:, 0], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(only_1[:, 1:], q1[:, 1:])
+    with pytest.raises(pm.PhasempError, match="amplitude_joints"):
+        pm.MultiPhase(prim, dt=dt, amplitude_joints=[5])
+    with pytest.raises(pm.PhasempError, match="unknown variant `pose`"):
+        pm.MultiPhase(prim, dt=dt, amplitude="pose")
+
+
 def run_sec_va(iterations=100, samples=50, seed=1):
     """Sec. V-A through ask/tell, with the reward computed here in numpy."""
     from conftest import synthetic_putt

@@ -278,6 +278,36 @@ fn the_three_shipped_v_a_modes_show_the_papers_claim_as_the_readme_states_it() {
     }
 }
 
+/// The first data row of a trajectory CSV, without its time.
+fn first_positions(csv: &std::path::Path) -> Vec<f64> {
+    let text = fs::read_to_string(csv).unwrap();
+    text.lines().nth(1).unwrap().split(',').skip(1).map(|v| v.parse().unwrap()).collect()
+}
+
+#[test]
+fn the_amplitude_about_the_start_keeps_the_pose_and_the_path_and_meets_the_target() {
+    let runs = crate::golden::shipped_runs();
+    let [paper, start] =
+        ["v_a_multi_phase", "v_a_multi_phase_start"].map(|n| json(&runs[n].join("summary.json")));
+    let error = start["optimized"]["target_error"].as_f64().unwrap();
+    assert!(error < 0.02, "the start form misses the target by {error}");
+    // The paper's form starts at lambda q_0; the start form at q_0 itself.
+    let lambda = paper["optimized"]["theta"]["lambda"].as_f64().unwrap();
+    let paper_start = first_positions(&runs["v_a_multi_phase"].join("optimized.csv"));
+    let kept = first_positions(&runs["v_a_multi_phase_start"].join("optimized.csv"));
+    for (k, p) in kept.iter().zip(&paper_start) {
+        assert!((k - p / lambda).abs() < 1e-12, "start pose {k}, the paper's run's {p} / {lambda}");
+    }
+    let dev = |s: &serde_json::Value| s["optimized"]["path_deviation"].as_f64().unwrap();
+    assert!(
+        dev(&start) < 0.1 && dev(&paper) > 0.3,
+        "path deviation {} (paper's form {})",
+        dev(&start),
+        dev(&paper)
+    );
+    assert!(start["optimized"]["theta"]["lambda"].as_f64().unwrap() <= 1.1);
+}
+
 #[test]
 fn progress_is_one_line_per_iteration_off_a_terminal() {
     let t = Tmp::new();

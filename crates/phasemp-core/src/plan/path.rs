@@ -39,8 +39,9 @@ pub fn path_derivatives(
     let unscaled = |row: &[f64], d: usize| (0..n).map(|k| row[k] * w[(k, d)]).sum::<f64>();
     let joints = 0..w.ncols();
     let position = joints.clone().map(|d| amplitude.apply(d, lambda, unscaled(&psi, d), 1.0)).collect();
-    let derivative =
-        |row: &[f64]| joints.clone().map(|d| amplitude.of(d, lambda) * unscaled(row, d)).collect::<Vec<f64>>();
+    let derivative = |row: &[f64]| {
+        joints.clone().map(|d| amplitude.of(d, lambda) * unscaled(row, d)).collect::<Vec<f64>>()
+    };
     Ok([position, derivative(&d1), derivative(&d2)])
 }
 

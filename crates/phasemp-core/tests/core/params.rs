@@ -190,7 +190,8 @@ fn the_amplitude_scales_about_the_chosen_pose_and_joints() {
     let s = paper_setup();
     let paper = MultiPhaseSettings::default().check(&s.demo).unwrap();
     let mode = |amplitude, joints: &[usize]| {
-        let settings = MultiPhaseSettings { amplitude, amplitude_joints: joints.to_vec(), ..Default::default() };
+        let settings =
+            MultiPhaseSettings { amplitude, amplitude_joints: joints.to_vec(), ..Default::default() };
         settings.check(&s.demo).unwrap()
     };
     let mut theta = vec![0.7, 1.4, 1.0, 2.2, 0.5, 1.0, 1.3, 0.9, 430.0, 1.7];
@@ -208,7 +209,8 @@ fn the_amplitude_scales_about_the_chosen_pose_and_joints() {
 
     let start_13 = q(&mode(AmplitudeForm::Start, &[1, 3]), &theta);
     for d in 0..4 {
-        let (got, want) = (start_13.column(d), if d == 0 || d == 2 { expected.column(d) } else { q1.column(d) });
+        let (got, want) =
+            (start_13.column(d), if d == 0 || d == 2 { expected.column(d) } else { q1.column(d) });
         assert!(max_abs_diff(got.as_slice(), want.as_slice()) < 1e-12, "joint {d}");
     }
     let zero_2 = q(&mode(AmplitudeForm::Zero, &[2]), &theta);

@@ -55,7 +55,8 @@ impl Objective {
         let rate0 = Z / ((t0 - 1.0) * demo.dt());
         let (mut q, mut d1, mut d2) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..g {
-            let [a, b, c] = path_derivatives(demo.primitive(), i as f64 * dz, 1.0, &Amplitude::paper()).unwrap();
+            let [a, b, c] =
+                path_derivatives(demo.primitive(), i as f64 * dz, 1.0, &Amplitude::paper()).unwrap();
             q.push(a);
             d1.push(b);
             d2.push(c);

@@ -4,7 +4,7 @@ Joint indices are 0-based; arrays are float64 with time along axis 0.
 Every error raises PhasempError (a ValueError) with the library's message.
 """
 
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -104,8 +104,10 @@ class MultiPhase(Mode):
     """theta = [alpha_2..alpha_m, T, lambda], alpha_1 = 1 (the paper's mode).
 
     The settings are the keys of a config's [phase] section (t_min None: max(m + 1, 10);
-    t_max None: 20 T0), as the dict `settings` or as keyword arguments; an unknown key raises
-    PhasempError naming it."""
+    t_max None: 20 T0; amplitude "zero" is the paper's lambda Psi(z) w, "start" scales the
+    movement about its start pose; amplitude_joints: the 1-based joints lambda scales, [] for
+    all), as the dict `settings` or as keyword arguments; an unknown key raises PhasempError
+    naming it."""
 
     def __init__(
         self,
@@ -120,6 +122,8 @@ class MultiPhase(Mode):
         t_max: Optional[int] = None,
         lambda_min: float = 1e-3,
         lambda_max: float = 1e3,
+        amplitude: Literal["zero", "start"] = "zero",
+        amplitude_joints: Sequence[int] = (),
     ) -> None: ...
 
 class UniformPhase(Mode):
