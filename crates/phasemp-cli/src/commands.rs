@@ -206,7 +206,7 @@ pub fn plan(loaded: LoadedConfig, out: &Path, force: bool) -> Result<Planned, Er
     let setup = phasemp_experiment::experiment::Setup::new(loaded)?;
     let planned = match &setup.planned {
         Some(p) => p.clone(),
-        None => phasemp_experiment::experiment::plan_target(&setup.loaded, &setup.demo, &setup.target)?,
+        None => phasemp_experiment::experiment::plan_target(&setup.loaded, &setup.demo, &setup.targets)?,
     };
     let work = atomic::sibling(out, "partial");
     if work.exists() {

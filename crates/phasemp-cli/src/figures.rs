@@ -22,7 +22,7 @@
 use phasemp_core::crossing::first_crossing;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::run::files;
-use phasemp_experiment::summary::{self, Summary};
+use phasemp_experiment::summary::{self, Summary, TargetSummary};
 use phasemp_experiment::trajectory::{self, Trajectory};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -382,9 +382,16 @@ fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -
     Line { label: label.into(), color, x: x.to_vec(), y: y.collect() }
 }
 
+/// The run's targets: `targets` of a run with several, else `target`.
+fn targets_of(run: &RunData) -> Vec<&TargetSummary> {
+    match run.summary.targets.as_slice() {
+        [] => vec![&run.summary.target],
+        many => many.iter().map(|t| &t.target).collect(),
+    }
+}
+
 fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
-    let target = &run.summary.target;
-    let j = target.joint - 1;
+    let targets = targets_of(run);
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
         let mut p = Panel {
@@ -412,14 +419,14 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
                 ex.positions.column(d).iter().copied(),
             ));
         }
-        if d == j {
+        for target in targets.iter().filter(|t| t.joint - 1 == d) {
             p.hlines.push((target.position, TARGET));
             let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
             for (t, color, label) in [
                 (&run.original, ORIGINAL, "original crossing"),
                 (run.result(), result_color, "optimized crossing"),
             ] {
-                if let Some((time, _)) = crossing(t, j, target.position) {
+                if let Some((time, _)) = crossing(t, d, target.position) {
                     p.points.push((time, target.position, color, format!("{label} at {time:.3} s")));
                 }
             }
@@ -430,13 +437,18 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
 }
 
 fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
-    let target = &run.summary.target;
-    let j = target.joint - 1;
     let (to, vo) = forward_velocities(&run.original);
     let (tp, vp) = forward_velocities(&run.optimized);
     let executed = run.executed.as_ref().map(forward_velocities);
     let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
-    let crossings = [crossing(&run.original, j, target.position), crossing(run.result(), j, target.position)];
+    let targets = targets_of(run);
+    let crossings: Vec<_> = targets
+        .iter()
+        .map(|t| {
+            let j = t.joint - 1;
+            [crossing(&run.original, j, t.position), crossing(run.result(), j, t.position)]
+        })
+        .collect();
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
         let mut p = Panel {
@@ -450,15 +462,22 @@ fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
         if let Some((te, ve)) = &executed {
             p.lines.push(line("optimized, executed by the arm", EXECUTED, te, ve.column(d).iter().copied()));
         }
-        for (c, color, label) in
-            [(&crossings[0], ORIGINAL, "original"), (&crossings[1], result_color, "optimized")]
-        {
-            if let Some((time, v)) = c {
-                p.points.push((*time, v[d], color, format!("{label} at the crossing: {:.3}", v[d])));
+        for (target, crossings) in targets.iter().zip(&crossings) {
+            for (c, color, label) in
+                [(&crossings[0], ORIGINAL, "original"), (&crossings[1], result_color, "optimized")]
+            {
+                if let Some((time, v)) = c {
+                    p.points.push((*time, v[d], color, format!("{label} at the crossing: {:.3}", v[d])));
+                }
             }
-        }
-        if let Some((time, _)) = &crossings[1] {
-            p.points.push((*time, target.velocity[d], TARGET, format!("target {:.3}", target.velocity[d])));
+            if let Some((time, _)) = &crossings[1] {
+                p.points.push((
+                    *time,
+                    target.velocity[d],
+                    TARGET,
+                    format!("target {:.3}", target.velocity[d]),
+                ));
+            }
         }
         panels.push(p);
     }

@@ -391,6 +391,20 @@ fn report_finish(finished: &Finished, elapsed: std::time::Duration) {
                 o.target_error.map_or("-".into(), |e| format!("{:.2}%", 100.0 * e)),
                 dir.display()
             );
+            for (i, t) in summary.targets.iter().enumerate() {
+                let s = &t.target;
+                eprintln!(
+                    "  target {}: joint {} through {} rad at {} (target {:.4} rad/s, error {})",
+                    i + 1,
+                    s.joint,
+                    s.position,
+                    t.optimized_crossing_velocity
+                        .as_ref()
+                        .map_or("none (no crossing)".into(), |v| format!("{:.4} rad/s", v[s.joint - 1])),
+                    s.velocity[s.joint - 1],
+                    t.target_error.map_or("-".into(), |e| format!("{:.2}%", 100.0 * e)),
+                );
+            }
         }
         Finished::Stopped { work, done } => {
             eprintln!("stopped after {done} iterations; continue with --resume {}", work.display());

@@ -22,6 +22,14 @@ pub enum RewardError {
         /// Position in rad.
         position: f64,
     },
+    /// A crossing velocity for each target was expected.
+    #[error("{velocities} crossing velocities for {targets} targets")]
+    TargetCount {
+        /// Velocities given.
+        velocities: usize,
+        /// Targets.
+        targets: usize,
+    },
     /// Velocity and target have different lengths.
     #[error("velocity has {velocity} joints but the target has {target}")]
     LengthMismatch {
@@ -103,7 +111,44 @@ pub fn reward(velocity: &[f64], target: &[f64], beta: f64) -> Result<f64, Reward
 
 /// The reward without validation (NaN in, NaN out); hot path.
 pub(crate) fn reward_unchecked(velocity: &[f64], target: &[f64], beta: f64) -> f64 {
-    let sq: f64 = velocity.iter().zip(target).map(|(v, t)| (v - t) * (v - t)).sum();
+    (-beta * squared_error(velocity, target).sqrt()).exp()
+}
+
+/// `||v - v*||^2`.
+fn squared_error(velocity: &[f64], target: &[f64]) -> f64 {
+    velocity.iter().zip(target).map(|(v, t)| (v - t) * (v - t)).sum()
+}
+
+/// The reward of several targets at once (docs/method.md §2.5): eq. (7)
+/// over all of their velocity vectors stacked,
+/// `R = exp(-beta sqrt(sum_k ||v_k - v*_k||^2))`, which is eq. (7) itself
+/// for one target. `velocities[k]` is the crossing velocity of `targets[k]`.
+///
+/// ```
+/// use phasemp_core::reward::{reward, reward_of_targets};
+/// let (a, b) = ([2.0, 0.0], [0.5, 0.1]);
+/// let (ta, tb) = ([2.3, 0.0], [0.5, -0.3]);
+/// let r = reward_of_targets(&[&a[..], &b[..]], &[&ta[..], &tb[..]], 10.0).unwrap();
+/// assert!((r - (-10.0 * 0.25f64.sqrt()).exp()).abs() < 1e-15);
+/// assert_eq!(reward_of_targets(&[&a[..]], &[&ta[..]], 10.0), reward(&a, &ta, 10.0));
+/// ```
+pub fn reward_of_targets(velocities: &[&[f64]], targets: &[&[f64]], beta: f64) -> Result<f64, RewardError> {
+    check_beta(beta)?;
+    if velocities.len() != targets.len() {
+        return Err(RewardError::TargetCount { velocities: velocities.len(), targets: targets.len() });
+    }
+    if let Some((v, t)) = velocities.iter().zip(targets).find(|(v, t)| v.len() != t.len()) {
+        return Err(RewardError::LengthMismatch { velocity: v.len(), target: t.len() });
+    }
+    Ok(reward_of_targets_unchecked(velocities.iter().copied().zip(targets.iter().copied()), beta))
+}
+
+/// [`reward_of_targets`] without validation, over `(velocity, target)` pairs.
+pub(crate) fn reward_of_targets_unchecked<'a>(
+    pairs: impl Iterator<Item = (&'a [f64], &'a [f64])>,
+    beta: f64,
+) -> f64 {
+    let sq: f64 = pairs.map(|(v, t)| squared_error(v, t)).sum();
     (-beta * sq.sqrt()).exp()
 }
 

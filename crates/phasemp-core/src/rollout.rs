@@ -4,7 +4,7 @@
 
 use crate::crossing::Crossing;
 use crate::params::{ParamError, Parameterization};
-use crate::reward::{RewardError, Target, check_beta, reward_unchecked};
+use crate::reward::{RewardError, Target, check_beta, reward_of_targets_unchecked};
 use serde::{Deserialize, Serialize};
 
 /// How a rollout ended (docs/method.md §2.5: the last three all get reward 0 and are
@@ -36,14 +36,27 @@ pub struct Outcome {
 impl Outcome {
     /// The outcome of a rollout whose first crossing is `crossing`.
     pub fn from_crossing(crossing: Option<Crossing>, target: &Target, beta: f64) -> Self {
-        let Some(crossing) = crossing else {
-            return Self { reward: 0.0, status: Status::NoCrossing, crossing: None };
-        };
-        let r = reward_unchecked(crossing.velocity.as_slice(), target.velocity.as_slice(), beta);
-        if crossing.velocity.iter().all(|v| v.is_finite()) && r.is_finite() {
-            Self { reward: r, status: Status::Crossed, crossing: Some(crossing) }
+        Self::from_crossings(vec![crossing], std::slice::from_ref(target), beta)
+    }
+
+    /// The outcome of a rollout against several targets, `crossings[k]`
+    /// being the crossing of `targets[k]`: rewarded by
+    /// [`reward_of_targets`](crate::reward::reward_of_targets) if every
+    /// target was crossed, `NoCrossing` otherwise. `crossing` is the first
+    /// target's.
+    pub fn from_crossings(crossings: Vec<Option<Crossing>>, targets: &[Target], beta: f64) -> Self {
+        let first = crossings.first().cloned().flatten();
+        if crossings.iter().any(Option::is_none) {
+            return Self { reward: 0.0, status: Status::NoCrossing, crossing: first };
+        }
+        let crossed: Vec<&Crossing> = crossings.iter().flatten().collect();
+        let pairs = crossed.iter().zip(targets).map(|(c, t)| (c.velocity.as_slice(), t.velocity.as_slice()));
+        let r = reward_of_targets_unchecked(pairs, beta);
+        let finite = crossed.iter().all(|c| c.velocity.iter().all(|v| v.is_finite()));
+        if finite && r.is_finite() {
+            Self { reward: r, status: Status::Crossed, crossing: first }
         } else {
-            Self { reward: 0.0, status: Status::NonFinite, crossing: Some(crossing) }
+            Self { reward: 0.0, status: Status::NonFinite, crossing: first }
         }
     }
 
@@ -66,20 +79,32 @@ pub trait Evaluator: Sync {
     fn evaluate(&self, theta: &[f64]) -> Outcome;
 }
 
-/// Ideal-tracking rollouts (Sec. V-A): `theta` -> trajectory -> crossing -> reward.
+/// Ideal-tracking rollouts (Sec. V-A): `theta` -> trajectory -> crossings
+/// of every target -> reward.
 #[derive(Debug, Clone)]
 pub struct IdealRollout<P> {
     param: P,
-    target: Target,
+    targets: Vec<Target>,
     beta: f64,
 }
 
 impl<P: Parameterization> IdealRollout<P> {
     /// Rollouts of `param` rewarded against `target` with `beta`.
     pub fn new(param: P, target: Target, beta: f64) -> Result<Self, RewardError> {
+        Self::with_targets(param, vec![target], beta)
+    }
+
+    /// Rollouts of `param` rewarded against every one of `targets` (at
+    /// least one) with `beta` (docs/method.md §2.5, several targets).
+    pub fn with_targets(param: P, targets: Vec<Target>, beta: f64) -> Result<Self, RewardError> {
         check_beta(beta)?;
-        target.check(param.joints())?;
-        Ok(Self { param, target, beta })
+        if targets.is_empty() {
+            return Err(RewardError::TargetCount { velocities: 0, targets: 0 });
+        }
+        for target in &targets {
+            target.check(param.joints())?;
+        }
+        Ok(Self { param, targets, beta })
     }
 
     /// The parameterization.
@@ -87,21 +112,32 @@ impl<P: Parameterization> IdealRollout<P> {
         &self.param
     }
 
-    /// The target.
+    /// The first target.
     pub fn target(&self) -> &Target {
-        &self.target
+        &self.targets[0]
     }
 
-    /// The crossing of `theta`'s trajectory.
+    /// Every target.
+    pub fn targets(&self) -> &[Target] {
+        &self.targets
+    }
+
+    /// The crossing of `theta`'s trajectory through the first target.
     pub fn crossing(&self, theta: &[f64]) -> Result<Option<Crossing>, ParamError> {
-        self.param.first_crossing(theta, self.target.joint, self.target.position)
+        let t = self.target();
+        self.param.first_crossing(theta, t.joint, t.position)
+    }
+
+    /// The crossing of `theta`'s trajectory through each target.
+    pub fn crossings(&self, theta: &[f64]) -> Result<Vec<Option<Crossing>>, ParamError> {
+        self.targets.iter().map(|t| self.param.first_crossing(theta, t.joint, t.position)).collect()
     }
 }
 
 impl<P: Parameterization> Evaluator for IdealRollout<P> {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
-        match self.crossing(theta) {
-            Ok(crossing) => Outcome::from_crossing(crossing, &self.target, self.beta),
+        match self.crossings(theta) {
+            Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.beta),
             Err(e) if e.is_non_finite() => Outcome::non_finite(),
             Err(e) => Outcome::failed(e),
         }

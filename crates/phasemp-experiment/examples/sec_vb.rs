@@ -116,7 +116,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let setup = Setup::new(loaded)?;
     let c = &setup.loaded.config;
     let iterations = args.iterations.unwrap_or(c.optimizer.iterations);
-    let (joint, position) = (setup.joint, c.target.position);
+    let (joint, position) = (setup.joint, c.target.first().position);
     setup.warnings.iter().for_each(|w| eprintln!("warning: {w}"));
     println!(
         "{}: {} mode, {} plant; {iterations} iterations x {} samples, seed {}, {} threads",
@@ -142,7 +142,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         demo.fit.rms_residual,
         joint + 1,
         setup.target.velocity[joint],
-        c.target.ratio
+        c.target.first().ratio
     );
     let setup_time = start.elapsed();
 

@@ -21,8 +21,10 @@ pub struct Config {
     pub primitive: phasemp_core::primitive::FitSettings,
     /// The phase basis and feasible set (docs/method.md §2.4, §2.7).
     pub phase: PhaseConfig,
-    /// The point of interest and the velocity wanted there (docs/method.md §2.5).
-    pub target: TargetConfig,
+    /// The points of interest and the velocities wanted there
+    /// (docs/method.md §2.5): one `[target]` table (the paper's) or several
+    /// `[[target]]` tables.
+    pub target: Targets,
     /// The reward (eq. 7).
     pub reward: RewardConfig,
     /// Reward-weighted regression (docs/method.md §2.7).
@@ -98,6 +100,78 @@ pub struct TargetConfig {
 impl Default for TargetConfig {
     fn default() -> Self {
         Self { joint: 1, position: 0.1, ratio: 2.0, half_window: 0.5, reference: Reference::Recording }
+    }
+}
+
+/// The velocity targets of a run, at least one: a `[target]` table in a
+/// config is one target and is written back as one table; `[[target]]`
+/// tables are several. The run rewards all of them at once
+/// (docs/method.md §2.5, several targets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Targets(Vec<TargetConfig>);
+
+impl Default for Targets {
+    fn default() -> Self {
+        Self(vec![TargetConfig::default()])
+    }
+}
+
+impl Targets {
+    /// `targets`, of which there must be at least one (else the default target).
+    pub fn new(targets: Vec<TargetConfig>) -> Self {
+        if targets.is_empty() { Self::default() } else { Self(targets) }
+    }
+
+    /// The first target: the one the summary's `target`, the progress line
+    /// and a single-target figure describe.
+    pub fn first(&self) -> &TargetConfig {
+        &self.0[0]
+    }
+
+    /// Every target, in config order.
+    pub fn all(&self) -> &[TargetConfig] {
+        &self.0
+    }
+
+    /// The dotted key of field `field` of target `index` (0-based) as errors
+    /// name it: `target.ratio` for a single table, `target[2].ratio` (from 1)
+    /// in a list.
+    pub fn key(&self, index: usize, field: &str) -> String {
+        if self.0.len() == 1 { format!("target.{field}") } else { format!("target[{}].{field}", index + 1) }
+    }
+}
+
+impl Serialize for Targets {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.0.as_slice() {
+            [one] => one.serialize(s),
+            many => many.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Targets {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Targets;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a [target] table or [[target]] tables")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Targets, A::Error> {
+                let one = TargetConfig::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(Targets(vec![one]))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Targets, A::Error> {
+                let many =
+                    Vec::<TargetConfig>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))?;
+                if many.is_empty() {
+                    return Err(serde::de::Error::invalid_length(0, &"at least one target"));
+                }
+                Ok(Targets(many))
+            }
+        }
+        d.deserialize_any(Visitor)
     }
 }
 
@@ -410,7 +484,15 @@ impl LoadedConfig {
         let mut table = doc.get_ref();
         let mut parts = key.split('.').peekable();
         while let Some(part) = parts.next() {
-            let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part)?;
+            // `name[i]`: the i-th (from 1) table of an array of tables.
+            let (name, index) = match part.strip_suffix(']').and_then(|p| p.split_once('[')) {
+                Some((name, i)) => (name, Some(i.parse::<usize>().ok()?.checked_sub(1)?)),
+                None => (part, None),
+            };
+            let (_, mut value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+            if let (Some(i), toml::de::DeValue::Array(items)) = (index, value.get_ref()) {
+                value = items.get(i)?;
+            }
             if parts.peek().is_none() {
                 return Some(line_column(&self.source, value.span().start));
             }
@@ -482,15 +564,7 @@ impl LoadedConfig {
             format!("is {}, expected a finite number >= 0", p.ridge),
         )?;
         self.check_phase()?;
-        let t = &c.target;
-        self.require(
-            t.joint >= 1,
-            "target.joint",
-            "is 0, expected a 1-based joint number (1 = the first joint)",
-        )?;
-        self.require(t.position.is_finite(), "target.position", "expected a finite number (rad)")?;
-        self.positive("target.ratio", t.ratio)?;
-        self.positive("target.half_window", t.half_window)?;
+        self.check_targets()?;
         self.positive("reward.beta", c.reward.beta)?;
         self.positive("reward.beta_distance", c.reward.beta_distance)?;
         let w = c.reward.energy_weight;
@@ -507,6 +581,30 @@ impl LoadedConfig {
             "output.topic",
             "expected a topic name such as \"/joint_states\"",
         )
+    }
+
+    fn check_targets(&self) -> Result<(), ConfigError> {
+        let targets = &self.config.target;
+        for (i, t) in targets.all().iter().enumerate() {
+            let key = |field| targets.key(i, field);
+            self.require(
+                t.joint >= 1,
+                &key("joint"),
+                "is 0, expected a 1-based joint number (1 = the first joint)",
+            )?;
+            self.require(t.position.is_finite(), &key("position"), "expected a finite number (rad)")?;
+            self.positive(&key("ratio"), t.ratio)?;
+            self.positive(&key("half_window"), t.half_window)?;
+            let same = targets.all()[..i].iter().position(|o| o.joint == t.joint && o.position == t.position);
+            if let Some(j) = same {
+                let message = format!(
+                    "the same joint and position as target[{}]: one crossing cannot have two velocities",
+                    j + 1
+                );
+                return Err(self.error_at(&key("position"), message));
+            }
+        }
+        Ok(())
     }
 
     fn check_phase(&self) -> Result<(), ConfigError> {
@@ -597,6 +695,14 @@ impl LoadedConfig {
                 o.mode.as_str()
             ),
         )?;
+        self.require(
+            o.init == Init::Paper || self.config.target.all().len() == 1,
+            "optimizer.init",
+            format!(
+                "is \"convex\", whose warm start corrects the plan of one target, but the config has {} targets; plan them with `phasemp plan`, or use init = \"paper\"",
+                self.config.target.all().len()
+            ),
+        )?;
         let dim = self.config.phase.m + 1;
         if let Err(e) = self.config.warm_start.check(dim) {
             let phasemp_core::warm::WarmError::BadSetting { what, value, expected } = e else {
@@ -685,6 +791,17 @@ fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option
             && let Some(found) = key_in(t, offset, &path)
         {
             return Some(found);
+        }
+        if let toml::de::DeValue::Array(items) = v.get_ref() {
+            for (i, item) in items.iter().enumerate() {
+                let mut indexed = prefix.to_vec();
+                indexed.push(format!("{}[{}]", k.get_ref(), i + 1));
+                if let toml::de::DeValue::Table(t) = item.get_ref()
+                    && let Some(found) = key_in(t, offset, &indexed)
+                {
+                    return Some(found);
+                }
+            }
         }
         if v.span().contains(&offset) {
             return Some(path.join("."));
@@ -829,7 +946,10 @@ mod tests {
             assert_eq!(c.optimizer.mode, mode, "{name}");
             assert_eq!((c.optimizer.iterations, c.optimizer.samples), (100, 50), "{name}");
             assert_preset(&c, phasemp_core::presets::SEC_V_A);
-            assert_eq!((c.target.joint, c.target.position, c.target.ratio), (1, 0.1, 2.0));
+            assert_eq!(
+                (c.target.first().joint, c.target.first().position, c.target.first().ratio),
+                (1, 0.1, 2.0)
+            );
             assert_eq!(c.rollout.kind, "ideal");
         }
         for (name, ratio) in [("v_b_half.toml", 0.5), ("v_b_double.toml", 2.0)] {
@@ -837,7 +957,10 @@ mod tests {
             assert_eq!(c.optimizer.mode, Mode::MultiPhase);
             assert_eq!((c.optimizer.iterations, c.optimizer.samples), (20, 30), "{name}");
             assert_preset(&c, phasemp_core::presets::SEC_V_B);
-            assert_eq!((c.target.joint, c.target.position, c.target.ratio), (1, 0.1, ratio));
+            assert_eq!(
+                (c.target.first().joint, c.target.first().position, c.target.first().ratio),
+                (1, 0.1, ratio)
+            );
             assert_eq!(c.rollout.kind, "arm");
             assert_eq!(c.rollout.model, Some(PathBuf::from(DEFAULT_MODEL)));
         }
@@ -1069,6 +1192,34 @@ mod tests {
         assert!(e.to_string().contains("phase.amplitude_joints: applies to"), "{e}");
         let c = parse("[phase]\namplitude = \"start\"\namplitude_joints = [2, 1]\n").unwrap();
         assert_eq!(c.config.phase.amplitude_joints, vec![2, 1]);
+    }
+
+    #[test]
+    fn targets_are_one_table_or_a_list_of_tables() {
+        let one = parse("[target]\nratio = 0.5\n").unwrap();
+        assert_eq!(one.config.target.all().len(), 1);
+        // One target is written back as one table: a run's config.toml is unchanged.
+        let text = toml::to_string(&one.config).unwrap();
+        assert!(text.contains("[target]\n") && !text.contains("[[target]]"), "{text}");
+        let two = parse("[[target]]\nratio = 2.0\n[[target]]\nposition = -0.2\nratio = 0.5\n").unwrap();
+        let targets = two.config.target.all();
+        assert_eq!(
+            (targets.len(), targets[1].position, targets[1].ratio, targets[1].joint),
+            (2, -0.2, 0.5, 1)
+        );
+        let again: Config = toml::from_str(&toml::to_string(&two.config).unwrap()).unwrap();
+        assert_eq!(again, two.config);
+        // Errors name the entry, from 1, and where it is.
+        let e = parse("[[target]]\nratio = 2.0\n[[target]]\nratio = -1.0\n").unwrap_err();
+        assert_eq!(e.to_string(), "e.toml:4:9: target[2].ratio: is -1, expected a finite number > 0");
+        let e = parse("[[target]]\nratio = 2.0\n[[target]]\nratoi = 1.0\n").unwrap_err();
+        assert!(e.to_string().starts_with("e.toml:4:1: target[2]: unknown field `ratoi`"), "{e}");
+        let e = parse("[[target]]\n[[target]]\nratio = 0.5\n").unwrap_err();
+        assert!(
+            e.to_string().contains("target[2].position: the same joint and position as target[1]"),
+            "{e}"
+        );
+        assert!(parse("target = []\n").unwrap_err().to_string().contains("at least one target"));
     }
 
     #[test]

@@ -135,15 +135,19 @@ pub struct Setup {
     pub loaded: LoadedConfig,
     /// The demonstration.
     pub demo: Demonstration,
-    /// 0-based joint of interest.
+    /// 0-based joint of interest of the first target.
     pub joint: usize,
-    /// The target (docs/method.md §2.5): `target.ratio` times the original
-    /// crossing velocity of the joint of interest, measured on
+    /// The first target (docs/method.md §2.5): `target.ratio` times the
+    /// original crossing velocity of the joint of interest, measured on
     /// `target.reference`, the original velocities of the others.
     pub target: Target,
+    /// Every target, the first one first (`[[target]]`; one for `[target]`).
+    pub targets: Vec<Target>,
     /// The original crossing velocities on the recording and on the
-    /// primitive's reproduction.
+    /// primitive's reproduction, of the first target.
     pub original_velocity: OriginalVelocity,
+    /// The same, of every target.
+    pub original_velocities: Vec<OriginalVelocity>,
     /// What the user should know about the setup (e.g. a reproduction that
     /// misses the recording's crossing velocity).
     pub warnings: Vec<String>,
@@ -166,18 +170,18 @@ pub struct OriginalVelocity {
     pub reproduction: Option<Vec<f64>>,
 }
 
-/// A convex plan for a run's target (`phasemp_core::plan`).
+/// A convex plan for a run's targets (`phasemp_core::plan`).
 #[derive(Debug, Clone)]
 pub struct Planned {
-    /// What was planned: [`plan_problem`] of the run's target.
+    /// What was planned: [`plan_problem`] of the run's targets.
     pub problem: PlanProblem,
     /// The plan.
     pub plan: Plan,
 }
 
 impl Planned {
-    /// The target the plan meets (0-based joint; the plan constrains the
-    /// velocity of that joint, `velocity[joint]`).
+    /// The first target the plan meets (0-based joint; the plan constrains
+    /// the velocity of that joint, `velocity[joint]`).
     pub fn target(&self) -> &Target {
         &self.problem.targets[0]
     }
@@ -189,17 +193,21 @@ fn multi_phase_settings(loaded: &LoadedConfig) -> MultiPhaseSettings {
     MultiPhaseSettings { t_min: Some(t_min), t_max: Some(t_max), ..loaded.config.phase.clone() }
 }
 
-/// The plan problem of `target` (docs/method.md §4.1): the fitted
+/// The plan problem of `targets` (docs/method.md §4.1): the fitted
 /// demonstration's path at amplitude 1 (the paper's `mu_0`), fitted to
 /// `[phase]`'s multi-phase mode; the warm start's base problem too.
-pub fn plan_problem(loaded: &LoadedConfig, demo: &Demonstration, target: &Target) -> PlanProblem {
+pub fn plan_problem(loaded: &LoadedConfig, demo: &Demonstration, targets: &[Target]) -> PlanProblem {
     let mode = multi_phase_settings(loaded);
-    PlanProblem { demo: demo.fitted.clone(), targets: vec![target.clone()], lambda: 1.0, mode }
+    PlanProblem { demo: demo.fitted.clone(), targets: targets.to_vec(), lambda: 1.0, mode }
 }
 
-/// Plans the timing that meets `target`'s joint velocity under ideal
+/// Plans the timing that meets every target's joint velocity under ideal
 /// tracking, with the config's `[plan]` settings; errors name the target.
-pub fn plan_target(loaded: &LoadedConfig, demo: &Demonstration, target: &Target) -> Result<Planned, Error> {
+pub fn plan_target(
+    loaded: &LoadedConfig,
+    demo: &Demonstration,
+    targets: &[Target],
+) -> Result<Planned, Error> {
     let settings = &loaded.config.plan;
     let names = demo.names();
     if let Some((key, limits)) =
@@ -215,14 +223,23 @@ pub fn plan_target(loaded: &LoadedConfig, demo: &Demonstration, target: &Target)
         );
         return Err(loaded.error_at(key, message).into());
     }
-    let what = format!(
-        "planning the timing for the target: joint {} ({}) through {} rad at {} rad/s",
-        target.joint + 1,
-        names[target.joint],
-        target.position,
-        target.velocity[target.joint]
-    );
-    let problem = plan_problem(loaded, demo, target);
+    let described: Vec<String> = targets
+        .iter()
+        .map(|t| {
+            format!(
+                "joint {} ({}) through {} rad at {} rad/s",
+                t.joint + 1,
+                names[t.joint],
+                t.position,
+                t.velocity[t.joint]
+            )
+        })
+        .collect();
+    let what = match described.as_slice() {
+        [one] => format!("planning the timing for the target: {one}"),
+        many => format!("planning the timing for the targets: {}", many.join("; ")),
+    };
+    let problem = plan_problem(loaded, demo, targets);
     let plan = phasemp_core::plan::plan(&problem, settings).map_err(core(&what))?;
     Ok(Planned { problem, plan })
 }
@@ -238,30 +255,44 @@ impl Setup {
     pub fn with_plants(loaded: LoadedConfig, plants: &Plants) -> Result<Self, Error> {
         let demo = Demonstration::load(&loaded)?;
         let c = &loaded.config;
-        let joints = demo.names().len();
-        if c.target.joint > joints {
-            let message = format!(
-                "is {}, but the demonstration has {joints} joints ({})",
-                c.target.joint,
-                demo.names().join(", ")
-            );
-            return Err(loaded.error_at("target.joint", message).into());
+        let mut built = Vec::new();
+        let mut warnings = Vec::new();
+        for index in 0..c.target.all().len() {
+            let t = built_target(&loaded, &demo, index)?;
+            warnings.extend(reproduction_warning(&loaded, &demo, &t.original_velocity, t.joint, t.position)?);
+            built.push(t);
         }
-        let joint = c.target.joint - 1;
-        let (reference, dt) = reference_trajectory(&demo, c.target.reference);
-        let target = target(&loaded, &demo, reference, dt, joint)?;
-        let original_velocity = original_velocity(&demo, joint, c.target.position)?;
-        let mut warnings: Vec<String> =
-            reproduction_warning(&loaded, &demo, &original_velocity, joint)?.into_iter().collect();
-        warnings.extend(underflow_warning(&loaded, &original_velocity, &target));
+        warnings.extend(underflow_warning(&loaded, &built));
+        let targets: Vec<Target> = built.iter().map(|t| t.target.clone()).collect();
+        let original_velocities: Vec<OriginalVelocity> =
+            built.iter().map(|t| t.original_velocity.clone()).collect();
+        let BuiltTarget { joint, target, original_velocity, .. } = built.swap_remove(0);
         let param = param(&loaded, &demo)?;
-        let context = PlantContext { loaded: &loaded, demo: &demo, param: param.clone(), target: &target };
+        let context = PlantContext {
+            loaded: &loaded,
+            demo: &demo,
+            param: param.clone(),
+            target: &target,
+            targets: &targets,
+        };
         let plant = plants.build(&context)?;
         let planned = match c.optimizer.init {
-            Init::Convex => Some(plan_target(&loaded, &demo, &target)?),
+            Init::Convex => Some(plan_target(&loaded, &demo, &targets)?),
             Init::Paper => None,
         };
-        Ok(Self { loaded, demo, joint, target, original_velocity, warnings, param, plant, planned })
+        Ok(Self {
+            loaded,
+            demo,
+            joint,
+            target,
+            targets,
+            original_velocity,
+            original_velocities,
+            warnings,
+            param,
+            plant,
+            planned,
+        })
     }
 
     /// The parameterization.
@@ -272,7 +303,7 @@ impl Setup {
     /// The trajectory the target's original velocities are measured on
     /// (`target.reference`), with its step.
     pub fn reference(&self) -> (&DMatrix<f64>, f64) {
-        reference_trajectory(&self.demo, self.loaded.config.target.reference)
+        reference_trajectory(&self.demo, self.loaded.config.target.first().reference)
     }
 
     /// The cold start's covariance diagonal: `[optimizer.variance]` for the mode.
@@ -299,7 +330,7 @@ impl Setup {
         }
         let mut settings = self.loaded.config.warm_start.clone();
         settings.max_variance.get_or_insert_with(|| self.cold_variance());
-        let problem = plan_problem(&self.loaded, &self.demo, &self.target);
+        let problem = plan_problem(&self.loaded, &self.demo, std::slice::from_ref(&self.target));
         let start = WarmStart::new(problem, self.loaded.config.plan.clone(), settings)
             .map_err(core("starting the warm start"))?;
         let result = warm_start(start, &*self.plant).map_err(core("warm-starting from the plan"))?;
@@ -359,10 +390,14 @@ const REWARD_UNDERFLOW: f64 = 745.0;
 /// A warning when the original movement's reward is exactly 0 (`beta`
 /// times its distance to the target beyond [`REWARD_UNDERFLOW`]): then so
 /// is every sample's near it, and reward-weighted regression cannot move.
-fn underflow_warning(loaded: &LoadedConfig, original: &OriginalVelocity, target: &Target) -> Option<String> {
-    let v = original.recording.as_ref()?;
+fn underflow_warning(loaded: &LoadedConfig, targets: &[BuiltTarget]) -> Option<String> {
+    // Every target's gaps: the reward's distance is over all of them.
+    let mut gaps = Vec::new();
+    for t in targets {
+        let v = t.original_velocity.recording.as_ref()?;
+        gaps.extend(v.iter().zip(t.target.velocity.iter()).map(|(a, b)| (a - b).abs()));
+    }
     // Scaled so that a far target (ratio 1e300) does not overflow to inf.
-    let gaps: Vec<f64> = v.iter().zip(target.velocity.iter()).map(|(a, b)| (a - b).abs()).collect();
     let largest = gaps.iter().copied().fold(0.0, f64::max);
     let distance = if largest > 0.0 {
         largest * gaps.iter().map(|g| (g / largest).powi(2)).sum::<f64>().sqrt()
@@ -393,6 +428,7 @@ fn reproduction_warning(
     demo: &Demonstration,
     original: &OriginalVelocity,
     joint: usize,
+    position: f64,
 ) -> Result<Option<String>, Error> {
     let (Some(recording), Some(reproduction)) = (&original.recording, &original.reproduction) else {
         return Ok(None);
@@ -403,7 +439,6 @@ fn reproduction_warning(
     }
     let p = &loaded.config.primitive;
     let t0 = loaded.config.demonstration.resample;
-    let position = loaded.config.target.position;
     let z = uniform_phase(t0).map_err(core("the uniform phase"))?;
     let fits = [30, 40, 60, 80, 120].into_iter().filter(|&n| n > p.n && n <= t0).find_map(|n| {
         let spacing = (p.n as f64 - 1.0) / (n as f64 - 1.0);
@@ -441,19 +476,36 @@ pub struct WarmRecord {
     pub flags: Option<FlagCounts>,
 }
 
-/// The target, with the original velocities measured on `original` at step `dt`.
-fn target(
-    loaded: &LoadedConfig,
-    demo: &Demonstration,
-    original: &DMatrix<f64>,
-    dt: f64,
+/// One configured target, built.
+struct BuiltTarget {
+    /// 0-based joint of interest.
     joint: usize,
-) -> Result<Target, Error> {
-    let t = &loaded.config.target;
-    match Target::velocity_ratio(original, dt, joint, t.position, t.ratio) {
-        Ok(target) => Ok(target),
+    /// Its position, rad.
+    position: f64,
+    target: Target,
+    original_velocity: OriginalVelocity,
+}
+
+/// Target `index` of the config: its joint checked against the
+/// demonstration, its velocities measured on its reference.
+fn built_target(loaded: &LoadedConfig, demo: &Demonstration, index: usize) -> Result<BuiltTarget, Error> {
+    let targets = &loaded.config.target;
+    let t = &targets.all()[index];
+    let joints = demo.names().len();
+    if t.joint > joints {
+        let message = format!(
+            "is {}, but the demonstration has {joints} joints ({})",
+            t.joint,
+            demo.names().join(", ")
+        );
+        return Err(loaded.error_at(&targets.key(index, "joint"), message).into());
+    }
+    let joint = t.joint - 1;
+    let (reference, dt) = reference_trajectory(demo, t.reference);
+    let target = match Target::velocity_ratio(reference, dt, joint, t.position, t.ratio) {
+        Ok(target) => target,
         Err(phasemp_core::reward::RewardError::OriginalDoesNotCross { .. }) => {
-            let q = original.column(joint);
+            let q = reference.column(joint);
             let message = format!(
                 "the demonstration's joint {} ({}) never passes {} rad (its range is {:.4} to {:.4} rad)",
                 t.joint,
@@ -462,10 +514,12 @@ fn target(
                 q.min(),
                 q.max()
             );
-            Err(loaded.error_at("target.position", message).into())
+            return Err(loaded.error_at(&targets.key(index, "position"), message).into());
         }
-        Err(e) => Err(core("building the target")(e)),
-    }
+        Err(e) => return Err(core("building the target")(e)),
+    };
+    let original_velocity = original_velocity(demo, joint, t.position)?;
+    Ok(BuiltTarget { joint, position: t.position, target, original_velocity })
 }
 
 fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error> {

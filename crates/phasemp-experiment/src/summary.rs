@@ -40,8 +40,13 @@ pub struct Summary {
     pub samples: usize,
     /// The demonstration and the fit.
     pub demonstration: DemonstrationSummary,
-    /// The target.
+    /// The (first) target.
     pub target: TargetSummary,
+    /// Runs with several targets (`[[target]]`): every target, the first
+    /// one again first, with the crossing the optimized trajectory makes.
+    /// Not written for one target.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets: Vec<TargetReport>,
     /// Metrics of the primitive's reproduction of the demonstration.
     pub original: Metrics,
     /// Metrics, reward and parameters of the optimized trajectory.
@@ -311,6 +316,22 @@ pub struct TargetSummary {
     pub original_velocity: crate::experiment::OriginalVelocity,
 }
 
+/// One of several targets and how the optimized trajectory met it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetReport {
+    /// The target, as `target` describes the first.
+    #[serde(flatten)]
+    pub target: TargetSummary,
+    /// When the original trajectory (`measured_on.original`) crosses, s.
+    pub original_crossing_time: Option<f64>,
+    /// When the optimized trajectory crosses, s (`None`: never).
+    pub optimized_crossing_time: Option<f64>,
+    /// Its velocity of every joint there, rad/s.
+    pub optimized_crossing_velocity: Option<Vec<f64>>,
+    /// `|v_j - v*_j| / |v*_j|` of the target's joint.
+    pub target_error: Option<f64>,
+}
+
 /// docs/method.md §3 metrics of one trajectory, with its reward.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
@@ -405,14 +426,19 @@ pub fn build(
     let demo = &setup.demo;
     let param = setup.param();
     let dt = param.dt();
-    let (joint, position, half_window) = (setup.joint, c.target.position, c.target.half_window);
+    let first = c.target.first();
+    let (joint, position, half_window) = (setup.joint, first.position, first.half_window);
     let (reference, reference_dt) = setup.reference();
     let original = Timed { positions: reference, dt: reference_dt };
     let cmp = compare(original, timed(&executions.optimized), joint, position, half_window)
         .map_err(core("measuring the trajectories"))?;
-    let crossing = first_crossing(reference, reference_dt, joint, position)
+    let crossings = setup
+        .targets
+        .iter()
+        .map(|t| first_crossing(reference, reference_dt, t.joint, t.position))
+        .collect::<Result<Vec<_>, _>>()
         .map_err(core("measuring the original trajectory"))?;
-    let original_reward = Outcome::from_crossing(crossing, &setup.target, c.reward.beta).reward;
+    let original_reward = Outcome::from_crossings(crossings, &setup.targets, c.reward.beta).reward;
     let executed_initial = match &executions.initial {
         e if e.executed => {
             let m = trajectory_metrics(timed(e), reference, joint, position, half_window)
@@ -422,7 +448,7 @@ pub fn build(
         _ => None,
     };
     let measured_on = MeasuredOn {
-        original: match c.target.reference {
+        original: match first.reference {
             Reference::Recording => "the recording (the executed original trajectory) at its own rate".into(),
             Reference::Reproduction => {
                 "the primitive's reproduction of the demonstration (mu_0) at the primitive's step".into()
@@ -469,15 +495,8 @@ pub fn build(
             fit_rank: demo.fit.rank,
             fit_rms_residual: demo.fit.rms_residual,
         },
-        target: TargetSummary {
-            joint: c.target.joint,
-            joint_name: demo.names()[joint].clone(),
-            position,
-            ratio: c.target.ratio,
-            velocity: setup.target.velocity.iter().copied().collect(),
-            reference: c.target.reference,
-            original_velocity: setup.original_velocity.clone(),
-        },
+        target: target_summary(setup, 0),
+        targets: target_reports(setup, executions)?,
         original: metrics(&cmp.original, original_reward),
         optimized: Optimized {
             metrics: metrics(&cmp.optimized, executions.optimized.outcome.reward),
@@ -496,6 +515,48 @@ pub fn build(
         putt: putt_summary(setup, executions),
         warnings: setup.warnings.clone(),
     })
+}
+
+/// Target `index` of the run as the summary describes it.
+fn target_summary(setup: &Setup, index: usize) -> TargetSummary {
+    let config = &setup.loaded.config.target.all()[index];
+    let target = &setup.targets[index];
+    TargetSummary {
+        joint: config.joint,
+        joint_name: setup.demo.names()[target.joint].clone(),
+        position: config.position,
+        ratio: config.ratio,
+        velocity: target.velocity.iter().copied().collect(),
+        reference: config.reference,
+        original_velocity: setup.original_velocities[index].clone(),
+    }
+}
+
+/// With several targets, each one's report; none for one target.
+fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetReport>, Error> {
+    if setup.targets.len() == 1 {
+        return Ok(Vec::new());
+    }
+    let (reference, reference_dt) = setup.reference();
+    let optimized = &executions.optimized;
+    let crossing = |q, dt, t: &phasemp_core::reward::Target| {
+        first_crossing(q, dt, t.joint, t.position).map_err(core("measuring a target's crossing"))
+    };
+    (0..setup.targets.len())
+        .map(|index| {
+            let t = &setup.targets[index];
+            let original = crossing(reference, reference_dt, t)?;
+            let reached = crossing(&optimized.trajectory.positions, optimized.dt, t)?;
+            let wanted = t.velocity[t.joint];
+            Ok(TargetReport {
+                target: target_summary(setup, index),
+                original_crossing_time: original.map(|c| c.time),
+                optimized_crossing_time: reached.as_ref().map(|c| c.time),
+                target_error: reached.as_ref().map(|c| (c.velocity[t.joint] - wanted).abs() / wanted.abs()),
+                optimized_crossing_velocity: reached.map(|c| c.velocity.iter().copied().collect()),
+            })
+        })
+        .collect()
 }
 
 fn initialization(setup: &Setup, checkpoint: &Checkpoint) -> Initialization {

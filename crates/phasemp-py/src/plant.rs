@@ -37,7 +37,7 @@ struct PyPlant {
     kind: String,
     callback: Arc<Py<PyAny>>,
     param: AnyParam,
-    target: Target,
+    targets: Vec<Target>,
     beta: f64,
     names: Vec<String>,
 }
@@ -48,7 +48,7 @@ fn build(context: &PlantContext, kind: &str, callback: Arc<Py<PyAny>>) -> Result
         kind: kind.to_string(),
         callback,
         param: context.param.clone(),
-        target: context.target.clone(),
+        targets: context.targets.to_vec(),
         beta: context.loaded.config.reward.beta,
         names: context.demo.names().to_vec(),
     }))
@@ -85,8 +85,10 @@ impl PyPlant {
         if q.iter().any(|x| !x.is_finite()) {
             return Outcome::non_finite();
         }
-        match first_crossing(q, dt, self.target.joint, self.target.position) {
-            Ok(crossing) => Outcome::from_crossing(crossing, &self.target, self.beta),
+        let crossings: Result<Vec<_>, _> =
+            self.targets.iter().map(|t| first_crossing(q, dt, t.joint, t.position)).collect();
+        match crossings {
+            Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.beta),
             Err(e) => Outcome::failed(e),
         }
     }

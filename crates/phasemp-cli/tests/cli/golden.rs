@@ -1,4 +1,5 @@
-//! The shipped experiments of the paper (and the amplitude about the start pose) against their committed outputs
+//! The shipped experiments of the paper (and two beyond it: the amplitude
+//! about the start pose, two targets) against their committed outputs
 //! (`tests/golden/<experiment>/`): every file of each run directory, byte
 //! for byte, so that a change that is meant to keep the results (a
 //! refactoring, a speed-up) shows at once when it does not.
@@ -15,9 +16,10 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The shipped experiments and the iterations the test runs them at.
-pub const SHIPPED: [(&str, Option<usize>); 7] = [
+pub const SHIPPED: [(&str, Option<usize>); 8] = [
     ("v_a_multi_phase", None),
     ("v_a_multi_phase_start", None),
+    ("v_a_two_targets", None),
     ("v_a_uniform_phase", None),
     ("v_a_shape_only", None),
     ("v_b_half", Some(2)),

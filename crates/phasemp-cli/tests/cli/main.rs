@@ -308,6 +308,47 @@ fn the_amplitude_about_the_start_keeps_the_pose_and_the_path_and_meets_the_targe
     assert!(start["optimized"]["theta"]["lambda"].as_f64().unwrap() <= 1.1);
 }
 
+/// The velocity of `joint` (0-based) at its first crossing of `position`
+/// in a trajectory CSV, by the rule of docs/method.md §2.5, written here
+/// from the file alone.
+fn crossing_velocity_in_csv(csv: &std::path::Path, joint: usize, position: f64) -> Option<f64> {
+    let text = fs::read_to_string(csv).unwrap();
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    rows.windows(2).find_map(|w| {
+        let (a, b) = (w[0][joint + 1] - position, w[1][joint + 1] - position);
+        let crosses =
+            w[0][joint + 1] != w[1][joint + 1] && ((a <= 0.0 && b >= 0.0) || (a >= 0.0 && b <= 0.0));
+        crosses.then(|| (w[1][joint + 1] - w[0][joint + 1]) / (w[1][0] - w[0][0]))
+    })
+}
+
+#[test]
+fn two_targets_in_one_movement_are_both_met_within_3_percent() {
+    let dir = &crate::golden::shipped_runs()["v_a_two_targets"];
+    let summary = json(&dir.join("summary.json"));
+    let targets = summary["targets"].as_array().unwrap();
+    assert_eq!(targets.len(), 2);
+    // The first target is the summary's `target` too.
+    assert_eq!(summary["target"]["position"], targets[0]["position"]);
+    for t in targets {
+        let (position, ratio) = (t["position"].as_f64().unwrap(), t["ratio"].as_f64().unwrap());
+        let original = t["original_velocity"]["reproduction"][0].as_f64().unwrap();
+        let wanted = f64s(&t["velocity"])[0];
+        assert_eq!(wanted, ratio * original);
+        // On the trajectory as optimized (the primitive's step) and as
+        // exported at the recording's rate, whose finer steps measure a
+        // slightly different forward difference.
+        assert!(t["target_error"].as_f64().unwrap() < 0.03, "through {position} rad: {t}");
+        let exported = crossing_velocity_in_csv(&dir.join("optimized.csv"), 0, position).unwrap();
+        let error = (exported / wanted - 1.0).abs();
+        assert!(error < 0.03, "optimized.csv passes {position} rad at {exported} rad/s, target {wanted}");
+    }
+    // One is slower and the other faster than the original: no uniform
+    // retiming does both.
+    assert!(targets[0]["ratio"].as_f64().unwrap() < 1.0 && targets[1]["ratio"].as_f64().unwrap() > 1.0);
+}
+
 #[test]
 fn progress_is_one_line_per_iteration_off_a_terminal() {
     let t = Tmp::new();

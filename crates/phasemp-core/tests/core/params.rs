@@ -261,3 +261,32 @@ fn amplitude_joints_are_checked() {
         assert!(e.to_string().contains("from 1 to 4"), "{e}");
     }
 }
+
+/// Several targets: rewarded as eq. (7) over their stacked velocity
+/// vectors, written out here; a target that is not crossed makes the
+/// rollout a `no_crossing`, whatever the others.
+#[test]
+fn several_targets_are_rewarded_together() {
+    let s = paper_setup();
+    let multi = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let original = multi.trajectory(&multi.initial_mean()).unwrap();
+    let fast = Target::velocity_ratio(&original, s.dt, 0, 0.1, 2.0).unwrap();
+    let slow = Target::velocity_ratio(&original, s.dt, 0, -0.2, 0.5).unwrap();
+    let both = IdealRollout::with_targets(multi.clone(), vec![fast.clone(), slow.clone()], 10.0).unwrap();
+    let theta = vec![0.7, 1.4, 1.0, 2.2, 0.5, 1.0, 1.3, 0.9, 430.0, 1.2];
+    let q = multi.trajectory(&theta).unwrap();
+    let v = |t: &Target| first_crossing(&q, s.dt, t.joint, t.position).unwrap().unwrap().velocity;
+    let sq = |t: &Target| (v(t) - &t.velocity).norm_squared();
+    let expected = (-10.0 * (sq(&fast) + sq(&slow)).sqrt()).exp();
+    let outcome = both.evaluate(&theta);
+    assert_eq!(outcome.status, Status::Crossed);
+    assert!((outcome.reward - expected).abs() < 1e-12 * expected, "{} vs {expected}", outcome.reward);
+    // Each alone is the paper's reward, and together they ask more.
+    let alone = IdealRollout::new(multi.clone(), fast.clone(), 10.0).unwrap().evaluate(&theta);
+    assert!((alone.reward - (-10.0 * sq(&fast).sqrt()).exp()).abs() < 1e-12);
+    assert!(outcome.reward < alone.reward);
+    assert_eq!(outcome.crossing, alone.crossing);
+    let never = Target { position: 5.0, ..slow };
+    let outcome = IdealRollout::with_targets(multi, vec![fast, never], 10.0).unwrap().evaluate(&theta);
+    assert_eq!((outcome.status, outcome.reward), (Status::NoCrossing, 0.0));
+}

@@ -90,8 +90,13 @@ impl ArmParts {
             .with_desired_rate(demo.rate)
             .with_beta(c.reward.beta)
             .with_early_stop(early_stop);
-        let rollout = ArmRollout::new(context.param.clone(), arm_model, context.target.clone(), settings)
-            .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
+        let rollout = ArmRollout::new(
+            context.param.clone(),
+            arm_model,
+            context.single_target("arm")?.clone(),
+            settings,
+        )
+        .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
         let mut parts = ArmParts {
             rollout,
             model,

@@ -17,7 +17,7 @@ pub struct Ideal {
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     super::require_velocity_reward(context, "ideal")?;
     let beta = context.loaded.config.reward.beta;
-    let rollout = IdealRollout::new(context.param.clone(), context.target.clone(), beta)
+    let rollout = IdealRollout::with_targets(context.param.clone(), context.targets.to_vec(), beta)
         .map_err(core("building the rollouts"))?;
     Ok(Box::new(Ideal { rollout, names: context.demo.names().to_vec() }))
 }

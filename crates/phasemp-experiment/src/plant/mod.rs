@@ -123,8 +123,27 @@ pub struct PlantContext<'a> {
     pub demo: &'a Demonstration,
     /// The mode: what `theta` is.
     pub param: AnyParam,
-    /// The target the rewards are measured against.
+    /// The first target.
     pub target: &'a Target,
+    /// Every target the rewards are measured against (the first one first).
+    pub targets: &'a [Target],
+}
+
+impl PlantContext<'_> {
+    /// The one target of a plant that rewards a single crossing; an error
+    /// naming the plant when the config has several.
+    pub fn single_target(&self, kind: &str) -> Result<&Target, ConfigError> {
+        match self.targets {
+            [one] => Ok(one),
+            many => Err(self.loaded.error_at(
+                "target",
+                format!(
+                    "{} targets, but rollout.kind = {kind:?} rewards one crossing; several targets need rollout.kind = \"ideal\"",
+                    many.len()
+                ),
+            )),
+        }
+    }
 }
 
 impl PlantContext<'_> {

@@ -43,8 +43,8 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
         .row_iter()
         .map(|r| std::array::from_fn(|j| r[j]))
         .collect::<Vec<_>>();
-    let joint = c.target.joint - 1;
-    let putt = Putt::new(&model, green, &recording, context.demo.rate, joint, c.target.position)
+    let target = context.single_target("putt")?;
+    let putt = Putt::new(&model, green, &recording, context.demo.rate, target.joint, target.position)
         .map_err(sim_error("placing the ball"))?;
     let mut plant = Putting { parts, putt, kind: c.reward.kind, beta_distance: c.reward.beta_distance };
     let mu0 = context.param.initial_mean();
