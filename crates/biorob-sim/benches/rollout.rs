@@ -1,18 +1,65 @@
-//! Physics only: one tracking of the 12.4 s default putt, in full and
-//! stopped shortly after joint 1's crossing of 0.1 rad (what a Sec. V-B
-//! rollout tracks). One whole Sec. V-B arm rollout (trajectory,
-//! decompression, tracking, crossing and reward), set up from the shipped
-//! config, is benched in `phasemp-experiment` (`benches/arm_rollout.rs`).
-//! The putting task: one putt of the default movement towards a hole 1.5 m
-//! away, until the ball stops (what a putt rollout without an energy term
-//! costs), and with the whole movement.
+//! What the arm costs, from the physics step up:
+//! - `arm/physics_step`: one 1 ms physics step of the arm holding a pose
+//!   (the motor PD drive set, link stops applied, Rapier's pipeline);
+//! - `arm/build_world`: a new Rapier world for one rollout;
+//! - `track/full_putt_12.4s`: one tracking of the whole 12.4 s default
+//!   putt (12,413 physics steps, controller at 1 kHz, sensors at 480 Hz),
+//!   and `track/stop_after_crossing`, stopped shortly after joint 1's
+//!   crossing of 0.1 rad;
+//! - `vb/rollout_mu0`: one whole early-stopped Sec. V-B rollout
+//!   ([`ArmRollout::run`]: the multi-phase trajectory at `mu_0`,
+//!   decompression, tracking until 4 samples after the crossing, crossing
+//!   and reward), the unit of work of `experiments/v_b_double.toml`;
+//! - the putting task: one putt of the default movement towards a hole
+//!   1.5 m away, until the ball stops (what a putt rollout without an
+//!   energy term costs), and with the whole movement.
+
+use std::hint::black_box;
+use std::sync::Arc;
 
 use biorob_sim::golf::{GreenSettings, Putt, track_putt};
-use biorob_sim::{ArmModel, DemoConfig, StopCondition, TrackOptions, demonstration, track};
+use biorob_sim::{
+    Arm, ArmModel, ArmRollout, ArmRolloutSettings, ArmState, DemoConfig, MotorDrive, NJ, SolverSettings,
+    StopCondition, TrackOptions, demonstration, equilibrium_motor_angles, link_matrix, original_trajectory,
+    track,
+};
 use criterion::{Criterion, criterion_group, criterion_main};
-use std::hint::black_box;
+use phasemp_core::prelude::*;
 
-fn rollouts(c: &mut Criterion) {
+/// The default putt's address pose, rad.
+const ADDRESS: [f64; NJ] = [0.0, 0.5, 0.6, 0.3];
+
+/// The arm at rest at the address pose, every motor holding it with the
+/// controller's motor-side gains.
+fn holding_arm(model: &ArmModel) -> Arm {
+    let mut arm = Arm::new(model, &SolverSettings::default()).expect("arm");
+    let theta = equilibrium_motor_angles(model, &ADDRESS);
+    arm.set_state(&ArmState::at_rest(ADDRESS, theta)).expect("state");
+    let c = &model.controller;
+    for (j, &target) in theta.iter().enumerate() {
+        let drive = MotorDrive::Pd {
+            target,
+            kp: c.kp_motor[j],
+            kd: c.kd_motor[j],
+            max_torque: model.joints()[j].max_torque,
+        };
+        arm.set_drive(j, drive).expect("drive");
+    }
+    arm
+}
+
+fn physics(c: &mut Criterion) {
+    let model = ArmModel::load_default().expect("model");
+    let mut g = c.benchmark_group("arm");
+    let mut arm = holding_arm(&model);
+    g.bench_function("physics_step", |b| b.iter(|| black_box(&mut arm).step()));
+    g.bench_function("build_world", |b| {
+        b.iter(|| Arm::new(black_box(&model), &SolverSettings::default()).expect("arm"))
+    });
+    g.finish();
+}
+
+fn tracking(c: &mut Criterion) {
     let model = ArmModel::load_default().expect("model");
     let demo = demonstration(&DemoConfig::default()).expect("demo");
     let full = TrackOptions::default();
@@ -35,5 +82,29 @@ fn rollouts(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rollouts);
+/// The Sec. V-B rollout of `experiments/v_b_double.toml` (multi-phase
+/// mode, `N = 20`, `M = 9`, 500 samples, joint 1 through 0.1 rad at twice
+/// its original velocity), built by hand.
+fn sec_vb_rollout(model: Arc<ArmModel>) -> ArmRollout<MultiPhase> {
+    let original = original_trajectory(&model, &DemoConfig::default()).expect("original");
+    let link = link_matrix(&original);
+    let sampled = compress(&link, original.rate_hz, 500).expect("compress");
+    let primitive = Primitive::fit(&sampled.positions, &FitSettings::default()).expect("fit").primitive;
+    let demo = FittedDemo::new(primitive, sampled.dt, 500).expect("demo");
+    let param = MultiPhaseSettings::default().check(&demo).expect("mode");
+    let target = Target::velocity_ratio(&link, 1.0 / original.rate_hz, 0, 0.1, 2.0).expect("target");
+    ArmRollout::new(param, model, target, ArmRolloutSettings::default()).expect("rollout")
+}
+
+fn sec_vb(c: &mut Criterion) {
+    let model = Arc::new(ArmModel::load_default().expect("model"));
+    let rollout = sec_vb_rollout(model);
+    let mu0 = rollout.param().initial_mean();
+    let mut g = c.benchmark_group("vb");
+    g.sample_size(10);
+    g.bench_function("rollout_mu0", |b| b.iter(|| rollout.run(black_box(&mu0)).unwrap()));
+    g.finish();
+}
+
+criterion_group!(benches, physics, tracking, sec_vb);
 criterion_main!(benches);
