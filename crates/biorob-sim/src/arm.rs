@@ -97,6 +97,10 @@ pub struct Arm {
     spring_dof: [usize; NJ],
     stops: LinkStops,
     steps: u64,
+    /// The state at the end of the last step (or set), read from the
+    /// multibody once per step: the link stops, the tracker and the scene
+    /// all need it.
+    current: ArmState,
 }
 
 impl Arm {
@@ -140,6 +144,11 @@ impl Arm {
             dt: model.timestep as Real,
             num_solver_iterations: solver.substeps,
             num_internal_pgs_iterations: solver.pgs_iterations,
+            // No body of the arm's world enables CCD (the golf ball moves
+            // 2 mm per step at most, a tenth of its radius): without CCD
+            // substeps Rapier skips its per-body fast-motion walk, and the
+            // step is otherwise the same.
+            max_ccd_substeps: 0,
             ..IntegrationParameters::default()
         };
         let g = model.gravity;
@@ -164,9 +173,11 @@ impl Arm {
             spring_dof: [0; NJ],
             stops: LinkStops::default(),
             steps: 0,
+            current: ArmState::default(),
         };
         arm.setup_dofs(model);
         arm.stops = LinkStops::new(model, &arm);
+        arm.current = arm.read_state();
         Ok(arm)
     }
 
@@ -242,6 +253,7 @@ impl Arm {
         mb.forward_kinematics(bodies, false);
         mb.update_rigid_bodies(bodies, false);
         self.steps = 0;
+        self.current = self.read_state();
         Ok(())
     }
 
@@ -254,6 +266,11 @@ impl Arm {
 
     /// The current state.
     pub fn state(&self) -> ArmState {
+        self.current
+    }
+
+    /// The state as the multibody holds it.
+    fn read_state(&self) -> ArmState {
         let (theta, phi) = self.coords();
         let v = self.multibody().generalized_velocity();
         let thetadot = self.motor_dof.map(|d| v[d] as f64);
@@ -277,7 +294,7 @@ impl Arm {
             return Err(SimError::InvalidInput("motor drive parameters must be finite".into()));
         }
         let link = self.motor_link[j];
-        let theta = self.coords().0[j];
+        let theta = self.current.theta[j];
         let mb = self.multibody_mut();
         let data = &mut mb.link_mut(link).expect("link").joint.data;
         match drive {
@@ -297,7 +314,9 @@ impl Arm {
         Ok(())
     }
 
-    /// The world's bodies and colliders, for a scene that adds its own.
+    /// The world's bodies and colliders, for a scene that adds its own
+    /// (it must not move the arm's links: [`Arm::state`] is read once per
+    /// step).
     pub(crate) fn world_mut(&mut self) -> (&mut RigidBodySet, &mut ColliderSet) {
         (&mut self.bodies, &mut self.colliders)
     }
@@ -333,6 +352,7 @@ impl Arm {
             &(),
         );
         self.steps += 1;
+        self.current = self.read_state();
     }
 }
 
@@ -383,7 +403,7 @@ impl LinkStops {
 
 impl Arm {
     fn apply_link_stops(&mut self) {
-        let s = self.state();
+        let s = self.current;
         for j in 0..NJ {
             let tau = self.stops.torque(j, s.q[j], s.qdot[j]);
             let link = &mut self.bodies[self.stops.link_body[j]];

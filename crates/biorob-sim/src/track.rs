@@ -191,6 +191,20 @@ impl Executed {
         Some(std::array::from_fn(|j| (b[j] - a[j]) * self.rate_hz))
     }
 
+    /// Empty, with room for `n` samples (no reallocation while tracking).
+    fn with_capacity(rate_hz: f64, n: usize) -> Self {
+        Executed {
+            rate_hz,
+            time: Vec::with_capacity(n),
+            link: Vec::with_capacity(n),
+            motor: Vec::with_capacity(n),
+            torque: Vec::with_capacity(n),
+            desired: Vec::with_capacity(n),
+            work: Vec::with_capacity(n),
+            ..Default::default()
+        }
+    }
+
     fn push(&mut self, t: f64, s: &ArmState, torque: &Joints, desired: &Joints) {
         self.time.push(t);
         self.link.push(s.q);
@@ -307,7 +321,7 @@ impl<'a> Rollout<'a> {
         let mut arm = Arm::new(model, &opts.solver)?;
         let ctrl = Controller::new(model, opts.compensation);
         arm.set_state(&initial_state(model, &ctrl, desired, &opts.initial))?;
-        let out = Executed { rate_hz: c.sensor_rate_hz, ..Default::default() };
+        let out = Executed::with_capacity(c.sensor_rate_hz, n_samples);
         Ok(Rollout { model, desired, opts, arm, ctrl, out, steps_per_tick, n_samples, crossing: None })
     }
 
