@@ -73,7 +73,8 @@ pub enum MotorDrive {
     },
 }
 
-/// A Rapier world holding one arm.
+/// A Rapier world holding one arm: the links as a Rapier multibody, the
+/// rotors as states of their own (docs/arm.md §1).
 pub struct Arm {
     bodies: RigidBodySet,
     colliders: ColliderSet,
@@ -89,17 +90,17 @@ pub struct Arm {
     gravity: Vector,
     dt: f64,
     mb: MultibodyIndex,
-    /// Link ids (in the multibody) of the rotor and spring joints.
-    motor_link: [usize; NJ],
-    spring_link: [usize; NJ],
-    /// Generalized-coordinate indices of the rotor and spring DoFs.
-    motor_dof: [usize; NJ],
-    spring_dof: [usize; NJ],
+    /// Link ids (in the multibody) of the links' hinges, whose coordinate
+    /// is the link angle `q`.
+    link: [usize; NJ],
+    /// Generalized-coordinate indices of those hinges.
+    link_dof: [usize; NJ],
+    rotors: [Rotor; NJ],
+    drives: [MotorDrive; NJ],
     stops: LinkStops,
     steps: u64,
-    /// The state at the end of the last step (or set), read from the
-    /// multibody once per step: the link stops, the tracker and the scene
-    /// all need it.
+    /// The state at the end of the last step (or set): the rotors' part is
+    /// the arm's own, the links' is read from the multibody once per step.
     current: ArmState,
 }
 
@@ -126,18 +127,15 @@ impl Arm {
                 SimError::model(model.path(), format!("joint {name} missing from the Rapier multibody"))
             })
         };
-        let mut motor_link = [0; NJ];
-        let mut spring_link = [0; NJ];
+        let mut link = [0; NJ];
         let mut mb = None;
-        for j in 0..NJ {
-            let (mi, ml) = link_of(&multibodies, find(&format!("motor{}", j + 1))?);
-            let (si, sl) = link_of(&multibodies, find(&format!("spring{}", j + 1))?);
-            if mb.is_some_and(|m| m != mi) || mi != si {
+        for (j, l) in link.iter_mut().enumerate() {
+            let (mi, li) = link_of(&multibodies, find(&format!("spring{}", j + 1))?);
+            if mb.is_some_and(|m| m != mi) {
                 return Err(SimError::model(model.path(), "the arm's joints must form one multibody"));
             }
             mb = Some(mi);
-            motor_link[j] = ml;
-            spring_link[j] = sl;
+            *l = li;
         }
         let mb = mb.expect("NJ > 0");
         let params = IntegrationParameters {
@@ -167,40 +165,37 @@ impl Arm {
             dt: model.timestep,
             gravity: Vector::new(g[0] as Real, g[1] as Real, g[2] as Real),
             mb,
-            motor_link,
-            spring_link,
-            motor_dof: [0; NJ],
-            spring_dof: [0; NJ],
+            link,
+            link_dof: [0; NJ],
+            rotors: std::array::from_fn(|j| Rotor::new(model, j)),
+            drives: [MotorDrive::Off; NJ],
             stops: LinkStops::default(),
             steps: 0,
             current: ArmState::default(),
         };
         arm.setup_dofs(model);
         arm.stops = LinkStops::new(model, &arm);
-        arm.current = arm.read_state();
+        arm.current = arm.read_state(&[0.0; NJ], &[0.0; NJ]);
         Ok(arm)
     }
 
     /// Resolves DoF indices and replaces Rapier's default per-DoF damping
-    /// with exactly the file's values (zero where the file has none).
+    /// with exactly the file's spring damping (the rotors' damping is
+    /// theirs, [`Rotor`]).
     fn setup_dofs(&mut self, model: &ArmModel) {
-        let (ml, sl) = (self.motor_link, self.spring_link);
+        let link = self.link;
         // The root is fixed: forward kinematics drops its six free DoFs,
         // which renumbers the others, so resolve indices only afterwards.
         let bodies = &self.bodies;
         let multibody = self.multibodies.get_multibody_mut(self.mb).expect("arm multibody");
         multibody.forward_kinematics(bodies, false);
-        let dof = |mb: &Multibody, l: usize| mb.link(l).expect("link").assembly_id();
-        let motor_dof = ml.map(|l| dof(multibody, l));
-        let spring_dof = sl.map(|l| dof(multibody, l));
+        let link_dof = link.map(|l| multibody.link(l).expect("link").assembly_id());
         let damping = multibody.damping_mut();
         damping.fill(0.0);
         for j in 0..NJ {
-            damping[motor_dof[j]] = model.joints[j].motor_damping as Real;
-            damping[spring_dof[j]] = model.joints[j].spring_damping as Real;
+            damping[link_dof[j]] = model.joints[j].spring_damping as Real;
         }
-        self.motor_dof = motor_dof;
-        self.spring_dof = spring_dof;
+        self.link_dof = link_dof;
     }
 
     fn multibody(&self) -> &Multibody {
@@ -227,41 +222,30 @@ impl Arm {
         if !state.is_finite() {
             return Err(SimError::InvalidInput("arm state must be finite".into()));
         }
-        let (md, sd) = (self.motor_dof, self.spring_dof);
+        let (dof, current) = (self.link_dof, self.link_angles());
         let mb = self.multibody_mut();
-        let n = mb.ndofs();
-        let mut disp = vec![0.0; n];
+        let mut disp = vec![0.0; mb.ndofs()];
         for j in 0..NJ {
-            disp[md[j]] = state.theta[j] as Real;
-            disp[sd[j]] = (state.q[j] - state.theta[j]) as Real;
+            disp[dof[j]] = (state.q[j] - current[j]) as Real;
         }
-        let current = self.coords();
-        for j in 0..NJ {
-            disp[md[j]] -= current.0[j] as Real;
-            disp[sd[j]] -= current.1[j] as Real;
-        }
-        let mb = self.multibody_mut();
         mb.apply_displacements(&disp);
         let mut v = mb.generalized_velocity_mut();
         v.fill(0.0);
         for j in 0..NJ {
-            v[md[j]] = state.thetadot[j] as Real;
-            v[sd[j]] = (state.qdot[j] - state.thetadot[j]) as Real;
+            v[dof[j]] = state.qdot[j] as Real;
         }
         let bodies = &mut self.bodies;
         let mb = self.multibodies.get_multibody_mut(self.mb).expect("arm multibody");
         mb.forward_kinematics(bodies, false);
         mb.update_rigid_bodies(bodies, false);
         self.steps = 0;
-        self.current = self.read_state();
+        self.current = self.read_state(&state.theta, &state.thetadot);
         Ok(())
     }
 
-    /// Rotor angles and spring deflections.
-    fn coords(&self) -> (Joints, Joints) {
+    fn link_angles(&self) -> Joints {
         let mb = self.multibody();
-        let angle = |l: usize| mb.link(l).expect("link").joint.coords()[3] as f64;
-        (self.motor_link.map(angle), self.spring_link.map(angle))
+        self.link.map(|l| mb.link(l).expect("link").joint.coords()[3] as f64)
     }
 
     /// The current state.
@@ -269,17 +253,14 @@ impl Arm {
         self.current
     }
 
-    /// The state as the multibody holds it.
-    fn read_state(&self) -> ArmState {
-        let (theta, phi) = self.coords();
+    /// The links' state from the multibody, with the rotors' given.
+    fn read_state(&self, theta: &Joints, thetadot: &Joints) -> ArmState {
         let v = self.multibody().generalized_velocity();
-        let thetadot = self.motor_dof.map(|d| v[d] as f64);
-        let phidot = self.spring_dof.map(|d| v[d] as f64);
         ArmState {
-            q: std::array::from_fn(|j| theta[j] + phi[j]),
-            qdot: std::array::from_fn(|j| thetadot[j] + phidot[j]),
-            theta,
-            thetadot,
+            q: self.link_angles(),
+            qdot: self.link_dof.map(|d| v[d] as f64),
+            theta: *theta,
+            thetadot: *thetadot,
         }
     }
 
@@ -293,24 +274,7 @@ impl Arm {
         {
             return Err(SimError::InvalidInput("motor drive parameters must be finite".into()));
         }
-        let link = self.motor_link[j];
-        let theta = self.current.theta[j];
-        let mb = self.multibody_mut();
-        let data = &mut mb.link_mut(link).expect("link").joint.data;
-        match drive {
-            MotorDrive::Off => {
-                data.motor_axes.remove(JointAxesMask::ANG_X);
-            }
-            MotorDrive::Locked => {
-                data.set_motor(JointAxis::AngX, theta as Real, 0.0, 0.0, 0.0);
-                data.set_motor_max_force(JointAxis::AngX, Real::MAX);
-            }
-            MotorDrive::Pd { target, kp, kd, max_torque } => {
-                data.set_motor(JointAxis::AngX, target as Real, 0.0, kp as Real, kd as Real);
-                data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-                data.set_motor_max_force(JointAxis::AngX, max_torque as Real);
-            }
-        }
+        self.drives[j] = drive;
         Ok(())
     }
 
@@ -333,9 +297,18 @@ impl Arm {
         touching(&self.narrow_phase, a, b)
     }
 
-    /// Advances the physics by one time step.
+    /// Advances the physics by one time step: the rotors first, each
+    /// against its link's angle predicted to the end of the step, then the
+    /// links through Rapier, each spring pulling towards its rotor's new
+    /// angle (docs/arm.md §1, "the rotors").
     pub fn step(&mut self) {
-        self.apply_link_stops();
+        let s = self.current;
+        let dt = self.dt;
+        let thetadot: Joints =
+            std::array::from_fn(|j| self.rotors[j].rate_after_step(&s, j, &self.drives[j], dt));
+        let theta: Joints = std::array::from_fn(|j| s.theta[j] + dt * thetadot[j]);
+        self.pull_springs_to(&theta);
+        self.apply_link_torques(&s, &thetadot);
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -352,14 +325,136 @@ impl Arm {
             &(),
         );
         self.steps += 1;
-        self.current = self.read_state();
+        self.current = self.read_state(&theta, &thetadot);
+    }
+
+    /// Each link's spring rest angle becomes its rotor's angle `theta`:
+    /// Rapier integrates `-k (q - theta)` implicitly in `q`.
+    fn pull_springs_to(&mut self, theta: &Joints) {
+        let (link, rotors) = (self.link, self.rotors);
+        let mb = self.multibody_mut();
+        for j in 0..NJ {
+            let joint = &mut mb.link_mut(link[j]).expect("link").joint;
+            joint.set_spring(3, rotors[j].stiffness as Real, theta[j] as Real);
+        }
+    }
+}
+
+/// One rotor: a 1-DoF state (its angle `theta` relative to the link it
+/// hangs from) turned by its motor and coupled to its own link through the
+/// series spring. With the rotor bodies massless (docs/arm.md §1), the
+/// kinetic energy splits into the links' and `I_r thetadot^2 / 2`, so the
+/// rotor's equation is its own: `I_r thetaddot = tau - b_m thetadot
+/// - k (theta - q) - b_s (thetadot - qdot) - friction`.
+#[derive(Clone, Copy, Debug)]
+struct Rotor {
+    /// Inertia about its axis, kg m^2.
+    inertia: f64,
+    /// Motor viscous friction, N m s/rad.
+    damping: f64,
+    /// Motor Coulomb friction, N m.
+    friction: f64,
+    /// Motor-side stops, rad.
+    range: [f64; 2],
+    /// Spring stiffness, N m/rad.
+    stiffness: f64,
+    /// Spring damping, N m s/rad.
+    spring_damping: f64,
+    /// Deflection stops (on `q - theta`), rad.
+    spring_range: [f64; 2],
+}
+
+impl Rotor {
+    fn new(model: &ArmModel, j: usize) -> Self {
+        let p = &model.joints[j];
+        Rotor {
+            inertia: model.rotor_inertia[j],
+            damping: p.motor_damping,
+            friction: p.motor_friction,
+            range: p.motor_range,
+            stiffness: p.stiffness,
+            spring_damping: p.spring_damping,
+            spring_range: p.spring_range,
+        }
+    }
+
+    /// The rotor's rate at the end of a step of `dt` from state `s` (joint
+    /// `j`), by backward Euler in every force on it (spring, damping, the
+    /// implicit PD motor, friction that truly sticks), the link's angle
+    /// taken at `q + dt qdot`; then kept inside its stops.
+    fn rate_after_step(&self, s: &ArmState, j: usize, drive: &MotorDrive, dt: f64) -> f64 {
+        let (theta, q_end) = (s.theta[j], s.q[j] + dt * s.qdot[j]);
+        // The force on the rotor at end rate w, friction and motor aside,
+        // is `free - stiff * w`.
+        let stiff = self.inertia / dt + self.damping + self.spring_damping + self.stiffness * dt;
+        let free = self.inertia * s.thetadot[j] / dt
+            + self.stiffness * (q_end - theta)
+            + self.spring_damping * s.qdot[j];
+        let motor = match *drive {
+            MotorDrive::Locked => return 0.0,
+            MotorDrive::Off => ImplicitPd { torque: 0.0, slope: 0.0, max: 0.0 },
+            MotorDrive::Pd { target, kp, kd, max_torque } => {
+                ImplicitPd { torque: kp * (target - theta), slope: kp * dt + kd, max: max_torque }
+            }
+        };
+        let w = motor.rate_with_friction(free, stiff, self.friction);
+        self.within_stops(theta, q_end, w, dt)
+    }
+
+    /// `w` limited so that the end angle stays within the deflection stops
+    /// (against the predicted link angle) and, first, the motor stops.
+    fn within_stops(&self, theta: f64, q_end: f64, w: f64, dt: f64) -> f64 {
+        let [dlo, dhi] = self.spring_range;
+        let [lo, hi] = self.range;
+        let end = (theta + dt * w).clamp(q_end - dhi, q_end - dlo).clamp(lo, hi);
+        if end == theta + dt * w { w } else { (end - theta) / dt }
+    }
+}
+
+/// A force-based PD motor evaluated at the end of the step: at end rate
+/// `w` it applies `clamp(torque - slope * w, +-max)`.
+struct ImplicitPd {
+    torque: f64,
+    slope: f64,
+    max: f64,
+}
+
+impl ImplicitPd {
+    fn at(&self, w: f64) -> f64 {
+        (self.torque - self.slope * w).clamp(-self.max, self.max)
+    }
+
+    /// The end rate `w` with `free + motor(w) - stiff * w` balanced by the
+    /// Coulomb friction `friction`: zero while the friction can hold it.
+    fn rate_with_friction(&self, free: f64, stiff: f64, friction: f64) -> f64 {
+        let at_rest = free + self.at(0.0);
+        if at_rest.abs() <= friction {
+            return 0.0;
+        }
+        self.rate_with_force(free - friction * at_rest.signum(), stiff)
+    }
+
+    /// The end rate `w` with `free + motor(w) = stiff * w`; the left side
+    /// falls and the right rises with `w`, so one of the motor's three
+    /// pieces (within its limit, at `+max`, at `-max`) holds the root.
+    fn rate_with_force(&self, free: f64, stiff: f64) -> f64 {
+        let w = (free + self.torque) / (stiff + self.slope);
+        let torque = self.torque - self.slope * w;
+        if torque > self.max {
+            (free + self.max) / stiff
+        } else if torque < -self.max {
+            (free - self.max) / stiff
+        } else {
+            w
+        }
     }
 }
 
 /// Link-side end stops as penalty torques between link `j-1` and link `j`
-/// (Rapier's multibody cannot limit the sum `q = theta + phi` of two joint
-/// coordinates). Explicit but stable at the file's stiffness: it acts on
-/// the link-side inertia (>= 0.1 kg m^2), not on the light rotor.
+/// (the file's stops are tendons on `q = theta + phi`, which here is the
+/// link hinge's own angle; the penalty keeps the file's stiffness and
+/// damping). Explicit but stable at the file's stiffness: it acts on the
+/// link-side inertia (>= 0.1 kg m^2), not on the light rotor.
 #[derive(Clone, Debug, Default)]
 struct LinkStops {
     range: [[f64; 2]; NJ],
@@ -374,7 +469,7 @@ impl LinkStops {
     fn new(model: &ArmModel, arm: &Arm) -> Self {
         let mb = arm.multibody();
         let body = |l: usize| mb.link(l).expect("link").rigid_body_handle();
-        let link_body: Vec<_> = arm.spring_link.iter().map(|&l| body(l)).collect();
+        let link_body: Vec<_> = arm.link.iter().map(|&l| body(l)).collect();
         let parent_body = (0..NJ).map(|j| (j > 0).then(|| link_body[j - 1])).collect();
         let axis =
             model.joints.iter().map(|p| Vector::new(p.axis[0] as Real, p.axis[1] as Real, p.axis[2] as Real));
@@ -402,10 +497,14 @@ impl LinkStops {
 }
 
 impl Arm {
-    fn apply_link_stops(&mut self) {
-        let s = self.current;
-        for j in 0..NJ {
-            let tau = self.stops.torque(j, s.q[j], s.qdot[j]);
+    /// The explicit torques on each link hinge for the next step, applied
+    /// between link `j-1` and link `j`: the link stop and the spring
+    /// damping's pull by the rotor's new rate, `b_s thetadot` (Rapier
+    /// takes the `-b_s qdot` part implicitly, as the hinge's damping).
+    fn apply_link_torques(&mut self, s: &ArmState, thetadot: &Joints) {
+        for (j, rate) in thetadot.iter().enumerate() {
+            let stop = self.stops.torque(j, s.q[j], s.qdot[j]);
+            let tau = stop + self.rotors[j].spring_damping * rate;
             let link = &mut self.bodies[self.stops.link_body[j]];
             link.reset_torques(false);
             if tau == 0.0 {

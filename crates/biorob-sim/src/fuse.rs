@@ -23,8 +23,55 @@ pub(crate) fn fuse_static_leaves(model: &mut Model) {
             fold_into_parent(model, id);
         }
     }
-    let mut remap = vec![usize::MAX; n];
-    let mut kept: Vec<BodyEntry> = Vec::with_capacity(n);
+    remove_bodies(model, &removable);
+}
+
+/// Takes each rotor (the body of one of the hinges `rotor_joints`) out of
+/// the model, for the Rapier multibody of the links alone (docs/arm.md §1,
+/// "the rotors"): the rotor's one child, its link, hangs from the rotor's
+/// parent at the same rest pose, so its hinge turns by the link angle
+/// `q = theta + phi`; the rotor's inertial rides on that parent (its
+/// inertia about its own axis is the rotor state's, [`axis_inertia`]). The
+/// link's range (the spring's deflection stops) is dropped: the rotor state
+/// applies it. The actuators go too, as the arm drives its rotors itself.
+pub(crate) fn fold_rotors(model: &mut Model, rotor_joints: &[String]) {
+    let n = model.bodies.len();
+    let mut removable = vec![false; n];
+    for name in rotor_joints {
+        let is_rotor = |e: &BodyEntry| e.body.joints.iter().any(|j| j.name.as_deref() == Some(name));
+        let Some(rotor) = model.bodies.iter().position(is_rotor) else { continue };
+        let children: Vec<usize> = (0..n).filter(|&c| model.bodies[c].parent == Some(rotor)).collect();
+        let rotor_pose = model.bodies[rotor].body.pose;
+        let parent = model.bodies[rotor].parent;
+        for c in children {
+            let child = &mut model.bodies[c];
+            child.parent = parent;
+            child.body.pose = rotor_pose * child.body.pose;
+            child.body.joints.iter_mut().for_each(|j| j.range = None);
+        }
+        model.bodies[rotor].body.joints.clear();
+        if parent != Some(0) {
+            fold_into_parent(model, rotor);
+        }
+        removable[rotor] = true;
+    }
+    remove_bodies(model, &removable);
+    model.actuators.clear();
+}
+
+/// The inertia of `inertial` (in its body's frame) about the line through
+/// `point` along the unit `axis`, kg m^2.
+pub(crate) fn axis_inertia(inertial: &Inertial, point: [f64; 3], axis: [f64; 3]) -> f64 {
+    let m = MassFrame::from_inertial(inertial, &Isometry3::identity());
+    let a = Vector3::from(axis);
+    let arm = (m.com - Vector3::from(point)).cross(&a);
+    a.dot(&(m.inertia * a)) + m.mass * arm.norm_squared()
+}
+
+/// Drops the bodies marked `removable`, renumbering the parents of the rest.
+fn remove_bodies(model: &mut Model, removable: &[bool]) {
+    let mut remap = vec![usize::MAX; removable.len()];
+    let mut kept: Vec<BodyEntry> = Vec::with_capacity(removable.len());
     for (id, entry) in model.bodies.iter().enumerate() {
         if !removable[id] {
             remap[id] = kept.len();

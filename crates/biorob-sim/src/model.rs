@@ -143,6 +143,10 @@ pub struct ArmModel {
     truth: GravityModel,
     estimate: GravityModel,
     golf: Option<GolfModel>,
+    /// Each rotor's inertia about its axis: the `armature` plus the rotor
+    /// body's own, kg m^2.
+    pub(crate) rotor_inertia: Joints,
+    /// The links alone (the rotors are the arm's own states, docs/arm.md §1).
     pub(crate) robot: MjcfRobot,
 }
 
@@ -179,6 +183,7 @@ impl ArmModel {
         let est = (custom.names("est_body_names", path)?, custom.numeric("est_body_mass", None, path)?);
         let estimate = chain.gravity_model(&model, Some(est), path)?;
         let golf = golf_model(&model, &chain, &custom, path)?;
+        let rotor_inertia = chain.rotor_inertia(&model, &joints);
         let opts = MjcfLoaderOptions {
             make_roots_fixed: true,
             create_colliders_from_collision_shapes: false,
@@ -187,6 +192,8 @@ impl ArmModel {
         };
         let mut fused = model.clone();
         crate::fuse::fuse_static_leaves(&mut fused);
+        let motors: Vec<String> = (1..=NJ).map(|j| format!("motor{j}")).collect();
+        crate::fuse::fold_rotors(&mut fused, &motors);
         // `Arm` applies the link stops itself; the loader would turn the
         // fixed tendons into joint couplings.
         fused.tendons.clear();
@@ -202,6 +209,7 @@ impl ArmModel {
             truth,
             estimate,
             golf,
+            rotor_inertia,
             robot,
         })
     }
@@ -568,6 +576,19 @@ impl Chain {
             }
         }
         Ok(Chain { rotor, link })
+    }
+
+    /// Each rotor's inertia about its hinge: the armature and its body's.
+    fn rotor_inertia(&self, model: &Model, joints: &[JointParams; NJ]) -> Joints {
+        std::array::from_fn(|j| {
+            let body = &model.bodies[self.rotor[j]].body;
+            let hinge = &body.joints[0];
+            let own = body
+                .inertial
+                .as_ref()
+                .map_or(0.0, |i| crate::fuse::axis_inertia(i, hinge.pos, normalized(hinge.axis)));
+            joints[j].armature + own
+        })
     }
 
     fn joint_params(&self, model: &Model, path: &Path) -> Result<[JointParams; NJ], SimError> {
