@@ -173,16 +173,16 @@ impl Arm {
             steps: 0,
             current: ArmState::default(),
         };
-        arm.setup_dofs(model);
+        arm.setup_dofs();
         arm.stops = LinkStops::new(model, &arm);
         arm.current = arm.read_state(&[0.0; NJ], &[0.0; NJ]);
         Ok(arm)
     }
 
-    /// Resolves DoF indices and replaces Rapier's default per-DoF damping
-    /// with exactly the file's spring damping (the rotors' damping is
-    /// theirs, [`Rotor`]).
-    fn setup_dofs(&mut self, model: &ArmModel) {
+    /// Resolves DoF indices and removes Rapier's default per-DoF damping:
+    /// the spring damping is applied with the rotor's rate
+    /// ([`Arm::apply_link_torques`]).
+    fn setup_dofs(&mut self) {
         let link = self.link;
         // The root is fixed: forward kinematics drops its six free DoFs,
         // which renumbers the others, so resolve indices only afterwards.
@@ -190,11 +190,7 @@ impl Arm {
         let multibody = self.multibodies.get_multibody_mut(self.mb).expect("arm multibody");
         multibody.forward_kinematics(bodies, false);
         let link_dof = link.map(|l| multibody.link(l).expect("link").assembly_id());
-        let damping = multibody.damping_mut();
-        damping.fill(0.0);
-        for j in 0..NJ {
-            damping[link_dof[j]] = model.joints[j].spring_damping as Real;
-        }
+        multibody.damping_mut().fill(0.0);
         self.link_dof = link_dof;
     }
 
@@ -504,7 +500,7 @@ impl Arm {
     fn apply_link_torques(&mut self, s: &ArmState, thetadot: &Joints) {
         for (j, rate) in thetadot.iter().enumerate() {
             let stop = self.stops.torque(j, s.q[j], s.qdot[j]);
-            let tau = stop + self.rotors[j].spring_damping * rate;
+            let tau = stop - self.rotors[j].spring_damping * (s.qdot[j] - rate);
             let link = &mut self.bodies[self.stops.link_body[j]];
             link.reset_torques(false);
             if tau == 0.0 {
