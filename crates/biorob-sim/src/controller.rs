@@ -4,9 +4,10 @@
 //!      + Kd_q (qdot_des - qdot) + g(q_des) + tau_s sign(qdot_des)`,
 //! `theta_des = q_des + g(q_des) / k`, saturated at the joint's max torque.
 //!
-//! Stable implementation: the motor-side PD (`Kp_m`, `Kd_m`) is Rapier's
-//! force-based joint motor, solved implicitly at the end of each physics
-//! step with its force capped at the torque limit. The link-side PD, the
+//! Stable implementation: the motor-side PD (`Kp_m`, `Kd_m`) is a
+//! force-based motor in the rotor's backward-Euler step (docs/arm.md §1,
+//! "the rotors"), evaluated at the end of each physics step with its force
+//! capped at the torque limit. The link-side PD, the
 //! gravity and the stiction terms are sampled once per control tick from
 //! the sensed state and folded into the motor's position target
 //! (`target = theta_des + u_ff / Kp_m`), so the motor applies exactly the
