@@ -102,6 +102,9 @@ pub struct Arm {
     /// The state at the end of the last step (or set): the rotors' part is
     /// the arm's own, the links' is read from the multibody once per step.
     current: ArmState,
+    /// The link rates one step before `current` (equal to its own after a
+    /// set state), to predict the rates at the end of the next step.
+    previous_qdot: Joints,
 }
 
 impl Arm {
@@ -172,6 +175,7 @@ impl Arm {
             stops: LinkStops::default(),
             steps: 0,
             current: ArmState::default(),
+            previous_qdot: [0.0; NJ],
         };
         arm.setup_dofs();
         arm.stops = LinkStops::new(model, &arm);
@@ -236,6 +240,7 @@ impl Arm {
         mb.update_rigid_bodies(bodies, false);
         self.steps = 0;
         self.current = self.read_state(&state.theta, &state.thetadot);
+        self.previous_qdot = self.current.qdot;
         Ok(())
     }
 
@@ -300,11 +305,16 @@ impl Arm {
     pub fn step(&mut self) {
         let s = self.current;
         let dt = self.dt;
-        let thetadot: Joints =
-            std::array::from_fn(|j| self.rotors[j].rate_after_step(&s, j, &self.drives[j], dt));
+        // The links' rates at the end of the step, extrapolated from the
+        // last step's change: backward Euler couples each rotor to them.
+        let qdot_end: Joints = std::array::from_fn(|j| 2.0 * s.qdot[j] - self.previous_qdot[j]);
+        let thetadot: Joints = std::array::from_fn(|j| {
+            let link = LinkMotion { q: s.q[j], qdot_end: qdot_end[j] };
+            self.rotors[j].rate_after_step(s.theta[j], s.thetadot[j], link, &self.drives[j], dt)
+        });
         let theta: Joints = std::array::from_fn(|j| s.theta[j] + dt * thetadot[j]);
         self.pull_springs_to(&theta);
-        self.apply_link_torques(&s, &thetadot);
+        self.apply_link_torques(&s, &qdot_end, &thetadot);
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -321,6 +331,7 @@ impl Arm {
             &(),
         );
         self.steps += 1;
+        self.previous_qdot = s.qdot;
         self.current = self.read_state(&theta, &thetadot);
     }
 
@@ -374,18 +385,25 @@ impl Rotor {
         }
     }
 
-    /// The rotor's rate at the end of a step of `dt` from state `s` (joint
-    /// `j`), by backward Euler in every force on it (spring, damping, the
-    /// implicit PD motor, friction that truly sticks), the link's angle
-    /// taken at `q + dt qdot`; then kept inside its stops.
-    fn rate_after_step(&self, s: &ArmState, j: usize, drive: &MotorDrive, dt: f64) -> f64 {
-        let (theta, q_end) = (s.theta[j], s.q[j] + dt * s.qdot[j]);
+    /// The rotor's rate at the end of a step of `dt` from angle `theta`
+    /// and rate `thetadot`, by backward Euler in every force on it (spring,
+    /// damping, the implicit PD motor, friction that truly sticks), its
+    /// link's end rate predicted; then kept inside its stops.
+    fn rate_after_step(
+        &self,
+        theta: f64,
+        thetadot: f64,
+        link: LinkMotion,
+        drive: &MotorDrive,
+        dt: f64,
+    ) -> f64 {
+        let q_end = link.q + dt * link.qdot_end;
         // The force on the rotor at end rate w, friction and motor aside,
         // is `free - stiff * w`.
         let stiff = self.inertia / dt + self.damping + self.spring_damping + self.stiffness * dt;
-        let free = self.inertia * s.thetadot[j] / dt
+        let free = self.inertia * thetadot / dt
             + self.stiffness * (q_end - theta)
-            + self.spring_damping * s.qdot[j];
+            + self.spring_damping * link.qdot_end;
         let motor = match *drive {
             MotorDrive::Locked => return 0.0,
             MotorDrive::Off => ImplicitPd { torque: 0.0, slope: 0.0, max: 0.0 },
@@ -405,6 +423,13 @@ impl Rotor {
         let end = (theta + dt * w).clamp(q_end - dhi, q_end - dlo).clamp(lo, hi);
         if end == theta + dt * w { w } else { (end - theta) / dt }
     }
+}
+
+/// A link's angle at the start of a step and its rate predicted for the end.
+#[derive(Clone, Copy, Debug)]
+struct LinkMotion {
+    q: f64,
+    qdot_end: f64,
 }
 
 /// A force-based PD motor evaluated at the end of the step: at end rate
@@ -495,12 +520,12 @@ impl LinkStops {
 impl Arm {
     /// The explicit torques on each link hinge for the next step, applied
     /// between link `j-1` and link `j`: the link stop and the spring
-    /// damping's pull by the rotor's new rate, `b_s thetadot` (Rapier
-    /// takes the `-b_s qdot` part implicitly, as the hinge's damping).
-    fn apply_link_torques(&mut self, s: &ArmState, thetadot: &Joints) {
+    /// damping `-b_s (qdot - thetadot)` at the end of the step, with the
+    /// link's predicted rate `qdot_end` and the rotor's new one.
+    fn apply_link_torques(&mut self, s: &ArmState, qdot_end: &Joints, thetadot: &Joints) {
         for (j, rate) in thetadot.iter().enumerate() {
             let stop = self.stops.torque(j, s.q[j], s.qdot[j]);
-            let tau = stop - self.rotors[j].spring_damping * (s.qdot[j] - rate);
+            let tau = stop - self.rotors[j].spring_damping * (qdot_end[j] - rate);
             let link = &mut self.bodies[self.stops.link_body[j]];
             link.reset_torques(false);
             if tau == 0.0 {
