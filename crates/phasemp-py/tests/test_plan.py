@@ -39,7 +39,7 @@ def test_a_target_is_a_scalar_or_every_joint_s_velocity(setup):
         np.testing.assert_array_equal(vector["b"], scalar["b"])
     with pytest.raises(pm.PhasempError, match="velocity has 3 entries, expected one per joint"):
         pm.plan(prim, dt, [(0, 0.1, target[:3])])
-    with pytest.raises(pm.PhasempError, match="velocity of joint 2 is not finite"):
+    with pytest.raises(pm.PhasempError, match="velocity of joint 3 is not finite"):
         pm.plan(prim, dt, [(0, 0.1, [target[0], 0.0, np.nan, 0.0])])
     with pytest.raises(pm.PhasempError, match="target velocity: expected a number"):
         pm.plan(prim, dt, [(0, 0.1, "fast")])

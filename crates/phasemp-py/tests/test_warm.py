@@ -201,7 +201,7 @@ def test_nan_rows_are_no_crossing(setup):
     ws = pm.WarmStart(prim, dt, (JOINT, POSITION, target), {"max_rounds": 3})
     first = ws.ask()
     # The plan's own theta not crossing leaves nothing to correct; the batch stays asked.
-    with pytest.raises(pm.PhasempError, match="does not pass joint 0 through 0.1 rad"):
+    with pytest.raises(pm.PhasempError, match="does not pass joint 1 through 0.1 rad"):
         ws.tell(np.array([nan, nan, nan]))
     np.testing.assert_array_equal(ws.ask(), first)
     assert ws.rollouts == 0
