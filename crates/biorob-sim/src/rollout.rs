@@ -266,7 +266,7 @@ impl Counters {
 pub struct ArmRollout<P> {
     param: P,
     model: Arc<ArmModel>,
-    target: Target,
+    targets: Vec<Target>,
     settings: ArmRolloutSettings,
     counters: Counters,
 }
@@ -287,7 +287,7 @@ impl<P: Clone> Clone for ArmRollout<P> {
         ArmRollout {
             param: self.param.clone(),
             model: self.model.clone(),
-            target: self.target.clone(),
+            targets: self.targets.clone(),
             settings: self.settings.clone(),
             counters,
         }
@@ -303,16 +303,33 @@ impl<P: Parameterization> ArmRollout<P> {
         target: Target,
         settings: ArmRolloutSettings,
     ) -> Result<Self, RolloutError> {
+        Self::with_targets(param, model, vec![target], settings)
+    }
+
+    /// Rollouts rewarded against every one of `targets` (at least one) at
+    /// once (docs/method.md §2.5, several targets); an early stop waits for
+    /// the last of their crossings.
+    pub fn with_targets(
+        param: P,
+        model: Arc<ArmModel>,
+        targets: Vec<Target>,
+        settings: ArmRolloutSettings,
+    ) -> Result<Self, RolloutError> {
         settings.check()?;
+        if targets.is_empty() {
+            return Err(RolloutError::Settings("an arm rollout needs at least one target".into()));
+        }
         if param.joints() != NJ {
             return Err(RolloutError::Settings(format!(
                 "the parameterization has {} joints, the arm {NJ}",
                 param.joints()
             )));
         }
-        target.check(NJ)?;
+        for target in &targets {
+            target.check(NJ)?;
+        }
         model.validate_controller()?;
-        Ok(ArmRollout { param, model, target, settings, counters: Counters::default() })
+        Ok(ArmRollout { param, model, targets, settings, counters: Counters::default() })
     }
 
     /// The parameterization.
@@ -325,9 +342,14 @@ impl<P: Parameterization> ArmRollout<P> {
         &self.model
     }
 
-    /// The target.
+    /// The first target.
     pub fn target(&self) -> &Target {
-        &self.target
+        &self.targets[0]
+    }
+
+    /// Every target.
+    pub fn targets(&self) -> &[Target] {
+        &self.targets
     }
 
     /// The settings.
@@ -383,18 +405,22 @@ impl<P: Parameterization> ArmRollout<P> {
         self.counters.record(status);
     }
 
-    /// Tracks `desired` with this rollout's options and early stop.
+    /// Tracks `desired` with this rollout's options and early stop (`extra`
+    /// samples after the last target's crossing).
     pub fn execute(&self, desired: &DesiredTrajectory) -> Result<Executed, RolloutError> {
-        let (joint, p) = (self.target.joint, self.target.position);
-        let mut crossing: Option<usize> = None;
+        let mut crossings: Vec<Option<usize>> = vec![None; self.targets.len()];
         let extra = self.settings.early_stop;
         let stop = |ex: &Executed| {
             let Some(extra) = extra else { return false };
             let n = ex.link.len();
-            if crossing.is_none() && n >= 2 && crosses(ex.link[n - 2][joint], ex.link[n - 1][joint], p) {
-                crossing = Some(n - 2);
+            for (c, t) in crossings.iter_mut().zip(&self.targets) {
+                let (j, p) = (t.joint, t.position);
+                if c.is_none() && n >= 2 && crosses(ex.link[n - 2][j], ex.link[n - 1][j], p) {
+                    *c = Some(n - 2);
+                }
             }
-            crossing.is_some_and(|c| n > c + 1 + extra)
+            let last = crossings.iter().try_fold(0, |last, c| c.map(|c| last.max(c)));
+            last.is_some_and(|c| n > c + 1 + extra)
         };
         Ok(track_until(&self.model, desired, &self.settings.track, stop)?)
     }
@@ -406,8 +432,11 @@ impl<P: Parameterization> ArmRollout<P> {
         if executed.status.non_finite {
             return Outcome::non_finite();
         }
-        match executed_crossing(executed, self.target.joint, self.target.position) {
-            Ok(c) => Outcome::from_crossing(c, &self.target, self.settings.beta),
+        let (link, dt) = (link_matrix(executed), 1.0 / executed.rate_hz);
+        let crossings: Result<Vec<_>, _> =
+            self.targets.iter().map(|t| crossing::first_crossing(&link, dt, t.joint, t.position)).collect();
+        match crossings {
+            Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.settings.beta),
             Err(e) => Outcome::failed(e),
         }
     }

@@ -304,3 +304,38 @@ fn arm_rollouts_can_be_shared_across_threads() {
     fn send_sync<T: Send + Sync>() {}
     send_sync::<ArmRollout<MultiPhase>>();
 }
+
+/// Two targets on the arm: the rollout runs until the later crossing (and
+/// its early-stop samples), and the reward is eq. (7) over both executed
+/// crossing velocities, found here by hand on the executed link angles.
+#[test]
+fn two_targets_are_both_measured_on_the_executed_movement() {
+    let s = setup(2.0);
+    let link = link_matrix(&fixture().1);
+    let backswing =
+        Target::velocity_ratio(&link, 1.0 / RATE, 0, -0.2, 0.5).expect("the original passes -0.2 rad");
+    let settings = ArmRolloutSettings::default();
+    let extra = settings.early_stop.unwrap();
+    let both = ArmRollout::with_targets(
+        s.param.clone(),
+        fixture().0.clone(),
+        vec![s.target.clone(), backswing.clone()],
+        settings,
+    )
+    .unwrap();
+    let run = both.run(&s.param.initial_mean()).unwrap().expect("finite");
+    let q = &run.executed.link;
+    let (t_down, v_down) = crossing_by_hand(q, RATE, 0, 0.1).expect("the downswing crosses 0.1 rad");
+    let (t_back, v_back) = crossing_by_hand(q, RATE, 0, -0.2).expect("the backswing crosses -0.2 rad");
+    assert!(t_back < t_down);
+    assert_eq!(q.len(), t_down + 2 + extra, "stopped {extra} samples after the later crossing");
+    let sq = |v: [f64; NJ], t: &Target| (0..NJ).map(|j| (v[j] - t.velocity[j]).powi(2)).sum::<f64>();
+    let expected = (-10.0 * (sq(v_down, &s.target) + sq(v_back, &backswing)).sqrt()).exp();
+    assert_eq!(run.outcome.status, Status::Crossed);
+    assert!(
+        (run.outcome.reward - expected).abs() <= 1e-12 * expected,
+        "{} vs {expected}",
+        run.outcome.reward
+    );
+    assert_eq!(run.outcome.crossing.as_ref().unwrap().index, t_down, "the first target's crossing");
+}

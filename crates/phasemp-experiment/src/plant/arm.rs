@@ -90,13 +90,9 @@ impl ArmParts {
             .with_desired_rate(demo.rate)
             .with_beta(c.reward.beta)
             .with_early_stop(early_stop);
-        let rollout = ArmRollout::new(
-            context.param.clone(),
-            arm_model,
-            context.single_target("arm")?.clone(),
-            settings,
-        )
-        .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
+        let rollout =
+            ArmRollout::with_targets(context.param.clone(), arm_model, context.targets.to_vec(), settings)
+                .map_err(|e| Error::Sim { what: "building the arm rollouts".into(), source: e })?;
         let mut parts = ArmParts {
             rollout,
             model,
