@@ -5,7 +5,9 @@
 //! (so a run that is stopped resumes exactly where it was: the optimizer's
 //! state, random generator included, is all there is), and [`Observer`]s
 //! that watch it and may stop it. [`optimize`] is the loop with one
-//! observer and no checkpoint.
+//! observer and no checkpoint. Any optimizer with ask/tell ([`AskTell`]:
+//! [`Rwr`](crate::rwr::Rwr), [`Cmaes`](crate::cmaes::Cmaes), or either as an
+//! [`Optimizer`](crate::optimizer::Optimizer)) runs in it.
 //!
 //! ```
 //! use phasemp_core::driver::{Executor, IterationReport, Observer};
@@ -37,10 +39,12 @@
 //! assert_eq!(saved.last(), Some(&rwr.iteration()));
 //! ```
 
+use crate::optimizer::AskTell;
 use crate::rollout::{Evaluator, Outcome, Status};
 use crate::rwr::{IterationStats, Rwr, RwrError};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::marker::PhantomData;
 use std::ops::ControlFlow;
 
 /// One iteration as the driver saw it: the optimizer's statistics plus how
@@ -63,16 +67,22 @@ pub fn evaluate_all<E: Evaluator + ?Sized>(evaluator: &E, thetas: &[Vec<f64>]) -
     thetas.par_iter().map(|theta| evaluator.evaluate(theta)).collect()
 }
 
-/// Runs iterations until `rwr` has completed `iterations` of them (so a
-/// resumed optimizer continues where it stopped). Each iteration evaluates
-/// the samples and the projected policy mean together; `observe` sees the
-/// optimizer after each `tell` and may stop the run.
-pub fn optimize<E, F>(rwr: &mut Rwr, evaluator: &E, iterations: usize, observe: F) -> Result<(), RwrError>
+/// Runs iterations until `optimizer` has completed `iterations` of them (so
+/// a resumed optimizer continues where it stopped). Each iteration
+/// evaluates the samples and the projected mean together; `observe` sees
+/// the optimizer after each `tell` and may stop the run.
+pub fn optimize<O, E, F>(
+    optimizer: &mut O,
+    evaluator: &E,
+    iterations: usize,
+    observe: F,
+) -> Result<(), O::Error>
 where
+    O: AskTell,
     E: Evaluator + ?Sized,
-    F: FnMut(&Rwr, &IterationReport) -> ControlFlow<()>,
+    F: FnMut(&O, &IterationReport) -> ControlFlow<()>,
 {
-    let run = Executor::new(evaluator).observer(observe).run(rwr, iterations);
+    let run = Executor::new(evaluator).observer(observe).run(optimizer, iterations);
     run.map(|_| ()).map_err(|e| match e {
         ExecutorError::Optimizer(e) => e,
         ExecutorError::Checkpoint(never) => match never {},
@@ -81,52 +91,53 @@ where
 
 /// Saves the optimizer after an iteration, so that a stopped run can
 /// resume from there.
-pub trait Checkpoint {
+pub trait Checkpoint<O = Rwr> {
     /// Why saving failed.
     type Error;
-    /// Saves `rwr`, which has just completed the iteration of `report`.
-    fn save(&mut self, rwr: &Rwr, report: &IterationReport) -> Result<(), Self::Error>;
+    /// Saves `optimizer`, which has just completed the iteration of `report`.
+    fn save(&mut self, optimizer: &O, report: &IterationReport) -> Result<(), Self::Error>;
 }
 
-impl<F, Err> Checkpoint for F
+impl<O, F, Err> Checkpoint<O> for F
 where
-    F: FnMut(&Rwr, &IterationReport) -> Result<(), Err>,
+    F: FnMut(&O, &IterationReport) -> Result<(), Err>,
 {
     type Error = Err;
-    fn save(&mut self, rwr: &Rwr, report: &IterationReport) -> Result<(), Err> {
-        self(rwr, report)
+    fn save(&mut self, optimizer: &O, report: &IterationReport) -> Result<(), Err> {
+        self(optimizer, report)
     }
 }
 
 /// No checkpoint.
 pub struct NoCheckpoint;
 
-impl Checkpoint for NoCheckpoint {
+impl<O> Checkpoint<O> for NoCheckpoint {
     type Error = std::convert::Infallible;
-    fn save(&mut self, _: &Rwr, _: &IterationReport) -> Result<(), Self::Error> {
+    fn save(&mut self, _: &O, _: &IterationReport) -> Result<(), Self::Error> {
         Ok(())
     }
 }
 
 /// Watches an optimization after every iteration (after its checkpoint)
 /// and may stop it.
-pub trait Observer {
-    /// `rwr` has just completed the iteration of `report`.
-    fn observe(&mut self, rwr: &Rwr, report: &IterationReport) -> ControlFlow<()>;
+pub trait Observer<O = Rwr> {
+    /// `optimizer` has just completed the iteration of `report`.
+    fn observe(&mut self, optimizer: &O, report: &IterationReport) -> ControlFlow<()>;
 }
 
-impl<F: FnMut(&Rwr, &IterationReport) -> ControlFlow<()>> Observer for F {
-    fn observe(&mut self, rwr: &Rwr, report: &IterationReport) -> ControlFlow<()> {
-        self(rwr, report)
+impl<O, F: FnMut(&O, &IterationReport) -> ControlFlow<()>> Observer<O> for F {
+    fn observe(&mut self, optimizer: &O, report: &IterationReport) -> ControlFlow<()> {
+        self(optimizer, report)
     }
 }
 
-/// Why an [`Executor`] stopped with an error.
+/// Why an [`Executor`] stopped with an error: the optimizer's (`O`, RWR's
+/// by default) or the checkpoint's (`C`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ExecutorError<C> {
+pub enum ExecutorError<C, O = RwrError> {
     /// An ask or tell failed.
     #[error(transparent)]
-    Optimizer(#[from] RwrError),
+    Optimizer(O),
     /// The checkpoint could not be saved (the optimizer is one iteration
     /// ahead of the last saved state).
     #[error("saving the checkpoint failed")]
@@ -143,58 +154,66 @@ pub struct Ended {
 }
 
 /// The optimization loop with its hooks: ask, evaluate in parallel, tell,
-/// save, observe.
-pub struct Executor<'a, E: ?Sized, C> {
+/// save, observe; `O` is the optimizer it runs.
+pub struct Executor<'a, E: ?Sized, C, O = Rwr> {
     evaluator: &'a E,
     checkpoint: C,
-    observers: Vec<Box<dyn Observer + 'a>>,
+    observers: Vec<Box<dyn Observer<O> + 'a>>,
+    optimizer: PhantomData<fn(&mut O)>,
 }
 
-impl<'a, E: Evaluator + ?Sized> Executor<'a, E, NoCheckpoint> {
+impl<'a, E: Evaluator + ?Sized, O: AskTell> Executor<'a, E, NoCheckpoint, O> {
     /// A loop over `evaluator`'s rollouts, with no checkpoint or observer yet.
     pub fn new(evaluator: &'a E) -> Self {
-        Self { evaluator, checkpoint: NoCheckpoint, observers: Vec::new() }
+        Self { evaluator, checkpoint: NoCheckpoint, observers: Vec::new(), optimizer: PhantomData }
     }
 }
 
-impl<'a, E: Evaluator + ?Sized, C: Checkpoint> Executor<'a, E, C> {
+impl<'a, E: Evaluator + ?Sized, C: Checkpoint<O>, O: AskTell> Executor<'a, E, C, O> {
     /// Saves the optimizer with `checkpoint` after every iteration.
-    pub fn checkpoint<D: Checkpoint>(self, checkpoint: D) -> Executor<'a, E, D> {
-        Executor { evaluator: self.evaluator, checkpoint, observers: self.observers }
+    pub fn checkpoint<D: Checkpoint<O>>(self, checkpoint: D) -> Executor<'a, E, D, O> {
+        Executor { evaluator: self.evaluator, checkpoint, observers: self.observers, optimizer: PhantomData }
     }
 
     /// Adds an observer, called after the checkpoint in the order added.
-    pub fn observer(mut self, observer: impl Observer + 'a) -> Self {
+    pub fn observer(mut self, observer: impl Observer<O> + 'a) -> Self {
         self.observers.push(Box::new(observer));
         self
     }
 
-    /// Runs iterations until `rwr` has completed `iterations` of them or an
-    /// observer stops it; each is saved before the observers see it.
-    pub fn run(&mut self, rwr: &mut Rwr, iterations: usize) -> Result<Ended, ExecutorError<C::Error>> {
+    /// Runs iterations until `optimizer` has completed `iterations` of them
+    /// or an observer stops it; each is saved before the observers see it.
+    pub fn run(
+        &mut self,
+        optimizer: &mut O,
+        iterations: usize,
+    ) -> Result<Ended, ExecutorError<C::Error, O::Error>> {
         let mut ended = Ended { iterations: 0, stopped: false };
-        while rwr.iteration() < iterations && !ended.stopped {
-            let report = step(rwr, self.evaluator)?;
+        while optimizer.iteration() < iterations && !ended.stopped {
+            let report = step(optimizer, self.evaluator).map_err(ExecutorError::Optimizer)?;
             ended.iterations += 1;
-            self.checkpoint.save(rwr, &report).map_err(ExecutorError::Checkpoint)?;
+            self.checkpoint.save(optimizer, &report).map_err(ExecutorError::Checkpoint)?;
             for observer in &mut self.observers {
-                ended.stopped |= observer.observe(rwr, &report).is_break();
+                ended.stopped |= observer.observe(optimizer, &report).is_break();
             }
         }
-        ended.stopped &= rwr.iteration() < iterations;
+        ended.stopped &= optimizer.iteration() < iterations;
         Ok(ended)
     }
 }
 
 /// One ask / evaluate / tell iteration.
-pub fn step<E: Evaluator + ?Sized>(rwr: &mut Rwr, evaluator: &E) -> Result<IterationReport, RwrError> {
-    let samples = rwr.ask()?;
+pub fn step<O: AskTell, E: Evaluator + ?Sized>(
+    optimizer: &mut O,
+    evaluator: &E,
+) -> Result<IterationReport, O::Error> {
+    let samples = optimizer.ask()?;
     let mut batch: Vec<Vec<f64>> = samples.row_iter().map(|r| r.iter().copied().collect()).collect();
-    batch.push(rwr.projected_mean());
+    batch.push(optimizer.projected_mean());
     let mut outcomes = evaluate_all(evaluator, &batch);
     let mean_outcome = outcomes.pop().expect("the batch holds the mean");
     let rewards: Vec<f64> = outcomes.iter().map(|o| o.reward).collect();
-    let stats = rwr.tell(&rewards, Some(mean_outcome.reward))?;
+    let stats = optimizer.tell(&rewards, Some(mean_outcome.reward))?;
     let count = |f: fn(&Status) -> bool| outcomes.iter().filter(|o| f(&o.status)).count();
     Ok(IterationReport {
         stats,

@@ -35,10 +35,12 @@
 #![warn(missing_docs)]
 
 pub mod basis;
+pub mod cmaes;
 pub mod crossing;
 pub mod driver;
 pub mod metrics;
 mod nearest;
+pub mod optimizer;
 pub mod params;
 pub mod phase;
 pub mod plan;
@@ -78,6 +80,9 @@ pub enum Error {
     /// See [`rwr::RwrError`].
     #[error(transparent)]
     Rwr(#[from] rwr::RwrError),
+    /// See [`cmaes::CmaesError`].
+    #[error(transparent)]
+    Cmaes(#[from] cmaes::CmaesError),
     /// See [`plan::PlanError`].
     #[error(transparent)]
     Plan(#[from] plan::PlanError),
@@ -89,9 +94,11 @@ pub enum Error {
 /// The items most programs need.
 pub mod prelude {
     pub use crate::basis::{GaussianBasis, PHASE_RANGE, phase_rate_basis, shape_basis};
+    pub use crate::cmaes::{Cmaes, CmaesSettings};
     pub use crate::crossing::{Crossing, first_crossing, velocities};
     pub use crate::driver::{IterationReport, optimize, step};
     pub use crate::metrics::{Comparison, Timed, TrajectoryMetrics, compare};
+    pub use crate::optimizer::{AskTell, Method, Optimizer};
     pub use crate::params::{
         MultiPhase, MultiPhaseSettings, Parameterization, ShapeOnly, UniformPhase, UniformPhaseSettings,
     };

@@ -113,7 +113,7 @@ impl Bounds {
         }
     }
 
-    fn check(&self, p: usize) -> Result<(), RwrError> {
+    pub(crate) fn check(&self, p: usize) -> Result<(), RwrError> {
         check_len("lower", self.lower.len(), p)?;
         check_len("upper", self.upper.len(), p)?;
         check_len("integer", self.integer.len(), p)?;
@@ -222,6 +222,9 @@ pub struct IterationStats {
     pub jitter: f64,
     /// Best sample reward seen so far, this iteration included.
     pub best_reward: f64,
+    /// CMA-ES: the step size `sigma` after the update (RWR has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_size: Option<f64>,
 }
 
 /// The best sample seen so far.
@@ -420,6 +423,7 @@ impl Rwr {
             updated,
             jitter: self.pending_jitter,
             best_reward: self.best.as_ref().map_or(0.0, |b| b.reward),
+            step_size: None,
         }
     }
 
