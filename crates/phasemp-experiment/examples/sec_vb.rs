@@ -197,7 +197,8 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let flags = plant.take_flags().unwrap_or_default();
         let mean = rwr.projected_mean();
         let show = |i: Option<usize>, f: &dyn Fn(usize) -> String| i.map_or("-".into(), f);
-        let sd = |i: usize| rwr.cov()[(i, i)].sqrt();
+        let cov = rwr.sample_cov();
+        let sd = |i: usize| cov[(i, i)].sqrt();
         println!(
             "{:>4} {:>9.3e} {:>9.3e} {:>9.3e} {:>9.3e} {:>5} {:>7} {:>5} {:>5} {:>7} {:>7} {:>6} {:>7} {:>7} {:>6.2}",
             s.iteration + 1,

@@ -7,6 +7,7 @@
 //! Errors name the file, line and column of the offending value and what
 //! was expected.
 
+pub use phasemp_core::optimizer::Method;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -227,7 +228,7 @@ impl Init {
     }
 }
 
-/// `[optimizer]`: reward-weighted regression.
+/// `[optimizer]`: reward-weighted regression, or CMA-ES (`method`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimizerConfig {
@@ -235,6 +236,10 @@ pub struct OptimizerConfig {
     pub mode: Mode,
     /// Initial mean: `paper` (default) or `convex` (multi-phase only).
     pub init: Init,
+    /// The optimizer: `rwr` (default, the paper's) or `cmaes`
+    /// (docs/method.md §4.3). Not written to a run's config at its default.
+    #[serde(skip_serializing_if = "Method::is_rwr")]
+    pub method: Method,
     /// Iterations. Default 100.
     pub iterations: usize,
     /// Samples per iteration `S`. Default 50.
@@ -243,8 +248,37 @@ pub struct OptimizerConfig {
     pub seed: u64,
     /// Diagonal of the initial covariance.
     pub variance: VarianceConfig,
-    /// Added to the covariance diagonal after each update. Default 0.
+    /// Added to the covariance diagonal after each update. Default 0 (RWR only).
     pub min_variance: f64,
+    /// `[optimizer.cmaes]`: CMA-ES's own settings. Not written to a run's
+    /// config at their defaults.
+    #[serde(skip_serializing_if = "CmaesConfig::is_default")]
+    pub cmaes: CmaesConfig,
+}
+
+/// `[optimizer.cmaes]` (`method = "cmaes"`): the population is
+/// `optimizer.samples`, the initial covariance matrix `C_0` the diagonal of
+/// `[optimizer.variance]` (or the warm start's), and `sigma` the initial
+/// step size that scales it: the first samples are drawn from
+/// `N(mu_0, sigma^2 C_0)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CmaesConfig {
+    /// Initial step size `sigma_0`. Default 1: the first generation
+    /// explores as RWR's first iteration does.
+    pub sigma: f64,
+}
+
+impl Default for CmaesConfig {
+    fn default() -> Self {
+        Self { sigma: 1.0 }
+    }
+}
+
+impl CmaesConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for OptimizerConfig {
@@ -257,6 +291,8 @@ impl Default for OptimizerConfig {
             seed: 1,
             variance: VarianceConfig::default(),
             min_variance: 0.0,
+            method: Method::Rwr,
+            cmaes: CmaesConfig::default(),
         }
     }
 }
@@ -562,6 +598,41 @@ impl LoadedConfig {
                 format!("is {value}, expected a finite number >= 0"),
             )?;
         }
+        self.positive("optimizer.cmaes.sigma", o.cmaes.sigma)?;
+        if o.method == Method::Cmaes {
+            self.check_cmaes()?;
+        }
+        Ok(())
+    }
+
+    /// What CMA-ES needs beyond RWR: two samples to rank, a covariance
+    /// matrix with no zero variance, and no RWR-only setting.
+    fn check_cmaes(&self) -> Result<(), ConfigError> {
+        let o = &self.config.optimizer;
+        let uses = "with optimizer.method = \"cmaes\"";
+        self.require(
+            o.samples >= 2,
+            "optimizer.samples",
+            format!("is {}, expected at least 2 {uses} (the best half is recombined)", o.samples),
+        )?;
+        self.require(
+            o.min_variance == 0.0,
+            "optimizer.min_variance",
+            format!("is {}, expected 0 {uses}: it is RWR's; CMA-ES adapts its own step size", o.min_variance),
+        )?;
+        let v = &o.variance;
+        let used: &[(&str, f64)] = match o.mode {
+            Mode::MultiPhase => &[("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda)],
+            Mode::UniformPhase => &[("t", v.t)],
+            Mode::ShapeOnly => &[("w", v.w)],
+        };
+        for (key, value) in used {
+            self.require(
+                *value > 0.0,
+                &format!("optimizer.variance.{key}"),
+                format!("is {value}, expected > 0 {uses} (its covariance matrix must be positive definite)"),
+            )?;
+        }
         Ok(())
     }
 
@@ -859,7 +930,9 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 11] = [
+    const OPTIONAL: [&str; 13] = [
+        "optimizer.method",
+        "optimizer.cmaes.sigma",
         "reward.kind",
         "reward.beta_distance",
         "reward.energy_weight",
@@ -955,6 +1028,8 @@ mod tests {
         ("optimizer.variance", "lambda", "-0.1", "expected a finite number >= 0"),
         ("optimizer.variance", "w", "inf", "expected a finite number >= 0"),
         ("optimizer", "mode", "\"multi\"", "unknown variant `multi`"),
+        ("optimizer", "method", "\"cma\"", "unknown variant `cma`"),
+        ("optimizer.cmaes", "sigma", "0.0", "is 0, expected a finite number > 0"),
         ("plan", "grid", "2", "is 2, expected from 3 to 1e6 points"),
         ("plan", "min_rate_ratio", "1e-4", "expected finite and >= 1e-3"),
         ("plan", "accel_weight", "-1.0", "expected finite and >= 0"),
@@ -1033,6 +1108,36 @@ mod tests {
         "rollout",
         "output",
     ];
+
+    #[test]
+    fn cmaes_needs_two_samples_positive_variances_and_no_rwr_setting() {
+        let cmaes = "[optimizer]\nmethod = \"cmaes\"\n";
+        let c = parse(cmaes).unwrap();
+        assert_eq!((c.config.optimizer.method, c.config.optimizer.cmaes.sigma), (Method::Cmaes, 1.0));
+        for (extra, place, says) in [
+            (
+                "samples = 1\n",
+                (3, 11),
+                "optimizer.samples: is 1, expected at least 2 with optimizer.method = \"cmaes\"",
+            ),
+            ("min_variance = 0.5\n", (3, 16), "optimizer.min_variance: is 0.5, expected 0 with"),
+            ("[optimizer.variance]\nt = 0.0\n", (4, 5), "optimizer.variance.t: is 0, expected > 0 with"),
+        ] {
+            let e = parse(&format!("{cmaes}{extra}")).unwrap_err();
+            assert_eq!(e.place, Some(place), "{e}");
+            assert!(e.message.starts_with(says), "{e}");
+        }
+        // A variance the mode does not use may be 0; with RWR every variance may.
+        parse(&format!("{cmaes}[optimizer.variance]\nw = 0.0\n")).unwrap();
+        parse("[optimizer]\nsamples = 1\n[optimizer.variance]\nt = 0.0\n").unwrap();
+        // RWR's resolved config does not mention CMA-ES; CMA-ES's names its method.
+        let rwr = parse("").unwrap().resolved_toml(Path::new("/d.csv"), None);
+        assert!(!rwr.contains("method") && !rwr.contains("cmaes"), "{rwr}");
+        let sigma = parse(&format!("{cmaes}[optimizer.cmaes]\nsigma = 0.5\n")).unwrap();
+        let text = sigma.resolved_toml(Path::new("/d.csv"), None);
+        assert!(text.contains("method = \"cmaes\"") && text.contains("sigma = 0.5"), "{text}");
+        assert_eq!(parse(&text).unwrap().config.optimizer, sigma.config.optimizer);
+    }
 
     #[test]
     fn line_column_counts_characters() {

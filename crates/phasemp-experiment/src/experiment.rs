@@ -5,7 +5,7 @@
 //! RWR with checkpoints and writes the run directory (§5).
 
 use crate::atomic::{self, IoError};
-use crate::config::{Init, LoadedConfig, Mode, Reference};
+use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::error::{Error, core};
 use crate::plant::{Plant, PlantContext, Plants};
 use crate::trajectory::{self, Trajectory};
@@ -314,19 +314,24 @@ impl Setup {
         }
     }
 
-    /// A fresh optimizer starting from [`Setup::initial_policy`].
-    pub fn optimizer(&self, warm: Option<&WarmStartResult>) -> Result<Rwr, Error> {
+    /// A fresh optimizer starting from [`Setup::initial_policy`]: RWR, or
+    /// CMA-ES with `optimizer.method = "cmaes"` (whose initial covariance
+    /// matrix is the same diagonal, scaled by `optimizer.cmaes.sigma`).
+    pub fn optimizer(&self, warm: Option<&WarmStartResult>) -> Result<Optimizer, Error> {
         let o = &self.loaded.config.optimizer;
         let (mean, variance) = self.initial_policy(warm);
-        let settings = RwrSettings {
-            mean,
-            variance,
-            samples: o.samples,
-            seed: o.seed,
-            bounds: Some(self.param().bounds()),
-            min_variance: o.min_variance,
-        };
-        settings.check().map_err(core("starting the optimizer"))
+        let (samples, seed, bounds) = (o.samples, o.seed, Some(self.param().bounds()));
+        Ok(match o.method {
+            Method::Rwr => {
+                let settings =
+                    RwrSettings { mean, variance, samples, seed, bounds, min_variance: o.min_variance };
+                Optimizer::Rwr(settings.check().map_err(core("starting the optimizer"))?)
+            }
+            Method::Cmaes => {
+                let settings = CmaesSettings { mean, variance, samples, seed, bounds, sigma: o.cmaes.sigma };
+                Optimizer::Cmaes(settings.check().map_err(core("starting CMA-ES"))?)
+            }
+        })
     }
 }
 
@@ -519,9 +524,11 @@ pub struct Checkpoint {
     /// `optimizer.init = "convex"`: the warm start the optimizer started from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warm_start: Option<WarmRecord>,
-    /// The optimizer, random generator included.
-    pub rwr: Rwr,
-    /// FNV-1a digest of the first `rwr.iteration()` lines of
+    /// The optimizer, random generator included: `"rwr": {...}` or
+    /// `"cmaes": {...}` in the file.
+    #[serde(flatten)]
+    pub optimizer: Optimizer,
+    /// FNV-1a digest of the first `optimizer.iteration()` lines of
     /// `records.jsonl`, continued line by line.
     pub records_digest: String,
     /// Every completed iteration (in `records.jsonl`).
@@ -563,9 +570,9 @@ impl Checkpoint {
         }
         let mut c: Checkpoint = serde_json::from_str(&text)
             .map_err(|e| Error::run_file(&path, format!("not a usable checkpoint: {e}")))?;
-        let (records, covered) = read_records(dir, c.rwr.iteration(), &c.records_digest)?;
+        let (records, covered) = read_records(dir, c.optimizer.iteration(), &c.records_digest)?;
         let history = records.iter().map(|r| r.report.stats.clone()).collect();
-        c.rwr = c.rwr.with_history(history).map_err(|e| Error::run_file(&path, e.to_string()))?;
+        c.optimizer = c.optimizer.with_history(history).map_err(|e| Error::run_file(&path, e.to_string()))?;
         let file = dir.join(RECORDS);
         let length = std::fs::metadata(&file).map_err(|e| IoError::new(&file, "cannot read", e))?.len();
         if length > covered {
@@ -580,10 +587,16 @@ impl Checkpoint {
     }
 
     /// Appends `record` to `records.jsonl` in `dir` and writes the
-    /// checkpoint with the optimizer `rwr` after it; both fsynced if
-    /// `durable`. (The checkpoint's own `rwr` is left as it is: the caller
-    /// holds the current one.)
-    pub fn append(&mut self, dir: &Path, record: Record, rwr: &Rwr, durable: bool) -> Result<(), Error> {
+    /// checkpoint with `optimizer` after it; both fsynced if `durable`.
+    /// (The checkpoint's own optimizer is left as it is: the caller holds
+    /// the current one.)
+    pub fn append(
+        &mut self,
+        dir: &Path,
+        record: Record,
+        optimizer: &Optimizer,
+        durable: bool,
+    ) -> Result<(), Error> {
         let mut line = serde_json::to_string(&record).expect("records serialize");
         line.push('\n');
         let file = dir.join(RECORDS);
@@ -595,19 +608,19 @@ impl Checkpoint {
         }
         self.records_digest = continue_digest(&self.records_digest, line.as_bytes());
         self.records.push(record);
-        self.write_with(rwr, dir, durable)
+        self.write_with(optimizer, dir, durable)
     }
 
     /// Writes the checkpoint into `dir`, atomically, and fsynced if `durable`
     /// (see [`atomic::write_file_with`]); an empty `records.jsonl` beside it
     /// if there is none yet.
     pub fn write(&self, dir: &Path, durable: bool) -> Result<(), Error> {
-        self.write_with(&self.rwr, dir, durable)
+        self.write_with(&self.optimizer, dir, durable)
     }
 
-    /// [`Checkpoint::write`] with `rwr` for the optimizer, saved without its
-    /// history (the records hold it): the file's size does not grow.
-    fn write_with(&self, rwr: &Rwr, dir: &Path, durable: bool) -> Result<(), Error> {
+    /// [`Checkpoint::write`] with `optimizer`, saved without its history
+    /// (the records hold it): the file's size does not grow.
+    fn write_with(&self, optimizer: &Optimizer, dir: &Path, durable: bool) -> Result<(), Error> {
         let records = dir.join(RECORDS);
         if !records.exists() {
             atomic::write_bytes(&records, b"")?;
@@ -621,7 +634,8 @@ impl Checkpoint {
             model: &'a Option<String>,
             #[serde(skip_serializing_if = "Option::is_none")]
             warm_start: &'a Option<WarmRecord>,
-            rwr: phasemp_core::rwr::Lean<'a>,
+            #[serde(flatten)]
+            optimizer: phasemp_core::optimizer::Lean<'a>,
             records_digest: &'a str,
         }
         let file = File {
@@ -630,7 +644,7 @@ impl Checkpoint {
             demonstration: &self.demonstration,
             model: &self.model,
             warm_start: &self.warm_start,
-            rwr: phasemp_core::rwr::Lean(rwr),
+            optimizer: optimizer.lean(),
             records_digest: &self.records_digest,
         };
         let json = serde_json::to_vec(&file).expect("checkpoints serialize");

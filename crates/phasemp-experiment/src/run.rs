@@ -168,7 +168,7 @@ pub fn start(
     if let Some(record) = &warm_start {
         observer.warm_started(record);
     }
-    let rwr = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
+    let optimizer = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
     if let Some(parent) = options.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| IoError::new(parent, "cannot create the output directory", e))?;
@@ -186,7 +186,7 @@ pub fn start(
         demonstration: setup.demo.digest(),
         model: setup.plant.model_file().map(|m| m.digest.clone()),
         warm_start,
-        rwr,
+        optimizer,
         records_digest: Checkpoint::no_records(),
         records: Vec::new(),
     };
@@ -237,14 +237,16 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         ));
     }
     let fresh = setup.optimizer(checkpoint.warm_start.as_ref().map(|w| &w.result))?;
-    if checkpoint.rwr.mean().len() != fresh.mean().len()
-        || checkpoint.rwr.samples() != fresh.samples()
-        || checkpoint.rwr.seed() != fresh.seed()
-        || checkpoint.rwr.bounds() != fresh.bounds()
+    let saved = &checkpoint.optimizer;
+    if saved.method() != fresh.method()
+        || saved.mean().len() != fresh.mean().len()
+        || saved.samples() != fresh.samples()
+        || saved.seed() != fresh.seed()
+        || saved.bounds() != fresh.bounds()
     {
         return Err(Error::run_file(
             &work.join(CONFIG),
-            "the config no longer matches the checkpoint (mode, samples, seed or bounds changed); start a new run",
+            "the config no longer matches the checkpoint (method, mode, samples, seed or bounds changed); start a new run",
         ));
     }
     let options = RunOptions { out, ..options.clone() };
@@ -365,8 +367,8 @@ fn continue_run(
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
-    observer.start(checkpoint.rwr.iteration(), total);
-    let mut rwr = checkpoint.rwr.clone();
+    observer.start(checkpoint.optimizer.iteration(), total);
+    let mut optimizer = checkpoint.optimizer.clone();
     let mut saver = Saver {
         setup,
         work,
@@ -376,16 +378,17 @@ fn continue_run(
         observer: &mut *observer,
         header: checkpoint,
     };
-    pool.install(|| Executor::new(&*setup.plant).checkpoint(&mut saver).run(&mut rwr, stop)).map_err(
+    pool.install(|| Executor::new(&*setup.plant).checkpoint(&mut saver).run(&mut optimizer, stop)).map_err(
         |e| match e {
             ExecutorError::Optimizer(e) => core("running the optimizer")(e),
             ExecutorError::Checkpoint(e) => e,
         },
     )?;
-    let checkpoint = Checkpoint { rwr, ..saver.header };
+    let checkpoint = Checkpoint { optimizer, ..saver.header };
     observer.finish();
-    if checkpoint.rwr.iteration() < total {
-        return Ok(Finished::Stopped { work: work.to_path_buf(), done: checkpoint.rwr.iteration() });
+    let done = checkpoint.optimizer.iteration();
+    if done < total {
+        return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
     let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures))?;
     drop(lock); // the finished directory holds no lock
@@ -402,26 +405,26 @@ struct Saver<'a> {
     total: usize,
     synced: std::time::Instant,
     observer: &'a mut dyn Observer,
-    /// The checkpoint; its `rwr` is the one the run started (or resumed)
-    /// with: each save writes the executor's.
+    /// The checkpoint; its optimizer is the one the run started (or
+    /// resumed) with: each save writes the executor's.
     header: Checkpoint,
 }
 
-impl phasemp_core::driver::Checkpoint for &mut Saver<'_> {
+impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
     type Error = Error;
 
-    fn save(&mut self, rwr: &Rwr, report: &IterationReport) -> Result<(), Error> {
-        let mean = rwr.mean().iter().copied().collect();
+    fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
+        let mean = optimizer.mean().iter().copied().collect();
         let flags = self.setup.plant.take_flags();
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts) one a second and the last.
-        let durable = self.synced.elapsed() >= DURABLE_INTERVAL || rwr.iteration() == self.stop;
-        self.header.append(self.work, Record { report: report.clone(), mean, flags }, rwr, durable)?;
+        let durable = self.synced.elapsed() >= DURABLE_INTERVAL || optimizer.iteration() == self.stop;
+        self.header.append(self.work, Record { report: report.clone(), mean, flags }, optimizer, durable)?;
         if durable {
             self.synced = std::time::Instant::now();
         }
         let record = self.header.records.last().expect("just pushed");
-        self.observer.iteration(record, rwr.iteration(), self.total);
+        self.observer.iteration(record, optimizer.iteration(), self.total);
         Ok(())
     }
 }
@@ -497,8 +500,7 @@ fn write_outputs(
     work: &Path,
     figures: Option<DrawFigures>,
 ) -> Result<Summary, Error> {
-    let rwr = &checkpoint.rwr;
-    let theta = rwr.projected_mean();
+    let theta = checkpoint.optimizer.projected_mean();
     let param = setup.param();
     let dt = param.dt();
     let optimized = param.trajectory(&theta).map_err(core("the optimized trajectory"))?;
@@ -587,7 +589,7 @@ fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> R
         .enumerate()
         .map(|(k, r)| (format!("iteration_{}", k + 1), r.mean.clone()))
         .collect();
-    if let Some(best) = checkpoint.rwr.best() {
+    if let Some(best) = checkpoint.optimizer.best() {
         putts.push(("best".into(), best.theta.clone()));
     }
     let paths: Vec<_> = putts
@@ -641,12 +643,17 @@ const HISTORY_THETA_LIMIT: usize = 32;
 fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<(), Error> {
     let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
     let arm = records.iter().any(|r| r.flags.is_some());
+    // CMA-ES's step size after each update; RWR has none.
+    let cmaes = records.iter().any(|r| r.report.stats.step_size.is_some());
     atomic::write_file(path, |w| {
         use std::io::Write;
         write!(
             w,
             "iteration,mean_reward,std_reward,max_reward,policy_mean_reward,best_reward,zero_rewards,no_crossing,non_finite,failed,updated,jitter"
         )?;
+        if cmaes {
+            write!(w, ",step_size")?;
+        }
         if arm {
             write!(w, ",arm_flagged,arm_saturated,arm_hit_stop,arm_desired_clamped,arm_non_finite")?;
         }
@@ -670,6 +677,9 @@ fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<()
                 s.updated,
                 s.jitter
             )?;
+            if cmaes {
+                write!(w, ",{}", s.step_size.map(|v| v.to_string()).unwrap_or_default())?;
+            }
             if arm {
                 let f = r.flags.unwrap_or_default();
                 write!(

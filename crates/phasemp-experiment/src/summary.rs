@@ -14,7 +14,7 @@
 //!
 //! Ratios are optimized over original (`null` where the original is 0).
 
-use crate::config::{Init, Mode, Reference};
+use crate::config::{Init, Method, Mode, Reference};
 use crate::error::{Error, core};
 use crate::experiment::{Checkpoint, Setup, WarmRecord};
 use crate::plant::Execution;
@@ -30,6 +30,9 @@ use std::path::PathBuf;
 pub struct Summary {
     /// Optimizer mode.
     pub mode: Mode,
+    /// The optimizer (`optimizer.method`); absent for RWR, the default.
+    #[serde(default, skip_serializing_if = "Method::is_rwr")]
+    pub method: Method,
     /// The plant kind (`rollout.kind`).
     pub rollout: String,
     /// Seed of the sampling generator.
@@ -190,6 +193,9 @@ pub struct Initialization {
     pub mean: Named,
     /// The initial covariance diagonal, in the same order.
     pub variance: Vec<f64>,
+    /// CMA-ES: the initial step size `sigma_0` that scales `variance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_size: Option<f64>,
     /// Reward of `mu_0` with the run's rollouts (ideal or on the arm).
     pub reward: f64,
     /// `convex`: the plan for ideal tracking the warm start began from.
@@ -448,16 +454,17 @@ pub fn build(
     let wanted = setup.target.velocity[joint];
     let target_error =
         cmp.optimized.crossing_velocity.as_ref().map(|v| (v[joint] - wanted).abs() / wanted.abs());
-    let best_sample = checkpoint.rwr.best().map(|b| BestSample {
+    let best_sample = checkpoint.optimizer.best().map(|b| BestSample {
         reward: b.reward,
         iteration: b.iteration + 1,
         theta: Named::new(param.names(), &b.theta),
     });
     Ok(Summary {
         mode: c.optimizer.mode,
+        method: c.optimizer.method,
         rollout: c.rollout.kind.clone(),
         seed: c.optimizer.seed,
-        iterations: checkpoint.rwr.iteration(),
+        iterations: checkpoint.optimizer.iteration(),
         samples: c.optimizer.samples,
         demonstration: DemonstrationSummary {
             path: std::fs::canonicalize(&demo.path).unwrap_or_else(|_| demo.path.clone()),
@@ -505,6 +512,10 @@ fn initialization(setup: &Setup, checkpoint: &Checkpoint) -> Initialization {
         init: setup.loaded.config.optimizer.init,
         mean: Named::new(setup.param().names(), &mean),
         variance,
+        step_size: match setup.loaded.config.optimizer.method {
+            Method::Rwr => None,
+            Method::Cmaes => Some(setup.loaded.config.optimizer.cmaes.sigma),
+        },
         reward: setup.plant.evaluate(&mean).reward,
         plan: setup.planned.as_ref().map(PlanSummary::of),
         warm_start: warm,

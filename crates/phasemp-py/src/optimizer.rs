@@ -1,11 +1,48 @@
-//! Reward-weighted regression with ask/tell, for rollouts anywhere.
+//! Reward-weighted regression and CMA-ES with ask/tell, for rollouts anywhere.
 
 use crate::convert::{to_array1, to_array2, vector};
 use crate::error;
 use numpy::{PyArray1, PyArray2};
-use phasemp_core::rwr::{self, Bounds, RwrSettings};
+use phasemp_core::cmaes::{self, CmaesSettings};
+use phasemp_core::rwr::{self, Bounds, IterationStats, RwrSettings};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+/// The feasible set from the optional Python arguments; `None` when none is given.
+fn bounds(
+    p: usize,
+    lower: Option<&Bound<'_, PyAny>>,
+    upper: Option<&Bound<'_, PyAny>>,
+    integer: Option<Vec<bool>>,
+) -> PyResult<Option<Bounds>> {
+    if lower.is_none() && upper.is_none() && integer.is_none() {
+        return Ok(None);
+    }
+    let unbounded = Bounds::unbounded(p);
+    Ok(Some(Bounds {
+        lower: lower.map(|l| vector(l, "lower")).transpose()?.unwrap_or(unbounded.lower),
+        upper: upper.map(|u| vector(u, "upper")).transpose()?.unwrap_or(unbounded.upper),
+        integer: integer.unwrap_or(unbounded.integer),
+    }))
+}
+
+/// An iteration's statistics as a dict (`step_size` for CMA-ES only).
+fn stats_dict<'py>(py: Python<'py>, s: &IterationStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("iteration", s.iteration)?;
+    d.set_item("mean_reward", s.mean_reward)?;
+    d.set_item("std_reward", s.std_reward)?;
+    d.set_item("max_reward", s.max_reward)?;
+    d.set_item("zero_rewards", s.zero_rewards)?;
+    d.set_item("policy_mean_reward", s.policy_mean_reward)?;
+    d.set_item("updated", s.updated)?;
+    d.set_item("jitter", s.jitter)?;
+    d.set_item("best_reward", s.best_reward)?;
+    if let Some(sigma) = s.step_size {
+        d.set_item("step_size", sigma)?;
+    }
+    Ok(d)
+}
 
 /// Reward-weighted regression over a Gaussian policy N(mean, cov).
 ///
@@ -36,14 +73,7 @@ impl Rwr {
         let p = mean.len();
         let mut settings = RwrSettings::new(mean, vector(cov_diag, "cov_diag")?, samples, seed);
         settings.min_variance = min_variance;
-        if lower.is_some() || upper.is_some() || integer.is_some() {
-            let unbounded = Bounds::unbounded(p);
-            settings.bounds = Some(Bounds {
-                lower: lower.map(|l| vector(l, "lower")).transpose()?.unwrap_or(unbounded.lower),
-                upper: upper.map(|u| vector(u, "upper")).transpose()?.unwrap_or(unbounded.upper),
-                integer: integer.unwrap_or(unbounded.integer),
-            });
-        }
+        settings.bounds = bounds(p, lower, upper, integer)?;
         Ok(Self { inner: settings.check().map_err(error)? })
     }
 
@@ -65,17 +95,7 @@ impl Rwr {
     ) -> PyResult<Bound<'py, PyDict>> {
         let rewards = vector(rewards, "rewards")?;
         let s = self.inner.tell(&rewards, mean_reward).map_err(error)?;
-        let d = PyDict::new(py);
-        d.set_item("iteration", s.iteration)?;
-        d.set_item("mean_reward", s.mean_reward)?;
-        d.set_item("std_reward", s.std_reward)?;
-        d.set_item("max_reward", s.max_reward)?;
-        d.set_item("zero_rewards", s.zero_rewards)?;
-        d.set_item("policy_mean_reward", s.policy_mean_reward)?;
-        d.set_item("updated", s.updated)?;
-        d.set_item("jitter", s.jitter)?;
-        d.set_item("best_reward", s.best_reward)?;
-        Ok(d)
+        stats_dict(py, &s)
     }
 
     /// The policy mean.
@@ -128,6 +148,132 @@ impl Rwr {
     }
 }
 
+/// CMA-ES over N(mean, sigma^2 C), ranked by reward (highest first).
+///
+/// The same ask/tell, bounds and state() / Cmaes.from_state() as Rwr;
+/// cov_diag is the diagonal of the initial C and sigma the initial step
+/// size (the first samples have covariance sigma^2 diag(cov_diag)).
+#[pyclass(module = "phasemp_rs")]
+pub struct Cmaes {
+    inner: cmaes::Cmaes,
+}
+
+#[pymethods]
+impl Cmaes {
+    #[new]
+    #[pyo3(signature = (mean, cov_diag, samples, seed, lower = None, upper = None, integer = None, sigma = 1.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        mean: &Bound<'_, PyAny>,
+        cov_diag: &Bound<'_, PyAny>,
+        samples: usize,
+        seed: u64,
+        lower: Option<&Bound<'_, PyAny>>,
+        upper: Option<&Bound<'_, PyAny>>,
+        integer: Option<Vec<bool>>,
+        sigma: f64,
+    ) -> PyResult<Self> {
+        let mean = vector(mean, "mean")?;
+        let p = mean.len();
+        let mut settings = CmaesSettings::new(mean, vector(cov_diag, "cov_diag")?, samples, seed);
+        settings.sigma = sigma;
+        settings.bounds = bounds(p, lower, upper, integer)?;
+        Ok(Self { inner: settings.check().map_err(error)? })
+    }
+
+    /// The projected samples of this iteration, (samples, P). Asking again
+    /// before tell() returns the same samples.
+    fn ask<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(to_array2(py, &self.inner.ask().map_err(error)?))
+    }
+
+    /// Updates mean, paths, C and sigma from one reward per asked sample
+    /// (finite, >= 0; higher is better); mean_reward is only reported.
+    /// Returns the iteration's statistics, step_size the new sigma.
+    #[pyo3(signature = (rewards, mean_reward = None))]
+    fn tell<'py>(
+        &mut self,
+        py: Python<'py>,
+        rewards: &Bound<'py, PyAny>,
+        mean_reward: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let rewards = vector(rewards, "rewards")?;
+        let s = self.inner.tell(&rewards, mean_reward).map_err(error)?;
+        stats_dict(py, &s)
+    }
+
+    /// The mean m.
+    #[getter]
+    fn mean<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_array1(py, self.inner.mean().as_slice().to_vec())
+    }
+
+    /// The samples' covariance sigma^2 C, (P, P), as Rwr.cov.
+    #[getter]
+    fn cov<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let sigma = self.inner.sigma();
+        to_array2(py, &(self.inner.cov() * (sigma * sigma)))
+    }
+
+    /// The covariance matrix C, (P, P).
+    #[getter]
+    fn cov_matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array2(py, self.inner.cov())
+    }
+
+    /// The step size sigma.
+    #[getter]
+    fn sigma(&self) -> f64 {
+        self.inner.sigma()
+    }
+
+    /// The evolution paths (p_sigma, p_c).
+    #[getter]
+    fn paths<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (ps, pc) = self.inner.paths();
+        (to_array1(py, ps.as_slice().to_vec()), to_array1(py, pc.as_slice().to_vec()))
+    }
+
+    /// Completed iterations.
+    #[getter]
+    fn iteration(&self) -> usize {
+        self.inner.iteration()
+    }
+
+    /// The best sample so far: None or (theta, reward, iteration).
+    #[getter]
+    fn best<'py>(&self, py: Python<'py>) -> Option<(Bound<'py, PyArray1<f64>>, f64, usize)> {
+        self.inner.best().map(|b| (to_array1(py, b.theta.clone()), b.reward, b.iteration))
+    }
+
+    /// The mean projected onto the feasible set.
+    fn projected_mean<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_array1(py, self.inner.projected_mean())
+    }
+
+    /// The whole optimizer state as a JSON string.
+    fn state(&self) -> String {
+        self.inner.to_json()
+    }
+
+    /// The optimizer saved by state().
+    #[staticmethod]
+    fn from_state(state: &str) -> PyResult<Self> {
+        Ok(Self { inner: cmaes::Cmaes::from_json(state).map_err(error)? })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Cmaes(parameters={}, samples={}, iteration={}, sigma={})",
+            self.inner.mean().len(),
+            self.inner.samples(),
+            self.inner.iteration(),
+            self.inner.sigma()
+        )
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Rwr>()
+    m.add_class::<Rwr>()?;
+    m.add_class::<Cmaes>()
 }

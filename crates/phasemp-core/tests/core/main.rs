@@ -4,6 +4,7 @@
 mod common;
 
 mod basis;
+mod cmaes;
 mod crossing;
 mod experiment;
 mod fit;

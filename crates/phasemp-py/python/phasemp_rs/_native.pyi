@@ -182,6 +182,50 @@ class Rwr:
     @staticmethod
     def from_state(state: str) -> "Rwr": ...
 
+class Cmaes:
+    """CMA-ES over N(mean, sigma^2 C), ranked by reward, with the ask/tell, bounds and state of Rwr.
+
+    cov_diag is the diagonal of the initial C, sigma the initial step size: the first samples
+    have covariance sigma^2 diag(cov_diag), as Rwr's with the same cov_diag at sigma = 1.
+    """
+
+    def __init__(
+        self,
+        mean: ArrayLike,
+        cov_diag: ArrayLike,
+        samples: int,
+        seed: int,
+        lower: Optional[ArrayLike] = None,
+        upper: Optional[ArrayLike] = None,
+        integer: Optional[Sequence[bool]] = None,
+        sigma: float = 1.0,
+    ) -> None: ...
+    def ask(self) -> Array:
+        """Projected samples of this iteration, (samples, P); the same until tell()."""
+    def tell(self, rewards: ArrayLike, mean_reward: Optional[float] = None) -> dict[str, Union[int, float, bool, None]]:
+        """Update with one reward (finite, >= 0, higher is better) per sample; statistics with step_size."""
+    @property
+    def mean(self) -> Array: ...
+    @property
+    def cov(self) -> Array:
+        """The samples' covariance sigma^2 C."""
+    @property
+    def cov_matrix(self) -> Array:
+        """The covariance matrix C."""
+    @property
+    def sigma(self) -> float: ...
+    @property
+    def paths(self) -> Tuple[Array, Array]:
+        """The evolution paths (p_sigma, p_c)."""
+    @property
+    def iteration(self) -> int: ...
+    @property
+    def best(self) -> Optional[Tuple[Array, float, int]]: ...
+    def projected_mean(self) -> Array: ...
+    def state(self) -> str: ...
+    @staticmethod
+    def from_state(state: str) -> "Cmaes": ...
+
 def load_trajectory(path: str, topic: str = "/joint_states") -> Tuple[Array, Array, list[str]]:
     """Read a .mcap (sensor_msgs/msg/JointState on `topic`) or .csv trajectory: (times, positions, names)."""
 
