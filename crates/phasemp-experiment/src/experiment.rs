@@ -508,7 +508,7 @@ pub struct Record {
 /// it covers, so a resume finds exactly its records (a line appended just
 /// before a kill, not yet covered, is dropped).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "CheckpointFile")]
 pub struct Checkpoint {
     /// Format version.
     pub format: u32,
@@ -534,6 +534,51 @@ pub struct Checkpoint {
     /// Every completed iteration (in `records.jsonl`).
     #[serde(skip)]
     pub records: Vec<Record>,
+}
+
+/// `checkpoint.json` as written, before the optimizer is told apart: one
+/// of `rwr` and `cmaes`. (Serde's `flatten` cannot read it back: the
+/// generator's 128-bit counters do not pass through its buffer.)
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CheckpointFile {
+    format: u32,
+    config: String,
+    demonstration: String,
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    warm_start: Option<WarmRecord>,
+    #[serde(default)]
+    rwr: Option<Rwr>,
+    #[serde(default)]
+    cmaes: Option<Cmaes>,
+    records_digest: String,
+}
+
+impl TryFrom<CheckpointFile> for Checkpoint {
+    type Error = String;
+
+    fn try_from(f: CheckpointFile) -> Result<Self, String> {
+        let optimizer = match (f.rwr, f.cmaes) {
+            (Some(rwr), None) => Optimizer::Rwr(rwr),
+            (None, Some(cmaes)) => Optimizer::Cmaes(cmaes),
+            (rwr, _) => {
+                let what = if rwr.is_some() { "both an rwr and a cmaes state" } else { "no optimizer state" };
+                return Err(format!("it holds {what}, expected one"));
+            }
+        };
+        Ok(Self {
+            format: f.format,
+            config: f.config,
+            demonstration: f.demonstration,
+            model: f.model,
+            warm_start: f.warm_start,
+            optimizer,
+            records_digest: f.records_digest,
+            records: Vec::new(),
+        })
+    }
 }
 
 /// The iteration records' file inside a run's working directory.

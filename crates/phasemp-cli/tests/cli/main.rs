@@ -520,6 +520,7 @@ fn check_rejects_what_optimize_rejects() {
 
 mod arm;
 mod bad_input;
+mod cmaes;
 mod config_space;
 mod golden;
 mod putt;

@@ -90,10 +90,10 @@ fn the_first_generation_is_the_tutorials_update_in_closed_form() {
     let delta = (1.0 - h) * p.c_c * (2.0 - p.c_c);
     let cov = &c0 * (1.0 - p.c_1 - p.c_mu + p.c_1 * delta) + &pc * pc.transpose() * p.c_1 + rank_mu * p.c_mu;
     let sigma = sigma0 * ((p.c_sigma / p.d_sigma) * (ps.norm() / p.chi_n - 1.0)).exp();
-    assert!((es.mean() - mean).amax() < 1e-14, "{} vs {mean}", es.mean());
-    assert!((es.paths().0 - ps).amax() < 1e-14);
-    assert!((es.paths().1 - pc).amax() < 1e-14);
-    assert!((es.cov() - cov).amax() < 1e-14, "{} vs {cov}", es.cov());
+    assert!((es.mean() - &mean).amax() < 1e-14, "{} vs {mean}", es.mean());
+    assert!((es.paths().0 - &ps).amax() < 1e-14);
+    assert!((es.paths().1 - &pc).amax() < 1e-14);
+    assert!((es.cov() - &cov).amax() < 1e-14, "{} vs {cov}", es.cov());
     assert!((es.sigma() - sigma).abs() < 1e-14);
     assert_eq!(es.history()[0].step_size, Some(es.sigma()));
     assert_eq!(es.best().unwrap().reward, 0.7);
@@ -137,7 +137,7 @@ fn the_step_size_shrinks_near_the_optimum_and_grows_on_a_slope() {
     struct Slope;
     impl Evaluator for Slope {
         fn evaluate(&self, theta: &[f64]) -> Outcome {
-            Outcome { reward: (theta[0] / 100.0).exp(), status: Status::Crossed, crossing: None }
+            Outcome { reward: (theta[0] + 1e9).max(0.0), status: Status::Crossed, crossing: None }
         }
     }
     let mut far = cmaes(vec![0.0; 3], vec![1.0; 3], 8, 2);
@@ -247,7 +247,11 @@ fn a_corrupt_state_is_an_error_that_says_what() {
     let json: serde_json::Value = serde_json::from_str(&es.to_json()).unwrap();
     for (key, value, says) in [
         ("sigma", serde_json::json!(-1.0), "sigma[0] is -1"),
-        ("path_c", serde_json::json!([[0.0, 0.0, 0.0], 3, 1]), "covariance path has 3 entries, expected 2"),
+        (
+            "path_c",
+            serde_json::json!([[0.0, 0.0, 0.0], 3, null]),
+            "covariance path has 3 entries, expected 2",
+        ),
         ("samples", serde_json::json!(1), "at least 2"),
         ("bogus", serde_json::json!(1), "unknown field `bogus`"),
     ] {
