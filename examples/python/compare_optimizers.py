@@ -144,7 +144,8 @@ def run(ex, name, seed):
         error, reward = ex.error(opt.projected_mean())
         if reached is None and error < 0.02:
             reached = k * ex.samples
-    return {"reached": reached, "reward": reward, "error": error, "wall": time.perf_counter() - start}
+    lam = opt.projected_mean()[-1]
+    return {"reached": reached, "reward": reward, "error": error, "lambda": lam, "wall": time.perf_counter() - start}
 
 
 def row(ex, name, runs):
@@ -155,6 +156,7 @@ def row(ex, name, runs):
     return (
         f"| {ex.name} | {name} | {len(runs)} | {len(reached)}/{len(runs)} | {spread} | "
         f"{rewards.mean():.3f} ± {rewards.std():.3f} | {np.median(errors):.2f} % | "
+        f"{np.median([r['lambda'] for r in runs]):.2f} | "
         f"{np.mean([r['wall'] for r in runs]):.2f} s |"
     )
 
@@ -169,8 +171,8 @@ def main():
     experiments = [("v_a_multi_phase", args.seeds)] + ([] if args.skip_arm else [("v_b_double", args.arm_seeds)])
     lines = [
         "| experiment | optimizer | seeds | reached 2 % | rollouts to 2 %, median (range) | "
-        "final reward of the mean, mean ± std | final error, median | wall per run |",
-        "|---|---|---|---|---|---|---|---|",
+        "final reward of the mean, mean ± std | final error, median | final lambda, median | wall per run |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(lines), flush=True)
     for name, seeds in experiments:

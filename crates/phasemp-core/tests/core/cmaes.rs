@@ -283,9 +283,21 @@ fn the_optimizer_enum_keeps_rwr_states_as_they_were() {
     });
 }
 
+/// An ellipsoid whose rollouts take a theta-dependent time, so that
+/// parallel rollouts finish out of order.
+struct Slow(Ellipsoid);
+
+impl Evaluator for Slow {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
+        let micros = (theta[0].abs() * 1e3) as u64 % 200;
+        std::thread::sleep(std::time::Duration::from_micros(micros));
+        self.0.evaluate(theta)
+    }
+}
+
 #[test]
 fn a_run_does_not_depend_on_the_thread_count() {
-    let f = Ellipsoid { scale: 100.0 };
+    let f = Slow(Ellipsoid { scale: 100.0 });
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let mut es = cmaes(vec![1.0; 6], vec![0.5; 6], 16, 9);
