@@ -21,11 +21,13 @@ joint 1's crossing-velocity error; those rollouts are not counted.
     python examples/python/compare_optimizers.py                     # 5 seeds each
     python examples/python/compare_optimizers.py --arm-seeds 2       # fewer on the (slow) arm
     python examples/python/compare_optimizers.py --skip-arm --out table.md
+    python examples/python/compare_optimizers.py --cache runs.jsonl   # continues an interrupted comparison
 
 Needs `pip install cma` beside phasemp_rs.
 """
 
 import argparse
+import json
 import pathlib
 import sys
 import time
@@ -144,8 +146,9 @@ def run(ex, name, seed):
         error, reward = ex.error(opt.projected_mean())
         if reached is None and error < 0.02:
             reached = k * ex.samples
-    lam = opt.projected_mean()[-1]
-    return {"reached": reached, "reward": reward, "error": error, "lambda": lam, "wall": time.perf_counter() - start}
+    lam = float(opt.projected_mean()[-1])
+    wall = time.perf_counter() - start
+    return {"reached": reached, "reward": float(reward), "error": float(error), "lambda": lam, "wall": wall}
 
 
 def row(ex, name, runs):
@@ -167,6 +170,7 @@ def main():
     parser.add_argument("--arm-seeds", type=int, default=5, help="seeds 1..N on Sec. V-B (about a minute a run)")
     parser.add_argument("--skip-arm", action="store_true", help="Sec. V-A only")
     parser.add_argument("--out", type=pathlib.Path, help="also write the table here (markdown)")
+    parser.add_argument("--cache", type=pathlib.Path, help="runs done (JSON lines): kept, and skipped when run again")
     args = parser.parse_args()
     experiments = [("v_a_multi_phase", args.seeds)] + ([] if args.skip_arm else [("v_b_double", args.arm_seeds)])
     lines = [
@@ -175,14 +179,27 @@ def main():
         "|---|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(lines), flush=True)
+    done = {}
+    if args.cache and args.cache.exists():
+        for line in args.cache.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["experiment"], r["optimizer"], r["seed"])] = r
     for name, seeds in experiments:
         ex = Experiment(name)
+        runs = {opt: [] for opt in OPTIMIZERS}
+        # Seed by seed, so that an interrupted comparison has as many runs of each.
+        for seed in range(1, seeds + 1):
+            for opt in OPTIMIZERS:
+                r = done.get((name, opt, seed))
+                if r is None:
+                    r = {"experiment": name, "optimizer": opt, "seed": seed, **run(ex, opt, seed)}
+                    if args.cache:
+                        with args.cache.open("a") as f:
+                            f.write(json.dumps(r) + "\n")
+                runs[opt].append(r)
+                print(f"  {r}", file=sys.stderr, flush=True)
         for opt in OPTIMIZERS:
-            runs = []
-            for seed in range(1, seeds + 1):
-                runs.append(run(ex, opt, seed))
-                print(f"  {name} {opt} seed {seed}: {runs[-1]}", file=sys.stderr, flush=True)
-            lines.append(row(ex, opt, runs))
+            lines.append(row(ex, opt, runs[opt]))
             print(lines[-1], flush=True)
     if args.out:
         args.out.write_text("\n".join(lines) + "\n")

@@ -132,3 +132,28 @@ def test_cmaes_meets_the_sec_v_a_target_under_ideal_tracking(putt):
         es.tell(pm.ideal_rewards(mode, es.ask(), target))
     crossing = mode.first_crossing(es.projected_mean(), 0, 0.1)
     assert abs(crossing[2][0] - target[0]) / abs(target[0]) < 0.02
+
+
+def test_a_cmaes_experiment_is_the_ask_tell_loop_by_hand(tmp_path):
+    """optimizer.method = "cmaes" from a config gives the theta of pm.Cmaes driven by hand."""
+    from conftest import RATE, synthetic_putt
+
+    q = synthetic_putt()
+    pm.save_trajectory(str(tmp_path / "putt.mcap"), np.arange(len(q)) / RATE, q, ["j1", "j2", "j3", "j4"])
+    config = tmp_path / "exp.toml"
+    config.write_text(
+        '[demonstration]\npath = "putt.mcap"\n[optimizer]\nmethod = "cmaes"\niterations = 15\n'
+        "samples = 20\nseed = 4\n[optimizer.cmaes]\nsigma = 0.5\n[output]\nfigures = false\n"
+    )
+    summary = pm.run_experiment(str(config), str(tmp_path / "run"))
+    assert summary["method"] == "cmaes" and summary["initialization"]["step_size"] == 0.5
+    dt, demo = pm.compress(q, RATE, 500)
+    mode = pm.MultiPhase(pm.fit(demo), dt=dt)
+    target = pm.target_velocity(q, 1 / RATE, joint=0, position=0.1, ratio=2.0)
+    es = pm.Cmaes(mode.initial_mean(), [10.0] * 8 + [1000.0, 0.1], 20, 4, *mode.bounds(), sigma=0.5)
+    for _ in range(15):
+        es.tell(pm.ideal_rewards(mode, es.ask(), target))
+    assert list(summary["optimized"]["theta"].values()) == list(es.projected_mean())
+    config.write_text(config.read_text().replace("sigma = 0.5", "sigma = -0.5"))
+    with pytest.raises(pm.PhasempError, match=r"exp.toml:\d+:\d+: optimizer.cmaes.sigma: is -0.5"):
+        pm.run_experiment(str(config), str(tmp_path / "bad"))
