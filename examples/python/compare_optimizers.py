@@ -180,6 +180,8 @@ def main():
     ]
     print("\n".join(lines), flush=True)
     done = {}
+    if args.cache:
+        args.cache.parent.mkdir(parents=True, exist_ok=True)
     if args.cache and args.cache.exists():
         for line in args.cache.read_text().splitlines():
             r = json.loads(line)
