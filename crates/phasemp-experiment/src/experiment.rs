@@ -5,7 +5,7 @@
 //! RWR with checkpoints and writes the run directory (§5).
 
 use crate::atomic::{self, IoError};
-use crate::config::{Init, LoadedConfig, Mode, Reference};
+use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::error::{Error, core};
 use crate::plant::{Plant, PlantContext, Plants};
 use crate::trajectory::{self, Trajectory};
@@ -346,19 +346,24 @@ impl Setup {
         }
     }
 
-    /// A fresh optimizer starting from [`Setup::initial_policy`].
-    pub fn optimizer(&self, warm: Option<&WarmStartResult>) -> Result<Rwr, Error> {
+    /// A fresh optimizer starting from [`Setup::initial_policy`]: RWR, or
+    /// CMA-ES with `optimizer.method = "cmaes"` (whose initial covariance
+    /// matrix is the same diagonal, scaled by `optimizer.cmaes.sigma`).
+    pub fn optimizer(&self, warm: Option<&WarmStartResult>) -> Result<Optimizer, Error> {
         let o = &self.loaded.config.optimizer;
         let (mean, variance) = self.initial_policy(warm);
-        let settings = RwrSettings {
-            mean,
-            variance,
-            samples: o.samples,
-            seed: o.seed,
-            bounds: Some(self.param().bounds()),
-            min_variance: o.min_variance,
-        };
-        settings.check().map_err(core("starting the optimizer"))
+        let (samples, seed, bounds) = (o.samples, o.seed, Some(self.param().bounds()));
+        Ok(match o.method {
+            Method::Rwr => {
+                let settings =
+                    RwrSettings { mean, variance, samples, seed, bounds, min_variance: o.min_variance };
+                Optimizer::Rwr(settings.check().map_err(core("starting the optimizer"))?)
+            }
+            Method::Cmaes => {
+                let settings = CmaesSettings { mean, variance, samples, seed, bounds, sigma: o.cmaes.sigma };
+                Optimizer::Cmaes(settings.check().map_err(core("starting CMA-ES"))?)
+            }
+        })
     }
 }
 
@@ -565,7 +570,7 @@ pub struct Record {
 /// it covers, so a resume finds exactly its records (a line appended just
 /// before a kill, not yet covered, is dropped).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "CheckpointFile")]
 pub struct Checkpoint {
     /// Format version.
     pub format: u32,
@@ -581,14 +586,61 @@ pub struct Checkpoint {
     /// `optimizer.init = "convex"`: the warm start the optimizer started from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warm_start: Option<WarmRecord>,
-    /// The optimizer, random generator included.
-    pub rwr: Rwr,
-    /// FNV-1a digest of the first `rwr.iteration()` lines of
+    /// The optimizer, random generator included: `"rwr": {...}` or
+    /// `"cmaes": {...}` in the file.
+    #[serde(flatten)]
+    pub optimizer: Optimizer,
+    /// FNV-1a digest of the first `optimizer.iteration()` lines of
     /// `records.jsonl`, continued line by line.
     pub records_digest: String,
     /// Every completed iteration (in `records.jsonl`).
     #[serde(skip)]
     pub records: Vec<Record>,
+}
+
+/// `checkpoint.json` as written, before the optimizer is told apart: one
+/// of `rwr` and `cmaes`. (Serde's `flatten` cannot read it back: the
+/// generator's 128-bit counters do not pass through its buffer.)
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CheckpointFile {
+    format: u32,
+    config: String,
+    demonstration: String,
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    warm_start: Option<WarmRecord>,
+    #[serde(default)]
+    rwr: Option<Rwr>,
+    #[serde(default)]
+    cmaes: Option<Cmaes>,
+    records_digest: String,
+}
+
+impl TryFrom<CheckpointFile> for Checkpoint {
+    type Error = String;
+
+    fn try_from(f: CheckpointFile) -> Result<Self, String> {
+        let optimizer = match (f.rwr, f.cmaes) {
+            (Some(rwr), None) => Optimizer::Rwr(rwr),
+            (None, Some(cmaes)) => Optimizer::Cmaes(cmaes),
+            (rwr, _) => {
+                let what = if rwr.is_some() { "both an rwr and a cmaes state" } else { "no optimizer state" };
+                return Err(format!("it holds {what}, expected one"));
+            }
+        };
+        Ok(Self {
+            format: f.format,
+            config: f.config,
+            demonstration: f.demonstration,
+            model: f.model,
+            warm_start: f.warm_start,
+            optimizer,
+            records_digest: f.records_digest,
+            records: Vec::new(),
+        })
+    }
 }
 
 /// The iteration records' file inside a run's working directory.
@@ -625,9 +677,9 @@ impl Checkpoint {
         }
         let mut c: Checkpoint = serde_json::from_str(&text)
             .map_err(|e| Error::run_file(&path, format!("not a usable checkpoint: {e}")))?;
-        let (records, covered) = read_records(dir, c.rwr.iteration(), &c.records_digest)?;
+        let (records, covered) = read_records(dir, c.optimizer.iteration(), &c.records_digest)?;
         let history = records.iter().map(|r| r.report.stats.clone()).collect();
-        c.rwr = c.rwr.with_history(history).map_err(|e| Error::run_file(&path, e.to_string()))?;
+        c.optimizer = c.optimizer.with_history(history).map_err(|e| Error::run_file(&path, e.to_string()))?;
         let file = dir.join(RECORDS);
         let length = std::fs::metadata(&file).map_err(|e| IoError::new(&file, "cannot read", e))?.len();
         if length > covered {
@@ -642,10 +694,16 @@ impl Checkpoint {
     }
 
     /// Appends `record` to `records.jsonl` in `dir` and writes the
-    /// checkpoint with the optimizer `rwr` after it; both fsynced if
-    /// `durable`. (The checkpoint's own `rwr` is left as it is: the caller
-    /// holds the current one.)
-    pub fn append(&mut self, dir: &Path, record: Record, rwr: &Rwr, durable: bool) -> Result<(), Error> {
+    /// checkpoint with `optimizer` after it; both fsynced if `durable`.
+    /// (The checkpoint's own optimizer is left as it is: the caller holds
+    /// the current one.)
+    pub fn append(
+        &mut self,
+        dir: &Path,
+        record: Record,
+        optimizer: &Optimizer,
+        durable: bool,
+    ) -> Result<(), Error> {
         let mut line = serde_json::to_string(&record).expect("records serialize");
         line.push('\n');
         let file = dir.join(RECORDS);
@@ -657,19 +715,19 @@ impl Checkpoint {
         }
         self.records_digest = continue_digest(&self.records_digest, line.as_bytes());
         self.records.push(record);
-        self.write_with(rwr, dir, durable)
+        self.write_with(optimizer, dir, durable)
     }
 
     /// Writes the checkpoint into `dir`, atomically, and fsynced if `durable`
     /// (see [`atomic::write_file_with`]); an empty `records.jsonl` beside it
     /// if there is none yet.
     pub fn write(&self, dir: &Path, durable: bool) -> Result<(), Error> {
-        self.write_with(&self.rwr, dir, durable)
+        self.write_with(&self.optimizer, dir, durable)
     }
 
-    /// [`Checkpoint::write`] with `rwr` for the optimizer, saved without its
-    /// history (the records hold it): the file's size does not grow.
-    fn write_with(&self, rwr: &Rwr, dir: &Path, durable: bool) -> Result<(), Error> {
+    /// [`Checkpoint::write`] with `optimizer`, saved without its history
+    /// (the records hold it): the file's size does not grow.
+    fn write_with(&self, optimizer: &Optimizer, dir: &Path, durable: bool) -> Result<(), Error> {
         let records = dir.join(RECORDS);
         if !records.exists() {
             atomic::write_bytes(&records, b"")?;
@@ -683,7 +741,8 @@ impl Checkpoint {
             model: &'a Option<String>,
             #[serde(skip_serializing_if = "Option::is_none")]
             warm_start: &'a Option<WarmRecord>,
-            rwr: phasemp_core::rwr::Lean<'a>,
+            #[serde(flatten)]
+            optimizer: phasemp_core::optimizer::Lean<'a>,
             records_digest: &'a str,
         }
         let file = File {
@@ -692,7 +751,7 @@ impl Checkpoint {
             demonstration: &self.demonstration,
             model: &self.model,
             warm_start: &self.warm_start,
-            rwr: phasemp_core::rwr::Lean(rwr),
+            optimizer: optimizer.lean(),
             records_digest: &self.records_digest,
         };
         let json = serde_json::to_vec(&file).expect("checkpoints serialize");
