@@ -36,9 +36,9 @@
 //! - a velocity target ([`Target`]: `joint`, `position`, and of its
 //!   `velocity` only the joint's own entry `v = velocity[joint]`; the path
 //!   fixes the other joints') fixes the phase `z*` of
-//!   the joint's first crossing of `position` along the path; on every grid
-//!   point within [`PlanSettings::hold_steps`] time steps of `z*` (at the
-//!   target rate) the joint's velocity is held at the target:
+//!   the joint's first crossing of `position` along the path; on the grid
+//!   points covering the phases within [`PlanSettings::hold_steps`] time
+//!   steps of `z*` (at the target rate) the joint's velocity is held at the target:
 //!   `b_i = (v / q_j'(z_i))^2` (linear in `b`). Holding it over a whole time
 //!   step is what makes the forward-difference velocity of docs/method.md §2.5, taken
 //!   on the time samples, equal to the target whichever sample interval
