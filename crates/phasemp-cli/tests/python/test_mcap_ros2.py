@@ -6,10 +6,13 @@ binary: $PHASEMP_BIN, or target/{release,debug}/phasemp under
 $CARGO_TARGET_DIR or the workspace root.
 """
 
+import json
 import math
 import os
 import pathlib
 import subprocess
+
+import numpy as np
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -98,10 +101,46 @@ def read_csv(path):
     return lines[0].split(",")[1:], [[float(v) for v in line.split(",")] for line in lines[1:]]
 
 
+def report_of(q, rate, target, beta, half_window):
+    """What docs/method.md §3 reports of a trajectory sampled at `rate`,
+    measured here: the crossing of the target joint through its position by
+    the rule of §2.5 (the first t with the two sides' signs not opposite and
+    the samples different), its time, the forward-difference velocity of
+    every joint there, the duration, the peak speeds within the window
+    |t - t_c| <= half_window around the crossing and outside it (velocity
+    sample t at the time of sample t; a sample exactly half_window away is
+    near), the mean squared acceleration, the reward and the error."""
+    dt = 1.0 / rate
+    j, p = target["joint"] - 1, target["position"]
+    a, b = np.sign(q[:-1, j] - p), np.sign(q[1:, j] - p)
+    t = np.flatnonzero((a * b <= 0) & (q[:-1, j] != q[1:, j]))[0]
+    velocity = (q[t + 1] - q[t]) / dt
+    speeds = np.abs(np.diff(q, axis=0)) / dt
+    # Whole samples apart, compared with the window in samples (no rounding at the edge).
+    near = np.abs(np.arange(len(q) - 1) - t) <= half_window * rate + 1e-9
+    accel = (q[2:] - 2 * q[1:-1] + q[:-2]) / dt**2
+    v_star = np.array(target["velocity"])
+    return {
+        "crossing_time": t * dt,
+        "crossing_velocity": velocity,
+        "duration": (len(q) - 1) * dt,
+        "peak_speed_near": speeds[near].max(axis=0),
+        "peak_speed_far": speeds[~near].max(axis=0),
+        "mean_sq_accel": (accel**2).sum(axis=1).mean(),
+        "reward": math.exp(-beta * np.linalg.norm(velocity - v_star)),
+        "target_error": abs(velocity[j] - v_star[j]) / abs(v_star[j]),
+    }
+
+
 def test_every_mcap_an_arm_run_writes_decodes_and_matches_its_csv(tmp_path):
     """A short arm run on the shipped data: original, optimized and both
     executed trajectories decode with mcap-ros2-support, hold what their CSVs
-    hold, and the executed ones add the motor angles and torques."""
+    hold, and the executed ones add the motor angles and torques. What
+    summary.json reports of the original, of mu_0 as executed and of the
+    optimum as executed is what the decoded files show (docs/method.md §3:
+    an arm run's metrics are taken on the link angles it executed at 480 Hz):
+    a summary measured on another trajectory (the planned one, mu_0's) or an
+    export of another one fails this."""
     config = tmp_path / "arm.toml"
     config.write_text(
         f'[demonstration]\npath = "{ROOT / "data" / "original_trajectory.mcap"}"\n'
@@ -127,3 +166,24 @@ def test_every_mcap_an_arm_run_writes_decodes_and_matches_its_csv(tmp_path):
         if executed:
             motors = by_topic["/motor_states"]
             assert len(motors) == len(links) and all(len(m.effort) == 4 for _, m in motors)
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["measured_on"]["optimized_dt"] == 1 / 480.0
+    target, beta = summary["target"], 10.0
+    reports = {}
+    for section, name in [("original", "original"), ("executed_initial", "executed_initial"),
+                          ("optimized", "executed_optimized")]:
+        links = decode(out / f"{name}.mcap")["/joint_states"]
+        # The time stamps were checked above: sample k at k / 480 s.
+        q = np.array([list(msg.position) for _, msg in links])
+        measured = report_of(q, 480.0, target, beta, 0.5)
+        reports[section] = measured
+        reported = summary[section]
+        for key, value in measured.items():
+            if key in reported:
+                # The same sums in another order: measured to 1e-15 relative.
+                np.testing.assert_allclose(reported[key], value, rtol=1e-12, atol=1e-15, err_msg=f"{section}.{key}")
+    near = np.array(reports["optimized"]["peak_speed_near"]) / reports["original"]["peak_speed_near"]
+    np.testing.assert_allclose(summary["peak_speed_near_ratio"], near, rtol=1e-12)
+    far = np.array(reports["optimized"]["peak_speed_far"]) / reports["original"]["peak_speed_far"]
+    np.testing.assert_allclose(summary["peak_speed_far_ratio"], far, rtol=1e-12)
