@@ -187,3 +187,47 @@ def test_every_mcap_an_arm_run_writes_decodes_and_matches_its_csv(tmp_path):
     np.testing.assert_allclose(summary["peak_speed_near_ratio"], near, rtol=1e-12)
     far = np.array(reports["optimized"]["peak_speed_far"]) / reports["original"]["peak_speed_far"]
     np.testing.assert_allclose(summary["peak_speed_far_ratio"], far, rtol=1e-12)
+
+
+def assert_mcap_holds_its_csv(mcap, csv, motors):
+    """`mcap` decodes with mcap-ros2-support to the positions and times of
+    `csv`, on /joint_states, plus /motor_states (four torques a message)
+    when `motors`."""
+    by_topic = decode(mcap)
+    names, rows = read_csv(csv)
+    links = by_topic["/joint_states"]
+    assert len(links) == len(rows) > 1, mcap
+    for (stamp, msg), row in zip(links, rows):
+        assert list(msg.name) == names, mcap
+        assert list(msg.position) == row[1:], mcap
+        assert stamp == round(row[0] * 1e9), mcap
+    assert sorted(by_topic) == (["/joint_states", "/motor_states"] if motors else ["/joint_states"]), mcap
+    if motors:
+        assert len(by_topic["/motor_states"]) == len(links)
+        assert all(len(m.effort) == 4 for _, m in by_topic["/motor_states"]), mcap
+
+
+def test_every_mcap_the_other_commands_write_decodes_and_matches_its_csv(tmp_path):
+    """Beside a run's: the shipped demonstration (`phasemp demo`), the
+    reproduction of `phasemp fit`, the planned and fitted trajectories of
+    `phasemp plan`, and what `phasemp simulate` executed (with the motors)."""
+    data = ROOT / "data"
+    assert_mcap_holds_its_csv(data / "demonstration.mcap", data / "demonstration.csv", motors=False)
+    phasemp = phasemp_binary()
+    subprocess.run([phasemp, "fit", "--demo", str(data / "demonstration.mcap"), "--out", str(tmp_path / "fit")],
+                   check=True, capture_output=True)
+    assert_mcap_holds_its_csv(tmp_path / "fit" / "reproduction.mcap", tmp_path / "fit" / "reproduction.csv", False)
+    config = tmp_path / "plan.toml"
+    config.write_text(f'[demonstration]\npath = "{data / "original_trajectory.mcap"}"\n[output]\nfigures = false\n')
+    subprocess.run([phasemp, "plan", "--config", str(config), "--out", str(tmp_path / "plan")],
+                   check=True, capture_output=True)
+    for stem in ("planned", "fitted"):
+        assert_mcap_holds_its_csv(tmp_path / "plan" / f"{stem}.mcap", tmp_path / "plan" / f"{stem}.csv", False)
+    # A short stretch of the demonstration (0.4 s) on the arm, written both ways.
+    lines = (data / "demonstration.csv").read_text().splitlines()[:193]
+    short = tmp_path / "short.csv"
+    short.write_text("\n".join(lines) + "\n")
+    for ext in ("mcap", "csv"):
+        subprocess.run([phasemp, "simulate", "--model", str(data / "biorob.xml"), "--input", str(short),
+                        "--out", str(tmp_path / f"executed.{ext}")], check=True, capture_output=True)
+    assert_mcap_holds_its_csv(tmp_path / "executed.mcap", tmp_path / "executed.csv", motors=True)
