@@ -291,18 +291,22 @@ fn progress_is_one_line_per_iteration_off_a_terminal() {
 }
 
 #[test]
-fn report_redraws_the_figures() {
+fn report_redraws_the_figures_the_run_drew() {
     let t = Tmp::new();
     let demo = t.csv_demo();
     let config = t.config("e.toml", &demo, &few_iterations("multi_phase"));
     let out = t.path("r");
     phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
-    for fig in ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"] {
+    let figures = ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"];
+    // Drawn from the run directory's files alone: the same figures, byte for byte.
+    let drawn = figures.map(|fig| fs::read(out.join(fig)).unwrap());
+    for fig in figures {
         fs::remove_file(out.join(fig)).unwrap();
     }
     phasemp(&["report", s(&out)]).success();
-    for fig in ["trajectories.svg", "velocities.svg", "phase.svg", "reward.svg"] {
-        assert!(fs::read_to_string(out.join(fig)).unwrap().contains("<svg"), "{fig}");
+    for (fig, drawn) in figures.iter().zip(&drawn) {
+        assert!(String::from_utf8_lossy(drawn).contains("<svg"), "{fig}");
+        assert!(fs::read(out.join(fig)).unwrap() == *drawn, "{fig} is not the figure the run drew");
     }
     phasemp(&["report", s(&t.path("nothing"))]).fails(2, "not a finished run directory");
 }
