@@ -43,6 +43,10 @@ fn velocities_are_forward_differences() {
     let v = velocities(&one_joint(&[0.0, 1.0, 4.0, 9.0]), 0.5).unwrap();
     assert_eq!(v.as_slice(), &[2.0, 6.0, 10.0]);
     assert!(matches!(velocities(&one_joint(&[1.0]), 0.5), Err(CrossingError::TooShort(1))));
+    // Two samples, the shortest trajectory with a velocity: one row.
+    let two = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.5, 0.0]);
+    assert_eq!(velocities(&two, 0.25).unwrap(), DMatrix::from_row_slice(1, 2, &[2.0, -4.0]));
+    assert_eq!(first_crossing(&two, 0.25, 0, 0.1).unwrap().unwrap().index, 0);
 }
 
 #[test]
@@ -64,6 +68,19 @@ fn the_papers_target_doubles_one_joint_and_keeps_the_others() {
         Target::velocity_ratio(&q, 0.1, 0, 100.0, 2.0),
         Err(RewardError::OriginalDoesNotCross { joint: 0, .. })
     ));
+}
+
+#[test]
+fn a_target_is_checked_against_the_trajectories_it_is_for() {
+    let target = Target { joint: 1, position: 0.1, velocity: nalgebra::DVector::from_vec(vec![1.0, 2.0]) };
+    assert_eq!(target.check(2), Ok(()));
+    let err = |t: &Target, joints| t.check(joints).unwrap_err();
+    assert_eq!(err(&target, 1), RewardError::Crossing(CrossingError::NoSuchJoint { joint: 1, joints: 1 }));
+    assert_eq!(err(&target, 3), RewardError::LengthMismatch { velocity: 3, target: 2 });
+    let far = Target { position: f64::INFINITY, ..target.clone() };
+    assert!(matches!(err(&far, 2), RewardError::Crossing(CrossingError::BadPosition(_))));
+    let nan = Target { velocity: nalgebra::DVector::from_vec(vec![1.0, f64::NAN]), ..target };
+    assert!(matches!(err(&nan, 2), RewardError::BadValue { what: "target velocity", .. }));
 }
 
 #[test]
