@@ -89,3 +89,16 @@ fn bad_basis_parameters_are_rejected() {
     assert_eq!(phase_rate_basis(1, 3, 1.0), Err(BasisError::TooFewSteps(1)));
     assert_eq!(phase_rate_basis(10, 3, 0.0), Err(BasisError::BadVarianceFactor(0.0)));
 }
+
+#[test]
+fn a_basis_states_its_size_variance_and_centers() {
+    // docs/method.md §2.2 and §2.4: N centers (n-1) Z/(N-1), M centers (m-1) T/(M-1).
+    let shape = GaussianBasis::shape(5, 100.0).unwrap();
+    assert_eq!((shape.len(), shape.is_empty(), shape.variance()), (5, false, 100.0));
+    assert_eq!((0..5).map(|k| shape.center(k)).collect::<Vec<_>>(), vec![0.0, 25.0, 50.0, 75.0, 100.0]);
+    let rate = GaussianBasis::phase_rate(400, 3, 30.0).unwrap();
+    assert_eq!((rate.len(), rate.is_empty(), rate.variance()), (3, false, 12000.0));
+    assert_eq!((0..3).map(|k| rate.center(k)).collect::<Vec<_>>(), vec![0.0, 200.0, 400.0]);
+    let one = GaussianBasis::shape(1, 2.0).unwrap();
+    assert_eq!((one.len(), one.is_empty(), one.center(0)), (1, false, 0.0));
+}
