@@ -102,3 +102,30 @@ fn a_basis_states_its_size_variance_and_centers() {
     let one = GaussianBasis::shape(1, 2.0).unwrap();
     assert_eq!((one.len(), one.is_empty(), one.center(0)), (1, false, 0.0));
 }
+
+/// Centers off the origin and neighbours so far apart (s^2/h = 1000) that
+/// the per-center factor exp(-s^2/h) underflows: every value that is a
+/// normal number still has full relative precision against the direct
+/// formula (the neighbours of the nearest center are e^-600 and less), and
+/// the ones that underflow there are 0 or below it here too.
+#[test]
+fn every_normal_value_is_relatively_exact_on_an_offset_narrow_basis() {
+    let (first, spacing, count, h) = (50.0, 1.0, 20, 1e-3);
+    let basis = GaussianBasis::new(first, spacing, count, h).unwrap();
+    let centers: Vec<f64> = (0..count).map(|k| first + k as f64 * spacing).collect();
+    let mut row = vec![0.0; count];
+    for k in [0, 1, 7, 18, 19] {
+        for d in [-0.15, -0.05, 0.0, 0.1, 0.19] {
+            let x = centers[k] + d;
+            basis.row(x, &mut row);
+            let expected = direct_row(x, &centers, h);
+            for (j, (got, want)) in row.iter().zip(&expected).enumerate() {
+                if *want >= f64::MIN_POSITIVE {
+                    assert!((got / want - 1.0).abs() < 1e-9, "x {x}, center {j}: {got} against {want}");
+                } else {
+                    assert!(*got < 1e-300, "x {x}, center {j}: {got} against {want}");
+                }
+            }
+        }
+    }
+}
