@@ -130,3 +130,16 @@ fn bad_phase_input_is_rejected() {
     let cache = PhaseCache::new(2, 1.0, 100);
     assert!(matches!(cache.phase(&[1.0], 10), Err(PhaseError::AlphaLength { got: 1, expected: 2 })));
 }
+
+#[test]
+fn the_last_sample_is_z_exactly_for_every_length() {
+    // docs/method.md §2.4: the code sets the last sample to Z after scaling,
+    // rather than trusting s_T * (Z / s_T) to round back to Z.
+    let cache = PhaseCache::new(3, 1.0, 1 << 20);
+    for t in 2..300 {
+        for alpha in [[1.0, 0.37, 5.0], [1.0, 3.1, 0.2], [2.0, 2.0, 2.0]] {
+            assert_eq!(phase(&alpha, t, 0.01, 1.0).unwrap().last(), Some(&100.0), "T = {t}, alpha {alpha:?}");
+            assert_eq!(cache.phase(&alpha, t).unwrap().last(), Some(&100.0), "T = {t}, alpha {alpha:?}");
+        }
+    }
+}
