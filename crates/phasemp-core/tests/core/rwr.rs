@@ -365,3 +365,23 @@ fn samples_from_a_strongly_correlated_covariance_have_its_mean_and_covariance() 
     }
     println!("largest deviation: {worst:.2} standard errors over {n} samples");
 }
+
+/// docs/method.md §2.7's feasible set at its edges: a parameter whose bounds
+/// are equal is fixed there, also an integer one (its range holds one
+/// integer); `min_variance` must be finite and >= 0.
+#[test]
+fn the_narrowest_valid_bounds_are_accepted_and_min_variance_is_checked() {
+    let bounds = Bounds { lower: vec![0.5, 2.0], upper: vec![0.5, 2.0], integer: vec![false, true] };
+    let mut opt =
+        RwrSettings::new(vec![0.0, 0.0], vec![4.0, 4.0], 20, 3).with_bounds(bounds).check().unwrap();
+    let samples = opt.ask().unwrap();
+    assert!(samples.column(0).iter().all(|v| *v == 0.5), "{samples}");
+    assert!(samples.column(1).iter().all(|v| *v == 2.0), "{samples}");
+    for bad in [-1e-9, f64::INFINITY, f64::NAN] {
+        let s = RwrSettings { min_variance: bad, ..RwrSettings::new(vec![0.0], vec![1.0], 1, 0) };
+        assert!(
+            matches!(s.check(), Err(RwrError::BadValue { what: "min_variance", .. })),
+            "min_variance {bad} was accepted"
+        );
+    }
+}
