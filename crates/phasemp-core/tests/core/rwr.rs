@@ -385,3 +385,35 @@ fn the_narrowest_valid_bounds_are_accepted_and_min_variance_is_checked() {
         );
     }
 }
+
+/// The per-iteration report of docs/method.md §2.7 on hand-made rewards:
+/// mean, population standard deviation, largest reward, zero count, and
+/// the best sample so far, which a later equal reward does not replace
+/// (the first sample to reach it is kept, in an iteration and across them).
+#[test]
+fn the_report_and_the_best_sample_follow_hand_made_rewards() {
+    let mut opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 4, 5);
+    let first = opt.ask().unwrap();
+    let stats = opt.tell(&[0.2, 0.9, 0.5, 0.1], None).unwrap();
+    let mean = (0.2 + 0.9 + 0.5 + 0.1) / 4.0;
+    let var = [0.2f64, 0.9, 0.5, 0.1].iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 4.0;
+    assert!((stats.mean_reward - mean).abs() < 1e-15);
+    assert!((stats.std_reward - var.sqrt()).abs() < 1e-15, "{} against {}", stats.std_reward, var.sqrt());
+    assert_eq!((stats.max_reward, stats.zero_rewards, stats.best_reward), (0.9, 0, 0.9));
+    let best = opt.best().unwrap().clone();
+    assert_eq!((best.theta.clone(), best.reward), (first.row(1).iter().copied().collect::<Vec<_>>(), 0.9));
+    assert_eq!(best.iteration, stats.iteration);
+    // An equal reward later is not better.
+    opt.ask().unwrap();
+    let stats = opt.tell(&[0.9, 0.3, 0.9, 0.0], None).unwrap();
+    assert_eq!((stats.zero_rewards, stats.best_reward), (1, 0.9));
+    assert_eq!(opt.best().unwrap(), &best);
+    // A better one replaces it: the first of two equal ones.
+    let third = opt.ask().unwrap();
+    let stats = opt.tell(&[0.95, 0.95, 0.0, 0.0], None).unwrap();
+    let best = opt.best().unwrap();
+    assert_eq!(
+        (best.theta.clone(), best.reward, best.iteration),
+        (third.row(0).iter().copied().collect::<Vec<_>>(), 0.95, stats.iteration)
+    );
+}
