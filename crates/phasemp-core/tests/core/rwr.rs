@@ -393,6 +393,7 @@ fn the_narrowest_valid_bounds_are_accepted_and_min_variance_is_checked() {
 #[test]
 fn the_report_and_the_best_sample_follow_hand_made_rewards() {
     let mut opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 4, 5);
+    assert_eq!((opt.samples(), opt.seed(), opt.iteration()), (4, 5, 0));
     let first = opt.ask().unwrap();
     let stats = opt.tell(&[0.2, 0.9, 0.5, 0.1], None).unwrap();
     let mean = (0.2 + 0.9 + 0.5 + 0.1) / 4.0;
