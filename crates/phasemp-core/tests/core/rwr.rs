@@ -418,3 +418,20 @@ fn the_report_and_the_best_sample_follow_hand_made_rewards() {
         (third.row(0).iter().copied().collect::<Vec<_>>(), 0.95, stats.iteration)
     );
 }
+
+/// docs/method.md §2.7: the jitter starts at 1e-12 of the largest variance
+/// and grows tenfold, so it is that times a power of 10, whatever the scale.
+#[test]
+fn the_jitter_is_scaled_by_the_largest_variance() {
+    let mut opt = rwr(vec![0.0, 0.0, 0.0], vec![300.0, 700.0, 50.0], 5, 2);
+    opt.ask().unwrap();
+    opt.tell(&[0.0, 0.0, 1.0, 0.0, 0.0], None).unwrap();
+    let largest = opt.cov().diagonal().amax();
+    opt.ask().unwrap();
+    let jitter = opt.tell(&[1.0; 5], None).unwrap().jitter;
+    let decades = (jitter / (1e-12 * largest)).log10();
+    assert!(
+        jitter > 0.0 && (decades - decades.round()).abs() < 1e-9,
+        "jitter {jitter}, largest variance {largest}"
+    );
+}
