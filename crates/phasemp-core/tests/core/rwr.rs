@@ -365,3 +365,73 @@ fn samples_from_a_strongly_correlated_covariance_have_its_mean_and_covariance() 
     }
     println!("largest deviation: {worst:.2} standard errors over {n} samples");
 }
+
+/// docs/method.md §2.7's feasible set at its edges: a parameter whose bounds
+/// are equal is fixed there, also an integer one (its range holds one
+/// integer); `min_variance` must be finite and >= 0.
+#[test]
+fn the_narrowest_valid_bounds_are_accepted_and_min_variance_is_checked() {
+    let bounds = Bounds { lower: vec![0.5, 2.0], upper: vec![0.5, 2.0], integer: vec![false, true] };
+    let mut opt =
+        RwrSettings::new(vec![0.0, 0.0], vec![4.0, 4.0], 20, 3).with_bounds(bounds).check().unwrap();
+    let samples = opt.ask().unwrap();
+    assert!(samples.column(0).iter().all(|v| *v == 0.5), "{samples}");
+    assert!(samples.column(1).iter().all(|v| *v == 2.0), "{samples}");
+    for bad in [-1e-9, f64::INFINITY, f64::NAN] {
+        let s = RwrSettings { min_variance: bad, ..RwrSettings::new(vec![0.0], vec![1.0], 1, 0) };
+        assert!(
+            matches!(s.check(), Err(RwrError::BadValue { what: "min_variance", .. })),
+            "min_variance {bad} was accepted"
+        );
+    }
+}
+
+/// The per-iteration report of docs/method.md §2.7 on hand-made rewards:
+/// mean, population standard deviation, largest reward, zero count, and
+/// the best sample so far, which a later equal reward does not replace
+/// (the first sample to reach it is kept, in an iteration and across them).
+#[test]
+fn the_report_and_the_best_sample_follow_hand_made_rewards() {
+    let mut opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 4, 5);
+    assert_eq!((opt.samples(), opt.seed(), opt.iteration()), (4, 5, 0));
+    let first = opt.ask().unwrap();
+    let stats = opt.tell(&[0.2, 0.9, 0.5, 0.1], None).unwrap();
+    let mean = (0.2 + 0.9 + 0.5 + 0.1) / 4.0;
+    let var = [0.2f64, 0.9, 0.5, 0.1].iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 4.0;
+    assert!((stats.mean_reward - mean).abs() < 1e-15);
+    assert!((stats.std_reward - var.sqrt()).abs() < 1e-15, "{} against {}", stats.std_reward, var.sqrt());
+    assert_eq!((stats.max_reward, stats.zero_rewards, stats.best_reward), (0.9, 0, 0.9));
+    let best = opt.best().unwrap().clone();
+    assert_eq!((best.theta.clone(), best.reward), (first.row(1).iter().copied().collect::<Vec<_>>(), 0.9));
+    assert_eq!(best.iteration, stats.iteration);
+    // An equal reward later is not better.
+    opt.ask().unwrap();
+    let stats = opt.tell(&[0.9, 0.3, 0.9, 0.0], None).unwrap();
+    assert_eq!((stats.zero_rewards, stats.best_reward), (1, 0.9));
+    assert_eq!(opt.best().unwrap(), &best);
+    // A better one replaces it: the first of two equal ones.
+    let third = opt.ask().unwrap();
+    let stats = opt.tell(&[0.95, 0.95, 0.0, 0.0], None).unwrap();
+    let best = opt.best().unwrap();
+    assert_eq!(
+        (best.theta.clone(), best.reward, best.iteration),
+        (third.row(0).iter().copied().collect::<Vec<_>>(), 0.95, stats.iteration)
+    );
+}
+
+/// docs/method.md §2.7: the jitter starts at 1e-12 of the largest variance
+/// and grows tenfold, so it is that times a power of 10, whatever the scale.
+#[test]
+fn the_jitter_is_scaled_by_the_largest_variance() {
+    let mut opt = rwr(vec![0.0, 0.0, 0.0], vec![300.0, 700.0, 50.0], 5, 2);
+    opt.ask().unwrap();
+    opt.tell(&[0.0, 0.0, 1.0, 0.0, 0.0], None).unwrap();
+    let largest = opt.cov().diagonal().amax();
+    opt.ask().unwrap();
+    let jitter = opt.tell(&[1.0; 5], None).unwrap().jitter;
+    let decades = (jitter / (1e-12 * largest)).log10();
+    assert!(
+        jitter > 0.0 && (decades - decades.round()).abs() < 1e-9,
+        "jitter {jitter}, largest variance {largest}"
+    );
+}
