@@ -49,10 +49,10 @@ impl Outcome {
         if crossings.iter().any(Option::is_none) {
             return Self { reward: 0.0, status: Status::NoCrossing, crossing: first };
         }
-        let crossed: Vec<&Crossing> = crossings.iter().flatten().collect();
-        let pairs = crossed.iter().zip(targets).map(|(c, t)| (c.velocity.as_slice(), t.velocity.as_slice()));
+        let crossed = || crossings.iter().flatten();
+        let pairs = crossed().zip(targets).map(|(c, t)| (c.velocity.as_slice(), t.velocity.as_slice()));
         let r = reward_of_targets_unchecked(pairs, beta);
-        let finite = crossed.iter().all(|c| c.velocity.iter().all(|v| v.is_finite()));
+        let finite = crossed().all(|c| c.velocity.iter().all(|v| v.is_finite()));
         if finite && r.is_finite() {
             Self { reward: r, status: Status::Crossed, crossing: first }
         } else {

@@ -118,11 +118,6 @@ impl Default for Targets {
 }
 
 impl Targets {
-    /// `targets`, of which there must be at least one (else the default target).
-    pub fn new(targets: Vec<TargetConfig>) -> Self {
-        if targets.is_empty() { Self::default() } else { Self(targets) }
-    }
-
     /// The first target: the one the summary's `target`, the progress line
     /// and a single-target figure describe.
     pub fn first(&self) -> &TargetConfig {
