@@ -368,7 +368,7 @@ impl Setup {
 }
 
 /// The recording at its own rate or the reproduction at the primitive's step.
-fn reference_trajectory(demo: &Demonstration, reference: Reference) -> (&DMatrix<f64>, f64) {
+pub(crate) fn reference_trajectory(demo: &Demonstration, reference: Reference) -> (&DMatrix<f64>, f64) {
     match reference {
         Reference::Recording => (&demo.recording.positions, 1.0 / demo.rate),
         Reference::Reproduction => (&demo.reproduction, demo.sampled.dt),

@@ -328,7 +328,7 @@ pub struct TargetReport {
     /// The target, as `target` describes the first.
     #[serde(flatten)]
     pub target: TargetSummary,
-    /// When the original trajectory (`measured_on.original`) crosses, s.
+    /// When the target's original trajectory (its `reference`) crosses, s.
     pub original_crossing_time: Option<f64>,
     /// When the optimized trajectory crosses, s (`None`: never).
     pub optimized_crossing_time: Option<f64>,
@@ -544,7 +544,6 @@ fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetRe
     if setup.targets.len() == 1 {
         return Ok(Vec::new());
     }
-    let (reference, reference_dt) = setup.reference();
     let optimized = &executions.optimized;
     let crossing = |q, dt, t: &phasemp_core::reward::Target| {
         first_crossing(q, dt, t.joint, t.position).map_err(core("measuring a target's crossing"))
@@ -552,6 +551,9 @@ fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetRe
     (0..setup.targets.len())
         .map(|index| {
             let t = &setup.targets[index];
+            // Each target's own original: `target[k].reference`.
+            let which = setup.loaded.config.target.all()[index].reference;
+            let (reference, reference_dt) = crate::experiment::reference_trajectory(&setup.demo, which);
             let original = crossing(reference, reference_dt, t)?;
             let reached = crossing(&optimized.trajectory.positions, optimized.dt, t)?;
             let wanted = t.velocity[t.joint];
