@@ -100,7 +100,8 @@ pub mod prelude {
     pub use crate::metrics::{Comparison, Timed, TrajectoryMetrics, compare};
     pub use crate::optimizer::{AskTell, Method, Optimizer};
     pub use crate::params::{
-        MultiPhase, MultiPhaseSettings, Parameterization, ShapeOnly, UniformPhase, UniformPhaseSettings,
+        MultiPhase, MultiPhaseSettings, MultiPhaseShape, Parameterization, ShapeOffsetSettings, ShapeOnly,
+        UniformPhase, UniformPhaseSettings,
     };
     pub use crate::phase::{phase, uniform_phase};
     pub use crate::plan::{Plan, PlanProblem, PlanSettings, plan};

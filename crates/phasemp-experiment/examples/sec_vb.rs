@@ -136,13 +136,13 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         joint + 1,
     );
     println!(
-        "fit: T0 = {}, dt = {:.6} s, rms residual {:.2e} rad; target v{} = {:.4} rad/s ({}x)",
+        "fit: T0 = {}, dt = {:.6} s, rms residual {:.2e} rad; target v{} = {:.4} rad/s ({:.3}x)",
         c.demonstration.resample,
         demo.sampled.dt,
         demo.fit.rms_residual,
         joint + 1,
         setup.target.velocity[joint],
-        c.target.first().ratio
+        setup.target.velocity[joint] / v_orig
     );
     let setup_time = start.elapsed();
 

@@ -22,6 +22,12 @@ pub struct Config {
     pub primitive: phasemp_core::primitive::FitSettings,
     /// The phase basis and feasible set (docs/method.md §2.4, §2.7).
     pub phase: PhaseConfig,
+    /// `[shape]`: the shape offset of `optimizer.mode = "multi_phase_shape"`
+    /// (docs/method.md §4.4), the core's settings (`joints` every joint,
+    /// `functions` 5, `bound` 0.05 rad). Not written to a run's config at
+    /// its defaults.
+    #[serde(skip_serializing_if = "phasemp_core::params::ShapeOffsetSettings::is_default")]
+    pub shape: phasemp_core::params::ShapeOffsetSettings,
     /// The points of interest and the velocities wanted there
     /// (docs/method.md §2.5): one `[target]` table (the paper's) or several
     /// `[[target]]` tables.
@@ -80,7 +86,8 @@ impl Default for Demonstration {
 pub type PhaseConfig = phasemp_core::params::MultiPhaseSettings;
 
 /// `[target]`: joint `joint` passing `position` at `ratio` times its
-/// original velocity, the other joints at their original velocities.
+/// original velocity (or at `velocity`), the other joints at their original
+/// velocities (or at `velocity`'s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TargetConfig {
@@ -88,8 +95,15 @@ pub struct TargetConfig {
     pub joint: usize,
     /// Position of interest, rad. Default 0.1.
     pub position: f64,
-    /// Wanted velocity over the original one. Default 2.
-    pub ratio: f64,
+    /// Wanted velocity over the original one. Default 2 when `velocity` is
+    /// not given; not both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ratio: Option<f64>,
+    /// The wanted velocity itself, rad/s, instead of `ratio`: one number
+    /// (the joint of interest; the others keep their original velocities)
+    /// or one number per joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<TargetVelocity>,
     /// Half-width (s) of the window around the crossing in which peak speeds
     /// count as "near" (docs/method.md §3). Default 0.5.
     pub half_window: f64,
@@ -100,7 +114,81 @@ pub struct TargetConfig {
 
 impl Default for TargetConfig {
     fn default() -> Self {
-        Self { joint: 1, position: 0.1, ratio: 2.0, half_window: 0.5, reference: Reference::Recording }
+        Self {
+            joint: 1,
+            position: 0.1,
+            ratio: Some(DEFAULT_RATIO),
+            velocity: None,
+            half_window: 0.5,
+            reference: Reference::Recording,
+        }
+    }
+}
+
+/// Default `target.ratio`.
+pub const DEFAULT_RATIO: f64 = 2.0;
+
+impl TargetConfig {
+    /// `ratio` at its default when neither it nor `velocity` is given.
+    fn with_default_ratio(mut self) -> Self {
+        if self.ratio.is_none() && self.velocity.is_none() {
+            self.ratio = Some(DEFAULT_RATIO);
+        }
+        self
+    }
+}
+
+/// `target.velocity`: the joint of interest's wanted velocity, or every joint's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetVelocity {
+    /// The joint of interest's, rad/s.
+    Joint(f64),
+    /// Every joint's, in the demonstration's joint order, rad/s.
+    Every(Vec<f64>),
+}
+
+impl TargetVelocity {
+    /// The values given.
+    pub fn values(&self) -> &[f64] {
+        match self {
+            Self::Joint(v) => std::slice::from_ref(v),
+            Self::Every(v) => v,
+        }
+    }
+}
+
+impl Serialize for TargetVelocity {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Joint(v) => v.serialize(s),
+            Self::Every(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TargetVelocity {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = TargetVelocity;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a velocity in rad/s or a list of one per joint")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<TargetVelocity, E> {
+                Ok(TargetVelocity::Joint(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<TargetVelocity, E> {
+                Ok(TargetVelocity::Joint(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<TargetVelocity, E> {
+                Ok(TargetVelocity::Joint(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<TargetVelocity, A::Error> {
+                let every = Vec::<f64>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))?;
+                Ok(TargetVelocity::Every(every))
+            }
+        }
+        d.deserialize_any(Visitor)
     }
 }
 
@@ -156,7 +244,7 @@ impl<'de> Deserialize<'de> for Targets {
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Targets, A::Error> {
                 let one = TargetConfig::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
-                Ok(Targets(vec![one]))
+                Ok(Targets(vec![one.with_default_ratio()]))
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Targets, A::Error> {
                 let many =
@@ -164,7 +252,7 @@ impl<'de> Deserialize<'de> for Targets {
                 if many.is_empty() {
                     return Err(serde::de::Error::invalid_length(0, &"at least one target"));
                 }
-                Ok(Targets(many))
+                Ok(Targets(many.into_iter().map(TargetConfig::with_default_ratio).collect()))
             }
         }
         d.deserialize_any(Visitor)
@@ -257,6 +345,9 @@ pub enum Mode {
     UniformPhase,
     /// `theta` = every shape weight, uniform phase of `T0` samples (Fig. 3 baseline).
     ShapeOnly,
+    /// The multi-phase `theta` and a bounded shape offset of `[shape]`'s
+    /// joints (docs/method.md §4.4).
+    MultiPhaseShape,
 }
 
 impl Mode {
@@ -266,7 +357,13 @@ impl Mode {
             Mode::MultiPhase => "multi_phase",
             Mode::UniformPhase => "uniform_phase",
             Mode::ShapeOnly => "shape_only",
+            Mode::MultiPhaseShape => "multi_phase_shape",
         }
+    }
+
+    /// Whether `theta` holds the multi-phase parameters (and so an amplitude).
+    pub fn has_phase_parameters(self) -> bool {
+        matches!(self, Mode::MultiPhase | Mode::MultiPhaseShape)
     }
 }
 
@@ -383,13 +480,31 @@ pub struct VarianceConfig {
     /// own size (~1e4, alternating, from the strongly overlapping basis) says
     /// nothing about that. See `experiments/v_a_shape_only.toml`.
     pub w: f64,
+    /// Each shape offset weight, rad^2 (multi-phase shape). Default 4e-4
+    /// (a standard deviation of 0.02 rad, within the default `[shape]`
+    /// bound of 0.05 rad). Not written to a run's config at its default.
+    #[serde(skip_serializing_if = "is_default_offset_variance")]
+    pub offset: f64,
+}
+
+/// Default `optimizer.variance.offset`, rad^2.
+pub const DEFAULT_OFFSET_VARIANCE: f64 = 4e-4;
+
+fn is_default_offset_variance(x: &f64) -> bool {
+    *x == DEFAULT_OFFSET_VARIANCE
 }
 
 impl Default for VarianceConfig {
     /// The paper's Sec. V-A exploration (`phasemp_core::presets::SEC_V_A`).
     fn default() -> Self {
         let p = phasemp_core::presets::SEC_V_A;
-        Self { alpha: p.alpha_variance, t: p.t_variance, lambda: p.lambda_variance, w: 0.1 }
+        Self {
+            alpha: p.alpha_variance,
+            t: p.t_variance,
+            lambda: p.lambda_variance,
+            w: 0.1,
+            offset: DEFAULT_OFFSET_VARIANCE,
+        }
     }
 }
 
@@ -595,6 +710,7 @@ impl LoadedConfig {
             format!("is {}, expected a finite number >= 0", p.ridge),
         )?;
         self.check_phase()?;
+        self.check_shape()?;
         self.check_targets()?;
         self.positive("reward.beta", c.reward.beta)?;
         self.positive("reward.beta_distance", c.reward.beta_distance)?;
@@ -624,7 +740,19 @@ impl LoadedConfig {
                 "is 0, expected a 1-based joint number (1 = the first joint)",
             )?;
             self.require(t.position.is_finite(), &key("position"), "expected a finite number (rad)")?;
-            self.positive(&key("ratio"), t.ratio)?;
+            match (t.ratio, &t.velocity) {
+                (Some(ratio), None) => self.positive(&key("ratio"), ratio)?,
+                (None, Some(v)) => self.require(
+                    !v.values().is_empty() && v.values().iter().all(|x| x.is_finite()),
+                    &key("velocity"),
+                    "expected finite velocities (rad/s)",
+                )?,
+                _ => {
+                    let message =
+                        "is given with velocity: give the wanted velocity as a ratio or in rad/s, not both";
+                    return Err(self.error_at(&key("ratio"), message));
+                }
+            }
             self.positive(&key("half_window"), t.half_window)?;
             let same = targets.all()[..i].iter().position(|o| o.joint == t.joint && o.position == t.position);
             if let Some(j) = same {
@@ -677,13 +805,40 @@ impl LoadedConfig {
         let paper = ph.amplitude.is_zero() && ph.amplitude_joints.is_empty();
         let mode = self.config.optimizer.mode;
         self.require(
-            paper || mode == Mode::MultiPhase,
+            paper || mode.has_phase_parameters(),
             if ph.amplitude.is_zero() { key } else { "phase.amplitude" },
             format!(
-                "applies to optimizer.mode = \"multi_phase\" only (mode {:?} has no amplitude)",
+                "applies to optimizer.mode = \"multi_phase\" or \"multi_phase_shape\" only (mode {:?} has no amplitude)",
                 mode.as_str()
             ),
         )
+    }
+
+    /// `[shape]`: only for the mode that has an offset; its joints exist is
+    /// checked once the demonstration is read.
+    fn check_shape(&self) -> Result<(), ConfigError> {
+        let sh = &self.config.shape;
+        let mode = self.config.optimizer.mode;
+        if mode != Mode::MultiPhaseShape {
+            return self.require(
+                sh.is_default(),
+                "shape",
+                format!(
+                    "applies to optimizer.mode = \"multi_phase_shape\" only (mode {:?} has no shape offset)",
+                    mode.as_str()
+                ),
+            );
+        }
+        for (i, &j) in sh.joints.iter().enumerate() {
+            self.require(j >= 1, "shape.joints", "joint numbers count from 1 (1 = the first joint), got 0")?;
+            self.require(!sh.joints[..i].contains(&j), "shape.joints", format!("joint {j} is listed twice"))?;
+        }
+        self.require(
+            (2..=100).contains(&sh.functions),
+            "shape.functions",
+            format!("is {}, expected an integer from 2 to 100", sh.functions),
+        )?;
+        self.positive("shape.bound", sh.bound)
     }
 
     fn check_optimizer(&self) -> Result<(), ConfigError> {
@@ -700,6 +855,7 @@ impl LoadedConfig {
             ("t", v.t),
             ("lambda", v.lambda),
             ("w", v.w),
+            ("offset", v.offset),
             ("min_variance", o.min_variance),
         ] {
             let key = if key == "min_variance" {
@@ -740,6 +896,9 @@ impl LoadedConfig {
             Mode::MultiPhase => &[("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda)],
             Mode::UniformPhase => &[("t", v.t)],
             Mode::ShapeOnly => &[("w", v.w)],
+            Mode::MultiPhaseShape => {
+                &[("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda), ("offset", v.offset)]
+            }
         };
         for (key, value) in used {
             self.require(
@@ -1014,7 +1173,7 @@ mod tests {
             assert_preset(&c, phasemp_core::presets::SEC_V_A);
             assert_eq!(
                 (c.target.first().joint, c.target.first().position, c.target.first().ratio),
-                (1, 0.1, 2.0)
+                (1, 0.1, Some(2.0))
             );
             assert_eq!(c.rollout.kind, "ideal");
         }
@@ -1025,7 +1184,7 @@ mod tests {
             assert_preset(&c, phasemp_core::presets::SEC_V_B);
             assert_eq!(
                 (c.target.first().joint, c.target.first().position, c.target.first().ratio),
-                (1, 0.1, ratio)
+                (1, 0.1, Some(ratio))
             );
             assert_eq!(c.rollout.kind, "arm");
             assert_eq!(c.rollout.model, Some(PathBuf::from(DEFAULT_MODEL)));
@@ -1275,7 +1434,7 @@ mod tests {
         let targets = two.config.target.all();
         assert_eq!(
             (targets.len(), targets[1].position, targets[1].ratio, targets[1].joint),
-            (2, -0.2, 0.5, 1)
+            (2, -0.2, Some(0.5), 1)
         );
         let again: Config = toml::from_str(&toml::to_string(&two.config).unwrap()).unwrap();
         assert_eq!(again, two.config);

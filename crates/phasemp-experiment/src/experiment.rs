@@ -318,6 +318,13 @@ impl Setup {
             }
             Mode::UniformPhase => vec![v.t],
             Mode::ShapeOnly => vec![v.w; self.param().dim()],
+            Mode::MultiPhaseShape => {
+                let m = self.loaded.config.phase.m;
+                let mut var = vec![v.alpha; m - 1];
+                var.extend([v.t, v.lambda]);
+                var.resize(self.param().dim(), v.offset);
+                var
+            }
         }
     }
 
@@ -507,8 +514,8 @@ fn built_target(loaded: &LoadedConfig, demo: &Demonstration, index: usize) -> Re
     }
     let joint = t.joint - 1;
     let (reference, dt) = reference_trajectory(demo, t.reference);
-    let target = match Target::velocity_ratio(reference, dt, joint, t.position, t.ratio) {
-        Ok(target) => target,
+    let target = match Target::velocity_ratio(reference, dt, joint, t.position, t.ratio.unwrap_or(1.0)) {
+        Ok(target) => wanted_velocity(loaded, demo, index, target)?,
         Err(phasemp_core::reward::RewardError::OriginalDoesNotCross { .. }) => {
             let q = reference.column(joint);
             let message = format!(
@@ -527,19 +534,67 @@ fn built_target(loaded: &LoadedConfig, demo: &Demonstration, index: usize) -> Re
     Ok(BuiltTarget { joint, position: t.position, target, original_velocity })
 }
 
+/// `target` (the original crossing velocity, times the ratio) with
+/// `target.velocity` in place, if the config gives it.
+fn wanted_velocity(
+    loaded: &LoadedConfig,
+    demo: &Demonstration,
+    index: usize,
+    mut target: Target,
+) -> Result<Target, Error> {
+    use crate::config::TargetVelocity;
+    let targets = &loaded.config.target;
+    match &targets.all()[index].velocity {
+        None => {}
+        Some(TargetVelocity::Joint(v)) => target.velocity[target.joint] = *v,
+        Some(TargetVelocity::Every(v)) if v.len() == target.velocity.len() => {
+            target.velocity.iter_mut().zip(v).for_each(|(t, v)| *t = *v);
+        }
+        Some(TargetVelocity::Every(v)) => {
+            let names = demo.names();
+            let message = format!(
+                "has {} entries, expected a number or one per joint ({}: {})",
+                v.len(),
+                names.len(),
+                names.join(", ")
+            );
+            return Err(loaded.error_at(&targets.key(index, "velocity"), message).into());
+        }
+    }
+    Ok(target)
+}
+
 fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error> {
     let fitted = &demo.fitted;
+    // Joint lists are checked against the demonstration here, where it is known.
+    let joints_error = |e: ParamError, what: &str| match e {
+        ParamError::AmplitudeJoints { joints, .. } | ParamError::ShapeJoints { joints, .. } => {
+            let names = demo.names().join(", ");
+            let message =
+                format!("expected joint numbers from 1 to {joints}, the demonstration's joints ({names})");
+            let key = if matches!(e, ParamError::ShapeJoints { .. }) {
+                "shape.joints"
+            } else {
+                "phase.amplitude_joints"
+            };
+            loaded.error_at(key, message).into()
+        }
+        e => core(what)(e),
+    };
+    let multi_phase = || {
+        multi_phase_settings(loaded)
+            .check(fitted)
+            .map_err(|e| joints_error(e, "building the multi-phase mode"))
+    };
     let boxed: Box<dyn Parameterization> = match loaded.config.optimizer.mode {
-        Mode::MultiPhase => Box::new(multi_phase_settings(loaded).check(fitted).map_err(|e| match e {
-            ParamError::AmplitudeJoints { joints, .. } => {
-                let names = demo.names().join(", ");
-                let message = format!(
-                    "expected joint numbers from 1 to {joints}, the demonstration's joints ({names})"
-                );
-                loaded.error_at("phase.amplitude_joints", message).into()
-            }
-            e => core("building the multi-phase mode")(e),
-        })?),
+        Mode::MultiPhase => Box::new(multi_phase()?),
+        Mode::MultiPhaseShape => Box::new(
+            loaded
+                .config
+                .shape
+                .check(multi_phase()?)
+                .map_err(|e| joints_error(e, "building the multi-phase shape mode"))?,
+        ),
         Mode::UniformPhase => {
             let (t_min, t_max) = loaded.step_range();
             let s = UniformPhaseSettings { t_min: Some(t_min), t_max: Some(t_max) };

@@ -357,6 +357,11 @@ pub struct Optimized {
     /// Relative error of the joint of interest's crossing velocity,
     /// `|v - v*| / |v*|` (`null`: never crosses).
     pub target_error: Option<f64>,
+    /// When the target gives every joint's velocity (`target.velocity` a
+    /// list): the relative error of the whole crossing velocity,
+    /// `||v - v*|| / ||v*||` (`null`: never crosses). Not written otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_error: Option<Option<f64>>,
     /// The final policy mean (projected), by parameter name.
     pub theta: Named,
     /// The best single sample seen.
@@ -480,6 +485,13 @@ pub fn build(
     let wanted = setup.target.velocity[joint];
     let target_error =
         cmp.optimized.crossing_velocity.as_ref().map(|v| (v[joint] - wanted).abs() / wanted.abs());
+    let every_joint = matches!(c.target.first().velocity, Some(crate::config::TargetVelocity::Every(_)));
+    let velocity_error = every_joint.then(|| {
+        let wanted = &setup.target.velocity;
+        let gap =
+            |v: &Vec<f64>| v.iter().zip(wanted.iter()).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        cmp.optimized.crossing_velocity.as_ref().map(|v| gap(v) / wanted.norm())
+    });
     let best_sample = checkpoint.optimizer.best().map(|b| BestSample {
         reward: b.reward,
         iteration: b.iteration + 1,
@@ -508,6 +520,7 @@ pub fn build(
         optimized: Optimized {
             metrics: metrics(&cmp.optimized, executions.optimized.outcome.reward),
             target_error,
+            velocity_error,
             theta: Named::new(param.names(), theta),
             best_sample,
         },
@@ -532,11 +545,23 @@ fn target_summary(setup: &Setup, index: usize) -> TargetSummary {
         joint: config.joint,
         joint_name: setup.demo.names()[target.joint].clone(),
         position: config.position,
-        ratio: config.ratio,
+        ratio: config.ratio.unwrap_or_else(|| wanted_ratio(setup, index)),
         velocity: target.velocity.iter().copied().collect(),
         reference: config.reference,
         original_velocity: setup.original_velocities[index].clone(),
     }
+}
+
+/// A target given as a velocity: its joint's wanted velocity over the
+/// original one on its reference (NaN where the original is 0).
+fn wanted_ratio(setup: &Setup, index: usize) -> f64 {
+    let target = &setup.targets[index];
+    let original = match setup.loaded.config.target.all()[index].reference {
+        Reference::Recording => &setup.original_velocities[index].recording,
+        Reference::Reproduction => &setup.original_velocities[index].reproduction,
+    };
+    // The target was built on that reference's crossing, so it exists.
+    original.as_ref().map_or(f64::NAN, |v| target.velocity[target.joint] / v[target.joint])
 }
 
 /// With several targets, each one's report; none for one target.

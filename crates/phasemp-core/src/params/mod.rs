@@ -2,6 +2,11 @@
 //! trajectory. The paper's main mode is [`MultiPhase`]
 //! (`theta = [alpha_2..alpha_M, T, lambda]`); the two baselines of Sec. V-A
 //! are [`UniformPhase`] (`theta = [T]`) and [`ShapeOnly`] (`theta = w`).
+//! [`MultiPhaseShape`] adds a bounded shape offset to the multi-phase mode
+//! (docs/method.md §4.4).
+
+mod with_shape;
+pub use with_shape::{MultiPhaseShape, ShapeOffsetSettings};
 
 use crate::basis::BasisError;
 use crate::crossing::{Crossing, CrossingError, check_target, crosses};
@@ -56,6 +61,14 @@ pub enum ParamError {
     /// `amplitude_joints` names a joint twice or one the demonstration does not have.
     #[error("amplitude_joints is {given:?}, expected distinct joint numbers from 1 to {joints}")]
     AmplitudeJoints {
+        /// Joints of the demonstration.
+        joints: usize,
+        /// What was given.
+        given: Vec<usize>,
+    },
+    /// The shape offset's `joints` name a joint twice or one the demonstration does not have.
+    #[error("shape joints are {given:?}, expected distinct joint numbers from 1 to {joints}")]
+    ShapeJoints {
         /// Joints of the demonstration.
         joints: usize,
         /// What was given.
