@@ -16,8 +16,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The shipped experiments and the iterations the test runs them at.
-pub const SHIPPED: [(&str, Option<usize>); 8] = [
+pub const SHIPPED: [(&str, Option<usize>); 9] = [
     ("v_a_multi_phase", None),
+    ("v_a_multi_phase_shape", None),
     ("v_a_multi_phase_start", None),
     ("v_a_two_targets", None),
     ("v_a_uniform_phase", None),
@@ -27,7 +28,7 @@ pub const SHIPPED: [(&str, Option<usize>); 8] = [
     ("v_b_double_convex", Some(2)),
 ];
 
-fn repo() -> PathBuf {
+pub fn repo() -> PathBuf {
     std::fs::canonicalize(Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")).unwrap()
 }
 

@@ -350,6 +350,41 @@ fn two_targets_in_one_movement_are_both_met_within_3_percent() {
 }
 
 #[test]
+fn shape_with_phase_turns_the_crossing_velocity_that_multi_phase_cannot() {
+    // The target asks for a crossing velocity whose direction the
+    // demonstration's path does not have there: no timing reaches it within
+    // 3.1% (the lowest error over every amplitude, measured on the path in
+    // numpy by tests/python/test_shape_with_phase.py).
+    let shipped = &crate::golden::shipped_runs()["v_a_multi_phase_shape"];
+    let summary = json(&shipped.join("summary.json"));
+    let error = summary["optimized"]["velocity_error"].as_f64().unwrap();
+    assert!(error < 0.02, "multi_phase_shape misses the target by {error}");
+    let v = f64s(&summary["optimized"]["crossing_velocity"]);
+    let wanted = f64s(&summary["target"]["velocity"]);
+    assert_eq!(wanted, [2.37, 0.0, 0.0, 0.08]);
+    let gap = v.iter().zip(&wanted).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    assert!((gap / 2.37f64.hypot(0.08) - error).abs() < 1e-12);
+    // The same run with the phase alone: the same optimizer and budget.
+    let t = Tmp::new();
+    std::os::unix::fs::symlink(crate::golden::repo().join("data"), t.path("data")).unwrap();
+    fs::create_dir(t.path("experiments")).unwrap();
+    let text =
+        fs::read_to_string(crate::golden::repo().join("experiments/v_a_multi_phase_shape.toml")).unwrap();
+    let start = text.find("[shape]").unwrap();
+    let end = text.find("[target]").unwrap();
+    let text =
+        format!("{}{}", &text[..start], &text[end..]).replace("\"multi_phase_shape\"", "\"multi_phase\"");
+    let config = t.file("experiments/phase_only.toml", text);
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path("run")), "--quiet"]).success();
+    let phase_only = json(&t.path("run/summary.json"));
+    let error = phase_only["optimized"]["velocity_error"].as_f64().unwrap();
+    assert!(error > 0.03, "multi_phase reaches the target within {error}");
+    // The offset alone moves each of joints 2-4 by at most 2 * bound = 0.2 rad.
+    let deviation = summary["optimized"]["path_deviation"].as_f64().unwrap();
+    assert!(deviation < 0.2 * 3f64.sqrt(), "path deviation {deviation} rad");
+}
+
+#[test]
 fn progress_is_one_line_per_iteration_off_a_terminal() {
     let t = Tmp::new();
     let demo = t.csv_demo();

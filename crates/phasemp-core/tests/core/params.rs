@@ -1,10 +1,11 @@
-use crate::common::{max_abs_diff, paper_setup};
+use crate::common::{direct_row, max_abs_diff, paper_setup};
 use nalgebra::DMatrix;
 use phasemp_core::crossing::first_crossing;
 use phasemp_core::params::{
-    MultiPhaseSettings, ParamError, Parameterization, ShapeOnly, UniformPhaseSettings,
+    MultiPhaseSettings, ParamError, Parameterization, ShapeOffsetSettings, ShapeOnly, UniformPhaseSettings,
 };
 use phasemp_core::phase::uniform_phase;
+use phasemp_core::primitive::AmplitudeForm;
 use phasemp_core::primitive::FittedDemo;
 use phasemp_core::reward::Target;
 use phasemp_core::rollout::{Evaluator, IdealRollout, Status};
@@ -289,4 +290,89 @@ fn several_targets_are_rewarded_together() {
     let never = Target { position: 5.0, ..slow };
     let outcome = IdealRollout::with_targets(multi, vec![fast, never], 10.0).unwrap().evaluate(&theta);
     assert_eq!((outcome.status, outcome.reward), (Status::NoCrossing, 0.0));
+}
+
+/// The shape offset of docs/method.md §4.4, written from the docs: `K`
+/// normalized Gaussians over [0, 100] with a standard deviation of one
+/// spacing, measured from their values at z = 0.
+fn direct_offset(z: f64, k: usize, d: &[f64]) -> f64 {
+    let spacing = 100.0 / (k - 1) as f64;
+    let centers: Vec<f64> = (0..k).map(|i| i as f64 * spacing).collect();
+    let (now, start) =
+        (direct_row(z, &centers, spacing * spacing), direct_row(0.0, &centers, spacing * spacing));
+    now.iter().zip(&start).zip(d).map(|((a, b), d)| (a - b) * d).sum()
+}
+
+#[test]
+fn the_shape_offset_is_the_documented_sum_added_to_the_multi_phase_movement() {
+    let s = paper_setup();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    for form in [AmplitudeForm::Zero, AmplitudeForm::Start] {
+        let settings = MultiPhaseSettings { amplitude: form, ..Default::default() };
+        let multi = settings.check(&s.demo).unwrap();
+        let shape = ShapeOffsetSettings { joints: vec![3, 2], functions: 6, bound: 0.08 };
+        let mode = shape.check(settings.check(&s.demo).unwrap()).unwrap();
+        assert_eq!(mode.dim(), 10 + 2 * 6);
+        assert_eq!(mode.names()[10], "offset[1,3]");
+        assert_eq!(mode.names()[21], "offset[6,2]");
+        for _ in 0..20 {
+            let mut theta = mode.initial_mean();
+            theta[..8].iter_mut().for_each(|a| *a = rng.random_range(0.2..3.0));
+            theta[8] = rng.random_range(300.0..700.0f64).round();
+            theta[9] = rng.random_range(0.6..1.4);
+            theta[10..].iter_mut().for_each(|d| *d = rng.random_range(-0.08..0.08));
+            let q = mode.trajectory(&theta).unwrap();
+            let base = multi.trajectory(&theta[..10]).unwrap();
+            let z = mode.phase(&theta).unwrap();
+            assert_eq!(z, multi.phase(&theta[..10]).unwrap());
+            for t in 0..q.nrows() {
+                // Joints 1 and 4 are not offset: the multi-phase movement to the bit.
+                assert_eq!((q[(t, 0)], q[(t, 3)]), (base[(t, 0)], base[(t, 3)]));
+                for (c, joint) in [(0, 2), (1, 1)] {
+                    let d = &theta[10 + 6 * c..16 + 6 * c];
+                    let offset = q[(t, joint)] - base[(t, joint)];
+                    assert!((offset - direct_offset(z[t], 6, d)).abs() < 1e-12);
+                    let (lo, hi) = d.iter().fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+                    assert!(offset.abs() <= hi - lo + 1e-15 && hi - lo <= 2.0 * shape.bound);
+                }
+            }
+            // Every phase starts at z = 0, where the offset is 0 exactly.
+            assert_eq!(q.row(0), base.row(0));
+        }
+    }
+}
+
+#[test]
+fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
+    let s = paper_setup();
+    let multi = || MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let mode = ShapeOffsetSettings::default().check(multi()).unwrap();
+    assert_eq!(mode.offset_joints(), &[0, 1, 2, 3]);
+    assert_eq!(mode.dim(), 10 + 4 * 5);
+    let b = mode.bounds();
+    assert_eq!(b.lower[..10], multi().bounds().lower[..]);
+    assert!(b.lower[10..].iter().all(|v| *v == -0.05) && b.upper[10..].iter().all(|v| *v == 0.05));
+    assert!(!b.integer[10..].iter().any(|i| *i));
+    assert_eq!(mode.initial_mean()[10..], [0.0; 20]);
+    assert_eq!(
+        mode.trajectory(&mode.initial_mean()).unwrap(),
+        multi().trajectory(&multi().initial_mean()).unwrap()
+    );
+    let bad = |shape: ShapeOffsetSettings| shape.check(multi()).unwrap_err();
+    assert!(matches!(
+        bad(ShapeOffsetSettings { functions: 1, ..Default::default() }),
+        ParamError::BadSetting { .. }
+    ));
+    assert!(matches!(
+        bad(ShapeOffsetSettings { bound: 0.0, ..Default::default() }),
+        ParamError::BadSetting { .. }
+    ));
+    for joints in [vec![0], vec![5], vec![2, 2]] {
+        let e = bad(ShapeOffsetSettings { joints, ..Default::default() });
+        assert!(matches!(e, ParamError::ShapeJoints { joints: 4, .. }), "{e}");
+    }
+    let mut theta = mode.initial_mean();
+    theta[12] = f64::NAN;
+    assert!(matches!(mode.trajectory(&theta), Err(ParamError::BadSetting { what: "shape offset", .. })));
+    assert!(matches!(mode.trajectory(&theta[..29]), Err(ParamError::ThetaLength { expected: 30, .. })));
 }
