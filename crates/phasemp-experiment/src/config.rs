@@ -818,17 +818,6 @@ impl LoadedConfig {
     /// checked once the demonstration is read.
     fn check_shape(&self) -> Result<(), ConfigError> {
         let sh = &self.config.shape;
-        let mode = self.config.optimizer.mode;
-        if mode != Mode::MultiPhaseShape {
-            return self.require(
-                sh.is_default(),
-                "shape",
-                format!(
-                    "applies to optimizer.mode = \"multi_phase_shape\" only (mode {:?} has no shape offset)",
-                    mode.as_str()
-                ),
-            );
-        }
         for (i, &j) in sh.joints.iter().enumerate() {
             self.require(j >= 1, "shape.joints", "joint numbers count from 1 (1 = the first joint), got 0")?;
             self.require(!sh.joints[..i].contains(&j), "shape.joints", format!("joint {j} is listed twice"))?;
@@ -838,7 +827,16 @@ impl LoadedConfig {
             "shape.functions",
             format!("is {}, expected an integer from 2 to 100", sh.functions),
         )?;
-        self.positive("shape.bound", sh.bound)
+        self.positive("shape.bound", sh.bound)?;
+        let mode = self.config.optimizer.mode;
+        self.require(
+            sh.is_default() || mode == Mode::MultiPhaseShape,
+            "shape",
+            format!(
+                "applies to optimizer.mode = \"multi_phase_shape\" only (mode {:?} has no shape offset)",
+                mode.as_str()
+            ),
+        )
     }
 
     fn check_optimizer(&self) -> Result<(), ConfigError> {
@@ -1229,7 +1227,12 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 15] = [
+    const OPTIONAL: [&str; 20] = [
+        "shape.joints",
+        "shape.functions",
+        "shape.bound",
+        "optimizer.variance.offset",
+        "target.velocity",
         "phase.amplitude",
         "phase.amplitude_joints",
         "optimizer.method",
@@ -1320,6 +1323,13 @@ mod tests {
         ("target", "joint", "0", "expected a 1-based joint number"),
         ("target", "position", "nan", "expected a finite number"),
         ("target", "ratio", "0.0", "expected a finite number > 0"),
+        ("target", "velocity", "nan", "expected finite velocities (rad/s)"),
+        ("target", "velocity", "[1.0, inf]", "expected finite velocities (rad/s)"),
+        ("target", "velocity", "\"fast\"", "expected a velocity in rad/s or a list of one per joint"),
+        ("shape", "joints", "[0]", "joint numbers count from 1"),
+        ("shape", "joints", "[3, 3]", "joint 3 is listed twice"),
+        ("shape", "functions", "1", "is 1, expected an integer from 2 to 100"),
+        ("shape", "bound", "0.0", "is 0, expected a finite number > 0"),
         ("target", "half_window", "-0.5", "expected a finite number > 0"),
         ("target", "reference", "\"recorded\"", "unknown variant `recorded`"),
         ("reward", "beta", "inf", "expected a finite number > 0"),
@@ -1331,6 +1341,7 @@ mod tests {
         ("optimizer.variance", "t", "nan", "expected a finite number >= 0"),
         ("optimizer.variance", "lambda", "-0.1", "expected a finite number >= 0"),
         ("optimizer.variance", "w", "inf", "expected a finite number >= 0"),
+        ("optimizer.variance", "offset", "-1.0", "expected a finite number >= 0"),
         ("optimizer", "mode", "\"multi\"", "unknown variant `multi`"),
         ("optimizer", "method", "\"cma\"", "unknown variant `cma`"),
         ("optimizer.cmaes", "sigma", "0.0", "is 0, expected a finite number > 0"),
@@ -1400,10 +1411,11 @@ mod tests {
     }
 
     /// The config's sections.
-    const SECTIONS: [&str; 10] = [
+    const SECTIONS: [&str; 11] = [
         "demonstration",
         "primitive",
         "phase",
+        "shape",
         "target",
         "reward",
         "optimizer",
@@ -1412,6 +1424,33 @@ mod tests {
         "rollout",
         "output",
     ];
+
+    #[test]
+    fn the_shape_offset_is_for_its_mode_and_a_velocity_replaces_the_ratio() {
+        let e = parse("[shape]\nbound = 0.1\n").unwrap_err();
+        assert!(
+            e.to_string().starts_with("e.toml:1:1: shape: applies to optimizer.mode = \"multi_phase_shape\""),
+            "{e}"
+        );
+        let ok =
+            parse("[optimizer]\nmode = \"multi_phase_shape\"\n[shape]\njoints = [2]\nbound = 0.1\n").unwrap();
+        assert_eq!((ok.config.shape.joints.clone(), ok.config.shape.functions), (vec![2], 5));
+        let e = parse("[target]\nratio = 2.0\nvelocity = 1.5\n").unwrap_err();
+        assert!(e.to_string().starts_with("e.toml:2:9: target.ratio: is given with velocity"), "{e}");
+        let one = parse("[target]\nvelocity = 1.5\n").unwrap();
+        assert_eq!(
+            (one.config.target.first().ratio, one.config.target.first().velocity.clone()),
+            (None, Some(TargetVelocity::Joint(1.5)))
+        );
+        // Written back as given: no ratio appears beside the velocity.
+        let back = toml::to_string(&one.config).unwrap();
+        let again = parse(&back).unwrap().config.target.first().clone();
+        assert_eq!((again.ratio, again.velocity), (None, Some(TargetVelocity::Joint(1.5))), "{back}");
+        let every = parse("[[target]]\nvelocity = [1, 0, 0, 0.5]\n[[target]]\nposition = -0.2\n").unwrap();
+        let targets = every.config.target.all();
+        assert_eq!(targets[0].velocity, Some(TargetVelocity::Every(vec![1.0, 0.0, 0.0, 0.5])));
+        assert_eq!((targets[1].ratio, targets[1].velocity.clone()), (Some(DEFAULT_RATIO), None));
+    }
 
     #[test]
     fn the_amplitude_is_for_the_multi_phase_mode() {

@@ -294,3 +294,16 @@ fn a_target_whose_rewards_all_underflow_is_warned_about() {
     assert!(summary["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(says)));
     assert_eq!(summary["optimized"]["reward"].as_f64(), Some(0.0));
 }
+
+#[test]
+fn a_velocity_list_or_shape_joint_that_does_not_fit_the_demonstration() {
+    let (t, config) = with_config("[target]\nvelocity = [1.0, 0.0]\n");
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:5:12: target.velocity: has 2 entries, expected a number or one per joint (4: "],
+    );
+    let (t, config) = with_config("[optimizer]\nmode = \"multi_phase_shape\"\n[shape]\njoints = [5]\n");
+    optimize_fails(&t, &config, 2, &["e.toml:7:10: shape.joints: expected joint numbers from 1 to 4"]);
+}
