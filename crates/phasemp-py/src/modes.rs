@@ -147,6 +147,37 @@ impl ShapeOnly {
     }
 }
 
+/// Shape with phase: the multi-phase theta, then K offset weights of each
+/// chosen joint, theta = [alpha_2..alpha_m, T, lambda, d_1,j..d_K,j, ...].
+///
+/// `phase` holds the keys of a config's [phase] section (as for
+/// MultiPhase) and `shape` those of its [shape] section (joints: the
+/// 1-based joints offset, [] for every joint; functions = 5; bound = 0.05
+/// rad); an unknown key raises PhasempError naming it.
+#[pyclass(module = "phasemp_rs", extends = Mode, frozen)]
+pub struct MultiPhaseShape;
+
+#[pymethods]
+impl MultiPhaseShape {
+    #[new]
+    #[pyo3(signature = (primitive, *, dt, phase = None, shape = None))]
+    fn new<'py>(
+        py: Python<'py>,
+        primitive: &Primitive,
+        dt: f64,
+        phase: Option<&Bound<'py, PyDict>>,
+        shape: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let phase: params::MultiPhaseSettings =
+            settings_from(py, phase, None, "multi-phase settings", serde_json::from_value)?;
+        let shape: params::ShapeOffsetSettings =
+            settings_from(py, shape, None, "shape offset settings", serde_json::from_value)?;
+        let multi = phase.check(&primitive.fitted(dt)?).map_err(error)?;
+        let mode = shape.check(multi).map_err(error)?;
+        Ok(PyClassInitializer::from(Mode { inner: Arc::new(mode) }).add_subclass(Self))
+    }
+}
+
 fn rollout(
     mode: &Mode,
     target: &Bound<'_, PyAny>,
@@ -204,6 +235,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<MultiPhase>()?;
     m.add_class::<UniformPhase>()?;
     m.add_class::<ShapeOnly>()?;
+    m.add_class::<MultiPhaseShape>()?;
     m.add_function(wrap_pyfunction!(ideal_reward, m)?)?;
     m.add_function(wrap_pyfunction!(ideal_rewards, m)?)?;
     Ok(())

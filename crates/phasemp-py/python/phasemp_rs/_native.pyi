@@ -145,6 +145,17 @@ class ShapeOnly(Mode):
 
     def __init__(self, primitive: Primitive, *, dt: float) -> None: ...
 
+class MultiPhaseShape(Mode):
+    """Shape with phase: theta = [alpha_2..alpha_m, T, lambda, d_1,j..d_K,j for each chosen
+    joint j]. `phase` holds MultiPhase's settings ([phase]), `shape` the shape offset's
+    ([shape]: joints, 1-based, [] for every joint; functions = 5; bound = 0.05 rad). The
+    offset sum_k (phi_k(z) - phi_k(0)) d_k,j keeps the start pose and moves a joint by at
+    most 2 * bound."""
+
+    def __init__(
+        self, primitive: Primitive, *, dt: float, phase: Optional[dict] = None, shape: Optional[dict] = None
+    ) -> None: ...
+
 def ideal_reward(
     mode: Mode, theta: ArrayLike, target: ArrayLike, joint: int = 0, position: float = 0.1, beta: float = 10.0
 ) -> float:
