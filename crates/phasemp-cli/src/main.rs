@@ -391,6 +391,10 @@ fn report_finish(finished: &Finished, elapsed: std::time::Duration) {
                 o.target_error.map_or("-".into(), |e| format!("{:.2}%", 100.0 * e)),
                 dir.display()
             );
+            if let Some(error) = o.velocity_error {
+                let error = error.map_or("-".into(), |e| format!("{:.2}%", 100.0 * e));
+                eprintln!("  the whole crossing velocity (every joint) is {error} from its target");
+            }
             for (i, t) in summary.targets.iter().enumerate() {
                 let s = &t.target;
                 eprintln!(
