@@ -1154,6 +1154,26 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_experiment_is_a_valid_config() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".toml"))
+            .collect();
+        names.sort();
+        assert!(names.len() >= 20, "{names:?}");
+        for name in names {
+            LoadedConfig::read(&dir.join(&name)).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let putt = shipped("putt_3_5m_multi_phase_shape.toml");
+        assert_eq!(
+            (putt.optimizer.mode, putt.shape.joints.as_slice()),
+            (Mode::MultiPhaseShape, &[2, 3, 4][..])
+        );
+    }
+
+    #[test]
     fn reference_config_is_the_defaults() {
         assert_eq!(shipped("reference.toml"), Config::default());
     }
