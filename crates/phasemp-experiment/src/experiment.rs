@@ -310,18 +310,17 @@ impl Setup {
     fn cold_variance(&self) -> Vec<f64> {
         let o = &self.loaded.config.optimizer;
         let v = &o.variance;
+        let phase = || {
+            let mut var = vec![v.alpha; self.loaded.config.phase.m - 1];
+            var.extend([v.t, v.lambda]);
+            var
+        };
         match o.mode {
-            Mode::MultiPhase => {
-                let mut var = vec![v.alpha; self.loaded.config.phase.m - 1];
-                var.extend([v.t, v.lambda]);
-                var
-            }
+            Mode::MultiPhase => phase(),
             Mode::UniformPhase => vec![v.t],
             Mode::ShapeOnly => vec![v.w; self.param().dim()],
             Mode::MultiPhaseShape => {
-                let m = self.loaded.config.phase.m;
-                let mut var = vec![v.alpha; m - 1];
-                var.extend([v.t, v.lambda]);
+                let mut var = phase();
                 var.resize(self.param().dim(), v.offset);
                 var
             }
