@@ -798,10 +798,7 @@ impl LoadedConfig {
     fn check_amplitude(&self) -> Result<(), ConfigError> {
         let ph = &self.config.phase;
         let key = "phase.amplitude_joints";
-        for (i, &j) in ph.amplitude_joints.iter().enumerate() {
-            self.require(j >= 1, key, "joint numbers count from 1 (1 = the first joint), got 0")?;
-            self.require(!ph.amplitude_joints[..i].contains(&j), key, format!("joint {j} is listed twice"))?;
-        }
+        self.check_joint_numbers(key, &ph.amplitude_joints)?;
         let paper = ph.amplitude.is_zero() && ph.amplitude_joints.is_empty();
         let mode = self.config.optimizer.mode;
         self.require(
@@ -818,10 +815,7 @@ impl LoadedConfig {
     /// checked once the demonstration is read.
     fn check_shape(&self) -> Result<(), ConfigError> {
         let sh = &self.config.shape;
-        for (i, &j) in sh.joints.iter().enumerate() {
-            self.require(j >= 1, "shape.joints", "joint numbers count from 1 (1 = the first joint), got 0")?;
-            self.require(!sh.joints[..i].contains(&j), "shape.joints", format!("joint {j} is listed twice"))?;
-        }
+        self.check_joint_numbers("shape.joints", &sh.joints)?;
         self.require(
             (2..=100).contains(&sh.functions),
             "shape.functions",
@@ -837,6 +831,16 @@ impl LoadedConfig {
                 mode.as_str()
             ),
         )
+    }
+
+    /// A list of joint numbers from 1, each once; that they exist is
+    /// checked once the demonstration is read.
+    fn check_joint_numbers(&self, key: &str, numbers: &[usize]) -> Result<(), ConfigError> {
+        for (i, &j) in numbers.iter().enumerate() {
+            self.require(j >= 1, key, "joint numbers count from 1 (1 = the first joint), got 0")?;
+            self.require(!numbers[..i].contains(&j), key, format!("joint {j} is listed twice"))?;
+        }
+        Ok(())
     }
 
     fn check_optimizer(&self) -> Result<(), ConfigError> {

@@ -261,12 +261,8 @@ impl MultiPhaseSettings {
     /// The amplitude these settings give `primitive`'s trajectories.
     pub fn amplitude_of(&self, primitive: &Primitive) -> Result<Amplitude, ParamError> {
         let joints = primitive.joints();
-        for (i, &j) in self.amplitude_joints.iter().enumerate() {
-            if j == 0 || j > joints || self.amplitude_joints[..i].contains(&j) {
-                return Err(ParamError::AmplitudeJoints { joints, given: self.amplitude_joints.clone() });
-            }
-        }
-        let chosen: Vec<usize> = self.amplitude_joints.iter().map(|j| j - 1).collect();
+        let chosen = zero_based(&self.amplitude_joints, joints)
+            .ok_or_else(|| ParamError::AmplitudeJoints { joints, given: self.amplitude_joints.clone() })?;
         let chosen = (!chosen.is_empty()).then_some(chosen.as_slice());
         Ok(Amplitude::new(self.amplitude, chosen, primitive)?)
     }
@@ -598,6 +594,14 @@ impl StepRange {
         bounds.upper[index] = self.max as f64;
         bounds.integer[index] = true;
     }
+}
+
+/// Joint numbers from 1 as 0-based joints of a demonstration of `joints`
+/// joints; `None` if one is 0, beyond `joints` or listed twice.
+fn zero_based(numbers: &[usize], joints: usize) -> Option<Vec<usize>> {
+    let valid =
+        numbers.iter().enumerate().all(|(i, &j)| (1..=joints).contains(&j) && !numbers[..i].contains(&j));
+    valid.then(|| numbers.iter().map(|j| j - 1).collect())
 }
 
 fn positive(what: &'static str, value: f64) -> Result<(), ParamError> {

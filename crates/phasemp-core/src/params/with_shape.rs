@@ -10,7 +10,7 @@
 //! the demonstration's pose) and, because each `phi(z)` row sums to 1, it
 //! moves a joint by at most `max_k d_k,j - min_k d_k,j <= 2 * bound`.
 
-use super::{MultiPhase, ParamError, Parameterization, check_theta_len};
+use super::{MultiPhase, ParamError, Parameterization, check_theta_len, zero_based};
 use crate::basis::{GaussianBasis, PHASE_RANGE};
 use crate::rwr::Bounds;
 use nalgebra::DMatrix;
@@ -70,12 +70,8 @@ impl ShapeOffsetSettings {
         if self.joints.is_empty() {
             return Ok((0..joints).collect());
         }
-        for (i, &j) in self.joints.iter().enumerate() {
-            if j == 0 || j > joints || self.joints[..i].contains(&j) {
-                return Err(ParamError::ShapeJoints { joints, given: self.joints.clone() });
-            }
-        }
-        Ok(self.joints.iter().map(|j| j - 1).collect())
+        zero_based(&self.joints, joints)
+            .ok_or_else(|| ParamError::ShapeJoints { joints, given: self.joints.clone() })
     }
 
     /// `multi` with this offset: the `multi_phase_shape` mode.

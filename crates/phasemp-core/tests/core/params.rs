@@ -346,6 +346,8 @@ fn the_shape_offset_is_the_documented_sum_added_to_the_multi_phase_movement() {
 fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
     let s = paper_setup();
     let multi = || MultiPhaseSettings::default().check(&s.demo).unwrap();
+    assert!(ShapeOffsetSettings::default().is_default());
+    assert!(!ShapeOffsetSettings { functions: 6, ..Default::default() }.is_default());
     let mode = ShapeOffsetSettings::default().check(multi()).unwrap();
     assert_eq!(mode.offset_joints(), &[0, 1, 2, 3]);
     assert_eq!(mode.dim(), 10 + 4 * 5);
