@@ -360,6 +360,9 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
         mode.trajectory(&mode.initial_mean()).unwrap(),
         multi().trajectory(&multi().initial_mean()).unwrap()
     );
+    // The edges of what is accepted: the last joint, two functions.
+    let edge = ShapeOffsetSettings { joints: vec![4], functions: 2, bound: 1e-9 }.check(multi()).unwrap();
+    assert_eq!((edge.offset_joints(), edge.dim()), (&[3][..], 12));
     let bad = |shape: ShapeOffsetSettings| shape.check(multi()).unwrap_err();
     assert!(matches!(
         bad(ShapeOffsetSettings { functions: 1, ..Default::default() }),
