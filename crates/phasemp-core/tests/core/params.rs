@@ -351,7 +351,9 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
     let mode = ShapeOffsetSettings::default().check(multi()).unwrap();
     assert_eq!(mode.offset_joints(), &[0, 1, 2, 3]);
     assert_eq!(mode.dim(), 10 + 4 * 5);
+    assert_eq!((mode.dt(), mode.joints()), (s.dt, 4));
     let b = mode.bounds();
+    assert_eq!((b.lower.len(), b.upper.len(), b.integer.len()), (30, 30, 30));
     assert_eq!(b.lower[..10], multi().bounds().lower[..]);
     assert!(b.lower[10..].iter().all(|v| *v == -0.05) && b.upper[10..].iter().all(|v| *v == 0.05));
     assert!(!b.integer[10..].iter().any(|i| *i));
