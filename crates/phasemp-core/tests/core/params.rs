@@ -383,3 +383,36 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
     assert!(matches!(mode.trajectory(&theta), Err(ParamError::BadSetting { what: "shape offset", .. })));
     assert!(matches!(mode.trajectory(&theta[..29]), Err(ParamError::ThetaLength { expected: 30, .. })));
 }
+
+/// Everything a mode says about `theta`, through the trait (generic, so
+/// that an `Arc` goes through its own impl).
+fn described<P: Parameterization>(p: &P, theta: &[f64]) -> String {
+    let b = p.bounds();
+    format!(
+        "{:?} {:?} {} {} {} {:?} {:?} {:?} {:?} {:?}",
+        p.names(),
+        p.initial_mean(),
+        p.dt(),
+        p.joints(),
+        p.dim(),
+        (b.lower, b.upper, b.integer),
+        p.phase(theta).unwrap(),
+        p.trajectory(theta).unwrap().as_slice(),
+        p.first_crossing(theta, 0, 0.1).unwrap(),
+        p.first_crossing(theta, 1, 1e3).unwrap(),
+    )
+}
+
+#[test]
+fn a_shared_mode_is_the_mode() {
+    // The bindings hold modes as `Arc<dyn Parameterization>`: every method
+    // must reach the mode itself.
+    let s = paper_setup();
+    let mode = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let shared: std::sync::Arc<dyn Parameterization> = std::sync::Arc::new(mode.clone());
+    let mut theta = mode.initial_mean();
+    theta[2] = 1.7;
+    theta[8] = 612.0;
+    assert!(mode.first_crossing(&theta, 0, 0.1).unwrap().is_some());
+    assert_eq!(described(&std::sync::Arc::clone(&shared), &theta), described(&mode, &theta));
+}
