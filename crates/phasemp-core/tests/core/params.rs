@@ -416,3 +416,56 @@ fn a_shared_mode_is_the_mode() {
     assert!(mode.first_crossing(&theta, 0, 0.1).unwrap().is_some());
     assert_eq!(described(&std::sync::Arc::clone(&shared), &theta), described(&mode, &theta));
 }
+
+/// A mode whose trajectory is given: for the trait's default crossing search.
+struct Given(DMatrix<f64>);
+
+impl Parameterization for Given {
+    fn names(&self) -> Vec<String> {
+        vec!["x".into()]
+    }
+    fn bounds(&self) -> phasemp_core::rwr::Bounds {
+        phasemp_core::rwr::Bounds::unbounded(1)
+    }
+    fn initial_mean(&self) -> Vec<f64> {
+        vec![0.0]
+    }
+    fn dt(&self) -> f64 {
+        0.5
+    }
+    fn joints(&self) -> usize {
+        self.0.ncols()
+    }
+    fn phase(&self, _: &[f64]) -> Result<Vec<f64>, ParamError> {
+        Ok(uniform_phase(self.0.nrows()).unwrap())
+    }
+    fn trajectory(&self, _: &[f64]) -> Result<DMatrix<f64>, ParamError> {
+        Ok(self.0.clone())
+    }
+}
+
+#[test]
+fn the_default_crossing_search_tells_a_miss_from_an_overflow() {
+    // Every joint rises 0, 1, 2, 3, 4; then joint 3 is NaN at (0-based) sample 3.
+    let mut q = DMatrix::from_fn(5, 3, |t, _| t as f64);
+    let crossing = Given(q.clone()).first_crossing(&[0.0], 0, 2.5).unwrap().unwrap();
+    assert_eq!((crossing.index, crossing.velocity[0]), (2, 2.0));
+    assert_eq!(Given(q.clone()).first_crossing(&[0.0], 0, 9.0).unwrap(), None);
+    q[(3, 2)] = f64::NAN;
+    let e = Given(q).first_crossing(&[0.0], 0, 9.0).unwrap_err();
+    assert_eq!(e, ParamError::NonFinite { sample: 3, joint: 2 });
+    assert!(e.is_non_finite());
+    assert!(!ParamError::ThetaLength { got: 1, expected: 2, names: "a, b".into() }.is_non_finite());
+}
+
+#[test]
+fn the_default_step_range_and_a_bad_lambda_max() {
+    // t_min defaults to max(M + 1, 10).
+    assert_eq!(MultiPhaseSettings { m: 12, ..Default::default() }.step_range(500), (13, 10_000));
+    assert_eq!(MultiPhaseSettings::default().step_range(500), (10, 10_000));
+    let s = paper_setup();
+    for lambda_max in [f64::INFINITY, 5e-4] {
+        let e = MultiPhaseSettings { lambda_max, ..Default::default() }.check(&s.demo).unwrap_err();
+        assert!(matches!(e, ParamError::BadSetting { what: "lambda_max", .. }), "{e}");
+    }
+}
