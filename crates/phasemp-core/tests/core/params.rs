@@ -464,6 +464,8 @@ fn the_default_step_range_and_a_bad_lambda_max() {
     assert_eq!(MultiPhaseSettings { m: 12, ..Default::default() }.step_range(500), (13, 10_000));
     assert_eq!(MultiPhaseSettings::default().step_range(500), (10, 10_000));
     let s = paper_setup();
+    let mode = MultiPhaseSettings { k_phi: 2.5, m: 7, ..Default::default() }.check(&s.demo).unwrap();
+    assert_eq!((mode.k_phi(), mode.m()), (2.5, 7));
     for lambda_max in [f64::INFINITY, 5e-4] {
         let e = MultiPhaseSettings { lambda_max, ..Default::default() }.check(&s.demo).unwrap_err();
         assert!(matches!(e, ParamError::BadSetting { what: "lambda_max", .. }), "{e}");
