@@ -68,6 +68,17 @@ fn halving_t_of_the_uniform_phase_doubles_the_speed() {
     assert!((fast.time / slow.time - 0.5).abs() < 0.02);
 }
 
+#[test]
+fn the_uniform_phase_is_t_evenly_spaced_phases() {
+    let s = paper_setup();
+    let up = UniformPhaseSettings::default().check(&s.demo).unwrap();
+    assert_eq!(up.names(), ["T"]);
+    let z = up.phase(&[250.0]).unwrap();
+    assert_eq!(z.len(), 250);
+    let step = 100.0 / 249.0;
+    assert!(z.iter().enumerate().all(|(t, z)| (z - t as f64 * step).abs() < 1e-12));
+}
+
 /// The screened scan of a rollout must find exactly the crossing of the
 /// full trajectory, including positions the movement only grazes.
 #[test]
