@@ -482,3 +482,29 @@ fn the_default_step_range_and_a_bad_lambda_max() {
         assert!(matches!(e, ParamError::BadSetting { what: "lambda_max", .. }), "{e}");
     }
 }
+
+#[test]
+fn the_shape_only_mode_runs_the_uniform_phase_at_the_demonstrations_step() {
+    let s = paper_setup();
+    let so = ShapeOnly::new(&s.demo).unwrap();
+    assert_eq!(so.dt(), s.dt);
+    assert_eq!(so.phase(&so.initial_mean()).unwrap(), uniform_phase(500).unwrap());
+}
+
+#[test]
+fn multi_phase_settings_that_must_be_positive_and_finite() {
+    let s = paper_setup();
+    for value in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        for (what, settings) in [
+            ("k_phi", MultiPhaseSettings { k_phi: value, ..Default::default() }),
+            ("alpha_min", MultiPhaseSettings { alpha_min: value, ..Default::default() }),
+            ("lambda_min", MultiPhaseSettings { lambda_min: value, ..Default::default() }),
+        ] {
+            let e = settings.check(&s.demo).unwrap_err();
+            assert!(
+                matches!(e, ParamError::BadSetting { what: w, .. } if w == what),
+                "{what} = {value}: {e}"
+            );
+        }
+    }
+}
