@@ -116,3 +116,61 @@ fn bad_spline_input_is_rejected() {
     assert!(decompress(&Sampled { dt: 0.0, positions: y.clone() }, 480.0).is_err());
     assert!(decompress(&Sampled { dt: 1.0, positions: y.clone() }, 1e300).is_err());
 }
+
+/// The fewest knots: through two the natural spline is the straight line
+/// (no interior knot, no curvature); through three, with one interior knot
+/// at 1 of [0, 3], it is `c0 + c1 x + M1 (x^3/6 - (x-1)_+^3/4)`, whose
+/// second derivative `M1 hat(x)` rises linearly from 0 at 0 to `M1` at the
+/// interior knot and falls back to 0 at 3: the natural spline through its
+/// values at {0, 1, 3}, whatever `M1`.
+#[test]
+fn through_two_or_three_knots_the_spline_is_its_closed_form() {
+    let line = NaturalCubicSpline::new(&[1.0, 3.0], &column([2.0, -1.0].into_iter())).unwrap();
+    let xs: Vec<f64> = (0..=20).map(|i| 1.0 + i as f64 * 0.1).collect();
+    let (values, slopes) = (line.eval(&xs).unwrap(), line.derivative(&xs).unwrap());
+    for (i, &x) in xs.iter().enumerate() {
+        assert!((values[(i, 0)] - (2.0 - 1.5 * (x - 1.0))).abs() < 1e-14, "x = {x}");
+        assert!((slopes[(i, 0)] + 1.5).abs() < 1e-14, "x = {x}");
+    }
+    let curvature = 2.0;
+    let f = |x: f64| {
+        let tp = if x > 1.0 { (x - 1.0).powi(3) } else { 0.0 };
+        1.0 - 0.5 * x + curvature * (x.powi(3) / 6.0 - tp / 4.0)
+    };
+    let knots = [0.0, 1.0, 3.0];
+    let s = NaturalCubicSpline::new(&knots, &column(knots.iter().map(|&x| f(x)))).unwrap();
+    let m = s.second_derivatives();
+    assert!((m[(0, 0)], m[(2, 0)]) == (0.0, 0.0) && (m[(1, 0)] - curvature).abs() < 1e-14, "{m}");
+    let xs: Vec<f64> = (0..=300).map(|i| i as f64 * 0.01).collect();
+    let got = s.eval(&xs).unwrap();
+    for (i, &x) in xs.iter().enumerate() {
+        assert!((got[(i, 0)] - f(x)).abs() < 1e-13, "x = {x}: {} against {}", got[(i, 0)], f(x));
+    }
+}
+
+/// The errors name what is wrong (the `SplineError` fields): a knot out of
+/// order with the time before it, a bad rate or step as the argument it is,
+/// not as the spline error it would cause further on.
+#[test]
+fn bad_arguments_are_named_in_the_error() {
+    let y = DMatrix::from_element(3, 1, 1.0);
+    assert_eq!(
+        NaturalCubicSpline::new(&[0.0, 2.0, 1.0], &y),
+        Err(SplineError::NotIncreasing { index: 2, value: 1.0, previous: 2.0 })
+    );
+    assert_eq!(
+        NaturalCubicSpline::new(&[0.0, 2.0, 2.0], &y),
+        Err(SplineError::NotIncreasing { index: 2, value: 2.0, previous: 2.0 })
+    );
+    let samples = Sampled { dt: 0.1, positions: y.clone() };
+    for rate in [0.0, -480.0, f64::INFINITY, f64::NAN] {
+        let bad_rate =
+            |e: Result<_, SplineError>| matches!(e, Err(SplineError::BadArgument { what: "rate", .. }));
+        assert!(bad_rate(compress(&y, rate, 10).map(|_| ())), "compress at {rate} Hz");
+        assert!(bad_rate(decompress(&samples, rate).map(|_| ())), "decompress at {rate} Hz");
+    }
+    for dt in [0.0, -0.1, f64::INFINITY, f64::NAN] {
+        let e = decompress(&Sampled { dt, positions: y.clone() }, 480.0);
+        assert!(matches!(e, Err(SplineError::BadArgument { what: "dt", .. })), "dt {dt}: {e:?}");
+    }
+}
