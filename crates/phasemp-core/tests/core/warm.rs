@@ -7,7 +7,7 @@ use crate::common::{Setup, paper_setup};
 use nalgebra::DVector;
 use phasemp_core::plan::{PlanProblem, plan};
 use phasemp_core::prelude::*;
-use phasemp_core::warm::{WarmError, crossing_velocities};
+use phasemp_core::warm::{WarmError, WarmStartState, crossing_velocities};
 
 /// Ideal tracking, except that every joint's velocity at the crossing is
 /// scaled by `gain` (a plant that overshoots joint 1, say).
@@ -207,4 +207,147 @@ fn a_replayed_state_resumes_bit_identically() {
     let mut wrong =
         WarmStart::new(problem(&s, other), PlanSettings::default(), WarmStartSettings::default()).unwrap();
     assert_eq!(wrong.replay(&first.state()), Err(WarmError::ReplayMismatch { batch: 0 }));
+}
+
+/// Every ask answered by `plant`, by hand, until the warm start is done;
+/// `is_done` and `result` say so only at the end.
+fn drive(w: &mut WarmStart, plant: &DistortedPlant) {
+    loop {
+        let thetas = w.ask().unwrap().to_vec();
+        if thetas.is_empty() {
+            break;
+        }
+        assert!(!w.is_done() && w.result().is_none());
+        let outcomes: Vec<Outcome> = thetas.iter().map(|t| plant.evaluate(t)).collect();
+        w.tell(&crossing_velocities(&outcomes)).unwrap();
+    }
+    assert!(w.is_done());
+}
+
+#[test]
+fn asked_and_told_by_hand_it_gives_what_warm_start_gives() {
+    let s = paper_setup();
+    let plant = plant(&s, &[1.08, 1.3, 0.8, 1.0]);
+    let mut w = start(&s, WarmStartSettings::default());
+    drive(&mut w, &plant);
+    let whole = warm_start(start(&s, WarmStartSettings::default()), &plant).unwrap();
+    assert_eq!(w.result(), Some(&whole));
+    assert_eq!((w.plan().unwrap().theta.as_slice(), w.rollouts()), (whole.theta.as_slice(), whole.rollouts));
+    // The reported reward is eq. (7) of the reported error: what the plant
+    // gives the reported theta.
+    let reward = plant.evaluate(&whole.theta).reward;
+    assert!((whole.reward(10.0) / reward - 1.0).abs() < 1e-12, "{} against {reward}", whole.reward(10.0));
+    assert!((whole.reward(3.0) - (-3.0 * whole.error).exp()).abs() < 1e-15);
+}
+
+/// docs/method.md §4.2: a round executes the trial `u` and its neighbours
+/// `u + (lambda_step, 0)`, `u + (0, ratio_step)`: the plans at those
+/// amplitudes and asked velocities.
+#[test]
+fn the_neighbours_are_the_plans_one_step_away_in_lambda_and_in_rho() {
+    let s = paper_setup();
+    let t = target(&s);
+    let mut w = start(&s, WarmStartSettings::default());
+    let asked = w.ask().unwrap().to_vec();
+    let settings = PlanSettings::default();
+    let lambda = plan(&PlanProblem { lambda: 1.0 + 0.02, ..problem(&s, t.clone()) }, &settings).unwrap();
+    let mut faster = t.clone();
+    faster.velocity[0] = (1.0 + 0.01) * t.velocity[0];
+    let rho = plan(&problem(&s, faster), &settings).unwrap();
+    assert_eq!(asked[1], lambda.theta);
+    assert_eq!(asked[2], rho.theta);
+}
+
+/// A trial that executes and does not cross (a round after the first) is a
+/// rejected round that cost its rollouts, not an error; only the plan
+/// itself must cross.
+#[test]
+fn a_later_trial_that_does_not_cross_is_a_rejected_round() {
+    let s = paper_setup();
+    let plant = plant(&s, &[1.08, 1.3, 0.8, 1.0]);
+    let mut w = start(&s, WarmStartSettings::default());
+    let first = w.ask().unwrap().to_vec();
+    w.tell(&crossing_velocities(&first.iter().map(|t| plant.evaluate(t)).collect::<Vec<_>>())).unwrap();
+    let second = w.ask().unwrap().len();
+    assert_eq!(second, 3);
+    w.tell(&vec![None; second]).unwrap();
+    drive(&mut w, &plant);
+    let r = &w.result().unwrap().rounds[1];
+    assert_eq!((r.error, r.accepted, r.rollouts), (None, false, 3));
+}
+
+/// docs/method.md §4.2: a trial with no plan (here `rho < 0`, the target
+/// joint asked to cross backwards) is a rejected round without a rollout,
+/// and the correction goes on: the damping `mu`, divided by 3 by the kept
+/// first round, grows tenfold after each rejection until the step
+/// `-(J^T J + mu diag(J^T J))^-1 J^T r` stays at `rho > 0`. The told
+/// velocities make `J = (0, e_1)` and `r = 3 e_1`, so that the step is
+/// `(0, -3 / (1 + mu))` (the trust region of 100 does not clip it).
+#[test]
+fn trials_without_a_plan_are_rejected_rounds_without_rollouts() {
+    let s = paper_setup();
+    let t = target(&s);
+    let settings =
+        WarmStartSettings { max_ratio_change: 100.0, max_rounds: 1, ..WarmStartSettings::default() };
+    let mut w = start(&s, settings);
+    assert_eq!(w.ask().unwrap().len(), 3);
+    let v0 = {
+        let mut v = t.velocity.clone();
+        v[0] += 3.0;
+        v
+    };
+    let mut v_rho = v0.clone();
+    v_rho[0] += 0.01;
+    // The forward difference and the residual the warm start takes, with their rounding.
+    let (j, r) = ((v_rho[0] - v0[0]) / 0.01, v0[0] - t.velocity[0]);
+    w.tell(&[Some(v0.clone()), Some(v0.clone()), Some(v_rho)]).unwrap();
+    // The next executed trial: three rollouts at the first rho > 0.
+    assert_eq!(w.ask().unwrap().len(), 3);
+    w.tell(&[Some(v0.clone()), Some(v0.clone()), Some(v0.clone())]).unwrap();
+    let thetas = w.ask().unwrap().len();
+    w.tell(&vec![None; thetas]).unwrap();
+    let rounds = &w.result().unwrap().rounds;
+    let ratio = |k: i32| 1.0 - j * r / (j * j * (1.0 + 1e-3 / 3.0 * 10f64.powi(k)));
+    let expected: Vec<f64> = (0..5).map(ratio).collect();
+    assert!(expected[..4].iter().all(|r| *r < 0.0) && expected[4] > 0.0, "{expected:?}");
+    assert_eq!(rounds.len(), 6, "{rounds:?}");
+    for (k, r) in rounds[1..].iter().enumerate() {
+        assert_eq!((r.lambda, r.accepted), (1.0, false), "round {k}: {r:?}");
+        assert!((r.ratio - expected[k]).abs() < 1e-9, "round {k}: {r:?}, expected ratio {}", expected[k]);
+        let executed = k == 4;
+        assert_eq!((r.error.is_some(), r.rollouts), (executed, if executed { 3 } else { 0 }), "round {k}");
+    }
+}
+
+/// Replay restores a fresh warm start only: one already asked (or told) is
+/// refused, even for an empty state.
+#[test]
+fn only_a_fresh_warm_start_replays() {
+    let s = paper_setup();
+    let mut w = start(&s, WarmStartSettings::default());
+    w.ask().unwrap();
+    assert_eq!(w.replay(&WarmStartState::default()), Err(WarmError::ReplayMismatch { batch: 0 }));
+    let mut fresh = start(&s, WarmStartSettings::default());
+    assert_eq!(fresh.replay(&WarmStartState::default()), Ok(()));
+}
+
+/// The settings' documented ranges, at their edges: at most 1000 rounds;
+/// every variance cap finite and > 0, one per parameter.
+#[test]
+fn settings_are_checked_at_their_limits() {
+    let s = paper_setup();
+    let dim = mode(&s).dim();
+    let new =
+        |settings| WarmStart::new(problem(&s, target(&s)), PlanSettings::default(), settings).map(|_| ());
+    let rounds = |max_rounds| WarmStartSettings { max_rounds, ..WarmStartSettings::default() };
+    assert_eq!(new(rounds(1000)), Ok(()));
+    assert!(matches!(new(rounds(1001)), Err(WarmError::BadSetting { what: "max_rounds", .. })));
+    let cap = |v: Vec<f64>| WarmStartSettings { max_variance: Some(v), ..WarmStartSettings::default() };
+    assert_eq!(new(cap(vec![0.5; dim])), Ok(()));
+    for bad in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        let mut v = vec![0.5; dim];
+        v[dim - 1] = bad;
+        let e = new(cap(v));
+        assert!(matches!(e, Err(WarmError::BadSetting { what: "max_variance", .. })), "cap {bad}: {e:?}");
+    }
 }
