@@ -459,7 +459,7 @@ impl Parameterization for Given {
 fn the_default_crossing_search_tells_a_miss_from_an_overflow() {
     // Every joint rises 0, 1, 2, 3, 4; then joint 3 is NaN at (0-based) sample 3.
     let mut q = DMatrix::from_fn(5, 3, |t, _| t as f64);
-    let crossing = Given(q.clone()).first_crossing(&[0.0], 0, 2.5).unwrap().unwrap();
+    let crossing = Given(q.clone()).first_crossing(&[0.0], 0, 2.5).unwrap().expect("it crosses 2.5");
     assert_eq!((crossing.index, crossing.velocity[0]), (2, 2.0));
     assert_eq!(Given(q.clone()).first_crossing(&[0.0], 0, 9.0).unwrap(), None);
     q[(3, 2)] = f64::NAN;
