@@ -915,10 +915,10 @@ impl LoadedConfig {
     fn check_plan(&self) -> Result<(), ConfigError> {
         let o = &self.config.optimizer;
         self.require(
-            o.init == Init::Paper || o.mode == Mode::MultiPhase,
+            o.init == Init::Paper || o.mode.has_phase_parameters(),
             "optimizer.init",
             format!(
-                "is \"convex\", which needs optimizer.mode = \"multi_phase\" (the plan is fitted to the phase parameters), not {:?}",
+                "is \"convex\", which needs optimizer.mode = \"multi_phase\" or \"multi_phase_shape\" (the plan is fitted to the phase parameters), not {:?}",
                 o.mode.as_str()
             ),
         )?;

@@ -335,11 +335,14 @@ impl Setup {
             return Ok(None);
         }
         let mut settings = self.loaded.config.warm_start.clone();
-        settings.max_variance.get_or_insert_with(|| self.cold_variance());
+        let phase_parameters = self.loaded.config.phase.m + 1;
+        settings.max_variance.get_or_insert_with(|| self.cold_variance()[..phase_parameters].to_vec());
         let problem = plan_problem(&self.loaded, &self.demo, std::slice::from_ref(&self.target));
         let start = WarmStart::new(problem, self.loaded.config.plan.clone(), settings)
             .map_err(core("starting the warm start"))?;
-        let result = warm_start(start, &*self.plant).map_err(core("warm-starting from the plan"))?;
+        // The plan sets the phase parameters; a shape offset stays at 0.
+        let plant = ZeroOffset { plant: &*self.plant, dim: self.param().dim() };
+        let result = warm_start(start, &plant).map_err(core("warm-starting from the plan"))?;
         Ok(Some(WarmRecord { result, flags: self.plant.take_flags() }))
     }
 
@@ -347,7 +350,15 @@ impl Setup {
     /// demonstration's reproduction, `[optimizer.variance]`), or `warm`'s.
     pub fn initial_policy(&self, warm: Option<&WarmStartResult>) -> (Vec<f64>, Vec<f64>) {
         match warm {
-            Some(w) => (w.theta.clone(), w.variance.clone()),
+            Some(w) => {
+                // A shape offset starts at 0 with its cold variance.
+                let dim = self.param().dim();
+                let mut theta = w.theta.clone();
+                theta.resize(dim, 0.0);
+                let mut variance = w.variance.clone();
+                variance.resize(dim, self.loaded.config.optimizer.variance.offset);
+                (theta, variance)
+            }
             None => (self.param().initial_mean(), self.cold_variance()),
         }
     }
@@ -370,6 +381,25 @@ impl Setup {
                 Optimizer::Cmaes(settings.check().map_err(core("starting CMA-ES"))?)
             }
         })
+    }
+}
+
+/// A plant evaluated on the phase parameters alone: every `theta` gets a
+/// zero shape offset up to `dim` entries (the warm start of
+/// `multi_phase_shape`; nothing is added for `multi_phase`).
+struct ZeroOffset<'a> {
+    plant: &'a dyn Plant,
+    dim: usize,
+}
+
+impl Evaluator for ZeroOffset<'_> {
+    fn evaluate(&self, theta: &[f64]) -> phasemp_core::rollout::Outcome {
+        if theta.len() >= self.dim {
+            return self.plant.evaluate(theta);
+        }
+        let mut padded = theta.to_vec();
+        padded.resize(self.dim, 0.0);
+        self.plant.evaluate(&padded)
     }
 }
 

@@ -385,6 +385,34 @@ fn shape_with_phase_turns_the_crossing_velocity_that_multi_phase_cannot() {
 }
 
 #[test]
+fn the_convex_warm_start_of_shape_with_phase_is_the_multi_phases_with_zero_offsets() {
+    let t = Tmp::new();
+    let demo = t.csv_demo();
+    let run = |mode: &str, name: &str| {
+        let extra = format!(
+            "[optimizer]\nmode = \"{mode}\"\ninit = \"convex\"\niterations = 1\nsamples = 4\n[optimizer.variance]\noffset = 0.003\n"
+        );
+        let config = t.config(&format!("{name}.toml"), &demo, &extra);
+        phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path(name)), "--quiet"]).success();
+        json(&t.path(name).join("summary.json"))["initialization"].clone()
+    };
+    let multi = run("multi_phase", "multi");
+    let shape = run("multi_phase_shape", "shape");
+    let values = |v: &serde_json::Value| {
+        v.as_object().unwrap().values().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>()
+    };
+    let (m_mean, s_mean) = (values(&multi["mean"]), values(&shape["mean"]));
+    let (m_var, s_var) = (f64s(&multi["variance"]), f64s(&shape["variance"]));
+    // Every joint offset by the default 5 functions.
+    assert_eq!((m_mean.len(), s_mean.len(), s_var.len()), (10, 30, 30));
+    assert_eq!(s_mean[..10], m_mean[..]);
+    assert_eq!(s_var[..10], m_var[..]);
+    assert!(s_mean[10..].iter().all(|x| *x == 0.0) && s_var[10..].iter().all(|x| *x == 0.003));
+    assert!(multi["warm_start"]["rollouts"].as_u64().unwrap() > 0);
+    assert_eq!(shape["warm_start"], multi["warm_start"]);
+}
+
+#[test]
 fn progress_is_one_line_per_iteration_off_a_terminal() {
     let t = Tmp::new();
     let demo = t.csv_demo();
