@@ -747,11 +747,12 @@ impl LoadedConfig {
                     &key("velocity"),
                     "expected finite velocities (rad/s)",
                 )?,
-                _ => {
+                (Some(_), Some(_)) => {
                     let message =
                         "is given with velocity: give the wanted velocity as a ratio or in rad/s, not both";
                     return Err(self.error_at(&key("ratio"), message));
                 }
+                (None, None) => return Err(self.error_at(&key("ratio"), "expected a ratio or a velocity")),
             }
             self.positive(&key("half_window"), t.half_window)?;
             let same = targets.all()[..i].iter().position(|o| o.joint == t.joint && o.position == t.position);
