@@ -435,3 +435,82 @@ fn the_jitter_is_scaled_by_the_largest_variance() {
         "jitter {jitter}, largest variance {largest}"
     );
 }
+
+/// docs/method.md §2.7's feasible set: a bound that is not a number, a
+/// lower bound of `+inf` or an upper one of `-inf` (nothing can lie within
+/// it) is an error that names the entry.
+#[test]
+fn bounds_that_are_not_numbers_or_hold_nothing_are_rejected() {
+    let check = |lower: f64, upper: f64| {
+        let bounds = Bounds { lower: vec![0.0, lower], upper: vec![1.0, upper], integer: vec![false; 2] };
+        RwrSettings::new(vec![0.5, 0.0], vec![1.0; 2], 1, 0).with_bounds(bounds).check().map(|_| ())
+    };
+    let named = |e: Result<(), RwrError>, which: &str| matches!(e, Err(RwrError::BadValue { what, index: 1, .. }) if what == which);
+    assert!(named(check(0.0, f64::NAN), "upper"));
+    assert!(named(check(f64::NEG_INFINITY, f64::NEG_INFINITY), "upper"));
+    assert!(named(check(f64::NAN, 1.0), "lower"));
+    assert!(named(check(f64::INFINITY, f64::INFINITY), "lower"));
+    assert_eq!(check(f64::NEG_INFINITY, f64::INFINITY), Ok(()));
+}
+
+/// The reported standard deviation is the population one of docs/method.md
+/// §2.7 also where the rewards agree in all but their last digits (rewards
+/// near the optimum): for two rewards it is half their difference, exactly
+/// in real numbers. Here they are an odd number of ulps apart, so that
+/// their mean is rounded, which a one-pass `sum r^2 - n mean^2` would
+/// amplify past the variance itself (cancellation).
+#[test]
+fn the_reward_spread_is_right_for_nearly_equal_rewards() {
+    let low = 0.7f64;
+    let high = f64::from_bits(low.to_bits() + 4_500_001);
+    let half = (high - low) / 2.0;
+    assert!(half > 0.0 && half < 1e-9 * low);
+    let mut opt = rwr(vec![0.0], vec![1.0], 2, 3);
+    opt.ask().unwrap();
+    let stats = opt.tell(&[low, high], None).unwrap();
+    assert!((stats.std_reward / half - 1.0).abs() < 1e-9, "{} against {half}", stats.std_reward);
+}
+
+/// `opt` with `cov` as its covariance: the saved state edited (a state is
+/// checked for dimensions and finiteness only, so this is the public way
+/// in for a covariance eq. (11) cannot give).
+fn with_cov(opt: &Rwr, cov: &DMatrix<f64>) -> Rwr {
+    let mut state: serde_json::Value = serde_json::to_value(opt).unwrap();
+    state["cov"] = serde_json::to_value(cov).unwrap();
+    Rwr::from_json(&state.to_string()).unwrap()
+}
+
+/// docs/method.md §2.7: a covariance that is not positive definite gets
+/// `jitter * I`, from 1e-12 of the largest variance, growing tenfold until
+/// the factorization succeeds: with an eigenvalue of -3e-8 (largest
+/// variance 1) that is the first power of ten above 3e-8, 1e-7, after five
+/// failed tries; where not even the largest variance suffices, an error.
+#[test]
+fn the_jitter_grows_tenfold_until_the_covariance_factors() {
+    let opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 3, 4);
+    let mut indefinite = with_cov(&opt, &DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -3e-8]));
+    indefinite.ask().unwrap();
+    let jitter = indefinite.tell(&[1.0, 0.0, 0.0], None).unwrap().jitter;
+    assert!((jitter / 1e-7 - 1.0).abs() < 1e-12, "jitter {jitter}");
+    let mut hopeless = with_cov(&opt, &DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -2.0]));
+    assert!(matches!(hopeless.ask(), Err(RwrError::Covariance { .. })));
+}
+
+/// JSON has no infinities: an unbounded entry is the text "inf" or "-inf";
+/// any other text is an error that quotes it, not some bound.
+#[test]
+fn a_bound_is_a_number_inf_or_minus_inf() {
+    let opt = rwr(vec![0.0, 0.0], vec![1.0, 1.0], 3, 4);
+    let mut state: serde_json::Value = serde_json::to_value(&opt).unwrap();
+    assert_eq!(state["bounds"]["lower"], serde_json::json!(["-inf", "-inf"]));
+    assert_eq!(state["bounds"]["upper"], serde_json::json!(["inf", "inf"]));
+    state["bounds"]["lower"] = serde_json::json!([-1.5, "-inf"]);
+    let back = Rwr::from_json(&state.to_string()).unwrap();
+    assert_eq!(back.bounds().lower, vec![-1.5, f64::NEG_INFINITY]);
+    assert_eq!(back.bounds().upper, vec![f64::INFINITY; 2]);
+    for bad in ["-infinity", "inf "] {
+        state["bounds"]["lower"] = serde_json::json!([0.0, bad]);
+        let e = Rwr::from_json(&state.to_string());
+        assert!(matches!(&e, Err(RwrError::State(m)) if m.contains(bad)), "{bad}: {e:?}");
+    }
+}
