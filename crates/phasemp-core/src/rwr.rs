@@ -560,14 +560,15 @@ fn cholesky_with_jitter(cov: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RwrEr
     let p = cov.nrows();
     let largest = cov.diagonal().amax();
     let scale = if largest > 0.0 && largest.is_finite() { largest } else { 1.0 };
-    let mut jitter = 1e-12 * scale;
+    let (mut jitter, mut tried) = (1e-12 * scale, 0.0);
     while jitter <= scale {
         if let Some(c) = (cov + DMatrix::identity(p, p) * jitter).cholesky() {
             return Ok((c.l(), jitter));
         }
+        tried = jitter;
         jitter *= 10.0;
     }
-    Err(RwrError::Covariance { jitter })
+    Err(RwrError::Covariance { jitter: tried })
 }
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), RwrError> {

@@ -493,7 +493,12 @@ fn the_jitter_grows_tenfold_until_the_covariance_factors() {
     let jitter = indefinite.tell(&[1.0, 0.0, 0.0], None).unwrap().jitter;
     assert!((jitter / 1e-7 - 1.0).abs() < 1e-12, "jitter {jitter}");
     let mut hopeless = with_cov(&opt, &DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -2.0]));
-    assert!(matches!(hopeless.ask(), Err(RwrError::Covariance { .. })));
+    // The error names the largest jitter tried: 1e-12 of the largest diagonal entry in
+    // magnitude (2), grown 10^12 times.
+    match hopeless.ask() {
+        Err(RwrError::Covariance { jitter }) => assert!((jitter - 2.0).abs() < 1e-9, "jitter {jitter}"),
+        other => panic!("expected a covariance error, got {other:?}"),
+    }
 }
 
 /// JSON has no infinities: an unbounded entry is the text "inf" or "-inf";
