@@ -508,3 +508,64 @@ fn multi_phase_settings_that_must_be_positive_and_finite() {
         }
     }
 }
+
+/// Where the screen cannot certify the last samples or several samples in a
+/// row (a slow movement grazing the position, or one ending next to it),
+/// the screened scan must still equal the full trajectory's crossing.
+#[test]
+fn fast_crossings_equal_full_ones_where_slow_samples_graze_the_position() {
+    let s = paper_setup();
+    let mp = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let mut misses = 0;
+    for steps in [2000.0, 9000.0] {
+        let mut theta = mp.initial_mean();
+        theta[8] = steps;
+        let q = mp.trajectory(&theta).unwrap();
+        let last = q.nrows() - 1;
+        for joint in 0..4 {
+            let column = q.column(joint);
+            for position in [
+                column[last] + 1e-13,
+                column[last] - 1e-13,
+                column.max() + 1e-13,
+                column.min() - 1e-13,
+                column.max() - 1e-9,
+                column.min() + 1e-9,
+            ] {
+                let expected = first_crossing(&q, s.dt, joint, position).unwrap();
+                misses += expected.is_none() as usize;
+                assert_eq!(
+                    mp.first_crossing(&theta, joint, position).unwrap(),
+                    expected,
+                    "T {steps}, joint {joint}, {position}"
+                );
+            }
+        }
+    }
+    assert!(misses > 0);
+}
+
+/// A movement that ends next to the position without reaching it: the scan
+/// must stop at the last sample (it may not look past the end).
+#[test]
+fn a_movement_ending_just_short_of_the_position_does_not_cross_it() {
+    use phasemp_core::primitive::{FitSettings, Primitive};
+    // A rise that is steepest at the end, so the fit ends at its largest value.
+    let demo = DMatrix::from_fn(300, 1, |t, _| (t as f64 / 299.0).powi(3));
+    let primitive = Primitive::fit(&demo, &FitSettings::default()).unwrap().primitive;
+    let fitted = FittedDemo::new(primitive, 0.01, 300).unwrap();
+    let mp = MultiPhaseSettings::default().check(&fitted).unwrap();
+    let up = UniformPhaseSettings::default().check(&fitted).unwrap();
+    for steps in [300.0, 3000.0] {
+        let mut theta = mp.initial_mean();
+        theta[8] = steps;
+        let q = mp.trajectory(&theta).unwrap();
+        let end = q[(q.nrows() - 1, 0)];
+        assert_eq!(q.column(0).max(), end, "the premise: the movement ends at its largest value");
+        for position in [end + 1e-15, end + 1e-12] {
+            assert_eq!(mp.first_crossing(&theta, 0, position).unwrap(), None);
+            assert_eq!(up.first_crossing(&[steps], 0, position).unwrap(), None);
+        }
+        assert!(mp.first_crossing(&theta, 0, end).unwrap().is_some());
+    }
+}
