@@ -46,7 +46,7 @@ fn velocities_are_forward_differences() {
     // Two samples, the shortest trajectory with a velocity: one row.
     let two = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.5, 0.0]);
     assert_eq!(velocities(&two, 0.25).unwrap(), DMatrix::from_row_slice(1, 2, &[2.0, -4.0]));
-    assert_eq!(first_crossing(&two, 0.25, 0, 0.1).unwrap().unwrap().index, 0);
+    assert_eq!(first_crossing(&two, 0.25, 0, 0.1).unwrap().expect("joint 1 crosses 0.1").index, 0);
 }
 
 #[test]

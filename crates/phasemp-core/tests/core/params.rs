@@ -287,7 +287,9 @@ fn several_targets_are_rewarded_together() {
     let both = IdealRollout::with_targets(multi.clone(), vec![fast.clone(), slow.clone()], 10.0).unwrap();
     let theta = vec![0.7, 1.4, 1.0, 2.2, 0.5, 1.0, 1.3, 0.9, 430.0, 1.2];
     let q = multi.trajectory(&theta).unwrap();
-    let v = |t: &Target| first_crossing(&q, s.dt, t.joint, t.position).unwrap().unwrap().velocity;
+    let v = |t: &Target| {
+        first_crossing(&q, s.dt, t.joint, t.position).unwrap().expect("the target is crossed").velocity
+    };
     let sq = |t: &Target| (v(t) - &t.velocity).norm_squared();
     let expected = (-10.0 * (sq(&fast) + sq(&slow)).sqrt()).exp();
     let outcome = both.evaluate(&theta);
