@@ -187,7 +187,7 @@ fn a_theta_that_never_reaches_the_position_gives_no_crossing_and_reward_0() {
     let peak = |q: &[[f64; NJ]]| q.iter().map(|q| q[0]).fold(f64::NEG_INFINITY, f64::max);
     let run = r.run(&theta).unwrap().unwrap();
     assert!(peak(run.desired.positions()) < 0.05);
-    assert_eq!(run.outcome, Outcome { reward: 0.0, status: Status::NoCrossing, crossing: None });
+    assert_eq!(run.outcome, Outcome::uncrossed(Status::NoCrossing));
     assert!(!run.executed.status.stopped_early, "ran to the end looking for the crossing");
     assert_eq!(run.executed.len(), run.desired.positions().len());
     assert!(peak(&run.executed.link) < 0.1);

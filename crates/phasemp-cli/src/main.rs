@@ -521,9 +521,14 @@ impl Observer for Progress {
     fn warm_started(&mut self, record: &WarmRecord) {
         if !matches!(self, Progress::Quiet) {
             let w = &record.result;
+            let asked: Vec<String> =
+                std::iter::once(w.ratio).chain(w.later_ratios.iter().copied()).map(|r| format!("x{r:.4}")).collect();
             eprintln!(
-                "warm start: {} rollouts, lambda {:.4}, joint velocity asked x{:.4}; crossing-velocity error {:.4} rad/s",
-                w.rollouts, w.lambda, w.ratio, w.error
+                "warm start: {} rollouts, lambda {:.4}, joint velocity asked {}; crossing-velocity error {:.4} rad/s",
+                w.rollouts,
+                w.lambda,
+                asked.join(", "),
+                w.error
             );
         }
     }

@@ -18,7 +18,7 @@
 //! impl Evaluator for Peak {
 //!     fn evaluate(&self, theta: &[f64]) -> Outcome {
 //!         let r = (-(theta[0] - 2.0).powi(2)).exp();
-//!         Outcome { reward: r, status: Status::Crossed, crossing: None }
+//!         Outcome::rewarded(r)
 //!     }
 //! }
 //! /// Stops once the policy mean is good enough.

@@ -29,8 +29,12 @@ pub struct Outcome {
     pub reward: f64,
     /// How the rollout ended.
     pub status: Status,
-    /// The crossing, if there was one.
+    /// The crossing, if there was one (of the first target, with several).
     pub crossing: Option<Crossing>,
+    /// With several targets, the crossing of every target after the first,
+    /// in order; empty for one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub later_crossings: Vec<Option<Crossing>>,
 }
 
 impl Outcome {
@@ -43,31 +47,41 @@ impl Outcome {
     /// being the crossing of `targets[k]`: rewarded by
     /// [`reward_of_targets`](crate::reward::reward_of_targets) if every
     /// target was crossed, `NoCrossing` otherwise. `crossing` is the first
-    /// target's.
-    pub fn from_crossings(crossings: Vec<Option<Crossing>>, targets: &[Target], beta: f64) -> Self {
-        let first = crossings.first().cloned().flatten();
-        if crossings.iter().any(Option::is_none) {
-            return Self { reward: 0.0, status: Status::NoCrossing, crossing: first };
-        }
-        let crossed = || crossings.iter().flatten();
-        let pairs = crossed().zip(targets).map(|(c, t)| (c.velocity.as_slice(), t.velocity.as_slice()));
-        let r = reward_of_targets_unchecked(pairs, beta);
-        let finite = crossed().all(|c| c.velocity.iter().all(|v| v.is_finite()));
-        if finite && r.is_finite() {
-            Self { reward: r, status: Status::Crossed, crossing: first }
+    /// target's, `later_crossings` the others'.
+    pub fn from_crossings(mut crossings: Vec<Option<Crossing>>, targets: &[Target], beta: f64) -> Self {
+        let (reward, status) = if crossings.iter().any(Option::is_none) {
+            (0.0, Status::NoCrossing)
         } else {
-            Self { reward: 0.0, status: Status::NonFinite, crossing: first }
-        }
+            let crossed = || crossings.iter().flatten();
+            let pairs = crossed().zip(targets).map(|(c, t)| (c.velocity.as_slice(), t.velocity.as_slice()));
+            let r = reward_of_targets_unchecked(pairs, beta);
+            let finite = crossed().all(|c| c.velocity.iter().all(|v| v.is_finite()));
+            if finite && r.is_finite() { (r, Status::Crossed) } else { (0.0, Status::NonFinite) }
+        };
+        let later_crossings = if crossings.len() > 1 { crossings.split_off(1) } else { Vec::new() };
+        let crossing = crossings.into_iter().next().flatten();
+        Self { reward, status, crossing, later_crossings }
+    }
+
+    /// The outcome of a rollout without a crossing: `reward` 0 and `status`.
+    pub fn uncrossed(status: Status) -> Self {
+        Self { reward: 0.0, status, crossing: None, later_crossings: Vec::new() }
     }
 
     /// The outcome of a rollout whose movement overflowed before any crossing.
     pub fn non_finite() -> Self {
-        Self { reward: 0.0, status: Status::NonFinite, crossing: None }
+        Self::uncrossed(Status::NonFinite)
     }
 
     /// The outcome of a rollout that failed with `error`.
     pub fn failed(error: impl std::fmt::Display) -> Self {
-        Self { reward: 0.0, status: Status::Failed(error.to_string()), crossing: None }
+        Self::uncrossed(Status::Failed(error.to_string()))
+    }
+
+    /// A rewarded outcome without a crossing, as evaluators of a reward
+    /// other than the crossing velocity's give it.
+    pub fn rewarded(reward: f64) -> Self {
+        Self { reward, status: Status::Crossed, crossing: None, later_crossings: Vec::new() }
     }
 }
 

@@ -5,16 +5,18 @@
 //! tracking. A real or simulated elastic arm differs in two ways: the
 //! target joint over- or undershoots the planned velocity, and the other
 //! joints' crossing velocities, which the ideal path barely moves, are set
-//! by the arm's dynamics. Two knobs of the plan move the whole crossing
-//! velocity vector smoothly: the amplitude `lambda` and the velocity asked
-//! of the target joint, `rho v*_j`. A warm start
+//! by the arm's dynamics. Knobs of the plan move the whole crossing
+//! velocity vector smoothly: the amplitude `lambda` and, per target `k`,
+//! the velocity asked of its joint, `rho_k v*_k,j`. A warm start
 //!
-//! 1. **corrects** `u = (lambda, rho)` on the plant by Levenberg-Marquardt
-//!    on the residual `v(theta(u)) - v*`, where `theta(u)` is the plan's
-//!    fitted `theta` and `v` the crossing velocity the plant measured (the
-//!    reward depends on nothing else). The Jacobian is by forward
-//!    differences: each round executes a trial `u` and its two neighbours
-//!    in one batch. A trial is kept only if it lowers `||v - v*||`; the
+//! 1. **corrects** `u = (lambda, rho_1, ..., rho_K)` on the plant by
+//!    Levenberg-Marquardt on the residual `v(theta(u)) - v*`, where
+//!    `theta(u)` is the plan's fitted `theta`, `v` the crossing velocities
+//!    the plant measured and `v*` the targets', every target's stacked (the
+//!    reward depends on nothing else; its norm is the distance of the
+//!    reward of several targets). The Jacobian is by forward differences:
+//!    each round executes a trial `u` and its `K + 1` neighbours in one
+//!    batch. A trial is kept only if it lowers `||v - v*||`; the
 //!    rounds stop when that improves by less than
 //!    [`WarmStartSettings::tolerance`], or after
 //!    [`WarmStartSettings::max_rounds`];
@@ -60,7 +62,7 @@ use crate::plan::{Plan, PlanError, PlanProblem, PlanSettings, plan};
 use crate::reward::{RewardError, Target};
 use crate::rollout::{Evaluator, Outcome, Status};
 use crate::rwr::Bounds;
-use nalgebra::{DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -77,30 +79,29 @@ pub enum WarmError {
         /// What it must be.
         expected: &'static str,
     },
-    /// The problem to start from does not have exactly one target.
-    #[error("a warm start corrects the plan of one velocity target, the problem has {0}")]
-    TargetCount(usize),
+    /// The problem to start from has no target.
+    #[error("a warm start corrects the plan of at least one velocity target, the problem has none")]
+    NoTarget,
     /// The plan to start from cannot be made.
-    #[error("planning the warm start (lambda {lambda}, joint velocity {velocity} rad/s)")]
+    #[error("planning the warm start (lambda {lambda}, joint velocities {velocities:?} rad/s)")]
     Plan {
         /// Amplitude of the plan.
         lambda: f64,
-        /// Velocity asked of the target joint.
-        velocity: f64,
+        /// Velocity asked of each target's joint.
+        velocities: Vec<f64>,
         /// Why.
         #[source]
         source: PlanError,
     },
-    /// The plan's `theta` does not cross the target position on the plant.
+    /// The plan's `theta` does not cross a target's position on the plant.
     #[error(
-        "the plan's theta does not pass joint {} through {position} rad on the rollouts: there is no crossing velocity to correct",
-        .joint + 1
+        "the plan's theta does not pass {} on the rollouts: there is no crossing velocity to correct",
+        crossing_names(.targets)
     )]
     NoCrossing {
-        /// 0-based joint.
-        joint: usize,
-        /// Position, rad.
-        position: f64,
+        /// Every target, `(0-based joint, position in rad)`: one of them
+        /// was not crossed.
+        targets: Vec<(usize, f64)>,
     },
     /// `tell` got a different number of velocities than `ask` gave thetas.
     #[error("tell got {got} crossing velocities for the {expected} thetas of ask")]
@@ -110,8 +111,10 @@ pub enum WarmError {
         /// Velocities told.
         got: usize,
     },
-    /// A told velocity has the wrong number of joints.
-    #[error("crossing velocity {index} has {got} entries, expected one per joint ({expected})")]
+    /// A told velocity has the wrong number of entries.
+    #[error(
+        "crossing velocity {index} has {got} entries, expected {expected}: one per joint, every target's stacked"
+    )]
     VelocityLength {
         /// Its index in the batch.
         index: usize,
@@ -153,13 +156,13 @@ pub struct WarmStartSettings {
     pub tolerance: f64,
     /// Forward-difference step of `lambda` (default 0.02).
     pub lambda_step: f64,
-    /// Forward-difference step of `rho`, the asked over the target velocity
-    /// of the target joint (default 0.01).
+    /// Forward-difference step of each `rho`, the asked over the target
+    /// velocity of a target's joint (default 0.01).
     pub ratio_step: f64,
     /// Largest change of `lambda` in one round (default 0.3; halved after
     /// each rejected round, doubled back after each kept one).
     pub max_lambda_change: f64,
-    /// Largest change of `rho` in one round (default 0.25).
+    /// Largest change of each `rho` in one round (default 0.25).
     pub max_ratio_change: f64,
     /// Crossing-velocity change, rad/s, that one standard deviation of each
     /// parameter causes in the initial covariance (default 0.01, which
@@ -231,8 +234,12 @@ impl WarmStartSettings {
 pub struct CorrectionRound {
     /// Amplitude of the trial plan.
     pub lambda: f64,
-    /// Asked over target velocity of the target joint.
+    /// Asked over target velocity of the (first) target's joint.
     pub ratio: f64,
+    /// With several targets, `rho` of every target after the first, in
+    /// order; empty for one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub later_ratios: Vec<f64>,
     /// `||v - v*||` on the plant, rad/s (`None`: no crossing, or no plan
     /// could be made there, which costs no rollout and no round).
     pub error: Option<f64>,
@@ -253,9 +260,15 @@ pub struct WarmStartResult {
     pub sensitivity: Vec<f64>,
     /// Amplitude of the corrected plan.
     pub lambda: f64,
-    /// Asked over target velocity of the target joint in the corrected plan.
+    /// Asked over target velocity of the (first) target's joint in the
+    /// corrected plan.
     pub ratio: f64,
-    /// Crossing velocity of `theta` on the plant.
+    /// With several targets, `rho` of every target after the first;
+    /// empty for one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub later_ratios: Vec<f64>,
+    /// Crossing velocity of `theta` on the plant (with several targets,
+    /// every target's, stacked in order).
     pub velocity: Vec<f64>,
     /// `||velocity - v*||`, rad/s.
     pub error: f64,
@@ -272,11 +285,24 @@ impl WarmStartResult {
     }
 }
 
-/// A point of the correction: `u = (lambda, rho)` and its plan.
+/// A point of the correction: `u = (lambda, rho_1, ..., rho_K)` and its
+/// plan.
 #[derive(Debug, Clone)]
 struct Point {
-    u: Vector2<f64>,
+    u: DVector<f64>,
     plan: Plan,
+}
+
+impl Point {
+    /// A round that tried this point.
+    fn round(&self, error: Option<f64>, accepted: bool, rollouts: usize) -> CorrectionRound {
+        round_at(&self.u, error, accepted, rollouts)
+    }
+}
+
+fn round_at(u: &DVector<f64>, error: Option<f64>, accepted: bool, rollouts: usize) -> CorrectionRound {
+    let (ratio, later_ratios) = (u[1], u.iter().skip(2).copied().collect());
+    CorrectionRound { lambda: u[0], ratio, later_ratios, error, accepted, rollouts }
 }
 
 /// The accepted point with what the plant measured there.
@@ -285,15 +311,16 @@ struct Current {
     point: Point,
     velocity: DVector<f64>,
     error: f64,
-    /// `dv/du`, `D x 2` (a column is 0 where its neighbour gave nothing).
-    jacobian: [DVector<f64>; 2],
+    /// `dv/du`, one column per entry of `u` (0 where its neighbour gave
+    /// nothing).
+    jacobian: Vec<DVector<f64>>,
 }
 
 /// What an ask is waiting for.
 #[derive(Debug, Clone)]
 enum Pending {
     /// A trial and, where a plan could be made, its neighbours.
-    Correction { trial: Box<Point>, neighbours: [bool; 2] },
+    Correction { trial: Box<Point>, neighbours: Vec<bool> },
     /// `theta` with one coordinate stepped, and the steps.
     Sensitivity { steps: Vec<f64> },
 }
@@ -308,8 +335,8 @@ struct Batch {
 /// An ask/tell warm start; see the module documentation.
 #[derive(Debug, Clone)]
 pub struct WarmStart {
-    /// The plan problem of `u = (lambda, 1)`: its one target, its starting
-    /// amplitude and the mode of `theta`.
+    /// The plan problem of `u = (lambda, 1, ..., 1)`: its targets, its
+    /// starting amplitude and the mode of `theta`.
     problem: PlanProblem,
     plan: PlanSettings,
     settings: WarmStartSettings,
@@ -333,7 +360,8 @@ pub struct WarmStart {
 pub struct ToldBatch {
     /// The thetas asked.
     pub thetas: Vec<Vec<f64>>,
-    /// The crossing velocities told (`None`: no crossing).
+    /// The crossing velocities told, every target's stacked (`None`: a
+    /// target not crossed).
     pub velocities: Vec<Option<Vec<f64>>>,
 }
 
@@ -353,21 +381,23 @@ const DAMPING_START: f64 = 1e-3;
 const DAMPING_MAX: f64 = 1e6;
 
 impl WarmStart {
-    /// A warm start from the plan of `problem`, which has exactly one
-    /// target (the whole crossing velocity `v*` the plant is corrected
-    /// to), planned with `plan`. Its `lambda` is the starting amplitude and
-    /// its `mode` the multi-phase mode of `theta`; every trial plan is
-    /// `problem` at another amplitude and joint velocity.
+    /// A warm start from the plan of `problem`, which has at least one
+    /// target (each target's whole crossing velocity is what the plant is
+    /// corrected to), planned with `plan`. Its `lambda` is the starting
+    /// amplitude and its `mode` the multi-phase mode of `theta`; every
+    /// trial plan is `problem` at another amplitude and joint velocities.
     pub fn new(
         problem: PlanProblem,
         plan: PlanSettings,
         settings: WarmStartSettings,
     ) -> Result<Self, WarmError> {
-        let [target] = problem.targets.as_slice() else {
-            return Err(WarmError::TargetCount(problem.targets.len()));
-        };
+        if problem.targets.is_empty() {
+            return Err(WarmError::NoTarget);
+        }
         let mode = problem.mode.check(&problem.demo)?;
-        target.check(problem.demo.joints())?;
+        for target in &problem.targets {
+            target.check(problem.demo.joints())?;
+        }
         settings.check(mode.dim())?;
         Ok(Self {
             bounds: mode.bounds(),
@@ -401,25 +431,26 @@ impl WarmStart {
     }
 
     /// The crossing velocities the plant measured for the thetas of the
-    /// last [`WarmStart::ask`], in order; `None` (or a non-finite entry)
-    /// where the target joint did not cross.
+    /// last [`WarmStart::ask`], in order, each target's stacked (as
+    /// [`crossing_velocities`] gives them); `None` (or a non-finite entry)
+    /// where a target's joint did not cross.
     pub fn tell(&mut self, velocities: &[Option<DVector<f64>>]) -> Result<(), WarmError> {
         let batch = self.pending.as_ref().ok_or(WarmError::NothingAsked)?;
         if velocities.len() != batch.thetas.len() {
             return Err(WarmError::BatchSize { expected: batch.thetas.len(), got: velocities.len() });
         }
-        let joints = self.target().velocity.len();
+        let expected = self.stacked_target().len();
         for (index, v) in velocities.iter().enumerate() {
-            if let Some(v) = v.as_ref().filter(|v| v.len() != joints) {
-                return Err(WarmError::VelocityLength { index, got: v.len(), expected: joints });
+            if let Some(v) = v.as_ref().filter(|v| v.len() != expected) {
+                return Err(WarmError::VelocityLength { index, got: v.len(), expected });
             }
         }
         let velocities: Vec<Option<DVector<f64>>> =
             velocities.iter().map(|v| v.clone().filter(|v| v.iter().all(|x| x.is_finite()))).collect();
         let first_round = matches!(batch.pending, Pending::Correction { .. }) && self.current.is_none();
         if first_round && velocities[0].is_none() {
-            let target = self.target();
-            return Err(WarmError::NoCrossing { joint: target.joint, position: target.position });
+            let targets = self.problem.targets.iter().map(|t| (t.joint, t.position)).collect();
+            return Err(WarmError::NoCrossing { targets });
         }
         let batch = self.pending.take().expect("checked above");
         let told = velocities.iter().map(|v| v.as_ref().map(|v| v.iter().copied().collect())).collect();
@@ -473,9 +504,20 @@ impl WarmStart {
         self.current.as_ref().map(|c| &c.point.plan)
     }
 
-    /// The target.
+    /// The first target.
     pub fn target(&self) -> &Target {
         &self.problem.targets[0]
+    }
+
+    /// Every target.
+    pub fn targets(&self) -> &[Target] {
+        &self.problem.targets
+    }
+
+    /// `v*`: every target's crossing velocity, stacked.
+    fn stacked_target(&self) -> DVector<f64> {
+        let all = self.problem.targets.iter().flat_map(|t| t.velocity.iter().copied());
+        DVector::from_iterator(self.problem.targets.len() * self.target().velocity.len(), all)
     }
 
     /// Rollouts told so far.
@@ -483,45 +525,56 @@ impl WarmStart {
         self.rollouts
     }
 
-    /// The plan at `u = (lambda, rho)`: the base problem at amplitude
-    /// `lambda`, its target joint asked `rho` times its target velocity (the
-    /// plan reads no other entry).
-    fn point(&self, u: Vector2<f64>) -> Result<Point, WarmError> {
-        let mut asked = self.target().clone();
-        let velocity = u[1] * asked.velocity[asked.joint];
-        asked.velocity[asked.joint] = velocity;
-        let problem = PlanProblem { lambda: u[0], targets: vec![asked], ..self.problem.clone() };
+    /// The plan at `u = (lambda, rho_1, ..., rho_K)`: the base problem at
+    /// amplitude `lambda`, target `k`'s joint asked `rho_k` times its
+    /// target velocity (the plan reads no other entry).
+    fn point(&self, u: DVector<f64>) -> Result<Point, WarmError> {
+        let mut targets = self.problem.targets.clone();
+        for (target, rho) in targets.iter_mut().zip(u.iter().skip(1)) {
+            target.velocity[target.joint] *= rho;
+        }
+        let problem = PlanProblem { lambda: u[0], targets, ..self.problem.clone() };
         match plan(&problem, &self.plan) {
             Ok(plan) => Ok(Point { u, plan }),
-            Err(source) => Err(WarmError::Plan { lambda: u[0], velocity, source }),
+            Err(source) => {
+                let velocities = problem.targets.iter().map(|t| t.velocity[t.joint]).collect();
+                Err(WarmError::Plan { lambda: u[0], velocities, source })
+            }
         }
     }
 
-    /// Forward-difference steps of `u`.
-    fn u_steps(&self) -> [Vector2<f64>; 2] {
-        [Vector2::new(self.settings.lambda_step, 0.0), Vector2::new(0.0, self.settings.ratio_step)]
+    /// The starting point, `u = (lambda, 1, ..., 1)`.
+    fn start(&self) -> DVector<f64> {
+        let mut u = DVector::from_element(self.problem.targets.len() + 1, 1.0);
+        u[0] = self.problem.lambda;
+        u
+    }
+
+    /// Forward-difference step of `u`'s entry `k`.
+    fn u_step(&self, k: usize) -> f64 {
+        if k == 0 { self.settings.lambda_step } else { self.settings.ratio_step }
+    }
+
+    /// `u` with entry `k` moved by its forward-difference step.
+    fn neighbour(&self, u: &DVector<f64>, k: usize) -> DVector<f64> {
+        let mut n = u.clone();
+        n[k] += self.u_step(k);
+        n
     }
 
     /// The next correction batch, or `None` once the correction gives up.
     fn next_correction(&mut self) -> Result<Option<Batch>, WarmError> {
         let trial = loop {
             let Some(current) = &self.current else {
-                break self.point(Vector2::new(self.problem.lambda, 1.0))?;
+                break self.point(self.start())?;
             };
             let u = self.lm_step(current);
-            match self.point(u) {
+            match self.point(u.clone()) {
                 Ok(trial) => break trial,
                 Err(_) => {
                     // No plan there (e.g. the joint no longer passes the
                     // position): a rejected round, without a rollout.
-                    let round = CorrectionRound {
-                        lambda: u[0],
-                        ratio: u[1],
-                        error: None,
-                        accepted: false,
-                        rollouts: 0,
-                    };
-                    self.rounds.push(round);
+                    self.rounds.push(round_at(&u, None, false, 0));
                     self.reject();
                     if !self.correcting {
                         return Ok(None);
@@ -531,10 +584,12 @@ impl WarmStart {
         };
         let with_neighbours = self.current.is_some() || self.settings.max_rounds > 0;
         let mut thetas = vec![trial.plan.theta.clone()];
-        let neighbours = self.u_steps().map(|h| {
-            let plan = with_neighbours.then(|| self.point(trial.u + h).ok()).flatten();
-            plan.map(|p| thetas.push(p.plan.theta)).is_some()
-        });
+        let neighbours = (0..trial.u.len())
+            .map(|k| {
+                let plan = with_neighbours.then(|| self.point(self.neighbour(&trial.u, k)).ok()).flatten();
+                plan.map(|p| thetas.push(p.plan.theta)).is_some()
+            })
+            .collect();
         Ok(Some(Batch { pending: Pending::Correction { trial: Box::new(trial), neighbours }, thetas }))
     }
 
@@ -554,46 +609,45 @@ impl WarmStart {
     }
 
     /// The damped Gauss-Newton step from `current`, limited per round.
-    fn lm_step(&self, current: &Current) -> Vector2<f64> {
-        let residual = &current.velocity - &self.target().velocity;
-        let [j0, j1] = &current.jacobian;
-        let a = Matrix2::new(j0.dot(j0), j0.dot(j1), j1.dot(j0), j1.dot(j1));
-        let g = Vector2::new(j0.dot(&residual), j1.dot(&residual));
-        let damped = a + Matrix2::from_diagonal(&(a.diagonal().map(|d| d.max(1e-12)) * self.damping));
-        let step = damped.try_inverse().map_or(Vector2::zeros(), |inv| -(inv * g));
+    fn lm_step(&self, current: &Current) -> DVector<f64> {
+        let residual = &current.velocity - self.stacked_target();
+        let j = &current.jacobian;
+        let n = j.len();
+        let a = DMatrix::from_fn(n, n, |r, c| j[r].dot(&j[c]));
+        let g = DVector::from_fn(n, |r, _| j[r].dot(&residual));
+        let damped = &a + DMatrix::from_diagonal(&(a.diagonal().map(|d| d.max(1e-12)) * self.damping));
+        let step = damped.try_inverse().map_or(DVector::zeros(n), |inv| -(inv * g));
         let s = &self.settings;
         let (dl, dr) = (self.trust * s.max_lambda_change, self.trust * s.max_ratio_change);
-        let step = Vector2::new(step[0].clamp(-dl, dl), step[1].clamp(-dr, dr));
+        let limited =
+            step.map_with_location(|k, _, x| if k == 0 { x.clamp(-dl, dl) } else { x.clamp(-dr, dr) });
         let last = self.bounds.lower.len() - 1;
-        let mut u = current.point.u + step;
+        let mut u = &current.point.u + limited;
         u[0] = u[0].clamp(self.bounds.lower[last], self.bounds.upper[last]);
         u
     }
 
-    fn tell_correction(&mut self, trial: Point, neighbours: [bool; 2], velocities: &[Option<DVector<f64>>]) {
+    fn tell_correction(&mut self, trial: Point, neighbours: Vec<bool>, velocities: &[Option<DVector<f64>>]) {
         let rollouts = velocities.len();
-        let error = velocities[0].as_ref().map(|v| (v - &self.target().velocity).norm());
+        let target = self.stacked_target();
+        let error = velocities[0].as_ref().map(|v| (v - &target).norm());
         let previous = self.current.as_ref().map(|c| c.error);
         let accepted = match (error, previous) {
             (Some(e), Some(p)) => e < p,
             (Some(_), None) => true,
             (None, _) => false,
         };
-        self.rounds.push(CorrectionRound {
-            lambda: trial.u[0],
-            ratio: trial.u[1],
-            error,
-            accepted,
-            rollouts,
-        });
+        self.rounds.push(trial.round(error, accepted, rollouts));
         if accepted {
             let (velocity, error) =
                 (velocities[0].clone().expect("accepted trials crossed"), error.unwrap_or(0.0));
             let mut told = velocities[1..].iter();
-            let jacobian = [0, 1].map(|k| {
-                let measured = if neighbours[k] { told.next().cloned().flatten() } else { None };
-                measured.map_or(DVector::zeros(velocity.len()), |v| (v - &velocity) / self.u_steps()[k][k])
-            });
+            let jacobian = (0..neighbours.len())
+                .map(|k| {
+                    let measured = if neighbours[k] { told.next().cloned().flatten() } else { None };
+                    measured.map_or(DVector::zeros(velocity.len()), |v| (v - &velocity) / self.u_step(k))
+                })
+                .collect();
             if previous.is_some_and(|p| p - error < self.settings.tolerance) {
                 self.correcting = false;
             }
@@ -655,6 +709,7 @@ impl WarmStart {
             sensitivity,
             lambda: current.point.u[0],
             ratio: current.point.u[1],
+            later_ratios: current.point.u.iter().skip(2).copied().collect(),
             velocity: v0.iter().copied().collect(),
             error: current.error,
             rollouts: self.rollouts,
@@ -663,15 +718,34 @@ impl WarmStart {
     }
 }
 
-/// The crossing velocities of `outcomes` as [`WarmStart::tell`] takes them.
+/// The crossing velocities of `outcomes` as [`WarmStart::tell`] takes
+/// them: every target's stacked in order, `None` unless all were crossed.
 pub fn crossing_velocities(outcomes: &[Outcome]) -> Vec<Option<DVector<f64>>> {
-    outcomes
+    outcomes.iter().map(stacked_velocity).collect()
+}
+
+fn stacked_velocity(outcome: &Outcome) -> Option<DVector<f64>> {
+    if outcome.status != Status::Crossed {
+        return None;
+    }
+    let first = outcome.crossing.as_ref()?;
+    if outcome.later_crossings.is_empty() {
+        return Some(first.velocity.clone());
+    }
+    let mut stacked: Vec<f64> = first.velocity.iter().copied().collect();
+    for later in &outcome.later_crossings {
+        stacked.extend(later.as_ref()?.velocity.iter());
+    }
+    Some(DVector::from_vec(stacked))
+}
+
+/// "joint 1 through 0.1 rad and joint 1 through -0.2 rad" (1-based).
+fn crossing_names(targets: &[(usize, f64)]) -> String {
+    let names: Vec<String> = targets
         .iter()
-        .map(|o| match (&o.status, &o.crossing) {
-            (Status::Crossed, Some(c)) => Some(c.velocity.clone()),
-            _ => None,
-        })
-        .collect()
+        .map(|(joint, position)| format!("joint {} through {position} rad", joint + 1))
+        .collect();
+    names.join(" and ")
 }
 
 /// Runs `start` to the end on `plant`, each batch in parallel on the current

@@ -923,14 +923,6 @@ impl LoadedConfig {
                 o.mode.as_str()
             ),
         )?;
-        self.require(
-            o.init == Init::Paper || self.config.target.all().len() == 1,
-            "optimizer.init",
-            format!(
-                "is \"convex\", whose warm start corrects the plan of one target, but the config has {} targets; plan them with `phasemp plan`, or use init = \"paper\"",
-                self.config.target.all().len()
-            ),
-        )?;
         let dim = self.config.phase.m + 1;
         if let Err(e) = self.config.warm_start.check(dim) {
             let phasemp_core::warm::WarmError::BadSetting { what, value, expected } = e else {

@@ -337,7 +337,7 @@ impl Setup {
         let mut settings = self.loaded.config.warm_start.clone();
         let phase_parameters = self.loaded.config.phase.m + 1;
         settings.max_variance.get_or_insert_with(|| self.cold_variance()[..phase_parameters].to_vec());
-        let problem = plan_problem(&self.loaded, &self.demo, std::slice::from_ref(&self.target));
+        let problem = plan_problem(&self.loaded, &self.demo, &self.targets);
         let start = WarmStart::new(problem, self.loaded.config.plan.clone(), settings)
             .map_err(core("starting the warm start"))?;
         // The plan sets the phase parameters; a shape offset stays at 0.

@@ -12,12 +12,13 @@ use phasemp_core::warm::{self, WarmStartResult, WarmStartSettings};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-/// A warm start for RWR from the convex plan of one velocity target,
-/// corrected on the plant that runs the rollouts (ideal tracking, a
-/// simulator or a robot).
+/// A warm start for RWR from the convex plan of one or several velocity
+/// targets, corrected on the plant that runs the rollouts (ideal tracking,
+/// a simulator or a robot).
 ///
 /// target: (joint, position, velocity), joint 0-based, velocity the target
-/// crossing velocity of every joint (as target_velocity() returns).
+/// crossing velocity of every joint (as target_velocity() returns); or a
+/// list of such tuples, several targets in one movement.
 /// The warm start's settings are the keys of a config's [warm_start]
 /// section (max_rounds, tolerance, lambda_step, ratio_step,
 /// max_lambda_change, max_ratio_change, velocity_spread, sensitivity_step,
@@ -28,8 +29,9 @@ use pyo3::types::{PyDict, PyList};
 /// them.
 ///
 /// ask() gives the thetas to execute, (n, P); tell(velocities) takes the
-/// crossing velocity each one measured, (n, D), a row with a NaN (or any
-/// non-finite entry) where the target joint did not cross. Once done, ask()
+/// crossing velocity each one measured, (n, D) (with K targets (n, K D),
+/// every target's velocity in order), a row with a NaN (or any non-finite
+/// entry) where a target joint did not cross. Once done, ask()
 /// is empty and result has the initial mean and covariance diagonal.
 #[pyclass(module = "phasemp_rs")]
 pub struct WarmStart {
@@ -46,20 +48,18 @@ impl WarmStart {
         py: Python<'py>,
         primitive: &Primitive,
         dt: f64,
-        target: (usize, f64, Bound<'py, PyAny>),
+        target: Bound<'py, PyAny>,
         settings: Option<&Bound<'py, PyDict>>,
         plan_settings: Option<&Bound<'py, PyDict>>,
         mode: Option<&Bound<'py, PyDict>>,
         lam: f64,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Self> {
-        let (joint, position, velocity) = target;
-        let velocity = DVector::from_vec(vector(&velocity, "target velocity")?);
+        let targets = targets_of(&target)?;
         let settings: WarmStartSettings =
             settings_from(py, settings, kwargs, "warm start settings", serde_json::from_value)?;
         let plan: PlanSettings =
             settings_from(py, plan_settings, None, "plan settings", serde_json::from_value)?;
-        let targets = vec![Target { joint, position, velocity }];
         let mode = crate::plan::multi_phase(py, mode)?;
         let problem = PlanProblem { demo: primitive.fitted(dt)?, targets, lambda: lam, mode };
         let inner = warm::WarmStart::new(problem, plan, settings).map_err(error_with_causes)?;
@@ -78,8 +78,9 @@ impl WarmStart {
     }
 
     /// Tells the crossing velocities the plant measured for the thetas of
-    /// the last ask(), in order: (n, D), a row with a NaN (or any non-finite
-    /// entry) where the target joint did not cross.
+    /// the last ask(), in order: (n, D), or (n, K D) with K targets, each
+    /// row every target's velocity in order; a row with a NaN (or any
+    /// non-finite entry) where a target joint did not cross.
     fn tell(&mut self, py: Python<'_>, velocities: &Bound<'_, PyAny>) -> PyResult<()> {
         let v = matrix(velocities, "velocities")?;
         let rows: Vec<Option<DVector<f64>>> = v.row_iter().map(|r| Some(r.transpose())).collect();
@@ -117,9 +118,11 @@ impl WarmStart {
 
     /// None until done; then a dict: theta (the initial mean), variance
     /// (the initial covariance diagonal), sensitivity (||dv/dtheta_i||),
-    /// lambda and ratio of the corrected plan, velocity (theta's crossing
-    /// velocity on the plant), error (||velocity - target||), rollouts, and
-    /// rounds (dicts of lambda, ratio, error or None, accepted, rollouts).
+    /// lambda, ratio and later_ratios (the other targets') of the corrected
+    /// plan, velocity (theta's crossing velocity on the plant, every
+    /// target's stacked), error (||velocity - target||), rollouts, and
+    /// rounds (dicts of lambda, ratio, later_ratios, error or None,
+    /// accepted, rollouts).
     #[getter]
     fn result<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         self.inner.result().map(|r| result_to_py(py, r)).transpose()
@@ -152,6 +155,7 @@ fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py
     d.set_item("sensitivity", to_array1(py, r.sensitivity.clone()))?;
     d.set_item("lambda", r.lambda)?;
     d.set_item("ratio", r.ratio)?;
+    d.set_item("later_ratios", r.later_ratios.clone())?;
     d.set_item("velocity", to_array1(py, r.velocity.clone()))?;
     d.set_item("error", r.error)?;
     d.set_item("rollouts", r.rollouts)?;
@@ -160,6 +164,7 @@ fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py
         let round = PyDict::new(py);
         round.set_item("lambda", c.lambda)?;
         round.set_item("ratio", c.ratio)?;
+        round.set_item("later_ratios", c.later_ratios.clone())?;
         round.set_item("error", c.error)?;
         round.set_item("accepted", c.accepted)?;
         round.set_item("rollouts", c.rollouts)?;
@@ -167,6 +172,21 @@ fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py
     }
     d.set_item("rounds", rounds)?;
     Ok(d)
+}
+
+/// One `(joint, position, velocity)` tuple, or a list of them.
+fn targets_of(target: &Bound<'_, PyAny>) -> PyResult<Vec<Target>> {
+    let one = |(joint, position, velocity): (usize, f64, Bound<'_, PyAny>)| -> PyResult<Target> {
+        let velocity = DVector::from_vec(vector(&velocity, "target velocity")?);
+        Ok(Target { joint, position, velocity })
+    };
+    if let Ok(single) = target.extract::<(usize, f64, Bound<'_, PyAny>)>() {
+        return Ok(vec![one(single)?]);
+    }
+    let many: Vec<(usize, f64, Bound<'_, PyAny>)> = target.extract().map_err(|_| {
+        error("target: expected (joint, position, velocity) or a list of such tuples".to_string())
+    })?;
+    many.into_iter().map(one).collect()
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

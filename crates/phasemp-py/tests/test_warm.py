@@ -234,7 +234,7 @@ def test_bad_input_names_the_problem(setup):
     thetas = ws.ask()
     with pytest.raises(pm.PhasempError, match="tell got 2 crossing velocities for the 3 thetas"):
         ws.tell(np.zeros((2, 4)))
-    with pytest.raises(pm.PhasempError, match=r"has 3 entries, expected one per joint \(4\)"):
+    with pytest.raises(pm.PhasempError, match=r"has 3 entries, expected 4: one per joint"):
         ws.tell(np.zeros((3, 3)))
     with pytest.raises(pm.PhasempError, match="velocities: expected an array of numbers"):
         ws.tell("fast")
@@ -301,3 +301,49 @@ def test_a_saved_state_replays_bit_identically(setup, finished):
         pm.WarmStart(prim, dt, (JOINT, 0.05, target)).replay(state)
     with pytest.raises(pm.PhasempError, match="not a saved warm start state"):
         pm.WarmStart(prim, dt, (JOINT, POSITION, target)).replay("{}x")
+
+
+def test_two_targets_are_corrected_on_their_stacked_velocities(setup):
+    """u = (lambda, rho_1, rho_2): the first batch is the plan and its three
+    forward-difference neighbours, the second trial the damped Gauss-Newton
+    step of the stacked residual, written here in numpy."""
+    dt, prim, mode, fast = setup
+    slow = pm.target_velocity(mode.trajectory(mode.initial_mean()), dt, JOINT, -0.2, 0.5)
+    positions, wanted = (POSITION, -0.2), np.concatenate([fast, slow])
+    gain = np.array([1.08, 1.3, 0.8, 1.0])  # a plant that overshoots joint 1
+
+    def stacked(theta):
+        q = mode.trajectory(theta)
+        crossings = [np_first_crossing(q, dt, JOINT, p) for p in positions]
+        if any(c is None for c in crossings):
+            return np.full(8, np.nan)
+        return np.concatenate([gain * c[2] for c in crossings])
+
+    def planned(lam=1.0, rho=(1.0, 1.0)):
+        targets = [(JOINT, p, r * t[JOINT]) for p, r, t in zip(positions, rho, (fast, slow))]
+        return pm.plan(prim, dt, targets, lam=lam)["theta"]
+
+    ws = pm.WarmStart(prim, dt, [(JOINT, POSITION, fast), (JOINT, -0.2, slow)])
+    first = ws.ask()
+    assert first.shape == (4, 10)
+    for theta, u in zip(first, [(1.0, (1, 1)), (1.02, (1, 1)), (1.0, (1.01, 1)), (1.0, (1, 1.01))]):
+        np.testing.assert_allclose(theta, planned(*u), rtol=1e-12)
+    with pytest.raises(pm.PhasempError, match=r"has 4 entries, expected 8: one per joint, every target.s stacked"):
+        ws.tell(np.zeros((4, 4)))
+    v = np.array([stacked(th) for th in first])
+    ws.tell(v)
+    second = ws.ask()
+    jacobian = np.column_stack([(v[k] - v[0]) / h for k, h in zip((1, 2, 3), (0.02, 0.01, 0.01))])
+    a, g = jacobian.T @ jacobian, jacobian.T @ (v[0] - wanted)
+    # The damping starts at 1e-3 and is divided by 3 when the plan itself is kept.
+    step = np.linalg.solve(a + 1e-3 / 3 * np.diag(np.diag(a)), -g)
+    step = np.clip(step, [-0.3, -0.25, -0.25], [0.3, 0.25, 0.25])
+    np.testing.assert_allclose(second[0], planned(1.0 + step[0], 1.0 + step[1:]), rtol=1e-9)
+    ws.tell(np.array([stacked(th) for th in second]))
+    while len(thetas := ws.ask()):
+        ws.tell(np.array([stacked(th) for th in thetas]))
+    r = ws.result
+    assert len(r["later_ratios"]) == 1 and all(len(x["later_ratios"]) == 1 for x in r["rounds"])
+    np.testing.assert_array_equal(r["velocity"], stacked(r["theta"]))
+    assert r["error"] == pytest.approx(np.linalg.norm(r["velocity"] - wanted), rel=1e-12)
+    assert r["error"] < 0.1 * r["rounds"][0]["error"]

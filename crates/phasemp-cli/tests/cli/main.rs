@@ -349,6 +349,45 @@ fn two_targets_in_one_movement_are_both_met_within_3_percent() {
     assert!(targets[0]["ratio"].as_f64().unwrap() < 1.0 && targets[1]["ratio"].as_f64().unwrap() > 1.0);
 }
 
+/// The convex warm start of two targets: `u = (lambda, rho_1, rho_2)`
+/// corrected on both crossings' velocities stacked, from which RWR starts
+/// far above the paper's initialization and meets both within 3%.
+#[test]
+fn two_targets_start_from_the_warm_start_of_both() {
+    let t = Tmp::new();
+    std::os::unix::fs::symlink(crate::golden::repo().join("data"), t.path("data")).unwrap();
+    fs::create_dir(t.path("experiments")).unwrap();
+    let text = fs::read_to_string(crate::golden::repo().join("experiments/v_a_two_targets.toml")).unwrap();
+    let run = |init: &str| {
+        let edited = text
+            .replace("iterations = 200", "iterations = 10")
+            .replace("seed = 1\n", &format!("seed = 1\ninit = \"{init}\"\n"));
+        let config = t.file(&format!("experiments/{init}.toml"), edited);
+        phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path(init)), "--quiet"]).success();
+        t.path(init)
+    };
+    let (convex, paper) = (run("convex"), run("paper"));
+    let summary = json(&convex.join("summary.json"));
+    let warm = &summary["initialization"]["warm_start"];
+    let targets = summary["targets"].as_array().unwrap();
+    let stacked: Vec<f64> = targets.iter().flat_map(|t| f64s(&t["velocity"])).collect();
+    let velocity = f64s(&warm["velocity"]);
+    assert_eq!(velocity.len(), 8, "both targets' crossing velocities: {warm}");
+    let error = velocity.iter().zip(&stacked).map(|(v, w)| (v - w).powi(2)).sum::<f64>().sqrt();
+    assert!((error - warm["error"].as_f64().unwrap()).abs() < 1e-12, "{error} vs {warm}");
+    assert_eq!(warm["later_ratios"].as_array().unwrap().len(), 1, "{warm}");
+    let rounds = warm["rounds"].as_array().unwrap();
+    assert_eq!((rounds[0]["ratio"].as_f64(), rounds[0]["later_ratios"][0].as_f64()), (Some(1.0), Some(1.0)));
+    assert!(rounds.iter().all(|r| [0, 4].contains(&r["rollouts"].as_u64().unwrap())), "{warm}");
+    assert!(error < rounds[0]["error"].as_f64().unwrap(), "the correction improved on the plan");
+    // Measured: 0.31 against 0.0006 in the first iteration.
+    let (r_convex, r_paper) = (mean_reward(&convex, 1), mean_reward(&paper, 1));
+    assert!(r_convex > 0.2 && r_convex > 100.0 * r_paper, "convex {r_convex}, paper {r_paper}");
+    for t in targets {
+        assert!(t["target_error"].as_f64().unwrap() < 0.03, "{t}");
+    }
+}
+
 #[test]
 fn shape_with_phase_turns_the_crossing_velocity_that_multi_phase_cannot() {
     // The target asks for a crossing velocity whose direction the

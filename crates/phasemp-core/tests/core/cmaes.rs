@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use phasemp_core::cmaes::{Cmaes, CmaesError, CmaesSettings, Parameters};
 use phasemp_core::driver::{Executor, optimize};
 use phasemp_core::optimizer::{AskTell, Method, Optimizer};
-use phasemp_core::rollout::{Evaluator, Outcome, Status};
+use phasemp_core::rollout::{Evaluator, Outcome};
 use phasemp_core::rwr::{Bounds, RwrSettings};
 use std::ops::ControlFlow;
 
@@ -30,7 +30,7 @@ impl Ellipsoid {
 
 impl Evaluator for Ellipsoid {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
-        Outcome { reward: 1.0 / (1.0 + self.f(theta)), status: Status::Crossed, crossing: None }
+        Outcome::rewarded(1.0 / (1.0 + self.f(theta)))
     }
 }
 
@@ -137,7 +137,7 @@ fn the_step_size_shrinks_near_the_optimum_and_grows_on_a_slope() {
     struct Slope;
     impl Evaluator for Slope {
         fn evaluate(&self, theta: &[f64]) -> Outcome {
-            Outcome { reward: (theta[0] + 1e9).max(0.0), status: Status::Crossed, crossing: None }
+            Outcome::rewarded((theta[0] + 1e9).max(0.0))
         }
     }
     let mut far = cmaes(vec![0.0; 3], vec![1.0; 3], 8, 2);

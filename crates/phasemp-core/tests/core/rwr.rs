@@ -1,6 +1,6 @@
 use nalgebra::{DMatrix, DVector};
 use phasemp_core::driver::optimize;
-use phasemp_core::rollout::{Evaluator, Outcome, Status};
+use phasemp_core::rollout::{Evaluator, Outcome};
 use phasemp_core::rwr::{Bounds, Rwr, RwrError, RwrSettings};
 use std::ops::ControlFlow;
 
@@ -14,7 +14,7 @@ struct Peak(Vec<f64>);
 impl Evaluator for Peak {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
         let d: f64 = theta.iter().zip(&self.0).map(|(a, b)| (a - b) * (a - b)).sum();
-        Outcome { reward: (-10.0 * d.sqrt()).exp(), status: Status::Crossed, crossing: None }
+        Outcome::rewarded((-10.0 * d.sqrt()).exp())
     }
 }
 

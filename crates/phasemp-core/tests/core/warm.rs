@@ -9,7 +9,7 @@ use phasemp_core::plan::{PlanProblem, plan};
 use phasemp_core::prelude::*;
 use phasemp_core::warm::{WarmError, WarmStartState, crossing_velocities};
 
-/// Ideal tracking, except that every joint's velocity at the crossing is
+/// Ideal tracking, except that every joint's velocity at each crossing is
 /// scaled by `gain` (a plant that overshoots joint 1, say).
 struct DistortedPlant {
     ideal: IdealRollout<MultiPhase>,
@@ -17,13 +17,20 @@ struct DistortedPlant {
     gain: Vec<f64>,
 }
 
-impl Evaluator for DistortedPlant {
-    fn evaluate(&self, theta: &[f64]) -> Outcome {
-        let mut crossing = self.ideal.evaluate(theta).crossing;
-        if let Some(c) = &mut crossing {
+impl DistortedPlant {
+    /// Each target's crossing on this plant.
+    fn crossings(&self, theta: &[f64]) -> Vec<Option<Crossing>> {
+        let mut crossings = self.ideal.crossings(theta).unwrap();
+        for c in crossings.iter_mut().flatten() {
             c.velocity.iter_mut().zip(&self.gain).for_each(|(v, g)| *v *= g);
         }
-        Outcome::from_crossing(crossing, &self.target, 10.0)
+        crossings
+    }
+}
+
+impl Evaluator for DistortedPlant {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
+        Outcome::from_crossings(self.crossings(theta), self.ideal.targets(), 10.0)
     }
 }
 
@@ -154,7 +161,9 @@ fn ask_tell_rejects_bad_input() {
     );
     // A non-finite velocity is no crossing; the plan itself must cross.
     let nan = Some(DVector::from_element(4, f64::NAN));
-    assert!(matches!(w.tell(&[nan, None, None]), Err(WarmError::NoCrossing { joint: 0, .. })));
+    let e = w.tell(&[nan, None, None]).unwrap_err();
+    assert_eq!(e, WarmError::NoCrossing { targets: vec![(0, 0.1)] });
+    assert!(e.to_string().contains("does not pass joint 1 through 0.1 rad"), "{e}");
     let outcomes: Vec<Outcome> = first.iter().map(|t| plant(&s, &[1.0; 4]).evaluate(t)).collect();
     w.tell(&crossing_velocities(&outcomes)).unwrap();
     assert_eq!(w.rollouts(), 3);
@@ -169,10 +178,10 @@ fn bad_settings_are_named() {
     assert!(matches!(new(spread), Err(WarmError::BadSetting { what: "velocity_spread", .. })));
     let cap = WarmStartSettings { max_variance: Some(vec![1.0; 3]), ..WarmStartSettings::default() };
     assert!(matches!(new(cap), Err(WarmError::BadSetting { what: "max_variance", .. })));
-    // One target exactly: the warm start corrects the velocity of one crossing.
-    let two = PlanProblem::new(s.demo.clone(), vec![target(&s), target(&s)]);
-    let e = WarmStart::new(two, PlanSettings::default(), WarmStartSettings::default()).unwrap_err();
-    assert_eq!(e, WarmError::TargetCount(2));
+    // At least one target: there is nothing to correct without one.
+    let none = PlanProblem::new(s.demo.clone(), vec![]);
+    let e = WarmStart::new(none, PlanSettings::default(), WarmStartSettings::default()).unwrap_err();
+    assert_eq!(e, WarmError::NoTarget);
     let far = Target { position: 10.0, ..target(&s) };
     let start = WarmStart::new(problem(&s, far), PlanSettings::default(), WarmStartSettings::default());
     let err = start.unwrap().ask().unwrap_err();
@@ -350,4 +359,111 @@ fn settings_are_checked_at_their_limits() {
         let e = new(cap(v));
         assert!(matches!(e, Err(WarmError::BadSetting { what: "max_variance", .. })), "cap {bad}: {e:?}");
     }
+}
+
+/// Joint 1 through 0.1 rad at twice its speed on the downswing and
+/// through -0.2 rad at half its speed on the backswing.
+fn two_targets(s: &Setup) -> Vec<Target> {
+    let original = s.primitive.trajectory(&uniform_phase(s.t0).unwrap(), 1.0).unwrap();
+    let slow = Target::velocity_ratio(&original, s.dt, 0, -0.2, 0.5).unwrap();
+    vec![target(s), slow]
+}
+
+fn two_target_plant(s: &Setup, gain: &[f64]) -> DistortedPlant {
+    let targets = two_targets(s);
+    let ideal = IdealRollout::with_targets(mode(s), targets.clone(), 10.0).unwrap();
+    DistortedPlant { ideal, target: targets[0].clone(), gain: gain.to_vec() }
+}
+
+/// `sqrt(sum_k ||v_k - v*_k||^2)` on `plant` of the plan at amplitude
+/// `lambda`, target `k`'s joint asked `ratios[k]` times its velocity,
+/// written out from the documented rule.
+fn stacked_plant_error(s: &Setup, plant: &DistortedPlant, lambda: f64, ratios: &[f64]) -> f64 {
+    let targets = plant.ideal.targets();
+    let mut asked = targets.to_vec();
+    for (t, r) in asked.iter_mut().zip(ratios) {
+        t.velocity[t.joint] *= r;
+    }
+    let p =
+        plan(&PlanProblem { lambda, ..PlanProblem::new(s.demo.clone(), asked) }, &PlanSettings::default())
+            .unwrap();
+    let crossings = plant.crossings(&p.theta);
+    let sq: f64 = crossings
+        .iter()
+        .zip(targets)
+        .map(|(c, t)| (&c.as_ref().expect("crossed").velocity - &t.velocity).norm_squared())
+        .sum();
+    sq.sqrt()
+}
+
+/// Two targets: `u = (lambda, rho_1, rho_2)` is corrected on the stacked
+/// residual, each round executes the trial and its three neighbours, and it
+/// ends where no step of any entry improves the stacked error.
+#[test]
+fn two_targets_are_corrected_together_to_a_local_minimum() {
+    let s = paper_setup();
+    let plant = two_target_plant(&s, &[1.08, 1.3, 0.8, 1.0]);
+    let settings = WarmStartSettings::default();
+    let start = WarmStart::new(
+        PlanProblem::new(s.demo.clone(), two_targets(&s)),
+        PlanSettings::default(),
+        settings.clone(),
+    )
+    .unwrap();
+    let w = warm_start(start, &plant).unwrap();
+    let r0 = &w.rounds[0];
+    assert!(r0.accepted && (r0.lambda, r0.ratio, r0.later_ratios.as_slice()) == (1.0, 1.0, &[1.0][..]));
+    assert!(w.rounds.iter().all(|r| r.rollouts == 4 || (r.rollouts == 0 && r.error.is_none())));
+    let first = r0.error.unwrap();
+    assert!(first > 0.05 && w.error < 0.1 * first, "error {first} -> {}", w.error);
+    // The reported velocity is both targets' crossing velocities, stacked.
+    let stacked: Vec<f64> = plant
+        .crossings(&w.theta)
+        .iter()
+        .flat_map(|c| c.as_ref().unwrap().velocity.iter().copied().collect::<Vec<_>>())
+        .collect();
+    assert_eq!(stacked, w.velocity);
+    let (rho1, rho2) = (w.ratio, w.later_ratios[0]);
+    let e = stacked_plant_error(&s, &plant, w.lambda, &[rho1, rho2]);
+    assert!((e - w.error).abs() < 1e-12, "{e} vs {}", w.error);
+    for (dl, d1, d2) in [
+        (0.02, 0.0, 0.0),
+        (-0.02, 0.0, 0.0),
+        (0.0, 0.01, 0.0),
+        (0.0, -0.01, 0.0),
+        (0.0, 0.0, 0.01),
+        (0.0, 0.0, -0.01),
+    ] {
+        let n = stacked_plant_error(&s, &plant, w.lambda + dl, &[rho1 + d1, rho2 + d2]);
+        assert!(n > e - settings.tolerance, "({dl}, {d1}, {d2}): {n} < {e}");
+    }
+    // The plant overshoots joint 1 by 8% at both crossings: each target's
+    // joint is asked about 1/1.08 of its velocity (0.1% off, measured).
+    for rho in [rho1, rho2] {
+        assert!((rho * 1.08 - 1.0).abs() < 5e-3, "rho {rho}: {:?}", w.rounds);
+    }
+    println!(
+        "two targets: error {first} -> {} in {} rollouts, u = ({}, {rho1}, {rho2})",
+        w.error, w.rollouts, w.lambda
+    );
+}
+
+/// A trial where one target is not crossed tells `None` for the whole
+/// stacked velocity.
+#[test]
+fn a_missed_target_loses_the_stacked_velocity() {
+    let s = paper_setup();
+    let mut targets = two_targets(&s);
+    targets[1].position = 5.0;
+    let ideal = IdealRollout::with_targets(mode(&s), targets, 10.0).unwrap();
+    let theta = mode(&s).initial_mean();
+    let outcome = ideal.evaluate(&theta);
+    assert!(outcome.crossing.is_some() && outcome.later_crossings == vec![None]);
+    assert_eq!(crossing_velocities(&[outcome]), vec![None]);
+    let both = two_target_plant(&s, &[1.0; 4]);
+    let told = crossing_velocities(&[both.evaluate(&theta)]);
+    let v = told[0].as_ref().expect("both crossed");
+    let c = both.crossings(&theta);
+    assert_eq!(v.rows(0, 4), c[0].as_ref().unwrap().velocity.rows(0, 4));
+    assert_eq!(v.rows(4, 4), c[1].as_ref().unwrap().velocity.rows(0, 4));
 }

@@ -334,7 +334,7 @@ def plan(
     `settings` or as keyword arguments. Unknown keys raise PhasempError naming them."""
 
 class WarmStart:
-    """A warm start for Rwr from the convex plan of one velocity target, corrected on the plant.
+    """A warm start for Rwr from the convex plan of velocity targets, corrected on the plant.
 
     The plan's amplitude lambda and the velocity it asks of the target joint
     (ratio x target) are corrected by Levenberg-Marquardt on the crossing
@@ -345,7 +345,10 @@ class WarmStart:
     min((velocity_spread / s_i)^2, max_variance_i).
 
     target: (joint, position, velocity), joint 0-based, velocity the target
-    crossing velocity of every joint (as target_velocity() returns).
+    crossing velocity of every joint (as target_velocity() returns); or a list
+    of such tuples, several targets: then lambda and each target's ratio are
+    corrected on every target's crossing velocity, stacked (tell() takes rows
+    of K x D entries, K + 2 rollouts a round).
     The warm start's settings are the keys of a config's [warm_start] section, as the dict
     `settings` or as keyword arguments. plan_settings: the keys of [plan], as plan() takes
     them; mode: the keys of [phase], the multi-phase mode of theta (default the paper's);
@@ -356,7 +359,7 @@ class WarmStart:
         self,
         primitive: Primitive,
         dt: float,
-        target: Tuple[int, float, ArrayLike],
+        target: Union[Tuple[int, float, ArrayLike], Sequence[Tuple[int, float, ArrayLike]]],
         settings: Optional[dict] = None,
         *,
         plan_settings: Optional[dict] = None,
@@ -385,9 +388,11 @@ class WarmStart:
     @property
     def result(self) -> Optional[dict]:
         """None until done; then theta and variance (the initial mean and covariance diagonal
-        for Rwr), sensitivity, lambda, ratio, velocity (theta's crossing velocity on the plant),
-        error (||velocity - target||), rollouts, and rounds (dicts of lambda, ratio, error or
-        None, accepted, rollouts: 0 where no plan could be made)."""
+        for Rwr), sensitivity, lambda, ratio (the first target's), later_ratios (the other
+        targets', empty for one), velocity (theta's crossing velocity on the plant, every
+        target's stacked), error (||velocity - target||), rollouts, and rounds (dicts of
+        lambda, ratio, later_ratios, error or None, accepted, rollouts: 0 where no plan could
+        be made)."""
     def reward(self, beta: float = 10.0) -> float:
         """exp(-beta error): the result theta's reward on the plant (raises until done)."""
     def state(self) -> str:
