@@ -51,7 +51,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::DMatrix;
-use phasemp_core::crossing::{self, Crossing, crosses};
+use phasemp_core::crossing::{self, Crossing, CrossingCounter};
 use phasemp_core::params::{ParamError, Parameterization};
 use phasemp_core::reward::{DEFAULT_BETA, RewardError, Target};
 use phasemp_core::rollout::{Evaluator, Outcome};
@@ -408,18 +408,24 @@ impl<P: Parameterization> ArmRollout<P> {
     /// Tracks `desired` with this rollout's options and early stop (`extra`
     /// samples after the last target's crossing).
     pub fn execute(&self, desired: &DesiredTrajectory) -> Result<Executed, RolloutError> {
-        let mut crossings: Vec<Option<usize>> = vec![None; self.targets.len()];
+        let mut counters: Vec<CrossingCounter> = self
+            .targets
+            .iter()
+            .map(|t| CrossingCounter::new(t.position, t.crossing))
+            .collect::<Result<_, _>>()
+            .map_err(|e| RolloutError::Reward(e.into()))?;
+        let mut fed = 0;
         let extra = self.settings.early_stop;
         let stop = |ex: &Executed| {
             let Some(extra) = extra else { return false };
             let n = ex.link.len();
-            for (c, t) in crossings.iter_mut().zip(&self.targets) {
-                let (j, p) = (t.joint, t.position);
-                if c.is_none() && n >= 2 && crosses(ex.link[n - 2][j], ex.link[n - 1][j], p) {
-                    *c = Some(n - 2);
+            for sample in &ex.link[fed..n] {
+                for (counter, t) in counters.iter_mut().zip(&self.targets) {
+                    counter.push(sample[t.joint]);
                 }
             }
-            let last = crossings.iter().try_fold(0, |last, c| c.map(|c| last.max(c)));
+            fed = n;
+            let last = counters.iter().try_fold(0, |last, c| c.found().map(|c| last.max(c)));
             last.is_some_and(|c| n > c + 1 + extra)
         };
         Ok(track_until(&self.model, desired, &self.settings.track, stop)?)
@@ -433,8 +439,7 @@ impl<P: Parameterization> ArmRollout<P> {
             return Outcome::non_finite();
         }
         let (link, dt) = (link_matrix(executed), 1.0 / executed.rate_hz);
-        let crossings: Result<Vec<_>, _> =
-            self.targets.iter().map(|t| crossing::first_crossing(&link, dt, t.joint, t.position)).collect();
+        let crossings: Result<Vec<_>, _> = self.targets.iter().map(|t| t.crossing_on(&link, dt)).collect();
         match crossings {
             Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.settings.beta),
             Err(e) => Outcome::failed(e),

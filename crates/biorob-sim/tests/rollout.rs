@@ -339,3 +339,32 @@ fn two_targets_are_both_measured_on_the_executed_movement() {
     );
     assert_eq!(run.outcome.crossing.as_ref().unwrap().index, t_down, "the first target's crossing");
 }
+
+/// A target at the second crossing of -0.2 rad (the downswing; the
+/// backswing passes it first): the rollout runs until that crossing and its
+/// early-stop samples, and is rewarded there, found by hand as the second
+/// interval that crosses (no executed sample lands exactly on -0.2 rad).
+#[test]
+fn a_target_at_its_second_crossing_is_measured_and_stopped_there() {
+    let s = setup(2.0);
+    let link = link_matrix(&fixture().1);
+    let unset = Target::new(0, -0.2, nalgebra::DVector::zeros(0)).at_crossing(2);
+    let downswing = unset.with_ratio_of(&link, 1.0 / RATE, 1.5).expect("the original passes -0.2 rad twice");
+    let settings = ArmRolloutSettings::default();
+    let extra = settings.early_stop.unwrap();
+    let rollout =
+        ArmRollout::with_targets(s.param.clone(), fixture().0.clone(), vec![downswing.clone()], settings)
+            .unwrap();
+    let run = rollout.run(&s.param.initial_mean()).unwrap().expect("finite");
+    let q = &run.executed.link;
+    let (t_back, _) = crossing_by_hand(q, RATE, 0, -0.2).expect("the backswing crosses -0.2 rad");
+    assert!(q.iter().all(|x| x[0] != -0.2));
+    let (t, v) = crossing_by_hand(&q[t_back + 1..], RATE, 0, -0.2).expect("the downswing crosses -0.2 rad");
+    let t_down = t_back + 1 + t;
+    assert!(v[0] > 0.0, "the downswing moves forwards: {v:?}");
+    assert_eq!(q.len(), t_down + 2 + extra, "stopped {extra} samples after the second crossing");
+    let c = run.outcome.crossing.as_ref().expect("crossed");
+    assert_eq!(c.index, t_down);
+    let sq: f64 = (0..NJ).map(|j| (v[j] - downswing.velocity[j]).powi(2)).sum();
+    assert!((run.outcome.reward - (-10.0 * sq.sqrt()).exp()).abs() < 1e-12, "{:?}", run.outcome);
+}

@@ -19,7 +19,7 @@
 //! Arm runs add the optimized trajectory as the arm executed it, and mark
 //! the crossings on what was executed (where the reward is measured).
 
-use phasemp_core::crossing::first_crossing;
+use phasemp_core::crossing::nth_crossing;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::run::files;
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
@@ -240,10 +240,11 @@ fn forward_velocities(t: &Trajectory) -> (Vec<f64>, nalgebra::DMatrix<f64>) {
     (t.times[..n].to_vec(), v)
 }
 
-/// The first crossing `(time, position, velocities)` of `joint` in `t`.
-fn crossing(t: &Trajectory, joint: usize, position: f64) -> Option<(f64, Vec<f64>)> {
+/// `target`'s crossing `(time, velocities)` in `t`.
+fn crossing(t: &Trajectory, target: &TargetSummary) -> Option<(f64, Vec<f64>)> {
     let dt = t.times.get(1)? - t.times[0];
-    let c = first_crossing(&t.positions, dt, joint, position).ok()??;
+    let n = target.crossing;
+    let c = nth_crossing(&t.positions, dt, target.joint - 1, target.position, n).ok()??;
     Some((t.times[c.index], c.velocity.iter().copied().collect()))
 }
 
@@ -426,7 +427,7 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
                 (&run.original, ORIGINAL, "original crossing"),
                 (run.result(), result_color, "optimized crossing"),
             ] {
-                if let Some((time, _)) = crossing(t, d, target.position) {
+                if let Some((time, _)) = crossing(t, target) {
                     p.points.push((time, target.position, color, format!("{label} at {time:.3} s")));
                 }
             }
@@ -442,13 +443,8 @@ fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
     let executed = run.executed.as_ref().map(forward_velocities);
     let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
     let targets = targets_of(run);
-    let crossings: Vec<_> = targets
-        .iter()
-        .map(|t| {
-            let j = t.joint - 1;
-            [crossing(&run.original, j, t.position), crossing(run.result(), j, t.position)]
-        })
-        .collect();
+    let crossings: Vec<_> =
+        targets.iter().map(|t| [crossing(&run.original, t), crossing(run.result(), t)]).collect();
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
         let mut p = Panel {
@@ -588,7 +584,7 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
         let (tp, vp) = forward_velocities(result);
         pos.lines.push(line(label, color, &result.times, result.positions.column(j).iter().copied()));
         vel.lines.push(line(label, color, &tp, vp.column(j).iter().copied()));
-        if let Some((time, _)) = crossing(result, j, target.position) {
+        if let Some((time, _)) = crossing(result, target) {
             vel.points.push((
                 time,
                 run.summary.target.velocity[j],

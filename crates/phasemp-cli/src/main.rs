@@ -521,8 +521,10 @@ impl Observer for Progress {
     fn warm_started(&mut self, record: &WarmRecord) {
         if !matches!(self, Progress::Quiet) {
             let w = &record.result;
-            let asked: Vec<String> =
-                std::iter::once(w.ratio).chain(w.later_ratios.iter().copied()).map(|r| format!("x{r:.4}")).collect();
+            let asked: Vec<String> = std::iter::once(w.ratio)
+                .chain(w.later_ratios.iter().copied())
+                .map(|r| format!("x{r:.4}"))
+                .collect();
             eprintln!(
                 "warm start: {} rollouts, lambda {:.4}, joint velocity asked {}; crossing-velocity error {:.4} rad/s",
                 w.rollouts,

@@ -1,5 +1,5 @@
-//! Velocities by forward difference (eq. 8) and the first crossing of a
-//! joint through a position (docs/method.md §2.5).
+//! Velocities by forward difference (eq. 8) and the first (or `n`-th)
+//! crossing of a joint through a position (docs/method.md §2.5).
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -25,9 +25,12 @@ pub enum CrossingError {
     /// The trajectory had fewer than two samples.
     #[error("a trajectory needs at least 2 samples for velocities, got {0}")]
     TooShort(usize),
+    /// Crossings are counted from 1.
+    #[error("the crossing to use is counted from 1 (the first), got 0")]
+    NoCrossingNumber,
 }
 
-/// The first crossing of a joint through a position.
+/// A crossing of a joint through a position.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Crossing {
     /// 0-based sample index `t` of the crossing interval `[t, t+1]`.
@@ -81,10 +84,107 @@ pub fn first_crossing(
     check_target(joint, trajectory.ncols(), position)?;
     let column = trajectory.column(joint);
     let found = column.as_slice().windows(2).position(|w| crosses(w[0], w[1], position));
-    Ok(found.map(|index| {
-        let velocity = (trajectory.row(index + 1) - trajectory.row(index)).transpose() / dt;
-        Crossing { index, time: index as f64 * dt, velocity }
-    }))
+    Ok(found.map(|index| crossing_at(trajectory, dt, index)))
+}
+
+/// The `n`-th crossing (from 1) of `joint` through `position`, with the
+/// velocity of every joint there, or `None` if the joint crosses fewer
+/// times. Crossings are counted as [`CrossingCounter`] counts them; the
+/// first is [`first_crossing`]'s.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use phasemp_core::crossing::nth_crossing;
+/// // Up through 0.1, back down through it (touching it on the way), up again.
+/// let q = DMatrix::from_column_slice(7, 1, &[0.0, 0.2, 0.1, 0.1, 0.0, 0.05, 0.3]);
+/// let index = |n| nth_crossing(&q, 1.0, 0, 0.1, n).unwrap().map(|c| c.index);
+/// assert_eq!((index(1), index(2), index(3), index(4)), (Some(0), Some(1), Some(5), None));
+/// ```
+pub fn nth_crossing(
+    trajectory: &DMatrix<f64>,
+    dt: f64,
+    joint: usize,
+    position: f64,
+    n: usize,
+) -> Result<Option<Crossing>, CrossingError> {
+    check_dt(dt)?;
+    check_target(joint, trajectory.ncols(), position)?;
+    let mut counter = CrossingCounter::new(position, n)?;
+    let found = trajectory.column(joint).iter().find_map(|&q| counter.push(q));
+    Ok(found.map(|index| crossing_at(trajectory, dt, index)))
+}
+
+fn crossing_at(trajectory: &DMatrix<f64>, dt: f64, index: usize) -> Crossing {
+    let velocity = (trajectory.row(index + 1) - trajectory.row(index)).transpose() / dt;
+    Crossing { index, time: index as f64 * dt, velocity }
+}
+
+/// Finds the `n`-th crossing of a position, fed one sample at a time (a
+/// rollout can stop as soon as it is known; docs/method.md §2.5).
+///
+/// A crossing is an interval `[t, t+1]` that [`crosses`] the position. The
+/// first is the first such interval. After a crossing at `t` the count
+/// resumes at the first sample after `t` that is not exactly at the
+/// position, so a movement that reaches the position, rests on it and goes
+/// on crosses it once, while every later interval that crosses it again
+/// (going back, or coming back to it) is the next crossing.
+#[derive(Debug, Clone)]
+pub struct CrossingCounter {
+    position: f64,
+    wanted: usize,
+    seen: usize,
+    /// The previous sample, if the next interval starts there; `None` at
+    /// the start and while resting on the position after a crossing.
+    previous: Option<f64>,
+    started: bool,
+    next: usize,
+    found: Option<usize>,
+}
+
+impl CrossingCounter {
+    /// A counter of crossings of `position` that looks for the `n`-th
+    /// (from 1).
+    pub fn new(position: f64, n: usize) -> Result<Self, CrossingError> {
+        if n == 0 {
+            return Err(CrossingError::NoCrossingNumber);
+        }
+        Ok(Self { position, wanted: n, seen: 0, previous: None, started: false, next: 0, found: None })
+    }
+
+    /// Feeds the next sample; once the `n`-th crossing is known, its
+    /// 0-based interval start `t`, for this and every later sample.
+    pub fn push(&mut self, q: f64) -> Option<usize> {
+        let t = self.next;
+        self.next += 1;
+        if self.found.is_some() {
+            return self.found;
+        }
+        let p = self.position;
+        match self.previous {
+            Some(a) if crosses(a, q, p) => {
+                self.seen += 1;
+                if self.seen == self.wanted {
+                    self.found = Some(t - 1);
+                }
+                self.previous = (q != p).then_some(q);
+            }
+            Some(_) => self.previous = Some(q),
+            None if !self.started || q != p => self.previous = Some(q),
+            None => {}
+        }
+        self.started = true;
+        self.found
+    }
+
+    /// The crossing, once found.
+    pub fn found(&self) -> Option<usize> {
+        self.found
+    }
+
+    /// Crossings counted so far.
+    pub fn seen(&self) -> usize {
+        self.seen
+    }
 }
 
 pub(crate) fn check_dt(dt: f64) -> Result<(), CrossingError> {

@@ -95,7 +95,7 @@ pub enum Error {
 pub mod prelude {
     pub use crate::basis::{GaussianBasis, PHASE_RANGE, phase_rate_basis, shape_basis};
     pub use crate::cmaes::{Cmaes, CmaesSettings};
-    pub use crate::crossing::{Crossing, first_crossing, velocities};
+    pub use crate::crossing::{Crossing, first_crossing, nth_crossing, velocities};
     pub use crate::driver::{IterationReport, optimize, step};
     pub use crate::metrics::{Comparison, Timed, TrajectoryMetrics, compare};
     pub use crate::optimizer::{AskTell, Method, Optimizer};

@@ -2,7 +2,7 @@
 //! peak speeds near and far from the crossing, path deviation and mean
 //! squared acceleration, for the original and the optimized trajectory.
 
-use crate::crossing::{CrossingError, check_dt, check_target, first_crossing, velocities};
+use crate::crossing::{CrossingError, check_dt, check_target, nth_crossing, velocities};
 use crate::nearest::Polyline;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -53,18 +53,19 @@ pub struct Comparison {
     pub peak_speed_far_ratio: Vec<f64>,
 }
 
-/// The metrics of `trajectory` for the crossing of `joint` through
-/// `position`, with path deviation measured against `reference`.
+/// The metrics of `trajectory` for the `n`-th crossing (from 1) of `joint`
+/// through `position`, with path deviation measured against `reference`.
 pub fn trajectory_metrics(
     trajectory: Timed,
     reference: &DMatrix<f64>,
     joint: usize,
     position: f64,
+    n: usize,
     half_window: f64,
 ) -> Result<TrajectoryMetrics, CrossingError> {
     check_dt(trajectory.dt)?;
     check_target(joint, trajectory.positions.ncols(), position)?;
-    let crossing = first_crossing(trajectory.positions, trajectory.dt, joint, position)?;
+    let crossing = nth_crossing(trajectory.positions, trajectory.dt, joint, position, n)?;
     let speeds = velocities(trajectory.positions, trajectory.dt)?;
     let crossing_time = crossing.as_ref().map(|c| c.time);
     let (near, far) = peak_speeds(&speeds, trajectory.dt, crossing_time, half_window);
@@ -79,16 +80,18 @@ pub fn trajectory_metrics(
     })
 }
 
-/// Metrics of both trajectories and the peak-speed ratios.
+/// Metrics of both trajectories at the `n`-th crossing (from 1) and the
+/// peak-speed ratios.
 pub fn compare(
     original: Timed,
     optimized: Timed,
     joint: usize,
     position: f64,
+    n: usize,
     half_window: f64,
 ) -> Result<Comparison, CrossingError> {
-    let before = trajectory_metrics(original, original.positions, joint, position, half_window)?;
-    let after = trajectory_metrics(optimized, original.positions, joint, position, half_window)?;
+    let before = trajectory_metrics(original, original.positions, joint, position, n, half_window)?;
+    let after = trajectory_metrics(optimized, original.positions, joint, position, n, half_window)?;
     let ratio = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x / y).collect::<Vec<_>>();
     let near = match (&after.peak_speed_near, &before.peak_speed_near) {
         (Some(a), Some(b)) => Some(ratio(a, b)),

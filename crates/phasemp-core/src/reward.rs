@@ -1,6 +1,6 @@
 //! The velocity target and the reward of eq. (7) (docs/method.md §2.5).
 
-use crate::crossing::{CrossingError, check_target, first_crossing};
+use crate::crossing::{Crossing, CrossingError, check_target, nth_crossing};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -14,13 +14,16 @@ pub enum RewardError {
     /// The crossing could not be computed.
     #[error(transparent)]
     Crossing(#[from] CrossingError),
-    /// The original trajectory never crosses the target position.
-    #[error("the original trajectory's joint {} never crosses {position}", .joint + 1)]
+    /// The original trajectory does not cross the target position (as
+    /// often as the target's crossing number asks).
+    #[error("the original trajectory's joint {} {}", .joint + 1, never_crosses(*.position, *.crossing))]
     OriginalDoesNotCross {
         /// 0-based joint.
         joint: usize,
         /// Position in rad.
         position: f64,
+        /// The crossing asked for, from 1.
+        crossing: usize,
     },
     /// A crossing velocity for each target was expected.
     #[error("{velocities} crossing velocities for {targets} targets")]
@@ -50,7 +53,8 @@ pub enum RewardError {
     },
 }
 
-/// Pass `joint` through `position` with joint velocities `velocity` (all joints).
+/// Pass `joint` through `position` with joint velocities `velocity` (all
+/// joints), at its first crossing of `position` or a later one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Target {
     /// 0-based joint whose crossing defines the point of interest.
@@ -59,9 +63,36 @@ pub struct Target {
     pub position: f64,
     /// Desired velocity of every joint at the crossing, rad/s.
     pub velocity: DVector<f64>,
+    /// Which crossing of `position` is meant, from 1 (the first, the
+    /// paper's; counted as [`crate::crossing::CrossingCounter`] does).
+    #[serde(default = "first", skip_serializing_if = "is_first")]
+    pub crossing: usize,
+}
+
+fn first() -> usize {
+    1
+}
+
+fn is_first(n: &usize) -> bool {
+    *n == 1
 }
 
 impl Target {
+    /// Pass `joint` through `position` at `velocity`, at the first crossing.
+    pub fn new(joint: usize, position: f64, velocity: DVector<f64>) -> Self {
+        Self { joint, position, velocity, crossing: 1 }
+    }
+
+    /// The same target at the `n`-th crossing of its position (from 1).
+    pub fn at_crossing(self, n: usize) -> Self {
+        Self { crossing: n, ..self }
+    }
+
+    /// This target's crossing on `trajectory` (`T x D` at step `dt`).
+    pub fn crossing_on(&self, trajectory: &DMatrix<f64>, dt: f64) -> Result<Option<Crossing>, CrossingError> {
+        nth_crossing(trajectory, dt, self.joint, self.position, self.crossing)
+    }
+
     /// The paper's target: `joint` gets `ratio` times its original crossing
     /// velocity, every other joint keeps its original crossing velocity,
     /// both measured on `original` (`T x D` at step `dt`) with the same rule.
@@ -72,19 +103,30 @@ impl Target {
         position: f64,
         ratio: f64,
     ) -> Result<Self, RewardError> {
+        Self::new(joint, position, DVector::zeros(0)).with_ratio_of(original, dt, ratio)
+    }
+
+    /// This target's joint, position and crossing with the velocity of
+    /// [`Target::velocity_ratio`]: `ratio` times `joint`'s original velocity
+    /// at that crossing of `original`, the others' kept.
+    pub fn with_ratio_of(self, original: &DMatrix<f64>, dt: f64, ratio: f64) -> Result<Self, RewardError> {
         if !ratio.is_finite() {
             return Err(RewardError::BadValue { what: "ratio", expected: "finite", value: ratio });
         }
-        let crossing = first_crossing(original, dt, joint, position)?
-            .ok_or(RewardError::OriginalDoesNotCross { joint, position })?;
-        let mut velocity = crossing.velocity;
+        let (joint, position, crossing) = (self.joint, self.position, self.crossing);
+        let found = self.crossing_on(original, dt)?;
+        let found = found.ok_or(RewardError::OriginalDoesNotCross { joint, position, crossing })?;
+        let mut velocity = found.velocity;
         velocity[joint] *= ratio;
-        Ok(Self { joint, position, velocity })
+        Ok(Self { velocity, ..self })
     }
 
     /// Checks that the target is usable for trajectories of `joints` joints.
     pub fn check(&self, joints: usize) -> Result<(), RewardError> {
         check_target(self.joint, joints, self.position)?;
+        if self.crossing == 0 {
+            return Err(CrossingError::NoCrossingNumber.into());
+        }
         if self.velocity.len() != joints {
             return Err(RewardError::LengthMismatch { velocity: joints, target: self.velocity.len() });
         }
@@ -150,6 +192,15 @@ pub(crate) fn reward_of_targets_unchecked<'a>(
 ) -> f64 {
     let sq: f64 = pairs.map(|(v, t)| squared_error(v, t)).sum();
     (-beta * sq.sqrt()).exp()
+}
+
+/// "never crosses 0.1", or "crosses 0.1 fewer than 2 times".
+fn never_crosses(position: f64, crossing: usize) -> String {
+    if crossing == 1 {
+        format!("never crosses {position}")
+    } else {
+        format!("crosses {position} fewer than {crossing} times")
+    }
 }
 
 pub(crate) fn check_beta(beta: f64) -> Result<(), RewardError> {

@@ -138,13 +138,12 @@ impl<P: Parameterization> IdealRollout<P> {
 
     /// The crossing of `theta`'s trajectory through the first target.
     pub fn crossing(&self, theta: &[f64]) -> Result<Option<Crossing>, ParamError> {
-        let t = self.target();
-        self.param.first_crossing(theta, t.joint, t.position)
+        self.param.target_crossing(theta, self.target())
     }
 
     /// The crossing of `theta`'s trajectory through each target.
     pub fn crossings(&self, theta: &[f64]) -> Result<Vec<Option<Crossing>>, ParamError> {
-        self.targets.iter().map(|t| self.param.first_crossing(theta, t.joint, t.position)).collect()
+        self.targets.iter().map(|t| self.param.target_crossing(theta, t)).collect()
     }
 }
 

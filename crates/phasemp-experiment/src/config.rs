@@ -110,6 +110,14 @@ pub struct TargetConfig {
     /// What the original crossing velocity is measured on: `recording`
     /// (the default) or `reproduction`.
     pub reference: Reference,
+    /// Which crossing of `position` by the joint is meant, from 1 (the
+    /// first, the paper's; docs/method.md §2.5). Default 1.
+    #[serde(skip_serializing_if = "is_first")]
+    pub crossing: usize,
+}
+
+fn is_first(n: &usize) -> bool {
+    *n == 1
 }
 
 impl Default for TargetConfig {
@@ -121,6 +129,7 @@ impl Default for TargetConfig {
             velocity: None,
             half_window: 0.5,
             reference: Reference::Recording,
+            crossing: 1,
         }
     }
 }
@@ -740,6 +749,11 @@ impl LoadedConfig {
                 "is 0, expected a 1-based joint number (1 = the first joint)",
             )?;
             self.require(t.position.is_finite(), &key("position"), "expected a finite number (rad)")?;
+            self.require(
+                t.crossing >= 1,
+                &key("crossing"),
+                "is 0, expected which crossing of the position is meant, from 1 (the first)",
+            )?;
             match (t.ratio, &t.velocity) {
                 (Some(ratio), None) => self.positive(&key("ratio"), ratio)?,
                 (None, Some(v)) => self.require(
@@ -755,7 +769,9 @@ impl LoadedConfig {
                 (None, None) => return Err(self.error_at(&key("ratio"), "expected a ratio or a velocity")),
             }
             self.positive(&key("half_window"), t.half_window)?;
-            let same = targets.all()[..i].iter().position(|o| o.joint == t.joint && o.position == t.position);
+            let same = targets.all()[..i]
+                .iter()
+                .position(|o| o.joint == t.joint && o.position == t.position && o.crossing == t.crossing);
             if let Some(j) = same {
                 let message = format!(
                     "the same joint and position as target[{}]: one crossing cannot have two velocities",
@@ -1244,8 +1260,9 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 20] = [
+    const OPTIONAL: [&str; 21] = [
         "shape.joints",
+        "target.crossing",
         "shape.functions",
         "shape.bound",
         "optimizer.variance.offset",
@@ -1348,6 +1365,7 @@ mod tests {
         ("shape", "functions", "1", "is 1, expected an integer from 2 to 100"),
         ("shape", "bound", "0.0", "is 0, expected a finite number > 0"),
         ("target", "half_window", "-0.5", "expected a finite number > 0"),
+        ("target", "crossing", "0", "is 0, expected which crossing of the position is meant, from 1"),
         ("target", "reference", "\"recorded\"", "unknown variant `recorded`"),
         ("reward", "beta", "inf", "expected a finite number > 0"),
         ("optimizer", "samples", "0", "is 0, expected an integer from 1 to 100000"),

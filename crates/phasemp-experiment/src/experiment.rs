@@ -10,8 +10,8 @@ use crate::error::{Error, core};
 use crate::plant::{Plant, PlantContext, Plants};
 use crate::trajectory::{self, Trajectory};
 use biorob_sim::FlagCounts;
-use nalgebra::DMatrix;
-use phasemp_core::crossing::Crossing;
+use nalgebra::{DMatrix, DVector};
+use phasemp_core::crossing::{Crossing, CrossingCounter};
 use phasemp_core::params::ParamError;
 use phasemp_core::plan::{Plan, PlanProblem};
 use phasemp_core::prelude::*;
@@ -259,7 +259,7 @@ impl Setup {
         let mut warnings = Vec::new();
         for index in 0..c.target.all().len() {
             let t = built_target(&loaded, &demo, index)?;
-            warnings.extend(reproduction_warning(&loaded, &demo, &t.original_velocity, t.joint, t.position)?);
+            warnings.extend(reproduction_warning(&loaded, &demo, &t.original_velocity, &t.target)?);
             built.push(t);
         }
         warnings.extend(underflow_warning(&loaded, &built));
@@ -411,10 +411,19 @@ pub(crate) fn reference_trajectory(demo: &Demonstration, reference: Reference) -
     }
 }
 
-fn original_velocity(demo: &Demonstration, joint: usize, position: f64) -> Result<OriginalVelocity, Error> {
+/// How many times `q` crosses `position` (docs/method.md §2.5).
+fn crossing_count(q: &[f64], position: f64) -> usize {
+    let mut counter = CrossingCounter::new(position, usize::MAX).expect("counted from 1");
+    q.iter().for_each(|&x| _ = counter.push(x));
+    counter.seen()
+}
+
+/// `target`'s crossing velocities on the recording and on the reproduction.
+fn original_velocity(demo: &Demonstration, target: &Target) -> Result<OriginalVelocity, Error> {
     let velocity = |reference| {
         let (q, dt) = reference_trajectory(demo, reference);
-        first_crossing(q, dt, joint, position)
+        target
+            .crossing_on(q, dt)
             .map(|c| c.map(|c| c.velocity.iter().copied().collect()))
             .map_err(core("measuring the original crossing"))
     };
@@ -468,9 +477,9 @@ fn reproduction_warning(
     loaded: &LoadedConfig,
     demo: &Demonstration,
     original: &OriginalVelocity,
-    joint: usize,
-    position: f64,
+    target: &Target,
 ) -> Result<Option<String>, Error> {
+    let (joint, position) = (target.joint, target.position);
     let (Some(recording), Some(reproduction)) = (&original.recording, &original.reproduction) else {
         return Ok(None);
     };
@@ -486,7 +495,7 @@ fn reproduction_warning(
         let settings = FitSettings { n, variance: p.variance * spacing * spacing, ridge: p.ridge };
         let fit = Primitive::fit(&demo.sampled.positions, &settings).ok()?;
         let q = fit.primitive.trajectory(&z, 1.0).ok()?;
-        let v = first_crossing(&q, demo.sampled.dt, joint, position).ok()??.velocity[joint];
+        let v = target.crossing_on(&q, demo.sampled.dt).ok()??.velocity[joint];
         (miss(v) <= REPRODUCTION_TOLERANCE).then_some((settings, v))
     });
     let advice = match fits {
@@ -521,8 +530,6 @@ pub struct WarmRecord {
 struct BuiltTarget {
     /// 0-based joint of interest.
     joint: usize,
-    /// Its position, rad.
-    position: f64,
     target: Target,
     original_velocity: OriginalVelocity,
 }
@@ -543,24 +550,39 @@ fn built_target(loaded: &LoadedConfig, demo: &Demonstration, index: usize) -> Re
     }
     let joint = t.joint - 1;
     let (reference, dt) = reference_trajectory(demo, t.reference);
-    let target = match Target::velocity_ratio(reference, dt, joint, t.position, t.ratio.unwrap_or(1.0)) {
+    let unset = Target::new(joint, t.position, DVector::zeros(0)).at_crossing(t.crossing);
+    let target = match unset.clone().with_ratio_of(reference, dt, t.ratio.unwrap_or(1.0)) {
         Ok(target) => wanted_velocity(loaded, demo, index, target)?,
         Err(phasemp_core::reward::RewardError::OriginalDoesNotCross { .. }) => {
             let q = reference.column(joint);
-            let message = format!(
-                "the demonstration's joint {} ({}) never passes {} rad (its range is {:.4} to {:.4} rad)",
-                t.joint,
-                demo.names()[joint],
-                t.position,
-                q.min(),
-                q.max()
-            );
-            return Err(loaded.error_at(&targets.key(index, "position"), message).into());
+            let count = crossing_count(q.as_slice(), t.position);
+            let (key, message) = if count == 0 {
+                let message = format!(
+                    "the demonstration's joint {} ({}) never passes {} rad (its range is {:.4} to {:.4} rad)",
+                    t.joint,
+                    demo.names()[joint],
+                    t.position,
+                    q.min(),
+                    q.max()
+                );
+                ("position", message)
+            } else {
+                let message = format!(
+                    "is {}, but the demonstration's joint {} ({}) passes {} rad {count} time{}",
+                    t.crossing,
+                    t.joint,
+                    demo.names()[joint],
+                    t.position,
+                    if count == 1 { "" } else { "s" }
+                );
+                ("crossing", message)
+            };
+            return Err(loaded.error_at(&targets.key(index, key), message).into());
         }
         Err(e) => return Err(core("building the target")(e)),
     };
-    let original_velocity = original_velocity(demo, joint, t.position)?;
-    Ok(BuiltTarget { joint, position: t.position, target, original_velocity })
+    let original_velocity = original_velocity(demo, &unset)?;
+    Ok(BuiltTarget { joint, target, original_velocity })
 }
 
 /// `target` (the original crossing velocity, times the ratio) with

@@ -320,6 +320,18 @@ pub struct TargetSummary {
     pub reference: Reference,
     /// The original crossing velocity of every joint on both.
     pub original_velocity: crate::experiment::OriginalVelocity,
+    /// Which crossing of `position` is meant, from 1 (written only when
+    /// not the first).
+    #[serde(default = "first_crossing_number", skip_serializing_if = "is_first_crossing")]
+    pub crossing: usize,
+}
+
+fn first_crossing_number() -> usize {
+    1
+}
+
+fn is_first_crossing(n: &usize) -> bool {
+    *n == 1
 }
 
 /// One of several targets and how the optimized trajectory met it.
@@ -441,18 +453,19 @@ pub fn build(
     let (joint, position, half_window) = (setup.joint, first.position, first.half_window);
     let (reference, reference_dt) = setup.reference();
     let original = Timed { positions: reference, dt: reference_dt };
-    let cmp = compare(original, timed(&executions.optimized), joint, position, half_window)
+    let n = setup.target.crossing;
+    let cmp = compare(original, timed(&executions.optimized), joint, position, n, half_window)
         .map_err(core("measuring the trajectories"))?;
     let crossings = setup
         .targets
         .iter()
-        .map(|t| first_crossing(reference, reference_dt, t.joint, t.position))
+        .map(|t| t.crossing_on(reference, reference_dt))
         .collect::<Result<Vec<_>, _>>()
         .map_err(core("measuring the original trajectory"))?;
     let original_reward = Outcome::from_crossings(crossings, &setup.targets, c.reward.beta).reward;
     let executed_initial = match &executions.initial {
         e if e.executed => {
-            let m = trajectory_metrics(timed(e), reference, joint, position, half_window)
+            let m = trajectory_metrics(timed(e), reference, joint, position, n, half_window)
                 .map_err(core("measuring the executed mu_0"))?;
             Some(metrics(&m, e.outcome.reward))
         }
@@ -549,6 +562,7 @@ fn target_summary(setup: &Setup, index: usize) -> TargetSummary {
         velocity: target.velocity.iter().copied().collect(),
         reference: config.reference,
         original_velocity: setup.original_velocities[index].clone(),
+        crossing: target.crossing,
     }
 }
 
@@ -571,7 +585,7 @@ fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetRe
     }
     let optimized = &executions.optimized;
     let crossing = |q, dt, t: &phasemp_core::reward::Target| {
-        first_crossing(q, dt, t.joint, t.position).map_err(core("measuring a target's crossing"))
+        t.crossing_on(q, dt).map_err(core("measuring a target's crossing"))
     };
     (0..setup.targets.len())
         .map(|index| {

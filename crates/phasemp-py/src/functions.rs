@@ -151,6 +151,24 @@ fn first_crossing<'py>(
     Ok(crossing_to_py(py, c))
 }
 
+/// The n-th crossing (from 1) of `joint` through `position`: None, or
+/// (index, time, velocity of every joint). After a crossing the count
+/// resumes at the first sample not exactly at the position.
+#[pyfunction]
+#[pyo3(signature = (trajectory, dt, joint = 0, position = 0.1, n = 1))]
+fn nth_crossing<'py>(
+    py: Python<'py>,
+    trajectory: &Bound<'py, PyAny>,
+    dt: f64,
+    joint: usize,
+    position: f64,
+    n: usize,
+) -> PyResult<PyCrossing<'py>> {
+    let q = matrix(trajectory, "trajectory")?;
+    let c = crossing::nth_crossing(&q, dt, joint, position, n).map_err(error)?;
+    Ok(crossing_to_py(py, c))
+}
+
 /// The reward exp(-beta ||velocity - target||).
 #[pyfunction]
 #[pyo3(signature = (velocity, target, beta = 10.0))]
@@ -160,9 +178,11 @@ fn reward(velocity: &Bound<'_, PyAny>, target: &Bound<'_, PyAny>, beta: f64) -> 
 }
 
 /// The paper's target velocity vector: `joint` at `ratio` times its original
-/// crossing velocity, the other joints at theirs.
+/// crossing velocity, the other joints at theirs, at the `crossing`-th
+/// crossing (from 1).
 #[pyfunction]
-#[pyo3(signature = (trajectory, dt, joint = 0, position = 0.1, ratio = 2.0))]
+#[pyo3(signature = (trajectory, dt, joint = 0, position = 0.1, ratio = 2.0, *, crossing = 1))]
+#[allow(clippy::too_many_arguments)]
 fn target_velocity<'py>(
     py: Python<'py>,
     trajectory: &Bound<'py, PyAny>,
@@ -170,9 +190,11 @@ fn target_velocity<'py>(
     joint: usize,
     position: f64,
     ratio: f64,
+    crossing: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let q = matrix(trajectory, "trajectory")?;
-    let t = core_reward::Target::velocity_ratio(&q, dt, joint, position, ratio).map_err(error)?;
+    let unset = core_reward::Target::new(joint, position, nalgebra::DVector::zeros(0)).at_crossing(crossing);
+    let t = unset.with_ratio_of(&q, dt, ratio).map_err(error)?;
     Ok(to_array1(py, t.velocity.as_slice().to_vec()))
 }
 
@@ -228,6 +250,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(phase_rate_basis, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(first_crossing, m)?)?;
+    m.add_function(wrap_pyfunction!(nth_crossing, m)?)?;
     m.add_function(wrap_pyfunction!(reward, m)?)?;
     m.add_function(wrap_pyfunction!(target_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(resample, m)?)?;

@@ -76,6 +76,22 @@ impl Mode {
         let c = self.inner.first_crossing(&theta, joint, position).map_err(error)?;
         Ok(crossing_to_py(py, c))
     }
+
+    /// The n-th crossing (from 1) of theta's trajectory: None or (index,
+    /// time, velocity).
+    #[pyo3(signature = (theta, joint = 0, position = 0.1, n = 1))]
+    fn nth_crossing<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        joint: usize,
+        position: f64,
+        n: usize,
+    ) -> PyResult<PyCrossing<'py>> {
+        let theta = vector(theta, "theta")?;
+        let c = self.inner.nth_crossing(&theta, joint, position, n).map_err(error)?;
+        Ok(crossing_to_py(py, c))
+    }
 }
 
 /// The paper's mode: theta = [alpha_2..alpha_m, T, lambda], alpha_1 = 1.
@@ -186,7 +202,7 @@ fn rollout(
     beta: f64,
 ) -> PyResult<IdealRollout<Arc<dyn Parameterization>>> {
     let velocity = DVector::from_vec(vector(target, "target")?);
-    let target = Target { joint, position, velocity };
+    let target = Target::new(joint, position, velocity);
     IdealRollout::new(Arc::clone(&mode.inner), target, beta).map_err(error)
 }
 

@@ -14,7 +14,9 @@ use pyo3::types::PyDict;
 /// under ideal tracking (a convex program solved by Clarabel), and fits the
 /// paper's multi-phase parameters to it.
 ///
-/// targets: (joint, position, velocity) tuples, joint 0-based. The plan
+/// targets: (joint, position, velocity) tuples, joint 0-based, or
+/// (joint, position, velocity, crossing), crossing which crossing of the
+/// position is meant (from 1, default the first). The plan
 /// constrains only the joint's own velocity (the path sets the others'):
 /// velocity is that scalar, or a vector of every joint's velocity (as
 /// target_velocity() returns) of which the plan reads the joint's entry. A
@@ -38,7 +40,7 @@ fn plan<'py>(
     py: Python<'py>,
     primitive: &Primitive,
     dt: f64,
-    targets: Vec<(usize, f64, Bound<'py, PyAny>)>,
+    targets: Vec<Bound<'py, PyAny>>,
     settings: Option<&Bound<'py, PyDict>>,
     lam: f64,
     mode: Option<&Bound<'py, PyDict>>,
@@ -49,8 +51,11 @@ fn plan<'py>(
     let mode = multi_phase(py, mode)?;
     let joints = primitive.inner.joints();
     let targets = targets
-        .into_iter()
-        .map(|(joint, position, velocity)| target(joint, position, &velocity, joints))
+        .iter()
+        .map(|item| {
+            let (joint, position, velocity, crossing) = target_parts(item)?;
+            Ok(target(joint, position, &velocity, joints)?.at_crossing(crossing))
+        })
         .collect::<PyResult<Vec<_>>>()?;
     let problem = PlanProblem { demo: primitive.fitted(dt)?, targets, lambda: lam, mode };
     let p = py.detach(|| phasemp_core::plan::plan(&problem, &settings)).map_err(error)?;
@@ -60,6 +65,19 @@ fn plan<'py>(
 /// The multi-phase settings of a dict of `[phase]` keys (none: the paper's).
 pub(crate) fn multi_phase(py: Python<'_>, mode: Option<&Bound<'_, PyDict>>) -> PyResult<MultiPhaseSettings> {
     settings_from(py, mode, None, "mode settings", serde_json::from_value)
+}
+
+/// `(joint, position, velocity)` or `(joint, position, velocity, crossing)`,
+/// `crossing` which crossing of the position is meant (from 1; default 1).
+pub(crate) fn target_parts<'py>(
+    item: &Bound<'py, PyAny>,
+) -> PyResult<(usize, f64, Bound<'py, PyAny>, usize)> {
+    if let Ok((joint, position, velocity)) = item.extract::<(usize, f64, Bound<'py, PyAny>)>() {
+        return Ok((joint, position, velocity, 1));
+    }
+    item.extract::<(usize, f64, Bound<'py, PyAny>, usize)>().map_err(|_| {
+        error("a target is (joint, position, velocity) or (joint, position, velocity, crossing), joint 0-based, crossing from 1")
+    })
 }
 
 /// A plan target from Python: `velocity` a scalar (the joint's, 0 for the
@@ -74,7 +92,7 @@ fn target(joint: usize, position: f64, velocity: &Bound<'_, PyAny>, joints: usiz
     } else {
         DVector::from_vec(vector(velocity, "target velocity")?)
     };
-    Ok(Target { joint, position, velocity })
+    Ok(Target::new(joint, position, velocity))
 }
 
 fn plan_to_py(py: Python<'_>, p: Plan) -> PyResult<Bound<'_, PyDict>> {

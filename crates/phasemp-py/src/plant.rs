@@ -85,8 +85,7 @@ impl PyPlant {
         if q.iter().any(|x| !x.is_finite()) {
             return Outcome::non_finite();
         }
-        let crossings: Result<Vec<_>, _> =
-            self.targets.iter().map(|t| first_crossing(q, dt, t.joint, t.position)).collect();
+        let crossings: Result<Vec<_>, _> = self.targets.iter().map(|t| t.crossing_on(q, dt)).collect();
         match crossings {
             Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.beta),
             Err(e) => Outcome::failed(e),

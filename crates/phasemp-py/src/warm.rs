@@ -174,19 +174,19 @@ fn result_to_py<'py>(py: Python<'py>, r: &WarmStartResult) -> PyResult<Bound<'py
     Ok(d)
 }
 
-/// One `(joint, position, velocity)` tuple, or a list of them.
+/// One `(joint, position, velocity[, crossing])` tuple, or a list of them.
 fn targets_of(target: &Bound<'_, PyAny>) -> PyResult<Vec<Target>> {
-    let one = |(joint, position, velocity): (usize, f64, Bound<'_, PyAny>)| -> PyResult<Target> {
+    let one = |(joint, position, velocity, crossing): (usize, f64, Bound<'_, PyAny>, usize)| {
         let velocity = DVector::from_vec(vector(&velocity, "target velocity")?);
-        Ok(Target { joint, position, velocity })
+        Ok(Target::new(joint, position, velocity).at_crossing(crossing))
     };
-    if let Ok(single) = target.extract::<(usize, f64, Bound<'_, PyAny>)>() {
+    if let Ok(single) = crate::plan::target_parts(target) {
         return Ok(vec![one(single)?]);
     }
-    let many: Vec<(usize, f64, Bound<'_, PyAny>)> = target.extract().map_err(|_| {
-        error("target: expected (joint, position, velocity) or a list of such tuples".to_string())
+    let many: Vec<Bound<'_, PyAny>> = target.extract().map_err(|_| {
+        error("target: expected (joint, position, velocity[, crossing]) or a list of such tuples")
     })?;
-    many.into_iter().map(one).collect()
+    many.iter().map(|item| one(crate::plan::target_parts(item)?)).collect()
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

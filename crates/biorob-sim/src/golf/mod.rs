@@ -24,7 +24,8 @@ use serde::{Deserialize, Serialize};
 use crate::desired::DesiredTrajectory;
 use crate::error::SimError;
 use crate::model::{ArmModel, BallParams, GolfModel, Joints};
-use crate::track::{Executed, TrackOptions, first_crossing, track_in_scene};
+use crate::track::{Executed, TrackOptions, track_in_scene};
+use phasemp_core::crossing::CrossingCounter;
 
 mod ball;
 pub mod lab;
@@ -148,11 +149,32 @@ impl Putt {
         joint: usize,
         position: f64,
     ) -> Result<Self, SimError> {
+        Self::at_crossing(model, green, reference, rate_hz, joint, position, 1)
+    }
+
+    /// As [`Putt::new`], the ball placed at the `n`-th crossing (from 1;
+    /// docs/method.md §2.5) of `position` in `reference`.
+    pub fn at_crossing(
+        model: &ArmModel,
+        green: GreenSettings,
+        reference: &[Joints],
+        rate_hz: f64,
+        joint: usize,
+        position: f64,
+        n: usize,
+    ) -> Result<Self, SimError> {
         let golf = golf_of(model)?;
         green.check(golf.ball.hole_diameter / 2.0)?;
-        let t = first_crossing(reference, joint, position).ok_or_else(|| {
+        if joint >= reference.first().map_or(0, |q| q.len()) {
+            return Err(SimError::InvalidInput(format!("joint {} is not a joint of the arm", joint + 1)));
+        }
+        let mut counter =
+            CrossingCounter::new(position, n).map_err(|e| SimError::InvalidInput(e.to_string()))?;
+        let t = reference.iter().find_map(|q| counter.push(q[joint])).ok_or_else(|| {
+            let times =
+                if n == 1 { "never crosses".to_string() } else { format!("crosses fewer than {n} times") };
             SimError::InvalidInput(format!(
-                "the reference trajectory never crosses {position} rad with joint {}",
+                "the reference trajectory {times} {position} rad with joint {}",
                 joint + 1
             ))
         })?;

@@ -78,6 +78,17 @@ fn target_position_never_crossed() {
 }
 
 #[test]
+fn target_crossing_beyond_the_demonstrations() {
+    let (t, config) = with_config("[target]\ncrossing = 5\n");
+    optimize_fails(
+        &t,
+        &config,
+        2,
+        &["e.toml:5:12: target.crossing: is 5,", "joint 1 (j1) passes 0.1 rad 2 times"],
+    );
+}
+
+#[test]
 fn arm_rollouts_with_a_missing_model_file() {
     // The default model, ../data/biorob.xml next to the config, is not there.
     let (t, config) = with_config("[rollout]\nkind = \"arm\"\n");

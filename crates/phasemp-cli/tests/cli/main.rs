@@ -312,15 +312,55 @@ fn the_amplitude_about_the_start_keeps_the_pose_and_the_path_and_meets_the_targe
 /// in a trajectory CSV, by the rule of docs/method.md §2.5, written here
 /// from the file alone.
 fn crossing_velocity_in_csv(csv: &std::path::Path, joint: usize, position: f64) -> Option<f64> {
+    crossings_in_csv(csv, joint, position).first().map(|c| c.1)
+}
+
+/// Every interval of a trajectory CSV where `joint` (0-based) crosses
+/// `position`, as (time, velocity of the joint); on a trajectory with no
+/// sample exactly at `position` these are its crossings, in order.
+fn crossings_in_csv(csv: &std::path::Path, joint: usize, position: f64) -> Vec<(f64, f64)> {
     let text = fs::read_to_string(csv).unwrap();
     let rows: Vec<Vec<f64>> =
         text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    rows.windows(2).find_map(|w| {
-        let (a, b) = (w[0][joint + 1] - position, w[1][joint + 1] - position);
-        let crosses =
-            w[0][joint + 1] != w[1][joint + 1] && ((a <= 0.0 && b >= 0.0) || (a >= 0.0 && b <= 0.0));
-        crosses.then(|| (w[1][joint + 1] - w[0][joint + 1]) / (w[1][0] - w[0][0]))
-    })
+    assert!(rows.iter().all(|r| r[joint + 1] != position), "a sample exactly at {position}");
+    rows.windows(2)
+        .filter_map(|w| {
+            let (a, b) = (w[0][joint + 1] - position, w[1][joint + 1] - position);
+            let crosses =
+                w[0][joint + 1] != w[1][joint + 1] && ((a <= 0.0 && b >= 0.0) || (a >= 0.0 && b <= 0.0));
+            crosses.then(|| (w[0][0], (w[1][joint + 1] - w[0][joint + 1]) / (w[1][0] - w[0][0])))
+        })
+        .collect()
+}
+
+/// Joint 1 passes -0.2 rad twice, back on the backswing and forwards on
+/// the downswing: `crossing = 2` makes the downswing's the target.
+#[test]
+fn a_target_at_its_second_crossing_is_met_there() {
+    let t = Tmp::new();
+    let demo = crate::golden::repo().join("data/original_trajectory.mcap");
+    let extra = "[target]\njoint = 1\nposition = -0.2\ncrossing = 2\nratio = 2.0\n[optimizer]\niterations = 60\nsamples = 50\n";
+    let config = t.config("second.toml", &demo, extra);
+    let out = t.path("run");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+    let summary = json(&out.join("summary.json"));
+    assert_eq!(summary["target"]["crossing"], 2);
+    let wanted = f64s(&summary["target"]["velocity"])[0];
+    let original = crossings_in_csv(&out.join("original.csv"), 0, -0.2);
+    assert_eq!(original.len(), 2, "{original:?}");
+    assert!(original[0].1 < 0.0 && original[1].1 > 0.0, "back, then forwards: {original:?}");
+    assert!(
+        (wanted / (2.0 * original[1].1) - 1.0).abs() < 1e-6,
+        "twice the downswing (CSV times have 9 decimals)'s {}",
+        original[1].1
+    );
+    assert!((summary["original"]["crossing_time"].as_f64().unwrap() - original[1].0).abs() < 1e-9);
+    let optimized = crossings_in_csv(&out.join("optimized.csv"), 0, -0.2);
+    let error = (optimized[1].1 / wanted - 1.0).abs();
+    assert!(error < 0.03, "the optimized downswing passes at {} rad/s, target {wanted}", optimized[1].1);
+    assert!(optimized[0].1 < 0.0, "the backswing still passes first");
+    let config_out = fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config_out.contains("crossing = 2"), "{config_out}");
 }
 
 #[test]

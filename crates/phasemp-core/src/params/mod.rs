@@ -12,6 +12,7 @@ use crate::basis::BasisError;
 use crate::crossing::{Crossing, CrossingError, check_target, crosses};
 use crate::phase::{PhaseCache, PhaseError, uniform_phase};
 use crate::primitive::{Amplitude, AmplitudeForm, FittedDemo, Primitive, PrimitiveError};
+use crate::reward::Target;
 use crate::rwr::Bounds;
 use crate::screen::{Level, Screen, Side};
 use nalgebra::{DMatrix, DVector};
@@ -139,6 +140,34 @@ pub trait Parameterization: Send + Sync {
             },
             crossing => Ok(crossing),
         }
+    }
+
+    /// The `n`-th crossing (from 1) of `joint` through `position`
+    /// ([`crate::crossing::nth_crossing`]); the first is
+    /// [`Parameterization::first_crossing`]'s.
+    fn nth_crossing(
+        &self,
+        theta: &[f64],
+        joint: usize,
+        position: f64,
+        n: usize,
+    ) -> Result<Option<Crossing>, ParamError> {
+        if n == 1 {
+            return self.first_crossing(theta, joint, position);
+        }
+        let q = self.trajectory(theta)?;
+        match crate::crossing::nth_crossing(&q, self.dt(), joint, position, n)? {
+            None => match q.iter().position(|v| !v.is_finite()) {
+                Some(i) => Err(ParamError::NonFinite { sample: i % q.nrows(), joint: i / q.nrows() }),
+                None => Ok(None),
+            },
+            crossing => Ok(crossing),
+        }
+    }
+
+    /// `target`'s crossing on the trajectory of `theta`.
+    fn target_crossing(&self, theta: &[f64], target: &Target) -> Result<Option<Crossing>, ParamError> {
+        self.nth_crossing(theta, target.joint, target.position, target.crossing)
     }
 
     /// Number of parameters.

@@ -59,8 +59,11 @@ pub enum PlanError {
         /// What is wrong with it.
         reason: String,
     },
-    /// The joint never crosses the position along the path.
-    #[error("velocity target {} ({}): the path never crosses that position", .index + 1, Named(.target))]
+    /// The joint never crosses the position along the path (or fewer
+    /// times than the target's crossing number).
+    #[error("velocity target {} ({}): the path {}", .index + 1, Named(.target),
+        if .target.crossing == 1 { "never crosses that position".to_string() }
+        else { format!("crosses that position fewer than {} times", .target.crossing) })]
     NoCrossing {
         /// Index of the target.
         index: usize,

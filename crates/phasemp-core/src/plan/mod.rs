@@ -103,7 +103,6 @@ pub use path::path_derivatives;
 pub use problem::PlanProblem;
 pub use settings::PlanSettings;
 
-use crate::crossing::first_crossing;
 use crate::params::{MultiPhase, Parameterization};
 use crate::reward::Target;
 use fit::PhaseFit;
@@ -236,14 +235,10 @@ fn refine(
     Ok((best, solves))
 }
 
-/// The sample index of each target's first crossing on `trajectory` (the
-/// fit is anchored there), skipping targets that do not cross.
+/// The sample index of each target's crossing on `trajectory` (the fit is
+/// anchored there), skipping targets that do not cross.
 fn crossing_samples(trajectory: &DMatrix<f64>, dt: f64, targets: &[Target]) -> Vec<usize> {
-    targets
-        .iter()
-        .filter_map(|t| first_crossing(trajectory, dt, t.joint, t.position).ok().flatten())
-        .map(|x| x.index)
-        .collect()
+    targets.iter().filter_map(|t| t.crossing_on(trajectory, dt).ok().flatten()).map(|x| x.index).collect()
 }
 
 /// How well `theta` reproduces the plan: its velocities under ideal
@@ -258,7 +253,7 @@ fn fit_report(
 ) -> Result<FitReport, PlanError> {
     let achieved = targets
         .iter()
-        .map(|t| Ok(multi.first_crossing(theta, t.joint, t.position)?.map(|x| x.velocity[t.joint])))
+        .map(|t| Ok(multi.target_crossing(theta, t)?.map(|x| x.velocity[t.joint])))
         .collect::<Result<Vec<_>, PlanError>>()?;
     Ok(FitReport {
         phase,

@@ -5,7 +5,6 @@
 //! of docs/method.md §2.5 with the relative error to the targets.
 
 use super::PlanError;
-use crate::crossing::first_crossing;
 use crate::reward::Target;
 use nalgebra::DMatrix;
 use std::fmt;
@@ -24,6 +23,9 @@ impl fmt::Display for Named<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let t = self.0;
         write!(f, "joint {} through {} rad", t.joint + 1, t.position)?;
+        if t.crossing != 1 {
+            write!(f, " (crossing {})", t.crossing)?;
+        }
         match t.velocity.get(t.joint) {
             Some(v) => write!(f, " at {v} rad/s"),
             None => Ok(()),
@@ -41,6 +43,9 @@ fn problem_with(t: &Target, joints: usize) -> Option<String> {
     }
     if !t.position.is_finite() {
         return Some("position is not finite".into());
+    }
+    if t.crossing == 0 {
+        return Some("crossing is counted from 1 (the first), got 0".into());
     }
     if let Some(d) = (0..joints).find(|&d| !t.velocity[d].is_finite()) {
         // The plan reads only the joint's own entry, but a target is one
@@ -81,8 +86,5 @@ pub(super) fn measure(
     dt: f64,
     targets: &[Target],
 ) -> Result<Vec<Option<f64>>, PlanError> {
-    targets
-        .iter()
-        .map(|t| Ok(first_crossing(trajectory, dt, t.joint, t.position)?.map(|x| x.velocity[t.joint])))
-        .collect()
+    targets.iter().map(|t| Ok(t.crossing_on(trajectory, dt)?.map(|x| x.velocity[t.joint]))).collect()
 }

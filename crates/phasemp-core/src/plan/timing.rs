@@ -9,7 +9,7 @@ use super::qp::{Constraints, Quadratic, is_infeasible, solve_clarabel};
 use super::target::goal;
 use super::{PlanError, PlanSettings, is_positive};
 use crate::basis::PHASE_RANGE;
-use crate::crossing::crosses;
+use crate::crossing::CrossingCounter;
 use crate::primitive::{Amplitude, Primitive};
 use crate::reward::Target;
 use clarabel::solver::SolverStatus;
@@ -39,12 +39,13 @@ impl Program<'_> {
         self.rate0 * self.rate0
     }
 
-    /// The phase of the first crossing of target `c` along the path, and
-    /// the direction check there.
+    /// The phase of target `c`'s crossing along the path (its first, or
+    /// the one it names, counted on the grid), and the direction check there.
     pub(super) fn crossing(&self, primitive: &Primitive, index: usize, c: &Target) -> Result<f64, PlanError> {
         let path = self.path;
         let j = c.joint;
-        let interval = (0..path.z.len() - 1).find(|&i| crosses(path.q[i][j], path.q[i + 1][j], c.position));
+        let mut counter = CrossingCounter::new(c.position, c.crossing)?;
+        let interval = path.q.iter().find_map(|q| counter.push(q[j]));
         let Some(i) = interval else {
             return Err(PlanError::NoCrossing { index, target: Box::new(c.clone()) });
         };

@@ -1,5 +1,7 @@
 use nalgebra::DMatrix;
-use phasemp_core::crossing::{CrossingError, crosses, first_crossing, velocities};
+use phasemp_core::crossing::{
+    CrossingCounter, CrossingError, crosses, first_crossing, nth_crossing, velocities,
+};
 use phasemp_core::reward::{RewardError, Target, reward};
 
 fn one_joint(values: &[f64]) -> DMatrix<f64> {
@@ -72,7 +74,7 @@ fn the_papers_target_doubles_one_joint_and_keeps_the_others() {
 
 #[test]
 fn a_target_is_checked_against_the_trajectories_it_is_for() {
-    let target = Target { joint: 1, position: 0.1, velocity: nalgebra::DVector::from_vec(vec![1.0, 2.0]) };
+    let target = Target::new(1, 0.1, nalgebra::DVector::from_vec(vec![1.0, 2.0]));
     assert_eq!(target.check(2), Ok(()));
     let err = |t: &Target, joints| t.check(joints).unwrap_err();
     assert_eq!(err(&target, 1), RewardError::Crossing(CrossingError::NoSuchJoint { joint: 1, joints: 1 }));
@@ -92,4 +94,95 @@ fn bad_crossing_input_is_rejected() {
         Err(CrossingError::NoSuchJoint { joint: 1, joints: 1 })
     ));
     assert!(matches!(first_crossing(&q, 1.0, 0, f64::NAN), Err(CrossingError::BadPosition(_))));
+}
+
+/// The n-th crossing written from the documented rule, independently of
+/// the counter: crossing intervals found by [`crosses`], each after the
+/// previous one's end, which is the first later sample not at `p`.
+fn nth_by_rule(q: &[f64], p: f64, n: usize) -> Option<usize> {
+    let mut from = 0;
+    for k in 1..=n {
+        let t = (from..q.len().saturating_sub(1)).find(|&t| crosses(q[t], q[t + 1], p))?;
+        if k == n {
+            return Some(t);
+        }
+        from = (t + 1..q.len()).find(|&s| q[s] != p)?;
+    }
+    None
+}
+
+#[test]
+fn later_crossings_count_passages_through_the_position() {
+    let at = |values: &[f64], p, n| nth_crossing(&one_joint(values), 1.0, 0, p, n).unwrap().map(|c| c.index);
+    // Up, down, up through 0.5: three crossings, then none.
+    let zigzag = [0.0, 1.0, 0.0, 1.0];
+    assert_eq!([1, 2, 3, 4].map(|n| at(&zigzag, 0.5, n)), [Some(0), Some(1), Some(2), None]);
+    // Reaching the position, resting on it and going on is one crossing.
+    let through = [0.0, 0.5, 0.5, 1.0, 0.0];
+    assert_eq!([1, 2, 3].map(|n| at(&through, 0.5, n)), [Some(0), Some(3), None]);
+    // Touching it and going back is a crossing, and so is reaching it again.
+    let touches = [-1.0, 0.0, -1.0, 0.0, 1.0];
+    assert_eq!([1, 2, 3].map(|n| at(&touches, 0.0, n)), [Some(0), Some(2), None]);
+    // The second crossing's velocity is at its own interval.
+    let c = nth_crossing(&one_joint(&zigzag), 0.5, 0, 0.5, 2).unwrap().unwrap();
+    assert_eq!((c.index, c.time, c.velocity[0]), (1, 0.5, -2.0));
+    assert_eq!(nth_crossing(&one_joint(&zigzag), 1.0, 0, 0.5, 0), Err(CrossingError::NoCrossingNumber));
+    assert_eq!(CrossingCounter::new(0.5, 0).unwrap_err(), CrossingError::NoCrossingNumber);
+}
+
+#[test]
+fn the_counter_fed_sample_by_sample_finds_the_crossing_once_known() {
+    let q = [0.0, 1.0, 0.5, 0.5, 0.0, 1.0];
+    let mut counter = CrossingCounter::new(0.5, 2).unwrap();
+    let answers: Vec<Option<usize>> = q.iter().map(|&x| counter.push(x)).collect();
+    // The second crossing (down, resting at 0.5) is known at sample 2 and kept.
+    assert_eq!(answers, [None, None, Some(1), Some(1), Some(1), Some(1)]);
+    assert_eq!((counter.found(), counter.seen()), (Some(1), 2));
+    let mut all = CrossingCounter::new(0.5, usize::MAX).unwrap();
+    q.iter().for_each(|&x| _ = all.push(x));
+    assert_eq!((all.found(), all.seen()), (None, 3), "up, down (with a rest), up");
+}
+
+proptest::proptest! {
+    /// On random walks over a grid that lands on the position exactly, the
+    /// n-th crossing is the rule's, the first is `first_crossing`'s, and
+    /// later ones come strictly later.
+    #[test]
+    fn nth_crossing_follows_the_rule(steps in proptest::collection::vec(-2i32..=2, 2..60), p in -2i32..=2) {
+        let mut level = 0i32;
+        let q: Vec<f64> = steps.iter().map(|s| { level += s; f64::from(level) * 0.25 }).collect();
+        let p = f64::from(p) * 0.25;
+        let m = one_joint(&q);
+        let first = first_crossing(&m, 1.0, 0, p).unwrap().map(|c| c.index);
+        proptest::prop_assert_eq!(nth_crossing(&m, 1.0, 0, p, 1).unwrap().map(|c| c.index), first);
+        let mut previous = None;
+        for n in 1..=q.len() {
+            let found = nth_crossing(&m, 1.0, 0, p, n).unwrap().map(|c| c.index);
+            proptest::prop_assert_eq!(found, nth_by_rule(&q, p, n), "crossing {}", n);
+            if let (Some(a), Some(b)) = (previous, found) {
+                proptest::prop_assert!(b > a);
+            }
+            if found.is_none() {
+                break;
+            }
+            previous = found;
+        }
+    }
+}
+
+#[test]
+fn a_target_at_a_later_crossing_measures_the_original_there() {
+    // Joint 1 goes up through 0.5, down through it, up again; joint 2 ramps.
+    let q = DMatrix::from_row_slice(5, 2, &[0.0, 0.0, 1.0, 0.1, 0.0, 0.2, 1.0, 0.3, 1.5, 0.4]);
+    let target =
+        Target::new(0, 0.5, nalgebra::DVector::zeros(0)).at_crossing(2).with_ratio_of(&q, 1.0, 0.5).unwrap();
+    assert_eq!(target.velocity.as_slice(), &[-0.5, 0.1], "half of joint 1's -1 rad/s going down");
+    let found = target.crossing_on(&q, 1.0).unwrap().unwrap();
+    assert_eq!(found.index, 1);
+    let fourth = Target::new(0, 0.5, nalgebra::DVector::zeros(0)).at_crossing(4).with_ratio_of(&q, 1.0, 2.0);
+    let e = fourth.unwrap_err();
+    assert_eq!(e, RewardError::OriginalDoesNotCross { joint: 0, position: 0.5, crossing: 4 });
+    assert_eq!(e.to_string(), "the original trajectory's joint 1 crosses 0.5 fewer than 4 times");
+    let zero = Target { crossing: 0, ..target };
+    assert_eq!(zero.check(2), Err(RewardError::Crossing(CrossingError::NoCrossingNumber)));
 }

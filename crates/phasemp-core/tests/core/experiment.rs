@@ -19,7 +19,7 @@ fn run<P: Parameterization + Clone>(param: P, variance: Vec<f64>, iterations: us
     optimize(&mut rwr, &rollout, iterations, |_, _| ControlFlow::Continue(())).unwrap();
     let optimized = param.trajectory(&rwr.projected_mean()).unwrap();
     let comparison =
-        compare(Timed { positions: &original, dt }, Timed { positions: &optimized, dt }, 0, 0.1, 0.5)
+        compare(Timed { positions: &original, dt }, Timed { positions: &optimized, dt }, 0, 0.1, 1, 0.5)
             .unwrap();
     Run { comparison, target }
 }

@@ -5,7 +5,7 @@ use proptest::prelude::*;
 #[test]
 fn a_constant_velocity_has_the_same_peak_near_and_far() {
     let q = DMatrix::from_fn(201, 1, |t, _| t as f64 * 0.01 * 0.5);
-    let m = trajectory_metrics(Timed { positions: &q, dt: 0.01 }, &q, 0, 0.5, 0.5).unwrap();
+    let m = trajectory_metrics(Timed { positions: &q, dt: 0.01 }, &q, 0, 0.5, 1, 0.5).unwrap();
     assert!((m.crossing_time.unwrap() - 0.99).abs() < 1e-12);
     assert!((m.duration - 2.0).abs() < 1e-12);
     assert!((m.peak_speed_near.unwrap()[0] - 0.5).abs() < 1e-12);
@@ -22,14 +22,14 @@ fn the_window_splits_near_from_far() {
         let time = t as f64 * dt;
         if time <= 1.0 { time } else { 1.0 + 3.0 * (time - 1.0) }
     });
-    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 0.5, 0.2).unwrap();
+    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 0.5, 1, 0.2).unwrap();
     assert!((m.peak_speed_near.unwrap()[0] - 1.0).abs() < 1e-9);
     assert!((m.peak_speed_far[0] - 3.0).abs() < 1e-9);
-    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 2.5, 0.2).unwrap();
+    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 2.5, 1, 0.2).unwrap();
     assert!((m.peak_speed_near.unwrap()[0] - 3.0).abs() < 1e-9);
     assert!((m.peak_speed_far[0] - 3.0).abs() < 1e-9);
     // Without a crossing, every sample is "far".
-    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 10.0, 0.1).unwrap();
+    let m = trajectory_metrics(Timed { positions: &q, dt }, &q, 0, 10.0, 1, 0.1).unwrap();
     assert!(m.peak_speed_near.is_none() && m.crossing_time.is_none());
     assert!((m.peak_speed_far[0] - 3.0).abs() < 1e-9);
 }
@@ -66,8 +66,8 @@ fn mean_squared_acceleration_of_a_parabola() {
 #[test]
 fn comparing_a_trajectory_with_itself_gives_unit_ratios() {
     let q = DMatrix::from_fn(300, 2, |t, j| (t as f64 * 0.02 + j as f64).sin());
-    let c =
-        compare(Timed { positions: &q, dt: 0.01 }, Timed { positions: &q, dt: 0.01 }, 0, 0.5, 0.5).unwrap();
+    let c = compare(Timed { positions: &q, dt: 0.01 }, Timed { positions: &q, dt: 0.01 }, 0, 0.5, 1, 0.5)
+        .unwrap();
     assert_eq!(c.original, c.optimized);
     assert!(c.peak_speed_far_ratio.iter().all(|r| *r == 1.0));
     assert!(c.peak_speed_near_ratio.unwrap().iter().all(|r| *r == 1.0));

@@ -12,7 +12,7 @@ use std::ops::ControlFlow;
 /// the plan reads only that entry, so the others are 0.
 fn asked(joint: usize, position: f64, velocity: f64) -> Target {
     let velocity = DVector::from_fn(4, |d, _| if d == joint { velocity } else { 0.0 });
-    Target { joint, position, velocity }
+    Target::new(joint, position, velocity)
 }
 
 /// The velocity `t` asks of its joint.
@@ -135,8 +135,8 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
 
     let dt = s.dt;
     let timed = |q| Timed { positions: q, dt };
-    let plan_cmp = compare(timed(&original), timed(&p.trajectory), 0, 0.1, 0.5).unwrap();
-    let rwr_cmp = compare(timed(&original), timed(&rwr_q), 0, 0.1, 0.5).unwrap();
+    let plan_cmp = compare(timed(&original), timed(&p.trajectory), 0, 0.1, 1, 0.5).unwrap();
+    let rwr_cmp = compare(timed(&original), timed(&rwr_q), 0, 0.1, 1, 0.5).unwrap();
     let (plan_far, rwr_far) = (plan_cmp.peak_speed_far_ratio[0], rwr_cmp.peak_speed_far_ratio[0]);
     let v_rwr = rwr_cmp.optimized.crossing_velocity.as_ref().unwrap()[0];
 
@@ -148,7 +148,7 @@ fn sec_va_target_is_met_and_far_speed_is_no_worse_than_rwr() {
     let fit_error = (0..fit_phase.len().max(p.phase.len()))
         .map(|t| (ext(&fit_phase, t) - ext(&p.phase, t)).abs())
         .fold(0.0, f64::max);
-    let fit_cmp = compare(timed(&original), timed(&fitted), 0, 0.1, 0.5).unwrap();
+    let fit_cmp = compare(timed(&original), timed(&fitted), 0, 0.1, 1, 0.5).unwrap();
     println!(
         "Sec. V-A: target {goal:.4}; plan {v:.4} (error {error:.2e}, T = {}, {} solves, far x {plan_far:.3}); \
          RWR {v_rwr:.4} (far x {rwr_far:.3}); fitted theta {v_fit:.4} (error {:.2e}, max |dz| {fit_error:.3}, \
@@ -210,6 +210,39 @@ fn two_targets_on_one_joint_are_met_together() {
         assert_eq!(*a, Some(crossing_velocity(&fitted, s.dt, c.joint, c.position)));
     }
     assert!(p.fit.anchored && p.fit.velocity_error < 5e-3, "fitted theta crosses at {fit:?}");
+}
+
+/// A target at the second crossing of -0.2 rad (the downswing, moving
+/// forwards; the first is the backswing's, moving back) is planned at that
+/// passage of the path, and the ideal rollouts measure it there.
+#[test]
+fn a_target_at_its_second_crossing_is_planned_there() {
+    let s = paper_setup();
+    let original = s.primitive.trajectory(&uniform_phase(s.t0).unwrap(), 1.0).unwrap();
+    let second = |q: &DMatrix<f64>| nth_crossing(q, s.dt, 0, -0.2, 2).unwrap().expect("crosses twice");
+    let (back, down) = (crossing_velocity(&original, s.dt, 0, -0.2), second(&original).velocity[0]);
+    assert!(back < 0.0 && down > 0.0, "back {back}, down {down}");
+    let target = asked(0, -0.2, 1.5 * down).at_crossing(2);
+    let p = plan(&problem(&s, std::slice::from_ref(&target)), &PlanSettings::default()).unwrap();
+    check_time_samples(&p, s.dt);
+    let v = second(&p.trajectory).velocity[0];
+    assert!(
+        (v / goal(&target) - 1.0).abs() < 5e-3,
+        "the plan's second crossing at {v}, asked {}",
+        goal(&target)
+    );
+    assert_eq!(p.achieved, vec![Some(v)]);
+    // The fitted theta's rollout meets it at the same crossing.
+    let multi = MultiPhaseSettings::default().check(&s.demo).unwrap();
+    let rollout = IdealRollout::new(multi.clone(), target.clone(), 10.0).unwrap();
+    let fitted = multi.trajectory(&p.theta).unwrap();
+    assert_eq!(rollout.crossing(&p.theta).unwrap(), Some(second(&fitted)));
+    assert!(p.fit.velocity_error < 5e-3, "{:?}", p.fit);
+    // There is no third crossing to plan.
+    let third = asked(0, -0.2, down).at_crossing(3);
+    let e = plan(&problem(&s, &[third]), &PlanSettings::default()).unwrap_err();
+    assert!(matches!(e, PlanError::NoCrossing { index: 0, .. }), "{e}");
+    assert!(e.to_string().contains("(crossing 3)") && e.to_string().contains("fewer than 3 times"), "{e}");
 }
 
 #[test]
@@ -372,7 +405,7 @@ mod robustness {
                 .into_iter()
                 .map(|(joint, position, velocity)| {
                     let velocity = DVector::from_fn(2, |d, _| if d == joint { velocity } else { 0.0 });
-                    Target { joint, position, velocity }
+                    Target::new(joint, position, velocity)
                 })
                 .collect();
             let settings = PlanSettings {

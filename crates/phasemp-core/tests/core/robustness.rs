@@ -73,7 +73,7 @@ proptest! {
         let _ = crossing::velocities(&q, dt);
         let _ = reward(&v, &w, beta);
         let _ = Target::velocity_ratio(&q, dt, joint, p, ratio);
-        let _ = metrics::trajectory_metrics(Timed { positions: &q, dt }, &q, joint, p, 0.5);
+        let _ = metrics::trajectory_metrics(Timed { positions: &q, dt }, &q, joint, p, 1, 0.5);
         let _ = metrics::path_deviation(&q, &q);
         let _ = metrics::mean_squared_acceleration(&q, dt);
     }
@@ -109,7 +109,7 @@ proptest! {
         if let Ok(mp) = settings.check(&fitted) {
             let _ = mp.trajectory(&theta);
             let _ = mp.first_crossing(&theta, joint, p);
-            let target = Target { joint, position: p, velocity: nalgebra::DVector::from_element(2, 0.5) };
+            let target = Target::new(joint, p, nalgebra::DVector::from_element(2, 0.5));
             if let Ok(rollout) = IdealRollout::new(mp, target, 10.0) {
                 let _ = rollout.evaluate(&theta);
             }

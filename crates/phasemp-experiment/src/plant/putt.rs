@@ -44,7 +44,8 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
         .map(|r| std::array::from_fn(|j| r[j]))
         .collect::<Vec<_>>();
     let target = context.single_target("putt")?;
-    let putt = Putt::new(&model, green, &recording, context.demo.rate, target.joint, target.position)
+    let (rate, joint, position) = (context.demo.rate, target.joint, target.position);
+    let putt = Putt::at_crossing(&model, green, &recording, rate, joint, position, target.crossing)
         .map_err(sim_error("placing the ball"))?;
     let mut plant = Putting { parts, putt, kind: c.reward.kind, beta_distance: c.reward.beta_distance };
     let mu0 = context.param.initial_mean();

@@ -66,13 +66,26 @@ def first_crossing(
 ) -> Optional[Tuple[int, float, Array]]:
     """None, or (index, time = index * dt, velocity of every joint) at the first crossing."""
 
+def nth_crossing(
+    trajectory: ArrayLike, dt: float, joint: int = 0, position: float = 0.1, n: int = 1
+) -> Optional[Tuple[int, float, Array]]:
+    """As first_crossing, at the n-th crossing (from 1): after a crossing the count resumes at the
+    first sample not exactly at the position."""
+
 def reward(velocity: ArrayLike, target: ArrayLike, beta: float = 10.0) -> float:
     """exp(-beta ||velocity - target||)."""
 
 def target_velocity(
-    trajectory: ArrayLike, dt: float, joint: int = 0, position: float = 0.1, ratio: float = 2.0
+    trajectory: ArrayLike,
+    dt: float,
+    joint: int = 0,
+    position: float = 0.1,
+    ratio: float = 2.0,
+    *,
+    crossing: int = 1,
 ) -> Array:
-    """The paper's target: `joint` at ratio x its original crossing velocity, the others unchanged."""
+    """The paper's target: `joint` at ratio x its original crossing velocity, the others unchanged,
+    at the crossing-th crossing of `position` (from 1)."""
 
 def resample(times: ArrayLike, values: ArrayLike, new_times: ArrayLike) -> Array:
     """Natural cubic spline through (times, values), values (n,) or (n, D), at new_times."""
@@ -98,6 +111,9 @@ class Mode:
     def trajectory(self, theta: ArrayLike) -> Array: ...
     def first_crossing(
         self, theta: ArrayLike, joint: int = 0, position: float = 0.1
+    ) -> Optional[Tuple[int, float, Array]]: ...
+    def nth_crossing(
+        self, theta: ArrayLike, joint: int = 0, position: float = 0.1, n: int = 1
     ) -> Optional[Tuple[int, float, Array]]: ...
 
 class MultiPhase(Mode):
@@ -304,7 +320,9 @@ def run_experiment(
 def plan(
     primitive: Primitive,
     dt: float,
-    targets: Sequence[Tuple[int, float, Union[float, ArrayLike]]],
+    targets: Sequence[
+        Union[Tuple[int, float, Union[float, ArrayLike]], Tuple[int, float, Union[float, ArrayLike], int]]
+    ],
     settings: Optional[dict] = None,
     *,
     lam: float = 1.0,
@@ -328,7 +346,8 @@ def plan(
     The plan constrains only each target joint's own velocity (the path sets the others'):
     velocity is that scalar, or every joint's velocity (as target_velocity() returns) of which
     the joint's entry is read. A scalar v stands for v at the joint and 0 elsewhere (entries
-    that change nothing but must be finite, so not NaN). lam: the path's amplitude; mode: the
+    that change nothing but must be finite, so not NaN). A fourth entry says which crossing of
+    the position is meant (from 1, default the first). lam: the path's amplitude; mode: the
     multi-phase mode the plan is fitted to, keys of a config's [phase] section (default the
     paper's). The plan's settings are the keys of a config's [plan] section, as the dict
     `settings` or as keyword arguments. Unknown keys raise PhasempError naming them."""
@@ -359,7 +378,11 @@ class WarmStart:
         self,
         primitive: Primitive,
         dt: float,
-        target: Union[Tuple[int, float, ArrayLike], Sequence[Tuple[int, float, ArrayLike]]],
+        target: Union[
+            Tuple[int, float, ArrayLike],
+            Tuple[int, float, ArrayLike, int],
+            Sequence[Union[Tuple[int, float, ArrayLike], Tuple[int, float, ArrayLike, int]]],
+        ],
         settings: Optional[dict] = None,
         *,
         plan_settings: Optional[dict] = None,
