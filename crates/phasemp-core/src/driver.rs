@@ -39,6 +39,7 @@
 //! assert_eq!(saved.last(), Some(&rwr.iteration()));
 //! ```
 
+use crate::crossing::Crossing;
 use crate::optimizer::AskTell;
 use crate::rollout::{Evaluator, Outcome, Status};
 use crate::rwr::{IterationStats, Rwr, RwrError};
@@ -59,6 +60,10 @@ pub struct IterationReport {
     pub non_finite: usize,
     /// Rollouts that failed otherwise.
     pub failed: usize,
+    /// The policy mean's rollout: its crossing of every target, in order
+    /// (`None`: not crossed, or an evaluator that reports no crossings).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mean_crossings: Vec<Option<Crossing>>,
 }
 
 /// Evaluates every row of `thetas`, in parallel on the current rayon pool.
@@ -220,5 +225,6 @@ pub fn step<O: AskTell, E: Evaluator + ?Sized>(
         no_crossing: count(|s| *s == Status::NoCrossing),
         non_finite: count(|s| *s == Status::NonFinite),
         failed: count(|s| matches!(s, Status::Failed(_))),
+        mean_crossings: mean_outcome.crossings(),
     })
 }

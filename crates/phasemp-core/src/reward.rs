@@ -121,6 +121,13 @@ impl Target {
         Ok(Self { velocity, ..self })
     }
 
+    /// `|v_j - v*_j| / |v*_j|`: the relative error of `velocity` (every
+    /// joint's, at the crossing) at the joint of interest.
+    pub fn joint_error(&self, velocity: &[f64]) -> f64 {
+        let wanted = self.velocity[self.joint];
+        (velocity[self.joint] - wanted).abs() / wanted.abs()
+    }
+
     /// Checks that the target is usable for trajectories of `joints` joints.
     pub fn check(&self, joints: usize) -> Result<(), RewardError> {
         check_target(self.joint, joints, self.position)?;

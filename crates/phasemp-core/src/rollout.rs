@@ -83,6 +83,12 @@ impl Outcome {
     pub fn rewarded(reward: f64) -> Self {
         Self { reward, status: Status::Crossed, crossing: None, later_crossings: Vec::new() }
     }
+
+    /// The crossing of every target, in order: `crossing`, then
+    /// `later_crossings`.
+    pub fn crossings(self) -> Vec<Option<Crossing>> {
+        std::iter::once(self.crossing).chain(self.later_crossings).collect()
+    }
 }
 
 /// Anything that maps `theta` to a rollout outcome. Evaluations must be pure

@@ -545,7 +545,7 @@ fn write_outputs(
         }
     }
     write_phase(setup, &theta, &work.join(files::PHASE))?;
-    write_history(&checkpoint.records, &param.names(), &work.join(files::HISTORY))?;
+    write_history(&checkpoint.records, &param.names(), &setup.targets, &work.join(files::HISTORY))?;
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
     atomic::write_bytes(&work.join(files::SUMMARY), json.as_bytes())?;
     if let Some(draw) = figures.filter(|_| setup.loaded.config.output.figures) {
@@ -640,8 +640,13 @@ fn write_phase(setup: &Setup, theta: &[f64], path: &Path) -> Result<(), Error> {
 /// Most parameters whose policy mean `history.csv` lists per iteration.
 const HISTORY_THETA_LIMIT: usize = 32;
 
-fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<(), Error> {
+/// Writes `history.csv`; with several targets, each one's velocity and
+/// relative error at the policy mean's crossing (`target<k>_velocity`,
+/// `target<k>_error`, empty when the mean does not cross it).
+fn write_history(records: &[Record], names: &[String], targets: &[Target], path: &Path) -> Result<(), Error> {
     let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
+    // One target's error is the reward's: history.csv stays as it was.
+    let targets = if targets.len() > 1 { targets } else { &[] };
     let arm = records.iter().any(|r| r.flags.is_some());
     // CMA-ES's step size after each update; RWR has none.
     let cmaes = records.iter().any(|r| r.report.stats.step_size.is_some());
@@ -657,6 +662,7 @@ fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<()
         if arm {
             write!(w, ",arm_flagged,arm_saturated,arm_hit_stop,arm_desired_clamped,arm_non_finite")?;
         }
+        (1..=targets.len()).try_for_each(|k| write!(w, ",target{k}_velocity,target{k}_error"))?;
         names.iter().try_for_each(|n| write!(w, ",mean_{n}"))?;
         writeln!(w)?;
         for r in records {
@@ -687,6 +693,14 @@ fn write_history(records: &[Record], names: &[String], path: &Path) -> Result<()
                     ",{},{},{},{},{}",
                     f.flagged, f.saturated, f.hit_stop, f.desired_clamped, f.non_finite
                 )?;
+            }
+            for (k, t) in targets.iter().enumerate() {
+                match r.report.mean_crossings.get(k).and_then(Option::as_ref) {
+                    Some(c) => {
+                        write!(w, ",{},{}", c.velocity[t.joint], t.joint_error(c.velocity.as_slice()))?
+                    }
+                    None => write!(w, ",,")?,
+                }
             }
             r.mean.iter().take(names.len()).try_for_each(|v| write!(w, ",{v}"))?;
             writeln!(w)?;

@@ -495,9 +495,7 @@ pub fn build(
             }
         })
     });
-    let wanted = setup.target.velocity[joint];
-    let target_error =
-        cmp.optimized.crossing_velocity.as_ref().map(|v| (v[joint] - wanted).abs() / wanted.abs());
+    let target_error = cmp.optimized.crossing_velocity.as_ref().map(|v| setup.target.joint_error(v));
     let every_joint = matches!(c.target.first().velocity, Some(crate::config::TargetVelocity::Every(_)));
     let velocity_error = every_joint.then(|| {
         let wanted = &setup.target.velocity;
@@ -595,12 +593,11 @@ fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetRe
             let (reference, reference_dt) = crate::experiment::reference_trajectory(&setup.demo, which);
             let original = crossing(reference, reference_dt, t)?;
             let reached = crossing(&optimized.trajectory.positions, optimized.dt, t)?;
-            let wanted = t.velocity[t.joint];
             Ok(TargetReport {
                 target: target_summary(setup, index),
                 original_crossing_time: original.map(|c| c.time),
                 optimized_crossing_time: reached.as_ref().map(|c| c.time),
-                target_error: reached.as_ref().map(|c| (c.velocity[t.joint] - wanted).abs() / wanted.abs()),
+                target_error: reached.as_ref().map(|c| t.joint_error(c.velocity.as_slice())),
                 optimized_crossing_velocity: reached.map(|c| c.velocity.iter().copied().collect()),
             })
         })
