@@ -194,30 +194,56 @@ impl MultiPhaseShape {
     }
 }
 
-fn rollout(
-    mode: &Mode,
-    target: &Bound<'_, PyAny>,
+/// Where a reward looks: one target (`target`, every joint's velocity, at
+/// `joint`'s `crossing`-th crossing of `position`) or several (`targets`,
+/// each `(joint, position, velocity[, crossing])`).
+struct Targets<'a, 'py> {
+    target: Option<&'a Bound<'py, PyAny>>,
     joint: usize,
     position: f64,
-    beta: f64,
-) -> PyResult<IdealRollout<Arc<dyn Parameterization>>> {
-    let velocity = DVector::from_vec(vector(target, "target")?);
-    let target = Target::new(joint, position, velocity);
-    IdealRollout::new(Arc::clone(&mode.inner), target, beta).map_err(error)
+    crossing: usize,
+    targets: Option<&'a Bound<'py, PyAny>>,
 }
 
-/// Ideal-tracking reward of one theta (Sec. V-A): 0 if it never crosses.
+impl Targets<'_, '_> {
+    fn build(&self) -> PyResult<Vec<Target>> {
+        match (self.target, self.targets) {
+            (Some(target), None) => {
+                let velocity = DVector::from_vec(vector(target, "target")?);
+                Ok(vec![Target::new(self.joint, self.position, velocity).at_crossing(self.crossing)])
+            }
+            (None, Some(targets)) => targets.try_iter()?.map(|item| several_target(&item?)).collect(),
+            _ => Err(error("give either target (one target's velocities) or targets (a list of them)")),
+        }
+    }
+}
+
+/// One of `targets`: `(joint, position, velocity of every joint[, crossing])`.
+fn several_target(item: &Bound<'_, PyAny>) -> PyResult<Target> {
+    let (joint, position, velocity, crossing) = crate::plan::target_parts(item)?;
+    let velocity = DVector::from_vec(vector(&velocity, "target velocity")?);
+    Ok(Target::new(joint, position, velocity).at_crossing(crossing))
+}
+
+fn rollout(mode: &Mode, targets: &Targets, beta: f64) -> PyResult<IdealRollout<Arc<dyn Parameterization>>> {
+    IdealRollout::with_targets(Arc::clone(&mode.inner), targets.build()?, beta).map_err(error)
+}
+
+/// Ideal-tracking reward of one theta (Sec. V-A): 0 if it misses a crossing.
 #[pyfunction]
-#[pyo3(signature = (mode, theta, target, joint = 0, position = 0.1, beta = 10.0))]
+#[pyo3(signature = (mode, theta, target = None, joint = 0, position = 0.1, beta = 10.0, *, crossing = 1, targets = None))]
+#[allow(clippy::too_many_arguments)] // Python's keyword arguments
 fn ideal_reward(
     mode: &Bound<'_, Mode>,
     theta: &Bound<'_, PyAny>,
-    target: &Bound<'_, PyAny>,
+    target: Option<&Bound<'_, PyAny>>,
     joint: usize,
     position: f64,
     beta: f64,
+    crossing: usize,
+    targets: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<f64> {
-    let rollout = rollout(mode.get(), target, joint, position, beta)?;
+    let rollout = rollout(mode.get(), &Targets { target, joint, position, crossing, targets }, beta)?;
     let theta = vector(theta, "theta")?;
     let outcome = rollout.evaluate(&theta);
     match outcome.status {
@@ -229,17 +255,20 @@ fn ideal_reward(
 /// Ideal-tracking rewards of every row of thetas (S, P), in parallel
 /// without the GIL; failed rollouts get 0.
 #[pyfunction]
-#[pyo3(signature = (mode, thetas, target, joint = 0, position = 0.1, beta = 10.0))]
+#[pyo3(signature = (mode, thetas, target = None, joint = 0, position = 0.1, beta = 10.0, *, crossing = 1, targets = None))]
+#[allow(clippy::too_many_arguments)] // Python's keyword arguments
 fn ideal_rewards<'py>(
     py: Python<'py>,
     mode: &Bound<'py, Mode>,
     thetas: &Bound<'py, PyAny>,
-    target: &Bound<'py, PyAny>,
+    target: Option<&Bound<'py, PyAny>>,
     joint: usize,
     position: f64,
     beta: f64,
+    crossing: usize,
+    targets: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let rollout = rollout(mode.get(), target, joint, position, beta)?;
+    let rollout = rollout(mode.get(), &Targets { target, joint, position, crossing, targets }, beta)?;
     let thetas = matrix(thetas, "thetas")?;
     let rows: Vec<Vec<f64>> = thetas.row_iter().map(|r| r.iter().copied().collect()).collect();
     let outcomes = py.detach(|| phasemp_core::driver::evaluate_all(&rollout, &rows));

@@ -96,3 +96,39 @@ def test_the_warm_start_corrects_a_target_at_its_second_crossing(backswing_and_d
     r = ws.result
     np.testing.assert_array_equal(r["velocity"], told(r["theta"]))
     assert r["error"] == pytest.approx(np.linalg.norm(r["velocity"] - target), rel=1e-12)
+
+
+def test_ideal_rewards_of_several_targets_and_later_crossings_match_numpy(backswing_and_downswing):
+    """docs/method.md §2.5: R = exp(-beta sqrt(sum_k ||v_k - v*_k||^2)) over
+    every target's crossing, 0 when one is missed."""
+    dt, prim, mode, q, down = backswing_and_downswing
+    back_target = pm.target_velocity(q, dt, 0, -0.2, 0.8, crossing=1)
+    down_target = pm.target_velocity(q, dt, 0, -0.2, 1.5, crossing=2)
+    targets = [(0, -0.2, back_target), (0, -0.2, down_target, 2)]
+    rng = np.random.default_rng(3)
+    mean = mode.initial_mean()
+    thetas = mean + 0.02 * rng.standard_normal((12, len(mean))) * np.abs(mean)
+    beta = 10.0
+
+    def np_reward(theta, wanted):
+        traj = mode.trajectory(theta)
+        crossings = [np_nth_crossing(traj, dt, j, p, n) for j, p, _, n in wanted]
+        if any(c is None for c in crossings):
+            return 0.0
+        gap = sum(np.sum((c[2] - w[2]) ** 2) for c, w in zip(crossings, wanted))
+        return np.exp(-beta * np.sqrt(gap))
+
+    both = [(0, -0.2, back_target, 1), (0, -0.2, down_target, 2)]
+    expected = np.array([np_reward(th, both) for th in thetas])
+    got = pm.ideal_rewards(mode, thetas, targets=targets, beta=beta)
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-300)
+    assert expected.min() > 0, "every sample crosses both times"
+    second = np.array([np_reward(th, both[1:]) for th in thetas])
+    np.testing.assert_allclose(pm.ideal_rewards(mode, thetas, down_target, 0, -0.2, beta, crossing=2), second, rtol=1e-10)
+    assert pm.ideal_reward(mode, thetas[0], down_target, 0, -0.2, beta, crossing=2) == pytest.approx(second[0], rel=1e-10)
+    # A third crossing of -0.2 rad is never made: no reward.
+    assert pm.ideal_reward(mode, mean, down_target, 0, -0.2, beta, crossing=3) == 0.0
+    with pytest.raises(pm.PhasempError, match="either target"):
+        pm.ideal_rewards(mode, thetas, down_target, targets=targets)
+    with pytest.raises(pm.PhasempError, match="counted from 1"):
+        pm.ideal_rewards(mode, thetas, down_target, crossing=0)

@@ -173,14 +173,33 @@ class MultiPhaseShape(Mode):
     ) -> None: ...
 
 def ideal_reward(
-    mode: Mode, theta: ArrayLike, target: ArrayLike, joint: int = 0, position: float = 0.1, beta: float = 10.0
+    mode: Mode,
+    theta: ArrayLike,
+    target: Optional[ArrayLike] = None,
+    joint: int = 0,
+    position: float = 0.1,
+    beta: float = 10.0,
+    *,
+    crossing: int = 1,
+    targets: Optional[Sequence[tuple]] = None,
 ) -> float:
-    """Reward of one theta under ideal tracking (0 if it never crosses)."""
+    """Reward of one theta under ideal tracking (0 if it misses a crossing). One target:
+    target (every joint's velocity) at joint's crossing-th crossing of position (from 1).
+    Several: targets, a list of (joint, position, velocity[, crossing]), rewarded by
+    exp(-beta sqrt(sum of every target's squared velocity error))."""
 
 def ideal_rewards(
-    mode: Mode, thetas: ArrayLike, target: ArrayLike, joint: int = 0, position: float = 0.1, beta: float = 10.0
+    mode: Mode,
+    thetas: ArrayLike,
+    target: Optional[ArrayLike] = None,
+    joint: int = 0,
+    position: float = 0.1,
+    beta: float = 10.0,
+    *,
+    crossing: int = 1,
+    targets: Optional[Sequence[tuple]] = None,
 ) -> Array:
-    """Rewards of every row of thetas, in parallel without the GIL."""
+    """Rewards of every row of thetas, in parallel without the GIL; targets as ideal_reward."""
 
 class Rwr:
     """Reward-weighted regression with ask/tell; state() / from_state() resume bit-identically."""
