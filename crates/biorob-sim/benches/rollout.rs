@@ -1,6 +1,7 @@
 //! What the arm costs, from the physics step up:
 //! - `arm/physics_step`: one 1 ms physics step of the arm holding a pose
-//!   (the motor PD drive set, link stops applied, Rapier's pipeline);
+//!   (the motor PD drive set, link stops applied, Rapier's pipeline),
+//!   restarted from rest every [`HOLD_STEPS`] steps;
 //! - `arm/build_world`: a new Rapier world for one rollout;
 //! - `track/full_putt_12.4s`: one tracking of the whole 12.4 s default
 //!   putt (12,413 physics steps, controller at 1 kHz, sensors at 480 Hz),
@@ -29,12 +30,24 @@ use phasemp_core::prelude::*;
 /// The default putt's address pose, rad.
 const ADDRESS: [f64; NJ] = [0.0, 0.5, 0.6, 0.3];
 
+/// Steps of a hold before it starts again from rest: held longer, the
+/// arm's residual rates decay into subnormal floats (after about 7,000
+/// steps), whose arithmetic costs Rapier's step two to three times as
+/// much; a rollout never holds that still.
+const HOLD_STEPS: u64 = 1000;
+
+/// The address pose at rest, each spring holding its link.
+fn address_at_rest(model: &ArmModel) -> ArmState {
+    ArmState::at_rest(ADDRESS, equilibrium_motor_angles(model, &ADDRESS))
+}
+
 /// The arm at rest at the address pose, every motor holding it with the
 /// controller's motor-side gains.
 fn holding_arm(model: &ArmModel) -> Arm {
     let mut arm = Arm::new(model, &SolverSettings::default()).expect("arm");
-    let theta = equilibrium_motor_angles(model, &ADDRESS);
-    arm.set_state(&ArmState::at_rest(ADDRESS, theta)).expect("state");
+    let start = address_at_rest(model);
+    let theta = start.theta;
+    arm.set_state(&start).expect("state");
     let c = &model.controller;
     for (j, &target) in theta.iter().enumerate() {
         let drive = MotorDrive::Pd {
@@ -52,7 +65,24 @@ fn physics(c: &mut Criterion) {
     let model = ArmModel::load_default().expect("model");
     let mut g = c.benchmark_group("arm");
     let mut arm = holding_arm(&model);
-    g.bench_function("physics_step", |b| b.iter(|| black_box(&mut arm).step()));
+    let start = address_at_rest(&model);
+    g.bench_function("physics_step", |b| {
+        b.iter_custom(|iters| {
+            let mut elapsed = std::time::Duration::ZERO;
+            let mut left = iters;
+            while left > 0 {
+                let n = left.min(HOLD_STEPS);
+                arm.set_state(&start).expect("state");
+                let t0 = std::time::Instant::now();
+                for _ in 0..n {
+                    black_box(&mut arm).step();
+                }
+                elapsed += t0.elapsed();
+                left -= n;
+            }
+            elapsed
+        })
+    });
     g.bench_function("build_world", |b| {
         b.iter(|| Arm::new(black_box(&model), &SolverSettings::default()).expect("arm"))
     });
