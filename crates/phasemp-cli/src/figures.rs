@@ -251,10 +251,18 @@ fn crossing(t: &Trajectory, target: &TargetSummary) -> Option<(f64, Vec<f64>)> {
 /// Draws every figure of the run directory `dir` from its files.
 pub fn draw_run(dir: &Path) -> Result<(), Error> {
     let run = read_run(dir)?;
-    draw_trajectories(&run, &dir.join("trajectories.svg"))?;
-    draw_velocities(&run, &dir.join("velocities.svg"))?;
-    draw_phase(dir, &run.summary, &dir.join("phase.svg"))?;
-    draw_reward(dir, &dir.join("reward.svg"))?;
+    // The two large figures side by side, each with a small one.
+    let (first, second) = rayon::join(
+        || {
+            draw_trajectories(&run, &dir.join("trajectories.svg"))?;
+            draw_phase(dir, &run.summary, &dir.join("phase.svg"))
+        },
+        || {
+            draw_velocities(&run, &dir.join("velocities.svg"))?;
+            draw_reward(dir, &dir.join("reward.svg"))
+        },
+    );
+    first.and(second)?;
     if run.summary.energy.is_some() {
         draw_energy(dir, &dir.join("energy.svg"))?;
     }

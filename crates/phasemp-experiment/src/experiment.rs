@@ -656,6 +656,18 @@ fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error>
     Ok(AnyParam(Arc::from(boxed)))
 }
 
+/// How [`Checkpoint::append`] saves an iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Save {
+    /// The record only: a resume repeats the iteration.
+    RecordOnly,
+    /// The record and the checkpoint, replaced atomically (safe against a
+    /// killed process, not against a machine crash).
+    Checkpoint,
+    /// Both, fsynced.
+    Durable,
+}
+
 /// One completed iteration as a run records it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Record {
@@ -799,16 +811,17 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// Appends `record` to `records.jsonl` in `dir` and writes the
-    /// checkpoint with `optimizer` after it; both fsynced if `durable`.
-    /// (The checkpoint's own optimizer is left as it is: the caller holds
-    /// the current one.)
+    /// Appends `record` to `records.jsonl` in `dir` and, if `save`, writes
+    /// the checkpoint with `optimizer` after it; both fsynced if `durable`.
+    /// A record the checkpoint does not cover yet is dropped on resume and
+    /// its iteration run again. (The checkpoint's own optimizer is left as
+    /// it is: the caller holds the current one.)
     pub fn append(
         &mut self,
         dir: &Path,
         record: Record,
         optimizer: &Optimizer,
-        durable: bool,
+        save: Save,
     ) -> Result<(), Error> {
         let mut line = serde_json::to_string(&record).expect("records serialize");
         line.push('\n');
@@ -816,11 +829,15 @@ impl Checkpoint {
         let io = |e| IoError::new(&file, "cannot append to", e);
         let mut f = std::fs::OpenOptions::new().append(true).create(true).open(&file).map_err(io)?;
         std::io::Write::write_all(&mut f, line.as_bytes()).map_err(io)?;
+        let durable = save == Save::Durable;
         if durable {
             f.sync_data().map_err(io)?;
         }
         self.records_digest = continue_digest(&self.records_digest, line.as_bytes());
         self.records.push(record);
+        if save == Save::RecordOnly {
+            return Ok(());
+        }
         self.write_with(optimizer, dir, durable)
     }
 

@@ -11,13 +11,14 @@
 use crate::atomic::{self, IoError};
 use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
-use crate::experiment::{CONFIG, Checkpoint, Record, Setup, WarmRecord};
+use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
 use crate::mcap_io::{self, Topic};
 use crate::plant::{Execution, Plants};
 use crate::summary::{self, Summary};
 use crate::trajectory::{self, Trajectory};
 use phasemp_core::driver::{Executor, ExecutorError};
 use phasemp_core::prelude::*;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// Options of one run.
@@ -375,6 +376,7 @@ fn continue_run(
         stop,
         total,
         synced: std::time::Instant::now(),
+        saved: std::time::Instant::now(),
         observer: &mut *observer,
         header: checkpoint,
     };
@@ -388,6 +390,8 @@ fn continue_run(
     observer.finish();
     let done = checkpoint.optimizer.iteration();
     if done < total {
+        // Stopped between two checkpoints: save where it stopped.
+        checkpoint.write(work, true)?;
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
     let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures))?;
@@ -404,6 +408,7 @@ struct Saver<'a> {
     stop: usize,
     total: usize,
     synced: std::time::Instant,
+    saved: std::time::Instant,
     observer: &'a mut dyn Observer,
     /// The checkpoint; its optimizer is the one the run started (or
     /// resumed) with: each save writes the executor's.
@@ -417,11 +422,23 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         let mean = optimizer.mean().iter().copied().collect();
         let flags = self.setup.plant.take_flags();
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
-        // each; fast ones (ideal rollouts) one a second and the last.
-        let durable = self.synced.elapsed() >= DURABLE_INTERVAL || optimizer.iteration() == self.stop;
-        self.header.append(self.work, Record { report: report.clone(), mean, flags }, optimizer, durable)?;
-        if durable {
-            self.synced = std::time::Instant::now();
+        // each; fast ones (ideal rollouts, a fraction of a millisecond) a
+        // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.
+        let last = optimizer.iteration() == self.stop;
+        let save = if last || self.synced.elapsed() >= DURABLE_INTERVAL {
+            Save::Durable
+        } else if self.saved.elapsed() >= SAVE_INTERVAL {
+            Save::Checkpoint
+        } else {
+            Save::RecordOnly
+        };
+        self.header.append(self.work, Record { report: report.clone(), mean, flags }, optimizer, save)?;
+        let now = std::time::Instant::now();
+        if save != Save::RecordOnly {
+            self.saved = now;
+        }
+        if save == Save::Durable {
+            self.synced = now;
         }
         let record = self.header.records.last().expect("just pushed");
         self.observer.iteration(record, optimizer.iteration(), self.total);
@@ -431,6 +448,11 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
 
 /// Longest time between two fsynced checkpoints.
 const DURABLE_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Longest time between two checkpoints: the most work a killed run
+/// repeats when resumed. Writing one costs about 0.2 ms, as much as 50
+/// ideal rollouts, so fast iterations share one.
+const SAVE_INTERVAL: std::time::Duration = std::time::Duration::from_millis(20);
 
 /// The rollout threads: `threads`, capped at the machine's cores (more only
 /// cost time; results do not depend on the count), with a note when capped.
@@ -539,11 +561,12 @@ fn write_outputs(
         (files::ORIGINAL, demo.recording.clone()),
         (files::OPTIMIZED, Trajectory::at_rate(names, robot, demo.rate)),
     ];
-    for (stem, t) in &trajectories {
-        for ext in ["csv", "mcap"] {
-            trajectory::write(&work.join(format!("{stem}.{ext}")), topic, t)?;
-        }
-    }
+    // Four independent files, the run's largest: written side by side.
+    let writes: Vec<_> = trajectories
+        .iter()
+        .flat_map(|(stem, t)| ["csv", "mcap"].map(|ext| (work.join(format!("{stem}.{ext}")), t)))
+        .collect();
+    writes.par_iter().try_for_each(|(path, t)| trajectory::write(path, topic, t))?;
     write_phase(setup, &theta, &work.join(files::PHASE))?;
     write_history(&checkpoint.records, &param.names(), &setup.targets, &work.join(files::HISTORY))?;
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");

@@ -877,11 +877,12 @@ fn the_checkpoint_stays_small_and_covers_exactly_its_records() {
     assert!(five < one + 300, "checkpoint.json grew from {one} to {five} bytes over 4 iterations");
     let checkpoint = json(&partial.join("checkpoint.json"));
     assert_eq!(checkpoint["rwr"]["history"].as_array().unwrap().len(), 0);
-    // A line appended after the checkpoint of iteration 5 was written.
+    // Lines appended after the checkpoint of iteration 5 was written (fast
+    // iterations share a checkpoint, so several may be uncovered).
     let records = partial.join("records.jsonl");
     let text = fs::read_to_string(&records).unwrap();
     let last = text.lines().last().unwrap().to_string();
-    fs::write(&records, format!("{text}{last}\n")).unwrap();
+    fs::write(&records, format!("{text}{last}\n{last}\n{last}\n")).unwrap();
     phasemp(&["optimize", "--resume", s(&parts), "--quiet"]).success();
     for file in ["summary.json", "history.csv", "checkpoint.json", "records.jsonl"] {
         assert!(fs::read(whole.join(file)).unwrap() == fs::read(parts.join(file)).unwrap(), "{file} differs");
