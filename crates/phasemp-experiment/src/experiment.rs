@@ -811,8 +811,9 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// Appends `record` to `records.jsonl` in `dir` and, if `save`, writes
-    /// the checkpoint with `optimizer` after it; both fsynced if `durable`.
+    /// Appends `record` to `records.jsonl` in `dir` and, unless `save` is
+    /// [`Save::RecordOnly`], writes the checkpoint with `optimizer` after
+    /// it; both fsynced if it is [`Save::Durable`].
     /// A record the checkpoint does not cover yet is dropped on resume and
     /// its iteration run again. (The checkpoint's own optimizer is left as
     /// it is: the caller holds the current one.)
