@@ -124,7 +124,9 @@ fn later_crossings_count_passages_through_the_position() {
     let touches = [-1.0, 0.0, -1.0, 0.0, 1.0];
     assert_eq!([1, 2, 3].map(|n| at(&touches, 0.0, n)), [Some(0), Some(2), None]);
     // The second crossing's velocity is at its own interval.
-    let c = nth_crossing(&one_joint(&zigzag), 0.5, 0, 0.5, 2).unwrap().unwrap();
+    let c = nth_crossing(&one_joint(&zigzag), 0.5, 0, 0.5, 2)
+        .expect("a valid lookup")
+        .expect("the zigzag crosses 0.5 twice");
     assert_eq!((c.index, c.time, c.velocity[0]), (1, 0.5, -2.0));
     assert_eq!(nth_crossing(&one_joint(&zigzag), 1.0, 0, 0.5, 0), Err(CrossingError::NoCrossingNumber));
     assert_eq!(CrossingCounter::new(0.5, 0).unwrap_err(), CrossingError::NoCrossingNumber);
@@ -177,7 +179,7 @@ fn a_target_at_a_later_crossing_measures_the_original_there() {
     let target =
         Target::new(0, 0.5, nalgebra::DVector::zeros(0)).at_crossing(2).with_ratio_of(&q, 1.0, 0.5).unwrap();
     assert_eq!(target.velocity.as_slice(), &[-0.5, 0.1], "half of joint 1's -1 rad/s going down");
-    let found = target.crossing_on(&q, 1.0).unwrap().unwrap();
+    let found = target.crossing_on(&q, 1.0).expect("a valid lookup").expect("the target crossing is there");
     assert_eq!(found.index, 1);
     let fourth = Target::new(0, 0.5, nalgebra::DVector::zeros(0)).at_crossing(4).with_ratio_of(&q, 1.0, 2.0);
     let e = fourth.unwrap_err();
