@@ -132,14 +132,7 @@ pub trait Parameterization: Send + Sync {
         position: f64,
     ) -> Result<Option<Crossing>, ParamError> {
         let q = self.trajectory(theta)?;
-        match crate::crossing::first_crossing(&q, self.dt(), joint, position)? {
-            // Comparisons with NaN are false: no crossing found may be one hidden.
-            None => match q.iter().position(|v| !v.is_finite()) {
-                Some(i) => Err(ParamError::NonFinite { sample: i % q.nrows(), joint: i / q.nrows() }),
-                None => Ok(None),
-            },
-            crossing => Ok(crossing),
-        }
+        unless_hidden(&q, crate::crossing::first_crossing(&q, self.dt(), joint, position)?)
     }
 
     /// The `n`-th crossing (from 1) of `joint` through `position`
@@ -156,13 +149,7 @@ pub trait Parameterization: Send + Sync {
             return self.first_crossing(theta, joint, position);
         }
         let q = self.trajectory(theta)?;
-        match crate::crossing::nth_crossing(&q, self.dt(), joint, position, n)? {
-            None => match q.iter().position(|v| !v.is_finite()) {
-                Some(i) => Err(ParamError::NonFinite { sample: i % q.nrows(), joint: i / q.nrows() }),
-                None => Ok(None),
-            },
-            crossing => Ok(crossing),
-        }
+        unless_hidden(&q, crate::crossing::nth_crossing(&q, self.dt(), joint, position, n)?)
     }
 
     /// `target`'s crossing on the trajectory of `theta`.
@@ -173,6 +160,19 @@ pub trait Parameterization: Send + Sync {
     /// Number of parameters.
     fn dim(&self) -> usize {
         self.names().len()
+    }
+}
+
+/// `found` on trajectory `q`, unless it is no crossing and `q` has a
+/// non-finite sample: comparisons with NaN are false, so the crossing may be
+/// one hidden.
+fn unless_hidden(q: &DMatrix<f64>, found: Option<Crossing>) -> Result<Option<Crossing>, ParamError> {
+    if found.is_some() {
+        return Ok(found);
+    }
+    match q.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(ParamError::NonFinite { sample: i % q.nrows(), joint: i / q.nrows() }),
+        None => Ok(None),
     }
 }
 
