@@ -47,16 +47,18 @@ CROSS_POSITION = 0.1
 # example of biorob-sim; the tests print every number, re-measure them when
 # the model file, the controller or the demonstration changes.
 
-# (a) Release, max |mujoco - rapier| per joint over 0.3 s.
-# Link angles, measured 2026-12-16: 0.0035 / 0.00061 / 0.00048 / 0.0014 rad.
+# (a) Release, max |mujoco - rapier| per joint over 0.3 s, the links taking
+# a Rapier step every 2 ms (docs/arm.md §1, "the link step"; at every 1 ms
+# step they agreed within 0.0035 / 0.00061 / 0.00048 / 0.0014 rad).
+# Link angles, measured 2026-12-16: 0.0036 / 0.0020 / 0.0030 / 0.00068 rad.
 # The release moves the links 0.012 / 0.82 / 0.67 / 0.31 rad and swings the
 # spring deflections over 0.12 / 0.009 / 0.016 / 0.036 rad. Joint 1's link
 # hardly moves (its yaw inertia is the whole arm's); its rotor carries the
 # check, through the motor angles.
-RELEASE_Q_TOL = np.array([0.011, 0.002, 0.0015, 0.0045])
-# Motor angles, measured 2026-12-16: 0.0058 / 0.00064 / 0.00035 / 0.0014 rad;
+RELEASE_Q_TOL = np.array([0.011, 0.006, 0.009, 0.002])
+# Motor angles, measured 2026-12-16: 0.0059 / 0.0020 / 0.0031 / 0.00055 rad;
 # the rotors move 0.11 / 0.82 / 0.66 / 0.27 rad.
-RELEASE_THETA_TOL = np.array([0.018, 0.002, 0.0011, 0.0042])
+RELEASE_THETA_TOL = np.array([0.018, 0.006, 0.0095, 0.0017])
 
 # (b) Tracking the demonstration.
 # RMS |q_mujoco - q_rapier| per joint, measured 2026-12-16: 0.00032 / 0.00054
@@ -88,11 +90,15 @@ def crosscheck_command():
     return ["cargo", "run", "--quiet", "-p", "biorob-sim", "--example", "crosscheck", "--"]
 
 
-def rust_csv(mode):
-    """Runs the Rust example and returns its CSV as a dict of arrays."""
+def rust_csv(mode, links_every=None):
+    """Runs the Rust example and returns its CSV as a dict of arrays; the
+    links take a Rapier step every `links_every` physics steps (the
+    shipped arm's choice if None)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / f"{mode}.csv"
         cmd = crosscheck_command() + [mode, str(out), str(MODEL)]
+        if links_every is not None:
+            cmd.append(str(links_every))
         subprocess.run(cmd, cwd=ROOT, check=True)
         with open(out, newline="") as f:
             rows = list(csv.reader(f))
@@ -179,6 +185,13 @@ def release_csv():
     return rust_csv("release")
 
 
+@pytest.fixture(scope="module")
+def release_every_step_csv():
+    """The release with the links stepped at every physics step, as MuJoCo
+    steps its joints."""
+    return rust_csv("release", links_every=1)
+
+
 def release_mujoco(rust, adjust=None, rigid=False):
     """MuJoCo released from the Rust side's first state (a rigid arm from its
     link angles), every physics step: link and motor angles."""
@@ -243,9 +256,9 @@ def test_release_from_rest_agrees(release_csv):
 
 
 # Measured 2026-12-16, max |dq| and |dtheta| per joint: rigid springs 0.012 /
-# 0.0056 / 0.0089 / 0.026 and 0.10 / 0.0062 / 0.024 / 0.011 rad; springs twice
-# as stiff 0.0027 / 0.0013 / 0.0033 / 0.0064 and 0.048 / 0.0040 / 0.0096 /
-# 0.011 rad (inside the former single bound of 0.01 rad on the link angles);
+# 0.0044 / 0.012 / 0.027 and 0.10 / 0.0060 / 0.026 / 0.010 rad; springs twice
+# as stiff 0.0026 / 0.0016 / 0.0061 / 0.0076 and 0.048 / 0.0041 / 0.013 /
+# 0.010 rad (inside the former single bound of 0.01 rad on the link angles);
 # no rotor inertia 0.065-0.17 rad.
 @pytest.mark.parametrize("name, adjust, rigid", [
     ("rigid springs", None, True),
@@ -270,10 +283,15 @@ def rapier_like(m):
     m.dof_solref[:] = [2 * m.opt.timestep, 1.0]
 
 
-def test_release_difference_is_the_spring_integrator_and_friction_softness(release_csv):
+# Measured, max |dq| per joint: as shipped (links every 2 ms) 0.0036 / 0.0020
+# / 0.0030 / 0.00068 rad; links every step, against MuJoCo made Rapier-like,
+# 0.00013 / 0.00016 / 0.00060 / 0.00021 rad. What the link step itself adds
+# is bounded on the Rust side (tests/arm.rs, the release stepped both ways).
+def test_release_difference_is_the_integrators_and_friction_softness(release_csv, release_every_step_csv):
     base = release_error(release_csv)
-    adjusted = release_error(release_csv, rapier_like)
-    print("release: max error as is", base, "with Rapier's spring and friction", adjusted)
+    adjusted = release_error(release_every_step_csv, rapier_like)
+    print("release: max error as shipped", base,
+          "links every step, with Rapier's spring and friction", adjusted)
     assert adjusted.max() < 0.001
     assert adjusted.max() < base.max() / 3
 

@@ -1,14 +1,16 @@
 //! Writes the Rust side of the MuJoCo cross-check (tests/python) as CSV.
 //!
 //! ```text
-//! cargo run -p biorob-sim --example crosscheck -- release OUT.csv [MODEL.xml]
-//! cargo run -p biorob-sim --example crosscheck -- track OUT.csv [MODEL.xml]
+//! cargo run -p biorob-sim --example crosscheck -- release OUT.csv [MODEL.xml [LINKS_EVERY]]
+//! cargo run -p biorob-sim --example crosscheck -- track OUT.csv [MODEL.xml [LINKS_EVERY]]
 //! ```
 //!
 //! `release`: the arm released from rest at a non-equilibrium pose with the
 //! motors off, every physics step for 0.3 s (`time,q1..q4,theta1..theta4`).
 //! `track`: the default demonstration tracked by the controller, at the
 //! sensor rate (`time,qd1..qd4,q1..q4,theta1..theta4,tau1..tau4`).
+//! `LINKS_EVERY`: physics steps per Rapier step of the links
+//! (`SolverSettings::links_every`, default 2).
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -27,16 +29,26 @@ const RELEASE_SECONDS: f64 = 0.3;
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.len() < 2 {
-        eprintln!("usage: crosscheck release|track OUT.csv [MODEL.xml]");
+        eprintln!("usage: crosscheck release|track OUT.csv [MODEL.xml [LINKS_EVERY]]");
         return ExitCode::from(2);
+    }
+    let mut solver = SolverSettings::default();
+    if let Some(n) = args.get(3) {
+        match n.parse() {
+            Ok(n) => solver.links_every = n,
+            Err(_) => {
+                eprintln!("LINKS_EVERY must be a whole number of physics steps, got {n:?}");
+                return ExitCode::from(2);
+            }
+        }
     }
     let model = match args.get(2) {
         Some(p) => ArmModel::from_file(p),
         None => ArmModel::load_default(),
     };
     let result = model.and_then(|m| match args[0].as_str() {
-        "release" => release(&m),
-        "track" => track_demo(&m),
+        "release" => release(&m, &solver),
+        "track" => track_demo(&m, &solver),
         other => Err(biorob_sim::SimError::InvalidInput(format!("unknown mode {other}"))),
     });
     match result.map(|csv| std::fs::write(&args[1], csv)) {
@@ -52,8 +64,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn release(model: &ArmModel) -> Result<String, biorob_sim::SimError> {
-    let mut arm = Arm::new(model, &SolverSettings::default())?;
+fn release(model: &ArmModel, solver: &SolverSettings) -> Result<String, biorob_sim::SimError> {
+    let mut arm = Arm::new(model, solver)?;
     arm.set_state(&ArmState::at_rest(RELEASE_Q, RELEASE_THETA))?;
     for j in 0..NJ {
         arm.set_drive(j, MotorDrive::Off)?;
@@ -68,9 +80,9 @@ fn release(model: &ArmModel) -> Result<String, biorob_sim::SimError> {
     Ok(csv)
 }
 
-fn track_demo(model: &ArmModel) -> Result<String, biorob_sim::SimError> {
+fn track_demo(model: &ArmModel, solver: &SolverSettings) -> Result<String, biorob_sim::SimError> {
     let demo = demonstration(&DemoConfig::default())?;
-    let ex = track(model, &demo, &TrackOptions::default())?;
+    let ex = track(model, &demo, &TrackOptions { solver: solver.clone(), ..TrackOptions::default() })?;
     let mut csv = header(&["time", "qd", "q", "theta", "tau"]);
     for i in 0..ex.len() {
         let qd = demo.positions()[i];

@@ -19,11 +19,16 @@ pub struct SolverSettings {
     pub substeps: usize,
     /// Gauss-Seidel iterations per substep (`num_internal_pgs_iterations`).
     pub pgs_iterations: usize,
+    /// Physics steps per Rapier step of the links (docs/arm.md §1, "the
+    /// link step"): the rotors and the controller keep the physics step,
+    /// the links take one Rapier step of `links_every` physics steps,
+    /// except while a scene needs every step (the golf ball in contact).
+    pub links_every: usize,
 }
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings { substeps: 1, pgs_iterations: 4 }
+        SolverSettings { substeps: 1, pgs_iterations: 4, links_every: 2 }
     }
 }
 
@@ -100,18 +105,89 @@ pub struct Arm {
     stops: LinkStops,
     steps: u64,
     /// The state at the end of the last step (or set): the rotors' part is
-    /// the arm's own, the links' is read from the multibody once per step.
+    /// the arm's own, the links' is read from the multibody at the end of a
+    /// link step and predicted inside one.
     current: ArmState,
-    /// The link rates one step before `current` (equal to its own after a
-    /// set state), to predict the rates at the end of the next step.
-    previous_qdot: Joints,
+    links_every: usize,
+    /// True while every physics step must also step the links.
+    every_step: bool,
+    span: LinkSpan,
+}
+
+/// The link step in progress: the physics steps taken since the links'
+/// last Rapier step, and what predicts the links inside it (docs/arm.md
+/// §1, "the link step").
+#[derive(Clone, Copy, Debug, Default)]
+struct LinkSpan {
+    /// Physics steps taken in this link step.
+    taken: usize,
+    /// The links' rates at its start (Rapier's own).
+    start_qdot: Joints,
+    /// The predicted change of the link rates per physics step: the last
+    /// link step's mean change (zero after a set state).
+    rate_change: Joints,
+    /// Sums over the physics steps taken: the rotors' rates, and the
+    /// springs' deflections `q - theta` at each step's end (`q` predicted).
+    rotor_rates: Joints,
+    deflections: Joints,
+}
+
+impl LinkSpan {
+    /// A link step from links at rates `qdot`, predicted to keep them.
+    fn starting_at(qdot: Joints) -> Self {
+        LinkSpan { start_qdot: qdot, ..LinkSpan::default() }
+    }
+
+    /// The links' rates predicted for the end of the next physics step.
+    fn predicted_rates(&self) -> Joints {
+        let steps = (self.taken + 1) as f64;
+        std::array::from_fn(|j| self.start_qdot[j] + steps * self.rate_change[j])
+    }
+
+    /// Counts one physics step that ended with the links predicted at
+    /// `q_end` and the rotors at `theta`, turning at `thetadot`.
+    fn add_step(&mut self, q_end: &Joints, theta: &Joints, thetadot: &Joints) {
+        self.taken += 1;
+        for j in 0..NJ {
+            self.rotor_rates[j] += thetadot[j];
+            self.deflections[j] += q_end[j] - theta[j];
+        }
+    }
+
+    /// The springs' rest angles for one backward-Euler step over the whole
+    /// link step, ending at `q_end`, that gives the links the springs'
+    /// impulse of its physics steps: `sum_k -k (q_k - theta_k) dt =
+    /// -k (q_end - rest) n dt` (with one step, the rotors' angles `theta`).
+    fn rest_angles(&self, q_end: &Joints, theta: &Joints) -> Joints {
+        if self.taken == 1 {
+            return *theta;
+        }
+        let n = self.taken as f64;
+        std::array::from_fn(|j| q_end[j] - self.deflections[j] / n)
+    }
+
+    /// The rotors' mean rates over the physics steps taken.
+    fn mean_rotor_rates(&self) -> Joints {
+        let n = self.taken as f64;
+        if self.taken == 1 { self.rotor_rates } else { self.rotor_rates.map(|sum| sum / n) }
+    }
+
+    /// The next link step, from the links' rates `qdot` Rapier ended this
+    /// one with.
+    fn next(&self, qdot: Joints) -> LinkSpan {
+        let n = self.taken as f64;
+        let rate_change = std::array::from_fn(|j| (qdot[j] - self.start_qdot[j]) / n);
+        LinkSpan { start_qdot: qdot, rate_change, ..LinkSpan::default() }
+    }
 }
 
 impl Arm {
     /// Builds the arm of `model`, at rest with all angles zero.
     pub fn new(model: &ArmModel, solver: &SolverSettings) -> Result<Self, SimError> {
-        if solver.substeps == 0 || solver.pgs_iterations == 0 {
-            return Err(SimError::InvalidInput("solver substeps and iterations must be >= 1".into()));
+        if solver.substeps == 0 || solver.pgs_iterations == 0 || solver.links_every == 0 {
+            return Err(SimError::InvalidInput(
+                "solver substeps, iterations and physics steps per link step must be >= 1".into(),
+            ));
         }
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
@@ -175,7 +251,9 @@ impl Arm {
             stops: LinkStops::default(),
             steps: 0,
             current: ArmState::default(),
-            previous_qdot: [0.0; NJ],
+            links_every: solver.links_every,
+            every_step: false,
+            span: LinkSpan::default(),
         };
         arm.setup_dofs();
         arm.stops = LinkStops::new(model, &arm);
@@ -240,7 +318,7 @@ impl Arm {
         mb.update_rigid_bodies(bodies, false);
         self.steps = 0;
         self.current = self.read_state(&state.theta, &state.thetadot);
-        self.previous_qdot = self.current.qdot;
+        self.span = LinkSpan::starting_at(self.current.qdot);
         Ok(())
     }
 
@@ -298,23 +376,49 @@ impl Arm {
         touching(&self.narrow_phase, a, b)
     }
 
+    /// While `on`, every physics step also steps the links (a scene in
+    /// contact with them); a link step in progress ends with the next one.
+    pub(crate) fn step_links_every_step(&mut self, on: bool) {
+        self.every_step = on;
+    }
+
     /// Advances the physics by one time step: the rotors first, each
-    /// against its link's angle predicted to the end of the step, then the
-    /// links through Rapier, each spring pulling towards its rotor's new
-    /// angle (docs/arm.md §1, "the rotors").
+    /// against its link's rate and angle predicted to the end of the step
+    /// (backward Euler couples the two); then, at the end of a link step,
+    /// the links through Rapier, each spring pulling towards its rotor
+    /// (docs/arm.md §1, "the rotors" and "the link step").
     pub fn step(&mut self) {
         let s = self.current;
         let dt = self.dt;
-        // The links' rates at the end of the step, extrapolated from the
-        // last step's change: backward Euler couples each rotor to them.
-        let qdot_end: Joints = std::array::from_fn(|j| 2.0 * s.qdot[j] - self.previous_qdot[j]);
+        let qdot_end = self.span.predicted_rates();
+        let q_end: Joints = std::array::from_fn(|j| s.q[j] + dt * qdot_end[j]);
         let thetadot: Joints = std::array::from_fn(|j| {
             let link = LinkMotion { q: s.q[j], qdot_end: qdot_end[j] };
             self.rotors[j].rate_after_step(s.theta[j], s.thetadot[j], link, &self.drives[j], dt)
         });
         let theta: Joints = std::array::from_fn(|j| s.theta[j] + dt * thetadot[j]);
-        self.pull_springs_to(&theta);
-        self.apply_link_torques(&s, &qdot_end, &thetadot);
+        self.span.add_step(&q_end, &theta, &thetadot);
+        self.steps += 1;
+        if self.span.taken < self.links_every && !self.every_step {
+            self.current = ArmState { q: q_end, qdot: qdot_end, theta, thetadot };
+            return;
+        }
+        self.step_links(&q_end, &qdot_end, &theta);
+        self.current = self.read_state(&theta, &thetadot);
+        self.span = self.span.next(self.current.qdot);
+    }
+
+    /// One Rapier step of the links over the link step's physics steps,
+    /// ending with the links predicted at `q_end`, `qdot_end` and the
+    /// rotors at `theta`: the springs pull towards
+    /// [`LinkSpan::rest_angles`], the spring damping acts against the
+    /// rotors' mean rate.
+    fn step_links(&mut self, q_end: &Joints, qdot_end: &Joints, theta: &Joints) {
+        let span = self.span;
+        self.pull_springs_to(&span.rest_angles(q_end, theta));
+        let start = ArmState { q: self.link_angles(), qdot: span.start_qdot, ..ArmState::default() };
+        self.apply_link_torques(&start, qdot_end, &span.mean_rotor_rates());
+        self.params.dt = (span.taken as f64 * self.dt) as Real;
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -330,23 +434,19 @@ impl Arm {
             &(),
             &(),
         );
-        self.steps += 1;
-        self.previous_qdot = s.qdot;
-        self.current = self.read_state(&theta, &thetadot);
     }
 
-    /// Each link's spring rest angle becomes its rotor's angle `theta`:
-    /// Rapier integrates `-k (q - theta)` implicitly in `q`.
-    fn pull_springs_to(&mut self, theta: &Joints) {
+    /// Each link's spring rest angle becomes `rest`: Rapier integrates
+    /// `-k (q - rest)` implicitly in `q`.
+    fn pull_springs_to(&mut self, rest: &Joints) {
         let (link, rotors) = (self.link, self.rotors);
         let mb = self.multibody_mut();
         for j in 0..NJ {
             let joint = &mut mb.link_mut(link[j]).expect("link").joint;
-            joint.set_spring(3, rotors[j].stiffness as Real, theta[j] as Real);
+            joint.set_spring(3, rotors[j].stiffness as Real, rest[j] as Real);
         }
     }
 }
-
 /// One rotor: a 1-DoF state (its angle `theta` relative to the link it
 /// hangs from) turned by its motor and coupled to its own link through the
 /// series spring. With the rotor bodies massless (docs/arm.md §1), the
@@ -518,10 +618,10 @@ impl LinkStops {
 }
 
 impl Arm {
-    /// The explicit torques on each link hinge for the next step, applied
-    /// between link `j-1` and link `j`: the link stop and the spring
-    /// damping `-b_s (qdot - thetadot)` at the end of the step, with the
-    /// link's predicted rate `qdot_end` and the rotor's new one.
+    /// The explicit torques on each link hinge for the next link step,
+    /// applied between link `j-1` and link `j`: the link stop at its start
+    /// `s`, and the spring damping `-b_s (qdot - thetadot)` with the link's
+    /// rate `qdot_end` predicted for its end and the rotor's rate in it.
     fn apply_link_torques(&mut self, s: &ArmState, qdot_end: &Joints, thetadot: &Joints) {
         for (j, rate) in thetadot.iter().enumerate() {
             let stop = self.stops.torque(j, s.q[j], s.qdot[j]);

@@ -298,3 +298,83 @@ fn configs_read_from_json_with_defaults_and_reject_unknown_fields() {
     let back: TrackOptions = serde_json::from_str(&serde_json::to_string(&opts).unwrap()).unwrap();
     assert_eq!(back, opts);
 }
+
+/// The largest |a - b| per joint over paired samples.
+fn max_difference<'a>(pairs: impl Iterator<Item = (&'a Joints, &'a Joints)>) -> Joints {
+    let mut d = [0.0f64; NJ];
+    for (a, b) in pairs {
+        for j in 0..NJ {
+            d[j] = d[j].max((a[j] - b[j]).abs());
+        }
+    }
+    d
+}
+
+/// The putt tracked with the links stepped every `links_every` physics
+/// steps.
+fn putt_with_link_step(m: &ArmModel, links_every: usize) -> Executed {
+    let demo = demonstration(&DemoConfig::default()).unwrap();
+    let solver = SolverSettings { links_every, ..SolverSettings::default() };
+    track(m, &demo, &TrackOptions { solver, ..TrackOptions::default() }).unwrap()
+}
+
+// Measured 2026-12-16, links every 2 ms against every 1 ms over the putt:
+// max |dq| 8.7e-5 / 5.2e-5 / 7.1e-5 / 1.4e-4 rad, |dtheta| 7.9e-5 / 2.0e-5 /
+// 2.6e-5 / 4.9e-5 rad; joint 1 crosses 0.1 rad at the same sample, at
+// 1.183924 instead of 1.184127 rad/s. With the springs pulled towards the
+// rotors' end angles instead of the impulse-matched rest angles, the links
+// were up to 2.8e-4 rad apart.
+#[test]
+fn links_stepped_every_other_physics_step_track_the_putt_as_every_step() {
+    let m = model();
+    let every = putt_with_link_step(&m, 1);
+    let other = putt_with_link_step(&m, 2);
+    let dq = max_difference(every.link.iter().zip(&other.link));
+    let dtheta = max_difference(every.motor.iter().zip(&other.motor));
+    let (c1, c2) = (every.crossing(0, 0.1).unwrap(), other.crossing(0, 0.1).unwrap());
+    let (v1, v2) = (every.velocity(c1).unwrap()[0], other.velocity(c2).unwrap()[0]);
+    eprintln!("max |dq| {dq:?}, |dtheta| {dtheta:?}; crossing samples {c1} {c2}, velocity {v1} {v2}");
+    let (q_tol, theta_tol) = ([3e-4, 1.6e-4, 2.2e-4, 4.5e-4], [2.4e-4, 6e-5, 8e-5, 1.5e-4]);
+    for j in 0..NJ {
+        assert!(dq[j] < q_tol[j], "joint {}: link angles {} rad apart", j + 1, dq[j]);
+        assert!(dtheta[j] < theta_tol[j], "joint {}: motor angles {} rad apart", j + 1, dtheta[j]);
+    }
+    assert_eq!(c1, c2);
+    assert!((v1 - v2).abs() < 6e-4, "crossing velocity {v2} vs {v1}");
+}
+
+/// The release of the MuJoCo cross-check (tests/python): from rest at a
+/// non-equilibrium pose, motors off, 0.3 s of physics steps.
+fn release_with_link_step(m: &ArmModel, links_every: usize) -> Vec<ArmState> {
+    let mut arm = Arm::new(m, &SolverSettings { links_every, ..SolverSettings::default() }).unwrap();
+    arm.set_state(&ArmState::at_rest([0.2, 0.5, 0.6, 0.3], [0.1, 0.5, 0.6, 0.3])).unwrap();
+    for j in 0..NJ {
+        arm.set_drive(j, MotorDrive::Off).unwrap();
+    }
+    (0..=300)
+        .map(|_| {
+            arm.step();
+            arm.state()
+        })
+        .collect()
+}
+
+// Measured 2026-12-16, links every 2 ms against every 1 ms: max |dq| 1.2e-4
+// / 1.4e-3 / 3.3e-3 / 1.7e-3 rad, |dtheta| 1.2e-4 / 1.4e-3 / 3.4e-3 / 1.6e-3
+// rad, while the links fall 0.82 / 0.67 / 0.31 rad. Joint 1 is a rotor
+// swinging on its spring: without the impulse-matched rest angle it was
+// 2.1e-3 rad apart.
+#[test]
+fn links_stepped_every_other_physics_step_release_as_every_step() {
+    let m = model();
+    let every = release_with_link_step(&m, 1);
+    let other = release_with_link_step(&m, 2);
+    let dq = max_difference(every.iter().zip(&other).map(|(a, b)| (&a.q, &b.q)));
+    let dtheta = max_difference(every.iter().zip(&other).map(|(a, b)| (&a.theta, &b.theta)));
+    eprintln!("release: max |dq| {dq:?}, |dtheta| {dtheta:?}");
+    let (q_tol, theta_tol) = ([4e-4, 4.5e-3, 0.01, 5e-3], [4e-4, 4.5e-3, 0.01, 5e-3]);
+    for j in 0..NJ {
+        assert!(dq[j] < q_tol[j], "joint {}: link angles {} rad apart", j + 1, dq[j]);
+        assert!(dtheta[j] < theta_tol[j], "joint {}: motor angles {} rad apart", j + 1, dtheta[j]);
+    }
+}

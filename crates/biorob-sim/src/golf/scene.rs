@@ -128,7 +128,10 @@ impl<'a> Scene for PuttScene<'a> {
             ball.release(bodies);
             colliders[head].set_enabled(true);
         }
+        // The head strikes the ball within one physics step of contact.
+        let released = ball.released(bodies);
         ball.before_step(bodies);
+        arm.step_links_every_step(released);
     }
 
     fn after_step(&mut self, arm: &mut Arm, t: f64) {
@@ -153,6 +156,7 @@ impl<'a> Scene for PuttScene<'a> {
             ball.move_to(bodies, &mut world);
             colliders[head].set_enabled(false);
             self.alone = Some(world);
+            arm.step_links_every_step(false);
         }
     }
 
