@@ -387,29 +387,6 @@ fn two_targets_in_one_movement_are_both_met_within_3_percent() {
     // One is slower and the other faster than the original: no uniform
     // retiming does both.
     assert!(targets[0]["ratio"].as_f64().unwrap() < 1.0 && targets[1]["ratio"].as_f64().unwrap() > 1.0);
-    // history.csv follows every target at the policy mean: in the first
-    // iteration the paper's initial mean, which reproduces the
-    // demonstration, so its crossings are the reproduction's and each
-    // error is |1 - ratio| / ratio.
-    let history = fs::read_to_string(dir.join("history.csv")).unwrap();
-    let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
-    let first: Vec<&str> = history.lines().nth(1).unwrap().split(',').collect();
-    let cell = |name: &str| -> f64 {
-        let i = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} in {header:?}"));
-        first[i].parse().unwrap()
-    };
-    for (k, t) in targets.iter().enumerate() {
-        let ratio = t["ratio"].as_f64().unwrap();
-        let original = t["original_velocity"]["reproduction"][0].as_f64().unwrap();
-        let (velocity, error) =
-            (cell(&format!("target{}_velocity", k + 1)), cell(&format!("target{}_error", k + 1)));
-        assert!((velocity - original).abs() < 1e-9 * original.abs(), "{velocity} vs {original}");
-        assert!(
-            (error - (1.0 - ratio).abs() / ratio).abs() < 1e-9,
-            "target {}: {error}, ratio {ratio}",
-            k + 1
-        );
-    }
 }
 
 /// The convex warm start of two targets: `u = (lambda, rho_1, rho_2)`
@@ -424,7 +401,7 @@ fn two_targets_start_from_the_warm_start_of_both() {
     let run = |init: &str| {
         let edited = text
             .replace("iterations = 200", "iterations = 10")
-            .replace("seed = 1\n", &format!("seed = 1\ninit = \"{init}\"\n"));
+            .replace("init = \"convex\"", &format!("init = \"{init}\""));
         let config = t.file(&format!("experiments/{init}.toml"), edited);
         phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path(init)), "--quiet"]).success();
         t.path(init)
@@ -448,6 +425,35 @@ fn two_targets_start_from_the_warm_start_of_both() {
     assert!(r_convex > 0.2 && r_convex > 100.0 * r_paper, "convex {r_convex}, paper {r_paper}");
     for t in targets {
         assert!(t["target_error"].as_f64().unwrap() < 0.03, "{t}");
+    }
+    history_starts_at_the_reproductions_crossings(&paper);
+}
+
+/// history.csv follows every target at the policy mean: in the first
+/// iteration the paper's initial mean, which reproduces the demonstration,
+/// so its crossings are the reproduction's and each error is
+/// |1 - ratio| / ratio.
+fn history_starts_at_the_reproductions_crossings(dir: &std::path::Path) {
+    let summary = json(&dir.join("summary.json"));
+    let targets = summary["targets"].as_array().unwrap();
+    let history = fs::read_to_string(dir.join("history.csv")).unwrap();
+    let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
+    let first: Vec<&str> = history.lines().nth(1).unwrap().split(',').collect();
+    let cell = |name: &str| -> f64 {
+        let i = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} in {header:?}"));
+        first[i].parse().unwrap()
+    };
+    for (k, t) in targets.iter().enumerate() {
+        let ratio = t["ratio"].as_f64().unwrap();
+        let original = t["original_velocity"]["reproduction"][0].as_f64().unwrap();
+        let (velocity, error) =
+            (cell(&format!("target{}_velocity", k + 1)), cell(&format!("target{}_error", k + 1)));
+        assert!((velocity - original).abs() < 1e-9 * original.abs(), "{velocity} vs {original}");
+        assert!(
+            (error - (1.0 - ratio).abs() / ratio).abs() < 1e-9,
+            "target {}: {error}, ratio {ratio}",
+            k + 1
+        );
     }
 }
 
