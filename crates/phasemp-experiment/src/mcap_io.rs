@@ -86,7 +86,13 @@ mod cdr {
 
     impl Writer {
         pub fn new() -> Self {
-            Self { buf: vec![0x00, 0x01, 0x00, 0x00] }
+            Self::reusing(Vec::new())
+        }
+        /// A writer into `buf`'s storage (its contents are dropped).
+        pub fn reusing(mut buf: Vec<u8>) -> Self {
+            buf.clear();
+            buf.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+            Self { buf }
         }
         fn align(&mut self, n: usize) {
             while !(self.buf.len() - 4).is_multiple_of(n) {
@@ -115,12 +121,12 @@ mod cdr {
             self.buf.extend_from_slice(&v.to_le_bytes());
         }
         /// A float64 sequence; like Fast CDR, no alignment for an empty one.
-        pub fn f64s(&mut self, v: &[f64]) {
+        pub fn f64s(&mut self, v: impl ExactSizeIterator<Item = f64>) {
             self.u32(v.len() as u32);
-            if !v.is_empty() {
+            if v.len() > 0 {
                 self.align(8);
             }
-            v.iter().for_each(|x| self.buf.extend_from_slice(&x.to_le_bytes()));
+            v.for_each(|x| self.buf.extend_from_slice(&x.to_le_bytes()));
         }
     }
 
@@ -191,18 +197,35 @@ mod cdr {
     }
 }
 
+/// The CDR serialization of a `JointState` with these fields into `buf`'s
+/// storage (its contents are dropped), without building the message.
+fn encode_joint_state(
+    buf: Vec<u8>,
+    (sec, nanosec): (i32, u32),
+    frame_id: &str,
+    names: &[String],
+    position: impl ExactSizeIterator<Item = f64>,
+    velocity: impl ExactSizeIterator<Item = f64>,
+    effort: impl ExactSizeIterator<Item = f64>,
+) -> Vec<u8> {
+    let mut w = cdr::Writer::reusing(buf);
+    w.i32(sec);
+    w.u32(nanosec);
+    w.string(frame_id);
+    w.strings(names);
+    w.f64s(position);
+    w.f64s(velocity);
+    w.f64s(effort);
+    w.buf
+}
+
 impl JointState {
     /// The CDR serialization of the message.
     pub fn encode(&self) -> Vec<u8> {
-        let mut w = cdr::Writer::new();
-        w.i32(self.sec);
-        w.u32(self.nanosec);
-        w.string(&self.frame_id);
-        w.strings(&self.name);
-        w.f64s(&self.position);
-        w.f64s(&self.velocity);
-        w.f64s(&self.effort);
-        w.buf
+        let (position, velocity, effort) =
+            (self.position.iter().copied(), self.velocity.iter().copied(), self.effort.iter().copied());
+        let stamp = (self.sec, self.nanosec);
+        encode_joint_state(Vec::new(), stamp, &self.frame_id, &self.name, position, velocity, effort)
     }
 
     /// Decodes a CDR-serialized message.
@@ -458,7 +481,7 @@ pub fn write_topics_and_points(
 }
 
 fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> Result<(), mcap::McapError> {
-    let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0);
+    let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0).compression_level(1);
     let mut writer = options.create(w)?;
     let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
     let mut channels = Vec::with_capacity(topics.len());
@@ -475,27 +498,29 @@ fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> R
     let velocities: Vec<DMatrix<f64>> = topics.iter().map(|t| t.trajectory.velocities()).collect();
     let longest =
         topics.iter().map(|t| t.trajectory.len()).chain(points.iter().map(|p| p.samples.len())).max();
-    for i in 0..longest.unwrap_or(0) {
+    // One message buffer for the whole file: the encoding allocates nothing
+    // per message.
+    let mut message = Vec::new();
+    let longest = longest.unwrap_or(0);
+    let no_effort = DMatrix::<f64>::zeros(longest, 0);
+    for i in 0..longest {
         for ((topic, &channel), velocity) in topics.iter().zip(&channels).zip(&velocities) {
             let trajectory = topic.trajectory;
             let Some(&t) = trajectory.times.get(i) else { continue };
             let ns = (t * 1e9).round().max(0.0) as u64;
-            let state = JointState {
-                sec: (ns / 1_000_000_000) as i32,
-                nanosec: (ns % 1_000_000_000) as u32,
-                frame_id: String::new(),
-                name: trajectory.names.clone(),
-                position: trajectory.positions.row(i).iter().copied().collect(),
-                velocity: velocity.row(i).iter().copied().collect(),
-                effort: topic.effort.map(|e| e.row(i).iter().copied().collect()).unwrap_or_default(),
-            };
+            let stamp = ((ns / 1_000_000_000) as i32, (ns % 1_000_000_000) as u32);
+            let effort = topic.effort.unwrap_or(&no_effort).row(i);
+            let (position, velocity) = (trajectory.positions.row(i), velocity.row(i));
+            let (position, velocity, effort) =
+                (position.iter().copied(), velocity.iter().copied(), effort.iter().copied());
+            message = encode_joint_state(message, stamp, "", &trajectory.names, position, velocity, effort);
             let header = mcap::records::MessageHeader {
                 channel_id: channel,
                 sequence: i as u32,
                 log_time: ns,
                 publish_time: ns,
             };
-            writer.write_to_known_channel(&header, &state.encode())?;
+            writer.write_to_known_channel(&header, &message)?;
         }
         for (p, &channel) in points.iter().zip(&point_channels) {
             let Some(&[t, x, y, z]) = p.samples.get(i) else { continue };
