@@ -19,7 +19,7 @@ pub fn report(dir: &Path) -> Result<(), Error> {
             dir.display()
         )));
     }
-    crate::figures::draw_run(dir)
+    crate::figures::redraw_run(dir)
 }
 
 /// What `fit` found.

@@ -21,7 +21,7 @@
 
 use phasemp_core::crossing::nth_crossing;
 use phasemp_experiment::error::Error;
-use phasemp_experiment::run::files;
+use phasemp_experiment::run::{RunResults, files};
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
 use phasemp_experiment::trajectory::{self, Trajectory};
 use plotters::coord::Shift;
@@ -205,7 +205,7 @@ fn extent(panel: &Panel) -> (f64, f64, f64, f64) {
     (x0, x1, y0 - pad, y1 + pad)
 }
 
-/// The data of a run directory that the figures show.
+/// The data of a run directory that the figures show, read from its files.
 struct RunData {
     summary: Summary,
     original: Trajectory,
@@ -215,10 +215,13 @@ struct RunData {
 }
 
 impl RunData {
-    /// The trajectory the run's result is measured on: the executed one
-    /// for arm runs, else the optimized one.
-    fn result(&self) -> &Trajectory {
-        self.executed.as_ref().unwrap_or(&self.optimized)
+    fn results(&self) -> RunResults<'_> {
+        RunResults {
+            summary: &self.summary,
+            original: &self.original,
+            optimized: &self.optimized,
+            executed: self.executed.as_ref(),
+        }
     }
 }
 
@@ -249,8 +252,12 @@ fn crossing(t: &Trajectory, target: &TargetSummary) -> Option<(f64, Vec<f64>)> {
 }
 
 /// Draws every figure of the run directory `dir` from its files.
-pub fn draw_run(dir: &Path) -> Result<(), Error> {
-    let run = read_run(dir)?;
+pub fn redraw_run(dir: &Path) -> Result<(), Error> {
+    draw_run(dir, &read_run(dir)?.results())
+}
+
+/// Draws every figure of the run directory `dir`, its results `run`.
+pub fn draw_run(dir: &Path, run: &RunResults) -> Result<(), Error> {
     // The two large figures side by side, each with a small one.
     let (first, second) = rayon::join(
         || {
@@ -392,14 +399,14 @@ fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -
 }
 
 /// The run's targets: `targets` of a run with several, else `target`.
-fn targets_of(run: &RunData) -> Vec<&TargetSummary> {
+fn targets_of<'a>(run: &RunResults<'a>) -> Vec<&'a TargetSummary> {
     match run.summary.targets.as_slice() {
         [] => vec![&run.summary.target],
         many => many.iter().map(|t| &t.target).collect(),
     }
 }
 
-fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
+fn draw_trajectories(run: &RunResults, path: &Path) -> Result<(), Error> {
     let targets = targets_of(run);
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
@@ -432,7 +439,7 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
             p.hlines.push((target.position, TARGET));
             let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
             for (t, color, label) in [
-                (&run.original, ORIGINAL, "original crossing"),
+                (run.original, ORIGINAL, "original crossing"),
                 (run.result(), result_color, "optimized crossing"),
             ] {
                 if let Some((time, _)) = crossing(t, target) {
@@ -445,10 +452,10 @@ fn draw_trajectories(run: &RunData, path: &Path) -> Result<(), Error> {
     draw(path, "time (s)", &panels)
 }
 
-fn draw_velocities(run: &RunData, path: &Path) -> Result<(), Error> {
+fn draw_velocities(run: &RunResults, path: &Path) -> Result<(), Error> {
     let (to, vo) = forward_velocities(&run.original);
     let (tp, vp) = forward_velocities(&run.optimized);
-    let executed = run.executed.as_ref().map(forward_velocities);
+    let executed = run.executed.map(forward_velocities);
     let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
     let targets = targets_of(run);
     let crossings: Vec<_> =
@@ -588,7 +595,7 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
             None => run.summary.mode.as_str().to_string(),
         };
         let label = label.as_str();
-        let result = run.result();
+        let result = run.results().result();
         let (tp, vp) = forward_velocities(result);
         pos.lines.push(line(label, color, &result.times, result.positions.column(j).iter().copied()));
         vel.lines.push(line(label, color, &tp, vp.column(j).iter().copied()));

@@ -39,8 +39,33 @@ pub struct RunOptions {
     pub plants: Plants,
 }
 
-/// Draws the figures of the run directory it is given, from its files.
-pub type DrawFigures = fn(&Path) -> Result<(), Error>;
+/// Draws the figures of the run directory it is given from `results` and
+/// its smaller files (phase, history, the plant's extra files).
+pub type DrawFigures = fn(&Path, &RunResults) -> Result<(), Error>;
+
+/// What a finished run's figures show: the values its summary and
+/// trajectory files hold (in memory while the run is written, so the
+/// figures need not wait for those files).
+#[derive(Debug, Clone, Copy)]
+pub struct RunResults<'a> {
+    /// `summary.json`.
+    pub summary: &'a Summary,
+    /// `original.*`: the demonstration as recorded.
+    pub original: &'a Trajectory,
+    /// `optimized.*`: the optimized trajectory at the recording's rate.
+    pub optimized: &'a Trajectory,
+    /// Arm runs: `executed_optimized.*`, the optimized trajectory as the
+    /// arm executed it.
+    pub executed: Option<&'a Trajectory>,
+}
+
+impl<'a> RunResults<'a> {
+    /// The trajectory the run's result is measured on: the executed one
+    /// for arm runs, else the optimized one.
+    pub fn result(&self) -> &'a Trajectory {
+        self.executed.unwrap_or(self.optimized)
+    }
+}
 
 /// What a run watcher is told.
 pub trait Observer: Send {
@@ -557,23 +582,31 @@ fn write_outputs(
     let summary = summary::build(setup, checkpoint, &theta, &executions)?;
     let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
-    let trajectories = [
-        (files::ORIGINAL, demo.recording.clone()),
-        (files::OPTIMIZED, Trajectory::at_rate(names, robot, demo.rate)),
-    ];
-    // Four independent files, the run's largest: written side by side.
-    let writes: Vec<_> = trajectories
-        .iter()
-        .flat_map(|(stem, t)| ["csv", "mcap"].map(|ext| (work.join(format!("{stem}.{ext}")), t)))
-        .collect();
-    writes.par_iter().try_for_each(|(path, t)| trajectory::write(path, topic, t))?;
+    let optimized = Trajectory::at_rate(names, robot, demo.rate);
+    let trajectories = [(files::ORIGINAL, &demo.recording), (files::OPTIMIZED, &optimized)];
     write_phase(setup, &theta, &work.join(files::PHASE))?;
     write_history(&checkpoint.records, &param.names(), &setup.targets, &work.join(files::HISTORY))?;
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
     atomic::write_bytes(&work.join(files::SUMMARY), json.as_bytes())?;
-    if let Some(draw) = figures.filter(|_| setup.loaded.config.output.figures) {
-        draw(work)?;
-    }
+    // The four trajectory files, the run's largest, side by side, and the
+    // figures beside them from the same values.
+    let writes: Vec<_> = trajectories
+        .iter()
+        .flat_map(|&(stem, t)| ["csv", "mcap"].map(|ext| (work.join(format!("{stem}.{ext}")), t)))
+        .collect();
+    let results = RunResults {
+        summary: &summary,
+        original: &demo.recording,
+        optimized: &optimized,
+        executed: executions.optimized.executed.then_some(&executions.optimized.trajectory),
+    };
+    let draw = figures.filter(|_| setup.loaded.config.output.figures);
+    let (written, drawn) = rayon::join(
+        || writes.par_iter().try_for_each(|(path, t)| trajectory::write(path, topic, t)),
+        || draw.map_or(Ok(()), |draw| draw(work, &results)),
+    );
+    written?;
+    drawn?;
     Ok(summary)
 }
 
