@@ -93,8 +93,10 @@ pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
 
 /// Most points a curve is drawn with: a longer one keeps, in each of
 /// `MAX_POINTS / 2` equal runs of its samples, the lowest and the highest
-/// (in their order), so its envelope and extremes stay as they are.
-pub const MAX_POINTS: usize = 4000;
+/// (in their order), so its envelope and extremes stay as they are. A
+/// panel's plot area is under 900 of the figure's 960 pixels wide: a run
+/// per pixel column, and fewer points to write.
+pub const MAX_POINTS: usize = 1800;
 
 /// The points of a curve to draw (see [`MAX_POINTS`]).
 pub fn decimated(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
