@@ -1,6 +1,7 @@
 //! What the arm costs, from the physics step up:
 //! - `arm/physics_step`: one 1 ms physics step of the arm holding a pose
-//!   (the motor PD drive set, link stops applied, Rapier's pipeline),
+//!   (the motor PD drive set, link stops applied, and every second step
+//!   Rapier's pipeline for the links' 2 ms step: the mean of the two),
 //!   restarted from rest every [`HOLD_STEPS`] steps;
 //! - `arm/build_world`: a new Rapier world for one rollout;
 //! - `track/full_putt_12.4s`: one tracking of the whole 12.4 s default
