@@ -108,6 +108,7 @@ pub struct Arm {
     /// the arm's own, the links' is read from the multibody at the end of a
     /// link step and predicted inside one.
     current: ArmState,
+    /// Physics steps per link step ([`SolverSettings::links_every`]).
     links_every: usize,
     /// True while every physics step must also step the links.
     every_step: bool,
@@ -169,7 +170,7 @@ impl LinkSpan {
     /// The rotors' mean rates over the physics steps taken.
     fn mean_rotor_rates(&self) -> Joints {
         let n = self.taken as f64;
-        if self.taken == 1 { self.rotor_rates } else { self.rotor_rates.map(|sum| sum / n) }
+        self.rotor_rates.map(|sum| sum / n)
     }
 
     /// The next link step, from the links' rates `qdot` Rapier ended this
@@ -447,6 +448,7 @@ impl Arm {
         }
     }
 }
+
 /// One rotor: a 1-DoF state (its angle `theta` relative to the link it
 /// hangs from) turned by its motor and coupled to its own link through the
 /// series spring. With the rotor bodies massless (docs/arm.md §1), the
