@@ -187,3 +187,15 @@ fn an_extreme_swing_gives_finite_results() {
     assert!(r.final_distance.is_finite() || r.end == PuttEnd::NonFinite);
     assert!(ex.energy.total_positive_work().is_finite() && ex.energy.total_torque_squared() > 0.0);
 }
+
+#[test]
+fn scratch_strike_link_step() {
+    let (demo, rec) = recording();
+    let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
+    for links_every in [1, 2] {
+        let solver = biorob_sim::SolverSettings { links_every, ..Default::default() };
+        let opts = TrackOptions { solver, ..TrackOptions::default() };
+        let (_, r) = track_putt(model(), demo, &opts, &putt, false).unwrap();
+        eprintln!("links_every {links_every}: launch {} final distance {} aim {:?} impact {:?}", r.launch_speed, r.final_distance, r.aim_error, r.impact_time);
+    }
+}
