@@ -378,8 +378,13 @@ impl Arm {
     }
 
     /// While `on`, every physics step also steps the links (a scene in
-    /// contact with them); a link step in progress ends with the next one.
+    /// contact with them); turned on, it first ends the link step in
+    /// progress where the arm is now, so that Rapier's world catches up
+    /// before the scene changes it.
     pub(crate) fn step_links_every_step(&mut self, on: bool) {
+        if on && !self.every_step && self.span.taken > 0 {
+            self.end_link_step();
+        }
         self.every_step = on;
     }
 
@@ -400,25 +405,22 @@ impl Arm {
         let theta: Joints = std::array::from_fn(|j| s.theta[j] + dt * thetadot[j]);
         self.span.add_step(&q_end, &theta, &thetadot);
         self.steps += 1;
-        if self.span.taken < self.links_every && !self.every_step {
-            self.current = ArmState { q: q_end, qdot: qdot_end, theta, thetadot };
-            return;
+        self.current = ArmState { q: q_end, qdot: qdot_end, theta, thetadot };
+        if self.span.taken >= self.links_every || self.every_step {
+            self.end_link_step();
         }
-        self.step_links(&q_end, &qdot_end, &theta);
-        self.current = self.read_state(&theta, &thetadot);
-        self.span = self.span.next(self.current.qdot);
     }
 
-    /// One Rapier step of the links over the link step's physics steps,
-    /// ending with the links predicted at `q_end`, `qdot_end` and the
-    /// rotors at `theta`: the springs pull towards
+    /// Ends the link step at the physics steps taken: one Rapier step of
+    /// the links over them, from their simulated state at its start to
+    /// where they are predicted now (`current`); the springs pull towards
     /// [`LinkSpan::rest_angles`], the spring damping acts against the
-    /// rotors' mean rate.
-    fn step_links(&mut self, q_end: &Joints, qdot_end: &Joints, theta: &Joints) {
-        let span = self.span;
-        self.pull_springs_to(&span.rest_angles(q_end, theta));
+    /// rotors' mean rate. The links' state becomes Rapier's.
+    fn end_link_step(&mut self) {
+        let (span, predicted) = (self.span, self.current);
+        self.pull_springs_to(&span.rest_angles(&predicted.q, &predicted.theta));
         let start = ArmState { q: self.link_angles(), qdot: span.start_qdot, ..ArmState::default() };
-        self.apply_link_torques(&start, qdot_end, &span.mean_rotor_rates());
+        self.apply_link_torques(&start, &predicted.qdot, &span.mean_rotor_rates());
         self.params.dt = (span.taken as f64 * self.dt) as Real;
         self.pipeline.step(
             self.gravity,
@@ -435,6 +437,8 @@ impl Arm {
             &(),
             &(),
         );
+        self.current = self.read_state(&predicted.theta, &predicted.thetadot);
+        self.span = span.next(self.current.qdot);
     }
 
     /// Each link's spring rest angle becomes `rest`: Rapier integrates

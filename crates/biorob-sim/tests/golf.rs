@@ -188,14 +188,33 @@ fn an_extreme_swing_gives_finite_results() {
     assert!(ex.energy.total_positive_work().is_finite() && ex.energy.total_torque_squared() > 0.0);
 }
 
+// Measured 2026-12-16, links every 2 ms (every 1 ms from the release)
+// against every 1 ms throughout: launch speed 1.198686 against 1.198675 m/s,
+// aim -0.0526247 against -0.0526148 rad, final distance 1.29750 against
+// 1.29758 m. When the release fell inside a 2 ms link step and that step
+// went on with the ball in it, the ball left at 1.1875 m/s, 0.0095 rad off.
 #[test]
-fn scratch_strike_link_step() {
+fn the_strike_is_resolved_at_the_physics_step_whatever_the_link_step() {
     let (demo, rec) = recording();
     let putt = Putt::new(model(), GreenSettings::default(), &rec.link, rec.rate_hz, 0, 0.1).unwrap();
-    for links_every in [1, 2] {
+    let strike = |links_every: usize| {
         let solver = biorob_sim::SolverSettings { links_every, ..Default::default() };
         let opts = TrackOptions { solver, ..TrackOptions::default() };
-        let (_, r) = track_putt(model(), demo, &opts, &putt, false).unwrap();
-        eprintln!("links_every {links_every}: launch {} final distance {} aim {:?} impact {:?}", r.launch_speed, r.final_distance, r.aim_error, r.impact_time);
-    }
+        track_putt(model(), demo, &opts, &putt, false).unwrap().1
+    };
+    let (every, other) = (strike(1), strike(2));
+    let aim = |r: &biorob_sim::golf::PuttResult| r.aim_error.expect("struck");
+    eprintln!(
+        "launch {} vs {} m/s, aim {} vs {} rad, final distance {} vs {} m",
+        other.launch_speed,
+        every.launch_speed,
+        aim(&other),
+        aim(&every),
+        other.final_distance,
+        every.final_distance
+    );
+    assert_eq!(other.impact_time, every.impact_time);
+    assert!((other.launch_speed - every.launch_speed).abs() < 4e-5);
+    assert!((aim(&other) - aim(&every)).abs() < 4e-5);
+    assert!((other.final_distance - every.final_distance).abs() < 3e-4);
 }

@@ -121,17 +121,19 @@ impl<'a> Scene for PuttScene<'a> {
         }
         let centre = self.ball.as_ref().expect("attached").centre();
         let near = self.gap(arm, &centre) < APPROACH;
+        let released = self.ball.as_ref().expect("attached").released(arm.world_mut().0);
+        // From the release on, the links take Rapier steps of one physics
+        // step, like the ball: the link step in progress ends before the
+        // ball moves.
+        arm.step_links_every_step(released || near);
         let head = self.head.expect("attached");
         let (bodies, colliders) = arm.world_mut();
         let ball = self.ball.as_mut().expect("attached");
-        if !ball.released(bodies) && near {
+        if !released && near {
             ball.release(bodies);
             colliders[head].set_enabled(true);
         }
-        // The head strikes the ball within one physics step of contact.
-        let released = ball.released(bodies);
         ball.before_step(bodies);
-        arm.step_links_every_step(released);
     }
 
     fn after_step(&mut self, arm: &mut Arm, t: f64) {
