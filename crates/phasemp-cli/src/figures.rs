@@ -263,11 +263,11 @@ pub fn draw_run(dir: &Path, run: &RunResults) -> Result<(), Error> {
     // The two large figures side by side, each with a small one.
     let (first, second) = rayon::join(
         || {
-            draw_trajectories(&run, &dir.join("trajectories.svg"))?;
-            draw_phase(dir, &run.summary, &dir.join("phase.svg"))
+            draw_trajectories(run, &dir.join("trajectories.svg"))?;
+            draw_phase(dir, run.summary, &dir.join("phase.svg"))
         },
         || {
-            draw_velocities(&run, &dir.join("velocities.svg"))?;
+            draw_velocities(run, &dir.join("velocities.svg"))?;
             draw_reward(dir, &dir.join("reward.svg"))
         },
     );
@@ -455,13 +455,13 @@ fn draw_trajectories(run: &RunResults, path: &Path) -> Result<(), Error> {
 }
 
 fn draw_velocities(run: &RunResults, path: &Path) -> Result<(), Error> {
-    let (to, vo) = forward_velocities(&run.original);
-    let (tp, vp) = forward_velocities(&run.optimized);
+    let (to, vo) = forward_velocities(run.original);
+    let (tp, vp) = forward_velocities(run.optimized);
     let executed = run.executed.map(forward_velocities);
     let result_color = if run.executed.is_some() { EXECUTED } else { OPTIMIZED };
     let targets = targets_of(run);
     let crossings: Vec<_> =
-        targets.iter().map(|t| [crossing(&run.original, t), crossing(run.result(), t)]).collect();
+        targets.iter().map(|t| [crossing(run.original, t), crossing(run.result(), t)]).collect();
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
         let mut p = Panel {

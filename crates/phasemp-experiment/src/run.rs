@@ -576,10 +576,12 @@ fn write_outputs(
             }
         }
     }
-    if setup.plant.putt().is_some() {
-        write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING))?;
-    }
-    let summary = summary::build(setup, checkpoint, &theta, &executions)?;
+    let unputted = match setup.plant.putt() {
+        Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING))?,
+        None => Vec::new(),
+    };
+    let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
+    summary.warnings.extend(unputted);
     let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
     let optimized = Trajectory::at_rate(names, robot, demo.rate);
@@ -636,8 +638,10 @@ fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<()
 
 /// The ball's path for the policy mean after every iteration and for the
 /// best sample, as CSV: `putt,time,x,y,z` with `putt` = `iteration_<k>`
-/// (1-based) or `best`.
-fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> Result<(), Error> {
+/// (1-based) or `best`. A mean the arm cannot putt (e.g. its start pose
+/// puts the head inside the ball; its samples were failed rollouts alike)
+/// has no rows: the returned warnings name each.
+fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> Result<Vec<String>, Error> {
     use rayon::prelude::*;
     let mut putts: Vec<(String, Vec<f64>)> = checkpoint
         .records
@@ -648,10 +652,18 @@ fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> R
     if let Some(best) = checkpoint.optimizer.best() {
         putts.push(("best".into(), best.theta.clone()));
     }
-    let paths: Vec<_> = putts
+    let results: Vec<_> = putts
         .par_iter()
         .map(|(_, theta)| setup.plant.ball_path(theta).expect("a plant with a putt"))
-        .collect::<Result<_, Error>>()?;
+        .collect();
+    let mut paths = Vec::with_capacity(putts.len());
+    let mut warnings = Vec::new();
+    for ((name, _), result) in putts.iter().zip(results) {
+        paths.push(result.unwrap_or_else(|e| {
+            warnings.push(format!("{}: no ball path for {name}: {e}", files::BALL_LEARNING));
+            Vec::new()
+        }));
+    }
     let mut csv = String::from("putt,time,x,y,z\n");
     for ((name, _), path) in putts.iter().zip(&paths) {
         for [t, x, y, z] in path {
@@ -659,7 +671,7 @@ fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> R
         }
     }
     atomic::write_bytes(path, csv.as_bytes())?;
-    Ok(())
+    Ok(warnings)
 }
 
 /// The MCAP topic of the golf ball's centre (`geometry_msgs/msg/PointStamped`).
