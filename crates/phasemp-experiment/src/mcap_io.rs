@@ -262,7 +262,8 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
             bytes.len()
         )));
     }
-    let mut topics = BTreeMap::new();
+    // Messages per channel id, named by topic only if the topic is missing.
+    let mut counts: BTreeMap<u16, usize> = BTreeMap::new();
     let mut samples: Vec<(u64, JointState)> = Vec::new();
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
@@ -284,7 +285,7 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
                         header.channel_id
                     ));
                 };
-                *topics.entry(channel.topic.clone()).or_insert(0usize) += 1;
+                *counts.entry(header.channel_id).or_insert(0) += 1;
                 if channel.topic != topic {
                     return Ok(());
                 }
@@ -301,6 +302,10 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
     })
     .map_err(bad)?;
     if samples.is_empty() {
+        let mut topics: BTreeMap<&str, usize> = BTreeMap::new();
+        for (id, n) in &counts {
+            *topics.entry(channels[id].topic.as_str()).or_insert(0) += n;
+        }
         let available =
             topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
         let available = if available.is_empty() { "none".into() } else { available };
