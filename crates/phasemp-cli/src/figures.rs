@@ -20,6 +20,7 @@
 //! the crossings on what was executed (where the reward is measured).
 
 use phasemp_core::crossing::nth_crossing;
+use phasemp_experiment::atomic::{self, Durability};
 use phasemp_experiment::error::Error;
 use phasemp_experiment::run::{RunResults, files};
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
@@ -77,6 +78,11 @@ pub struct Panel {
 
 /// Draws `panels` stacked vertically into the SVG `path`.
 pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
+    draw_with(path, x_label, panels, Durability::Synced)
+}
+
+/// [`draw`], the file written with `durability`.
+fn draw_with(path: &Path, x_label: &str, panels: &[Panel], durability: Durability) -> Result<(), Error> {
     let height = 60 + 280 * panels.len() as u32;
     let mut svg = String::new();
     {
@@ -88,7 +94,7 @@ pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
         }
         root.present().map_err(|e| fail(e.to_string()))?;
     }
-    Ok(phasemp_experiment::atomic::write_bytes(path, svg.as_bytes())?)
+    Ok(atomic::write_bytes_with(path, durability, svg.as_bytes())?)
 }
 
 /// Most points a curve is drawn with: a longer one keeps, in each of
@@ -255,28 +261,30 @@ fn crossing(t: &Trajectory, target: &TargetSummary) -> Option<(f64, Vec<f64>)> {
 
 /// Draws every figure of the run directory `dir` from its files.
 pub fn redraw_run(dir: &Path) -> Result<(), Error> {
-    draw_run(dir, &read_run(dir)?.results())
+    draw_run(dir, &read_run(dir)?.results(), Durability::Synced)
 }
 
-/// Draws every figure of the run directory `dir`, its results `run`.
-pub fn draw_run(dir: &Path, run: &RunResults) -> Result<(), Error> {
+/// Draws every figure of the run directory `dir`, its results `run`,
+/// written with `durability`.
+pub fn draw_run(dir: &Path, run: &RunResults, durability: Durability) -> Result<(), Error> {
+    let d = durability;
     // The two large figures side by side, each with a small one.
     let (first, second) = rayon::join(
         || {
-            draw_trajectories(run, &dir.join("trajectories.svg"))?;
-            draw_phase(dir, run.summary, &dir.join("phase.svg"))
+            draw_trajectories(run, &dir.join("trajectories.svg"), d)?;
+            draw_phase(dir, run.summary, &dir.join("phase.svg"), d)
         },
         || {
-            draw_velocities(run, &dir.join("velocities.svg"))?;
-            draw_reward(dir, &dir.join("reward.svg"))
+            draw_velocities(run, &dir.join("velocities.svg"), d)?;
+            draw_reward(dir, &dir.join("reward.svg"), d)
         },
     );
     first.and(second)?;
     if run.summary.energy.is_some() {
-        draw_energy(dir, &dir.join("energy.svg"))?;
+        draw_energy(dir, &dir.join("energy.svg"), d)?;
     }
     if let Some(putt) = &run.summary.putt {
-        draw_green(dir, putt, &dir.join("green.svg"))?;
+        draw_green(dir, putt, &dir.join("green.svg"), d)?;
     }
     Ok(())
 }
@@ -325,7 +333,7 @@ fn learning_paths(path: &Path, frame: &dyn Fn(f64, f64) -> (f64, f64), p: &mut P
 
 /// Torque per joint, then the positive work of all motors so far, from
 /// `motors_executed_{initial,optimized}.csv`.
-fn draw_energy(dir: &Path, path: &Path) -> Result<(), Error> {
+fn draw_energy(dir: &Path, path: &Path, durability: Durability) -> Result<(), Error> {
     let read = |stem: &str| {
         let file = dir.join(format!("{}_{stem}.csv", files::MOTORS));
         trajectory::read(&file, trajectory::DEFAULT_TOPIC)
@@ -356,12 +364,17 @@ fn draw_energy(dir: &Path, path: &Path) -> Result<(), Error> {
         work.lines.push(line(&format!("{label} ({last:.3} J)"), *color, &t.times, total));
     }
     panels.push(work);
-    draw(path, "time (s)", &panels)
+    draw_with(path, "time (s)", &panels, durability)
 }
 
 /// The green from above: distance along the putt's line from the ball
 /// (x) and across it, positive to the left (y), both in metres.
-fn draw_green(dir: &Path, putt: &summary::PuttSummary, path: &Path) -> Result<(), Error> {
+fn draw_green(
+    dir: &Path,
+    putt: &summary::PuttSummary,
+    path: &Path,
+    durability: Durability,
+) -> Result<(), Error> {
     let (b, d) = (putt.layout.ball, putt.layout.direction);
     let frame = |x: f64, y: f64| {
         let (dx, dy) = (x - b[0], y - b[1]);
@@ -393,7 +406,7 @@ fn draw_green(dir: &Path, putt: &summary::PuttSummary, path: &Path) -> Result<()
     let (hx, hy) = frame(putt.layout.hole[0], putt.layout.hole[1]);
     p.points.push((hx, hy, TARGET, format!("hole, {:.2} m", putt.green.hole_distance)));
     p.points.push((0.0, 0.0, RGBColor(0, 0, 0), "ball at rest".into()));
-    draw(path, "along the putt's line (m)", &[p])
+    draw_with(path, "along the putt's line (m)", &[p], durability)
 }
 
 fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -> Line {
@@ -408,7 +421,7 @@ fn targets_of<'a>(run: &RunResults<'a>) -> Vec<&'a TargetSummary> {
     }
 }
 
-fn draw_trajectories(run: &RunResults, path: &Path) -> Result<(), Error> {
+fn draw_trajectories(run: &RunResults, path: &Path, durability: Durability) -> Result<(), Error> {
     let targets = targets_of(run);
     let mut panels = Vec::new();
     for (d, name) in run.original.names.iter().enumerate() {
@@ -451,10 +464,10 @@ fn draw_trajectories(run: &RunResults, path: &Path) -> Result<(), Error> {
         }
         panels.push(p);
     }
-    draw(path, "time (s)", &panels)
+    draw_with(path, "time (s)", &panels, durability)
 }
 
-fn draw_velocities(run: &RunResults, path: &Path) -> Result<(), Error> {
+fn draw_velocities(run: &RunResults, path: &Path, durability: Durability) -> Result<(), Error> {
     let (to, vo) = forward_velocities(run.original);
     let (tp, vp) = forward_velocities(run.optimized);
     let executed = run.executed.map(forward_velocities);
@@ -494,7 +507,7 @@ fn draw_velocities(run: &RunResults, path: &Path) -> Result<(), Error> {
         }
         panels.push(p);
     }
-    draw(path, "time (s)", &panels)
+    draw_with(path, "time (s)", &panels, durability)
 }
 
 /// A small CSV table: header and rows of text fields.
@@ -522,7 +535,7 @@ fn column(path: &Path, header: &[String], rows: &[Vec<String>], name: &str) -> R
         .ok_or_else(|| Error::run_file(path, format!("column {name} holds a row that is not a number")))
 }
 
-fn draw_phase(dir: &Path, summary: &Summary, path: &Path) -> Result<(), Error> {
+fn draw_phase(dir: &Path, summary: &Summary, path: &Path, durability: Durability) -> Result<(), Error> {
     let file = dir.join(files::PHASE);
     let (header, rows) = read_table(&file)?;
     let time = column(&file, &header, &rows, "time")?;
@@ -537,10 +550,10 @@ fn draw_phase(dir: &Path, summary: &Summary, path: &Path) -> Result<(), Error> {
         let x: Vec<f64> = pick.iter().map(|&i| time[i]).collect();
         p.lines.push(line(curve, color, &x, pick.iter().map(|&i| z[i])));
     }
-    draw(path, "time (s)", &[p])
+    draw_with(path, "time (s)", &[p], durability)
 }
 
-fn draw_reward(dir: &Path, path: &Path) -> Result<(), Error> {
+fn draw_reward(dir: &Path, path: &Path, durability: Durability) -> Result<(), Error> {
     let file = dir.join(files::HISTORY);
     let (header, rows) = read_table(&file)?;
     let it = column(&file, &header, &rows, "iteration")?;
@@ -559,7 +572,7 @@ fn draw_reward(dir: &Path, path: &Path) -> Result<(), Error> {
         integer_x: true,
         ..Panel::default()
     };
-    draw(path, "iteration", &[p])
+    draw_with(path, "iteration", &[p], durability)
 }
 
 /// Draws the comparison of several runs (e.g. the three Sec. V-A modes):

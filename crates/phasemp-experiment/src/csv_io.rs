@@ -1,7 +1,7 @@
 //! CSV trajectories: a header `time,<joint names...>`, then one row a
 //! sample with the time in seconds and positions in rad.
 
-use crate::atomic::{self, IoError};
+use crate::atomic::{self, Durability, IoError};
 use crate::trajectory::{Trajectory, TrajectoryError};
 use nalgebra::DMatrix;
 use std::io::Write;
@@ -122,10 +122,10 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
     1 + bytes[..offset].iter().filter(|b| **b == b'\n').count()
 }
 
-/// Writes `trajectory` as CSV, atomically. Numbers are written in their
-/// shortest form that reads back to the same `f64`.
-pub fn write(path: &Path, trajectory: &Trajectory) -> Result<(), IoError> {
-    atomic::write_file(path, |w| {
+/// Writes `trajectory` as CSV, atomically, with `durability`. Numbers are
+/// written in their shortest form that reads back to the same `f64`.
+pub fn write(path: &Path, trajectory: &Trajectory, durability: Durability) -> Result<(), IoError> {
+    atomic::write_file_with(path, durability, |w| {
         writeln!(w, "time,{}", trajectory.names.join(","))?;
         for (i, t) in trajectory.times.iter().enumerate() {
             write!(w, "{t}")?;
@@ -158,7 +158,7 @@ mod tests {
         let t = Trajectory::at_rate(vec!["j1".into(), "j2".into()], q, 480.0);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.csv");
-        write(&path, &t).unwrap();
+        write(&path, &t, Durability::Synced).unwrap();
         assert_eq!(read(&path).unwrap(), t);
     }
 

@@ -4,7 +4,7 @@
 //! default), the mode and the plant of the config; [`crate::run`] then runs
 //! RWR with checkpoints and writes the run directory (§5).
 
-use crate::atomic::{self, IoError};
+use crate::atomic::{self, Durability, IoError};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::error::{Error, core};
 use crate::plant::{Plant, PlantContext, Plants};
@@ -830,31 +830,33 @@ impl Checkpoint {
         let io = |e| IoError::new(&file, "cannot append to", e);
         let mut f = std::fs::OpenOptions::new().append(true).create(true).open(&file).map_err(io)?;
         std::io::Write::write_all(&mut f, line.as_bytes()).map_err(io)?;
-        let durable = save == Save::Durable;
-        if durable {
+        let durability = if save == Save::Durable {
             f.sync_data().map_err(io)?;
-        }
+            Durability::Synced
+        } else {
+            Durability::Unsynced
+        };
         self.records_digest = continue_digest(&self.records_digest, line.as_bytes());
         self.records.push(record);
         if save == Save::RecordOnly {
             return Ok(());
         }
-        self.write_with(optimizer, dir, durable)
+        self.write_with(optimizer, dir, durability)
     }
 
-    /// Writes the checkpoint into `dir`, atomically, and fsynced if `durable`
-    /// (see [`atomic::write_file_with`]); an empty `records.jsonl` beside it
+    /// Writes the checkpoint into `dir`, atomically, with `durability`
+    /// (see [`atomic::Durability`]); an empty `records.jsonl` beside it
     /// if there is none yet.
-    pub fn write(&self, dir: &Path, durable: bool) -> Result<(), Error> {
-        self.write_with(&self.optimizer, dir, durable)
+    pub fn write(&self, dir: &Path, durability: Durability) -> Result<(), Error> {
+        self.write_with(&self.optimizer, dir, durability)
     }
 
     /// [`Checkpoint::write`] with `optimizer`, saved without its history
     /// (the records hold it): the file's size does not grow.
-    fn write_with(&self, optimizer: &Optimizer, dir: &Path, durable: bool) -> Result<(), Error> {
+    fn write_with(&self, optimizer: &Optimizer, dir: &Path, durability: Durability) -> Result<(), Error> {
         let records = dir.join(RECORDS);
         if !records.exists() {
-            atomic::write_bytes(&records, b"")?;
+            atomic::write_bytes_with(&records, durability, b"")?;
         }
         #[derive(Serialize)]
         struct File<'a> {
@@ -880,7 +882,7 @@ impl Checkpoint {
         };
         let json = serde_json::to_vec(&file).expect("checkpoints serialize");
         let path = dir.join(CHECKPOINT);
-        Ok(atomic::write_file_with(&path, durable, |w| std::io::Write::write_all(w, &json))?)
+        Ok(atomic::write_bytes_with(&path, durability, &json)?)
     }
 }
 

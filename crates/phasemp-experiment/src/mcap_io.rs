@@ -3,10 +3,10 @@
 //! header stamp) = sample time in ns. This opens in Foxglove, PlotJuggler,
 //! rosbag2 and Python's `mcap-ros2-support`.
 
-use crate::atomic::{self, IoError};
+use crate::atomic::{self, Durability, IoError};
 use crate::trajectory::{Trajectory, TrajectoryError};
 use nalgebra::DMatrix;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Seek, Write};
 use std::path::Path;
 
@@ -130,6 +130,7 @@ mod cdr {
         }
     }
 
+    #[derive(Clone)]
     pub struct Reader<'a> {
         data: &'a [u8],
         pos: usize,
@@ -172,7 +173,12 @@ mod cdr {
         pub fn i32(&mut self, what: &str) -> Result<i32, String> {
             Ok(i32::from_le_bytes(self.take(what)?))
         }
-        fn length(&mut self, what: &str, element: usize) -> Result<usize, String> {
+        pub fn f64(&mut self, what: &str) -> Result<f64, String> {
+            Ok(f64::from_le_bytes(self.take(what)?))
+        }
+        /// The length of a sequence of `element`-byte items, checked
+        /// against what is left of the message.
+        pub fn length(&mut self, what: &str, element: usize) -> Result<usize, String> {
             let n = self.u32(what)? as usize;
             if n.saturating_mul(element) > self.data.len() - self.pos.min(self.data.len()) {
                 return Err(format!("{what} claims {n} elements, more than the message holds"));
@@ -180,19 +186,33 @@ mod cdr {
             Ok(n)
         }
         pub fn string(&mut self, what: &str) -> Result<String, String> {
+            let text = self.string_bytes(what)?;
+            String::from_utf8(text.to_vec()).map_err(|_| format!("{what} is not UTF-8"))
+        }
+        /// A string's bytes without its NUL terminator, not checked for UTF-8.
+        pub fn string_bytes(&mut self, what: &str) -> Result<&'a [u8], String> {
             let n = self.length(what, 1)?;
             let bytes = &self.data[self.pos..self.pos + n];
             self.pos += n;
-            let text = bytes.strip_suffix(&[0]).unwrap_or(bytes);
-            String::from_utf8(text.to_vec()).map_err(|_| format!("{what} is not UTF-8"))
+            Ok(bytes.strip_suffix(&[0]).unwrap_or(bytes))
         }
         pub fn strings(&mut self, what: &str) -> Result<Vec<String>, String> {
             let n = self.length(what, 4)?;
             (0..n).map(|_| self.string(what)).collect()
         }
         pub fn f64s(&mut self, what: &str) -> Result<Vec<f64>, String> {
+            let mut out = Vec::new();
+            self.f64s_into(what, &mut out)?;
+            Ok(out)
+        }
+        /// Appends a float64 sequence to `out`; returns its length.
+        pub fn f64s_into(&mut self, what: &str, out: &mut Vec<f64>) -> Result<usize, String> {
             let n = self.length(what, 8)?;
-            (0..n).map(|_| Ok(f64::from_le_bytes(self.take(what)?))).collect()
+            out.reserve(n);
+            for _ in 0..n {
+                out.push(self.f64(what)?);
+            }
+            Ok(n)
         }
     }
 }
@@ -264,17 +284,21 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
     }
     // Messages per channel id, named by topic only if the topic is missing.
     let mut counts: BTreeMap<u16, usize> = BTreeMap::new();
-    let mut samples: Vec<(u64, JointState)> = Vec::new();
+    let mut samples = Samples::default();
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
     let mut messages = 0usize;
+    // Channels on `topic` whose encoding and schema have been checked.
+    let mut checked: BTreeSet<u16> = BTreeSet::new();
     for_each_record(&bytes, |record| {
         use mcap::records::Record;
         match record {
             Record::Schema { header, .. } => {
                 schemas.insert(header.id, header.name);
+                checked.clear();
             }
             Record::Channel(channel) => {
+                checked.remove(&channel.id);
                 channels.insert(channel.id, channel);
             }
             Record::Message { header, data } => {
@@ -289,19 +313,21 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
                 if channel.topic != topic {
                     return Ok(());
                 }
-                check_channel(channel, schemas.get(&channel.schema_id))
-                    .map_err(|m| format!("topic {topic}: {m}"))?;
-                let state = JointState::decode(&data).map_err(|m| {
-                    format!("message {} on {topic} (log time {} ns): {m}", samples.len() + 1, header.log_time)
+                if checked.insert(header.channel_id) {
+                    check_channel(channel, schemas.get(&channel.schema_id))
+                        .map_err(|m| format!("topic {topic}: {m}"))?;
+                }
+                samples.push(header.log_time, &data).map_err(|m| {
+                    let k = samples.messages.len() + 1;
+                    format!("message {k} on {topic} (log time {} ns): {m}", header.log_time)
                 })?;
-                samples.push((header.log_time, state));
             }
             _ => {}
         }
         Ok(())
     })
     .map_err(bad)?;
-    if samples.is_empty() {
+    if samples.messages.is_empty() {
         let mut topics: BTreeMap<&str, usize> = BTreeMap::new();
         for (id, n) in &counts {
             *topics.entry(channels[id].topic.as_str()).or_insert(0) += n;
@@ -315,8 +341,7 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
             available,
         });
     }
-    samples.sort_by_key(|(t, _)| *t);
-    to_trajectory(&samples).map_err(|m| bad(format!("topic {topic}: {m}")))
+    samples.into_trajectory().map_err(|m| bad(format!("topic {topic}: {m}")))
 }
 
 fn check_channel(channel: &mcap::records::Channel, schema: Option<&String>) -> Result<(), String> {
@@ -372,47 +397,110 @@ fn for_each_record(
 /// file's size, but no JointState message of a trajectory comes near this.
 const MAX_RECORD_BYTES: usize = 64 << 20;
 
-fn to_trajectory(samples: &[(u64, JointState)]) -> Result<Trajectory, String> {
-    let names = samples[0].1.name.clone();
-    if names.is_empty() {
-        return Err("message 1 names no joints".into());
+/// The positions of a topic's `JointState` messages, in file order, as
+/// they are read: a message's joint names are compared in place with the
+/// first message's, so that reading one allocates nothing.
+#[derive(Default)]
+struct Samples {
+    /// The first message's joint names, then those of every message whose
+    /// names differ from them (which makes the file an error).
+    name_lists: Vec<Vec<String>>,
+    messages: Vec<SampleAt>,
+    /// Every message's positions, one after the other.
+    values: Vec<f64>,
+}
+
+/// Where one message's sample is in [`Samples`].
+struct SampleAt {
+    log_time: u64,
+    /// Index into `name_lists`.
+    names: usize,
+    /// Its positions: `values[start..start + len]`.
+    start: usize,
+    len: usize,
+}
+
+impl Samples {
+    /// Reads the CDR message `data`, logged at `log_time` ns. Every field
+    /// is checked as [`JointState::decode`] checks it.
+    fn push(&mut self, log_time: u64, data: &[u8]) -> Result<(), String> {
+        let mut r = cdr::Reader::new(data)?;
+        r.i32("header.stamp.sec")?;
+        r.u32("header.stamp.nanosec")?;
+        std::str::from_utf8(r.string_bytes("header.frame_id")?)
+            .map_err(|_| "header.frame_id is not UTF-8".to_string())?;
+        let names = self.name_list(&mut r)?;
+        let start = self.values.len();
+        let len = r.f64s_into("position", &mut self.values)?;
+        for what in ["velocity", "effort"] {
+            let n = r.length(what, 8)?;
+            (0..n).try_for_each(|_| r.f64(what).map(drop))?;
+        }
+        self.messages.push(SampleAt { log_time, names, start, len });
+        Ok(())
     }
-    let start = samples[0].0;
-    if let Some(i) = samples.windows(2).position(|w| w[0].0 == w[1].0) {
-        return Err(format!(
-            "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
-            i + 1,
-            i + 2,
-            samples[i].0
-        ));
+
+    /// The index in `name_lists` of the joint names `r` is at.
+    fn name_list(&mut self, r: &mut cdr::Reader) -> Result<usize, String> {
+        let n = r.length("name", 4)?;
+        if let Some(first) = self.name_lists.first() {
+            let mut probe = r.clone();
+            let same = first.len() == n
+                && first.iter().all(|name| probe.string_bytes("name").is_ok_and(|b| b == name.as_bytes()));
+            if same {
+                *r = probe;
+                return Ok(0);
+            }
+        }
+        let names = (0..n).map(|_| r.string("name")).collect::<Result<_, _>>()?;
+        self.name_lists.push(names);
+        Ok(self.name_lists.len() - 1)
     }
-    let mut values = Vec::with_capacity(samples.len() * names.len());
-    let mut times = Vec::with_capacity(samples.len());
-    for (i, (t, s)) in samples.iter().enumerate() {
-        if s.name != names {
+
+    /// The samples in log-time order (messages with equal log times in
+    /// file order), each checked against the first.
+    fn into_trajectory(self) -> Result<Trajectory, String> {
+        let Samples { name_lists, messages, values } = self;
+        let mut order: Vec<&SampleAt> = messages.iter().collect();
+        order.sort_by_key(|m| m.log_time);
+        let names = name_lists[order[0].names].clone();
+        if names.is_empty() {
+            return Err("message 1 names no joints".into());
+        }
+        let start = order[0].log_time;
+        if let Some(i) = order.windows(2).position(|w| w[0].log_time == w[1].log_time) {
             return Err(format!(
-                "message {} names joints [{}], message 1 [{}]",
+                "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
                 i + 1,
-                s.name.join(", "),
-                names.join(", ")
+                i + 2,
+                order[i].log_time
             ));
         }
-        if s.position.len() != names.len() {
-            return Err(format!(
-                "message {} has {} positions for {} joints",
-                i + 1,
-                s.position.len(),
-                names.len()
-            ));
+        let mut positions = Vec::with_capacity(order.len() * names.len());
+        let mut times = Vec::with_capacity(order.len());
+        for (i, m) in order.iter().enumerate() {
+            let own = &name_lists[m.names];
+            if m.names != order[0].names && *own != names {
+                return Err(format!(
+                    "message {} names joints [{}], message 1 [{}]",
+                    i + 1,
+                    own.join(", "),
+                    names.join(", ")
+                ));
+            }
+            if m.len != names.len() {
+                return Err(format!("message {} has {} positions for {} joints", i + 1, m.len, names.len()));
+            }
+            let sample = &values[m.start..m.start + m.len];
+            if let Some(j) = sample.iter().position(|v| !v.is_finite()) {
+                return Err(format!("message {}: position of {} is {}", i + 1, names[j], sample[j]));
+            }
+            times.push((m.log_time - start) as f64 / 1e9);
+            positions.extend_from_slice(sample);
         }
-        if let Some(j) = s.position.iter().position(|v| !v.is_finite()) {
-            return Err(format!("message {}: position of {} is {}", i + 1, names[j], s.position[j]));
-        }
-        times.push((t - start) as f64 / 1e9);
-        values.extend_from_slice(&s.position);
+        let positions = DMatrix::from_row_slice(order.len(), names.len(), &positions);
+        Ok(Trajectory { names, times, positions })
     }
-    let positions = DMatrix::from_row_slice(samples.len(), names.len(), &values);
-    Ok(Trajectory { names, times, positions })
 }
 
 /// Writes `trajectory` as MCAP on `topic`, atomically. Velocities are the
@@ -461,14 +549,16 @@ pub fn encode_point(t: f64, frame_id: &str, p: [f64; 3]) -> Vec<u8> {
 /// by sample (sample `i` of every topic, then sample `i + 1`). Deterministic
 /// like [`write`].
 pub fn write_topics(path: &Path, topics: &[Topic]) -> Result<(), TrajectoryError> {
-    write_topics_and_points(path, topics, &[])
+    write_topics_and_points(path, topics, &[], Durability::Synced)
 }
 
-/// [`write_topics`] with point topics after the joint topics at each sample.
+/// [`write_topics`] with point topics after the joint topics at each
+/// sample, and with `durability`.
 pub fn write_topics_and_points(
     path: &Path,
     topics: &[Topic],
     points: &[PointTopic],
+    durability: Durability,
 ) -> Result<(), TrajectoryError> {
     for t in topics {
         crate::trajectory::check_names(&t.trajectory.names, path)?;
@@ -481,7 +571,9 @@ pub fn write_topics_and_points(
             });
         }
     }
-    atomic::write_file(path, |w| write_to(w, topics, points).map_err(std::io::Error::other))?;
+    atomic::write_file_with(path, durability, |w| {
+        write_to(w, topics, points).map_err(std::io::Error::other)
+    })?;
     Ok(())
 }
 
@@ -574,6 +666,58 @@ mod tests {
         let bytes = state().encode();
         let e = JointState::decode(&bytes[..bytes.len() - 3]).unwrap_err();
         assert!(e.contains("effort"), "{e}");
+    }
+
+    fn state_named(names: &[&str], position: f64) -> JointState {
+        let name = names.iter().map(|n| n.to_string()).collect();
+        JointState { name, position: vec![position; names.len()], ..state() }
+    }
+
+    #[test]
+    fn names_are_checked_against_the_first_message_in_log_time_order() {
+        // In file order the odd one out comes first; in log-time order it is
+        // the third, and the first is what it is compared with.
+        let mut samples = Samples::default();
+        samples.push(200, &state_named(&["b"], 2.0).encode()).unwrap();
+        samples.push(0, &state_named(&["a"], 0.0).encode()).unwrap();
+        samples.push(100, &state_named(&["a"], 1.0).encode()).unwrap();
+        let e = samples.into_trajectory().unwrap_err();
+        assert_eq!(e, "message 3 names joints [b], message 1 [a]");
+        let mut samples = Samples::default();
+        for (k, t) in [2u64, 0, 1].into_iter().enumerate() {
+            samples.push(t, &state_named(&["a", "b"], k as f64).encode()).unwrap();
+        }
+        let t = samples.into_trajectory().unwrap();
+        assert_eq!(t.names, ["a", "b"]);
+        assert_eq!(t.positions.column(0).as_slice(), &[1.0, 2.0, 0.0]);
+    }
+
+    /// Reading a message's sample in place accepts exactly the messages
+    /// `JointState::decode` accepts, with the same error or positions: for
+    /// every truncation and every byte set to each of a few values.
+    #[test]
+    fn a_sample_read_in_place_is_the_decoded_message() {
+        let valid = state().encode();
+        let mut cases: Vec<Vec<u8>> = (0..=valid.len()).map(|n| valid[..n].to_vec()).collect();
+        for at in 0..valid.len() {
+            for byte in [0x00, 0x01, 0x7f, 0x80, 0xff, valid[at].wrapping_add(1)] {
+                let mut edited = valid.clone();
+                edited[at] = byte;
+                cases.push(edited);
+            }
+        }
+        for bytes in cases {
+            let mut samples = Samples::default();
+            match (JointState::decode(&bytes), samples.push(7, &bytes)) {
+                (Ok(s), Ok(())) => {
+                    assert_eq!(samples.name_lists[0], s.name);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&samples.values), bits(&s.position));
+                }
+                (Err(a), Err(b)) => assert_eq!(a, b),
+                (a, b) => panic!("{bytes:?}: decode {a:?}, in place {b:?}"),
+            }
+        }
     }
 
     #[test]

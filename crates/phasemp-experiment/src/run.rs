@@ -8,7 +8,7 @@
 //! exists complete. A run that fails before its first checkpoint removes
 //! its working directory; after that it is kept for `--resume`.
 
-use crate::atomic::{self, IoError};
+use crate::atomic::{self, Durability, IoError, Syncer};
 use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
 use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
@@ -40,8 +40,9 @@ pub struct RunOptions {
 }
 
 /// Draws the figures of the run directory it is given from `results` and
-/// its smaller files (phase, history, the plant's extra files).
-pub type DrawFigures = fn(&Path, &RunResults) -> Result<(), Error>;
+/// its smaller files (phase, history, the plant's extra files), written
+/// with the durability it is given.
+pub type DrawFigures = fn(&Path, &RunResults, Durability) -> Result<(), Error>;
 
 /// What a finished run's figures show: the values its summary and
 /// trajectory files hold (in memory while the run is written, so the
@@ -203,9 +204,13 @@ pub fn start(
         .map_err(|e| IoError::new(&work, "cannot create the run's working directory", e))?;
     let mut guard = WorkGuard { path: work.clone(), keep: false };
     let lock = RunLock::acquire(&work)?;
+    // The first files reach the disk while the first iterations run: a
+    // machine crash before then loses no work, and leaves a directory that
+    // `--force` starts over.
+    let syncer = Syncer::new();
     let model = setup.plant.model_file().map(|m| m.path.as_path());
     let resolved = setup.loaded.resolved_toml(&absolute(&setup.demo.path), model);
-    atomic::write_bytes(&work.join(CONFIG), resolved.as_bytes())?;
+    atomic::write_bytes_with(&work.join(CONFIG), Durability::Background(&syncer), resolved.as_bytes())?;
     let checkpoint = Checkpoint {
         format: crate::experiment::FORMAT,
         config: resolved,
@@ -216,9 +221,9 @@ pub fn start(
         records_digest: Checkpoint::no_records(),
         records: Vec::new(),
     };
-    checkpoint.write(&work, true)?;
+    checkpoint.write(&work, Durability::Background(&syncer))?;
     guard.keep = true;
-    continue_run(&setup, checkpoint, &work, options, &pool, observer, lock)
+    continue_run(&setup, checkpoint, &work, options, &pool, observer, (lock, syncer))
 }
 
 /// Resumes the interrupted run of `dir` (its final directory or its
@@ -277,7 +282,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
     }
     let options = RunOptions { out, ..options.clone() };
     let pool = thread_pool(options.threads, observer)?;
-    continue_run(&setup, checkpoint, &work, &options, &pool, observer, lock)
+    continue_run(&setup, checkpoint, &work, &options, &pool, observer, (lock, Syncer::new()))
 }
 
 /// The advisory lock of a run's working directory: a file holding the pid
@@ -389,7 +394,7 @@ fn continue_run(
     options: &RunOptions,
     pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
-    lock: RunLock,
+    (lock, syncer): (RunLock, Syncer),
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
@@ -416,10 +421,15 @@ fn continue_run(
     let done = checkpoint.optimizer.iteration();
     if done < total {
         // Stopped between two checkpoints: save where it stopped.
-        checkpoint.write(work, true)?;
+        checkpoint.write(work, Durability::Synced)?;
+        syncer.finish()?;
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
-    let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures))?;
+    let outputs = Durability::Background(&syncer);
+    let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures, outputs))?;
+    // Published only once every output is on disk: until then, a crash
+    // leaves the working directory, and resuming it writes them again.
+    syncer.finish()?;
     drop(lock); // the finished directory holds no lock
     atomic::publish_dir(work, &options.out, options.force)?;
     Ok(Finished::Complete { dir: options.out.clone(), summary: Box::new(summary) })
@@ -546,6 +556,7 @@ fn write_outputs(
     checkpoint: &Checkpoint,
     work: &Path,
     figures: Option<DrawFigures>,
+    durability: Durability,
 ) -> Result<Summary, Error> {
     let theta = checkpoint.optimizer.projected_mean();
     let param = setup.param();
@@ -566,18 +577,19 @@ fn write_outputs(
             (files::EXECUTED_INITIAL, &executions.initial),
         ] {
             for ext in ["csv", "mcap"] {
-                write_execution(&work.join(format!("{stem}.{ext}")), topic, ex)?;
+                write_execution(&work.join(format!("{stem}.{ext}")), topic, ex, durability)?;
             }
             if let Some(putt) = &ex.putt {
-                write_ball(&work.join(format!("{}_{stem}.csv", files::BALL)), &putt.path)?;
+                write_ball(&work.join(format!("{}_{stem}.csv", files::BALL)), &putt.path, durability)?;
             }
             if let Some(motors) = &ex.motors {
-                trajectory::write(&work.join(format!("{}_{stem}.csv", files::MOTORS)), topic, motors)?;
+                let path = work.join(format!("{}_{stem}.csv", files::MOTORS));
+                trajectory::write_with(&path, topic, motors, durability)?;
             }
         }
     }
     let unputted = match setup.plant.putt() {
-        Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING))?,
+        Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING), durability)?,
         None => Vec::new(),
     };
     let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
@@ -586,10 +598,11 @@ fn write_outputs(
         .map_err(core("decompressing the optimized trajectory"))?;
     let optimized = Trajectory::at_rate(names, robot, demo.rate);
     let trajectories = [(files::ORIGINAL, &demo.recording), (files::OPTIMIZED, &optimized)];
-    write_phase(setup, &theta, &work.join(files::PHASE))?;
-    write_history(&checkpoint.records, &param.names(), &setup.targets, &work.join(files::HISTORY))?;
+    write_phase(setup, &theta, &work.join(files::PHASE), durability)?;
+    let history = work.join(files::HISTORY);
+    write_history(&checkpoint.records, &param.names(), &setup.targets, &history, durability)?;
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
-    atomic::write_bytes(&work.join(files::SUMMARY), json.as_bytes())?;
+    atomic::write_bytes_with(&work.join(files::SUMMARY), durability, json.as_bytes())?;
     // The four trajectory files, the run's largest, side by side, and the
     // figures beside them from the same values.
     let writes: Vec<_> = trajectories
@@ -604,8 +617,8 @@ fn write_outputs(
     };
     let draw = figures.filter(|_| setup.loaded.config.output.figures);
     let (written, drawn) = rayon::join(
-        || writes.par_iter().try_for_each(|(path, t)| trajectory::write(path, topic, t)),
-        || draw.map_or(Ok(()), |draw| draw(work, &results)),
+        || writes.par_iter().try_for_each(|(path, t)| trajectory::write_with(path, topic, t, durability)),
+        || draw.map_or(Ok(()), |draw| draw(work, &results, durability)),
     );
     written?;
     drawn?;
@@ -614,9 +627,14 @@ fn write_outputs(
 
 /// Writes an execution to `path` atomically: MCAP with the joint positions
 /// on `topic` and the plant's channels on theirs, or CSV with the positions.
-fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<(), Error> {
+fn write_execution(
+    path: &Path,
+    topic: &str,
+    execution: &Execution,
+    durability: Durability,
+) -> Result<(), Error> {
     match trajectory::Format::of(path)? {
-        trajectory::Format::Csv => trajectory::write(path, topic, &execution.trajectory)?,
+        trajectory::Format::Csv => trajectory::write_with(path, topic, &execution.trajectory, durability)?,
         trajectory::Format::Mcap => {
             let main = Topic { name: topic, trajectory: &execution.trajectory, effort: None };
             let channels = execution.channels.iter().map(|c| Topic {
@@ -630,7 +648,7 @@ fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<()
                 frame_id: "world",
                 samples: &p.path,
             });
-            mcap_io::write_topics_and_points(path, &topics, ball.as_slice())?
+            mcap_io::write_topics_and_points(path, &topics, ball.as_slice(), durability)?
         }
     }
     Ok(())
@@ -641,7 +659,12 @@ fn write_execution(path: &Path, topic: &str, execution: &Execution) -> Result<()
 /// (1-based) or `best`. A mean the arm cannot putt (e.g. its start pose
 /// puts the head inside the ball; its samples were failed rollouts alike)
 /// has no rows: the returned warnings name each.
-fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> Result<Vec<String>, Error> {
+fn write_ball_learning(
+    setup: &Setup,
+    checkpoint: &Checkpoint,
+    path: &Path,
+    durability: Durability,
+) -> Result<Vec<String>, Error> {
     use rayon::prelude::*;
     let mut putts: Vec<(String, Vec<f64>)> = checkpoint
         .records
@@ -670,7 +693,7 @@ fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> R
             csv.push_str(&format!("{name},{t},{x},{y},{z}\n"));
         }
     }
-    atomic::write_bytes(path, csv.as_bytes())?;
+    atomic::write_bytes_with(path, durability, csv.as_bytes())?;
     Ok(warnings)
 }
 
@@ -678,21 +701,21 @@ fn write_ball_learning(setup: &Setup, checkpoint: &Checkpoint, path: &Path) -> R
 pub const BALL_TOPIC: &str = "/ball";
 
 /// The ball's path as CSV: time, x, y, z of its centre in the world (m).
-fn write_ball(path: &Path, samples: &[[f64; 4]]) -> Result<(), Error> {
+fn write_ball(path: &Path, samples: &[[f64; 4]], durability: Durability) -> Result<(), Error> {
     let names = ["x", "y", "z"].map(String::from).to_vec();
     let times = samples.iter().map(|s| s[0]).collect();
     let positions = nalgebra::DMatrix::from_fn(samples.len(), 3, |i, j| samples[i][j + 1]);
-    trajectory::write(path, BALL_TOPIC, &Trajectory { names, times, positions })?;
+    trajectory::write_with(path, BALL_TOPIC, &Trajectory { names, times, positions }, durability)?;
     Ok(())
 }
 
-fn write_phase(setup: &Setup, theta: &[f64], path: &Path) -> Result<(), Error> {
+fn write_phase(setup: &Setup, theta: &[f64], path: &Path, durability: Durability) -> Result<(), Error> {
     let param = setup.param();
     let dt = param.dt();
     let before =
         uniform_phase(setup.loaded.config.demonstration.resample).map_err(core("the original phase"))?;
     let after = param.phase(theta).map_err(core("the optimized phase"))?;
-    atomic::write_file(path, |w| {
+    atomic::write_file_with(path, durability, |w| {
         use std::io::Write;
         writeln!(w, "curve,time,z")?;
         for (curve, z) in [("original", &before), ("optimized", &after)] {
@@ -711,14 +734,20 @@ const HISTORY_THETA_LIMIT: usize = 32;
 /// Writes `history.csv`; with several targets, each one's velocity and
 /// relative error at the policy mean's crossing (`target<k>_velocity`,
 /// `target<k>_error`, empty when the mean does not cross it).
-fn write_history(records: &[Record], names: &[String], targets: &[Target], path: &Path) -> Result<(), Error> {
+fn write_history(
+    records: &[Record],
+    names: &[String],
+    targets: &[Target],
+    path: &Path,
+    durability: Durability,
+) -> Result<(), Error> {
     let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
     // One target's error is the reward's: history.csv stays as it was.
     let targets = if targets.len() > 1 { targets } else { &[] };
     let arm = records.iter().any(|r| r.flags.is_some());
     // CMA-ES's step size after each update; RWR has none.
     let cmaes = records.iter().any(|r| r.report.stats.step_size.is_some());
-    atomic::write_file(path, |w| {
+    atomic::write_file_with(path, durability, |w| {
         use std::io::Write;
         write!(
             w,

@@ -1,7 +1,7 @@
 //! Joint trajectories as files: MCAP (`sensor_msgs/msg/JointState` on a
 //! topic, CDR) and CSV (`time,<joint names>`), chosen by file extension.
 
-use crate::atomic::IoError;
+use crate::atomic::{Durability, IoError};
 use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
 
@@ -133,10 +133,23 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
 
 /// Writes `trajectory` to `path` atomically (MCAP on `topic`, or CSV).
 pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
+    write_with(path, topic, trajectory, Durability::Synced)
+}
+
+/// [`write`] with `durability`.
+pub fn write_with(
+    path: &Path,
+    topic: &str,
+    trajectory: &Trajectory,
+    durability: Durability,
+) -> Result<(), TrajectoryError> {
     check_names(&trajectory.names, path)?;
     match Format::of(path)? {
-        Format::Mcap => crate::mcap_io::write(path, topic, trajectory),
-        Format::Csv => Ok(crate::csv_io::write(path, trajectory)?),
+        Format::Mcap => {
+            let topics = [crate::mcap_io::Topic { name: topic, trajectory, effort: None }];
+            crate::mcap_io::write_topics_and_points(path, &topics, &[], durability)
+        }
+        Format::Csv => Ok(crate::csv_io::write(path, trajectory, durability)?),
     }
 }
 
