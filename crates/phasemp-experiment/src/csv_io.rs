@@ -123,19 +123,66 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
 }
 
 /// Writes `trajectory` as CSV, atomically, with `durability`. Numbers are
-/// written in their shortest form that reads back to the same `f64`.
+/// written in their shortest form that reads back to the same `f64`
+/// ([`push_number`]).
 pub fn write(path: &Path, trajectory: &Trajectory, durability: Durability) -> Result<(), IoError> {
     atomic::write_file_with(path, durability, |w| {
         writeln!(w, "time,{}", trajectory.names.join(","))?;
+        let mut row = String::new();
         for (i, t) in trajectory.times.iter().enumerate() {
-            write!(w, "{t}")?;
+            row.clear();
+            push_number(&mut row, *t);
             for v in trajectory.positions.row(i).iter() {
-                write!(w, ",{v}")?;
+                row.push(',');
+                push_number(&mut row, *v);
             }
-            writeln!(w)?;
+            row.push('\n');
+            w.write_all(row.as_bytes())?;
         }
         Ok(())
     })
+}
+
+/// Appends `v` to `out` in the positional notation `format!("{v}")` uses
+/// (`0.0000001`, `1e21` as 22 digits, `-0`, `2` for 2.0), with the
+/// shortest digits that read back to the same `f64`. The digits come from
+/// `zmij`, several times quicker than `Display`, whose float formatting
+/// was the largest cost of writing a trajectory CSV. Where two shortest
+/// digit strings are equally near `v` (e.g. 0.51834869384765625, a value
+/// from an `f32` sensor), the last digit is the even one, as Python's
+/// `repr` and serde_json choose; `Display` takes the upper one.
+pub fn push_number(out: &mut String, v: f64) {
+    if !v.is_finite() {
+        out.push_str(&v.to_string());
+        return;
+    }
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format_finite(v);
+    let Some((mantissa, exponent)) = text.split_once('e') else {
+        // Positional already; `Display` drops a trailing ".0".
+        out.push_str(text.strip_suffix(".0").unwrap_or(text));
+        return;
+    };
+    let exponent: i64 = exponent.parse().expect("zmij writes a decimal exponent");
+    let (sign, mantissa) = mantissa.strip_prefix('-').map_or(("", mantissa), |m| ("-", m));
+    // `d[.ddd]e<exponent>`: the point goes `exponent` places after the first digit.
+    let digits: String = mantissa.chars().filter(|c| *c != '.').collect();
+    let digits = digits.trim_end_matches('0');
+    let point = 1 + exponent;
+    out.push_str(sign);
+    if point <= 0 {
+        out.push_str("0.");
+        (0..-point).for_each(|_| out.push('0'));
+        out.push_str(digits);
+    } else if point as usize >= digits.len() {
+        out.push_str(digits);
+        (digits.len()..point as usize).for_each(|_| out.push('0'));
+    } else {
+        let (whole, fraction) = digits.split_at(point as usize);
+        out.push_str(whole);
+        out.push('.');
+        out.push_str(fraction);
+    }
 }
 
 #[cfg(test)]
@@ -150,6 +197,93 @@ mod tests {
             let TrajectoryError::Csv { line, column, message, .. } = e else { panic!("{e}") };
             TrajectoryError::Csv { path: "t.csv".into(), line, column, message }
         })
+    }
+
+    /// `text` reads back to `v` and has the digits of `Display`'s shortest
+    /// form, but for a tie of the last digit, which goes to the even one.
+    fn check_number(v: f64, text: &str) -> Result<(), String> {
+        let std = format!("{v}");
+        let back: f64 = text.parse().map_err(|e| format!("{text:?}: {e}"))?;
+        if v.is_nan() {
+            return if text == "NaN" { Ok(()) } else { Err(format!("{text:?} for NaN")) };
+        }
+        if back.to_bits() != v.to_bits() {
+            return Err(format!("{text:?} reads back as {back:e}, not {v:e}"));
+        }
+        if text == std {
+            return Ok(());
+        }
+        // Only a tie: the same length, one less in the last digit, even.
+        let (a, b) = (text.as_bytes(), std.as_bytes());
+        let tie = a.len() == b.len()
+            && a[..a.len() - 1] == b[..b.len() - 1]
+            && a[a.len() - 1] + 1 == b[b.len() - 1]
+            && a[a.len() - 1] % 2 == 0;
+        if tie { Ok(()) } else { Err(format!("{text:?}, Display {std:?}")) }
+    }
+
+    fn written(v: f64) -> String {
+        let mut out = String::new();
+        push_number(&mut out, v);
+        out
+    }
+
+    #[test]
+    fn numbers_are_written_in_their_shortest_positional_form() {
+        let edges = [
+            0.0,
+            -0.0,
+            1.0,
+            -2.0,
+            0.1,
+            1e-7,
+            -1.5e-7,
+            1e15,
+            1e16,
+            1.234e16,
+            1e21,
+            1e22,
+            1.5e300,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            123456789.125,
+            1.0 / 3.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for v in edges {
+            assert_eq!(written(v), format!("{v}"), "{v:e}");
+        }
+        // A tie: 0.51834869384765625 exactly, as Python's repr writes it.
+        let tie = 67941.0 / 131072.0;
+        assert_eq!(written(tie), "0.5183486938476562");
+        assert_eq!(format!("{tie}"), "0.5183486938476563");
+        check_number(tie, "0.5183486938476562").unwrap();
+        assert!(check_number(0.1, "0.10000000000000001").is_err(), "not the shortest");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_number_is_written_in_its_shortest_form(bits in proptest::prelude::any::<u64>()) {
+            let v = f64::from_bits(bits);
+            check_number(v, &written(v)).map_err(proptest::test_runner::TestCaseError::fail)?;
+        }
+
+        #[test]
+        fn a_trajectory_sized_number_is_written_in_its_shortest_form(v in -1e3..1e3f64, scale in -12i32..4) {
+            let v = v * 10f64.powi(scale);
+            check_number(v, &written(v)).map_err(proptest::test_runner::TestCaseError::fail)?;
+        }
+
+        #[test]
+        fn an_f32_sample_is_written_in_its_shortest_form(v in proptest::prelude::any::<f32>()) {
+            let v = f64::from(v);
+            check_number(v, &written(v)).map_err(proptest::test_runner::TestCaseError::fail)?;
+        }
     }
 
     #[test]

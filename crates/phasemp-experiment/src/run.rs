@@ -715,16 +715,18 @@ fn write_phase(setup: &Setup, theta: &[f64], path: &Path, durability: Durability
     let before =
         uniform_phase(setup.loaded.config.demonstration.resample).map_err(core("the original phase"))?;
     let after = param.phase(theta).map_err(core("the optimized phase"))?;
-    atomic::write_file_with(path, durability, |w| {
-        use std::io::Write;
-        writeln!(w, "curve,time,z")?;
-        for (curve, z) in [("original", &before), ("optimized", &after)] {
-            for (i, v) in z.iter().enumerate() {
-                writeln!(w, "{curve},{},{v}", i as f64 * dt)?;
-            }
+    let mut csv = String::from("curve,time,z\n");
+    for (curve, z) in [("original", &before), ("optimized", &after)] {
+        for (i, v) in z.iter().enumerate() {
+            csv.push_str(curve);
+            csv.push(',');
+            crate::csv_io::push_number(&mut csv, i as f64 * dt);
+            csv.push(',');
+            crate::csv_io::push_number(&mut csv, *v);
+            csv.push('\n');
         }
-        Ok(())
-    })?;
+    }
+    atomic::write_bytes_with(path, durability, csv.as_bytes())?;
     Ok(())
 }
 
