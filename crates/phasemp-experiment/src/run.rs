@@ -4,8 +4,9 @@
 //! A run works in `<out>.partial` next to its final directory `<out>`; it
 //! holds the resolved config and `checkpoint.json`, rewritten atomically
 //! after every iteration. When the run finishes, every output is written
-//! there and the directory is renamed to `<out>`, so `<out>` only ever
-//! exists complete. A run that fails before its first checkpoint removes
+//! there (the recording's copies already while the optimizer runs, as they
+//! depend on nothing it does), fsynced, and the directory is renamed to
+//! `<out>`, so `<out>` only ever exists complete. A run that fails before its first checkpoint removes
 //! its working directory; after that it is kept for `--resume`.
 
 use crate::atomic::{self, Durability, IoError, Syncer};
@@ -410,12 +411,21 @@ fn continue_run(
         observer: &mut *observer,
         header: checkpoint,
     };
-    pool.install(|| Executor::new(&*setup.plant).checkpoint(&mut saver).run(&mut optimizer, stop)).map_err(
-        |e| match e {
-            ExecutorError::Optimizer(e) => core("running the optimizer")(e),
-            ExecutorError::Checkpoint(e) => e,
-        },
-    )?;
+    let outputs = Durability::Background(&syncer);
+    let (optimized, recording) = std::thread::scope(|scope| {
+        // The recording's copies depend on nothing the optimizer does: a
+        // run that will finish writes them meanwhile, on a thread that
+        // only takes the cores the rollouts leave idle.
+        let recording = (stop == total).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
+        let optimized = pool
+            .install(|| Executor::new(&*setup.plant).checkpoint(&mut saver).run(&mut optimizer, stop))
+            .map_err(|e| match e {
+                ExecutorError::Optimizer(e) => core("running the optimizer")(e),
+                ExecutorError::Checkpoint(e) => e,
+            });
+        (optimized, recording.map(|r| r.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))))
+    });
+    optimized?;
     let checkpoint = Checkpoint { optimizer, ..saver.header };
     observer.finish();
     let done = checkpoint.optimizer.iteration();
@@ -425,7 +435,7 @@ fn continue_run(
         syncer.finish()?;
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
-    let outputs = Durability::Background(&syncer);
+    recording.expect("a run that finishes writes the recording's copies")?;
     let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures, outputs))?;
     // Published only once every output is on disk: until then, a crash
     // leaves the working directory, and resuming it writes them again.
@@ -592,22 +602,32 @@ fn write_outputs(
         Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING), durability)?,
         None => Vec::new(),
     };
-    let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
-    summary.warnings.extend(unputted);
-    let robot = decompress(&Sampled { dt, positions: optimized.clone() }, demo.rate)
-        .map_err(core("decompressing the optimized trajectory"))?;
-    let optimized = Trajectory::at_rate(names, robot, demo.rate);
-    let trajectories = [(files::ORIGINAL, &demo.recording), (files::OPTIMIZED, &optimized)];
-    write_phase(setup, &theta, &work.join(files::PHASE), durability)?;
-    let history = work.join(files::HISTORY);
-    write_history(&checkpoint.records, &param.names(), &setup.targets, &history, durability)?;
-    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
-    atomic::write_bytes_with(&work.join(files::SUMMARY), durability, json.as_bytes())?;
-    // The four trajectory files, the run's largest, side by side, and the
-    // figures beside them from the same values.
-    let writes: Vec<_> = trajectories
-        .iter()
-        .flat_map(|&(stem, t)| ["csv", "mcap"].map(|ext| (work.join(format!("{stem}.{ext}")), t)))
+    // The summary and its small files beside the optimized trajectory at
+    // the recording's rate.
+    let (summary, robot) = rayon::join(
+        || -> Result<Summary, Error> {
+            let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
+            summary.warnings.extend(unputted);
+            write_phase(setup, &theta, &work.join(files::PHASE), durability)?;
+            let history = work.join(files::HISTORY);
+            write_history(&checkpoint.records, &param.names(), &setup.targets, &history, durability)?;
+            let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
+            atomic::write_bytes_with(&work.join(files::SUMMARY), durability, json.as_bytes())?;
+            Ok(summary)
+        },
+        || {
+            decompress(&Sampled { dt, positions: optimized }, demo.rate)
+                .map_err(core("decompressing the optimized trajectory"))
+        },
+    );
+    let (summary, optimized) = (summary?, Trajectory::at_rate(names, robot?, demo.rate));
+    // The optimized trajectory's two files, the run's largest (the
+    // recording's were written during the optimization), and the figures
+    // beside them from the same values.
+    let writes: Vec<_> = ["csv", "mcap"]
+        .map(|ext| work.join(format!("{}.{ext}", files::OPTIMIZED)))
+        .into_iter()
+        .map(|path| (path, &optimized))
         .collect();
     let results = RunResults {
         summary: &summary,
@@ -623,6 +643,28 @@ fn write_outputs(
     written?;
     drawn?;
     Ok(summary)
+}
+
+/// Writes the recording's copies `original.{csv,mcap}` into `work` at a
+/// low scheduling priority.
+fn write_recording(setup: &Setup, work: &Path, durability: Durability) -> Result<(), Error> {
+    lower_this_threads_priority();
+    let topic = &setup.loaded.config.output.topic;
+    for ext in ["csv", "mcap"] {
+        let path = work.join(format!("{}.{ext}", files::ORIGINAL));
+        trajectory::write_with(&path, topic, &setup.demo.recording, durability)?;
+    }
+    Ok(())
+}
+
+/// Makes the calling thread the last to get a core (Linux: nice 19 for
+/// this thread only); elsewhere a no-op.
+fn lower_this_threads_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: `setpriority` on the calling thread's own id changes nothing else.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, 19);
+    }
 }
 
 /// Writes an execution to `path` atomically: MCAP with the joint positions

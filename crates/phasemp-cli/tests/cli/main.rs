@@ -218,21 +218,35 @@ fn a_run_killed_at_any_moment_resumes_to_the_same_result() {
     assert!(!killed.exists(), "the run finished before it could be killed");
     let done = records(&checkpoint);
     assert!(done > 0 && done < 300, "{done} iterations at the kill");
-    let mut leftovers: Vec<_> =
-        fs::read_dir(t.path("killed.partial")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let mut leftovers: Vec<_> = fs::read_dir(t.path("killed.partial"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
     leftovers.sort();
     // The config, the checkpoint, and the lock of the killed process, which
-    // the resume takes over.
-    assert_eq!(leftovers, ["checkpoint.json", "config.toml", "records.jsonl", "run.lock"], "{leftovers:?}");
+    // the resume takes over; the recording's copies are written during the
+    // optimization, so they may be there too, and the temporary file of one
+    // being written (the resume removes it).
+    let written_early = |f: &String| f.starts_with("original.") || f.starts_with(".tmp-");
+    let (early, state): (Vec<_>, Vec<_>) = leftovers.iter().partition(|f| written_early(f));
+    assert_eq!(state, ["checkpoint.json", "config.toml", "records.jsonl", "run.lock"], "{leftovers:?}");
+    assert!(early.len() <= 3, "{leftovers:?}");
     phasemp(&["optimize", "--resume", s(&killed), "--quiet"]).success();
     assert!(!killed.join("run.lock").exists());
     phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet"]).success();
-    for file in ["summary.json", "history.csv", "optimized.csv"] {
+    for file in ["summary.json", "history.csv", "optimized.csv", "original.csv", "original.mcap"] {
         assert!(
             fs::read(whole.join(file)).unwrap() == fs::read(killed.join(file)).unwrap(),
             "{file} differs"
         );
     }
+    assert!(
+        fs::read_dir(&killed).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with(".tmp-"))
+    );
 }
 
 #[test]
