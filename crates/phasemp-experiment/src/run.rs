@@ -602,9 +602,15 @@ fn write_outputs(
         Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING), durability)?,
         None => Vec::new(),
     };
-    // The summary and its small files beside the optimized trajectory at
-    // the recording's rate.
-    let (summary, robot) = rayon::join(
+    let robot = decompress(&Sampled { dt, positions: optimized }, demo.rate)
+        .map_err(core("decompressing the optimized trajectory"))?;
+    let optimized = Trajectory::at_rate(names, robot, demo.rate);
+    // The optimized trajectory's two files, the run's largest (the
+    // recording's were written during the optimization), beside the
+    // summary, its small files and the figures.
+    let writes = ["mcap", "csv"].map(|ext| work.join(format!("{}.{ext}", files::OPTIMIZED)));
+    let (written, summary) = rayon::join(
+        || writes.par_iter().try_for_each(|path| trajectory::write_with(path, topic, &optimized, durability)),
         || -> Result<Summary, Error> {
             let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
             summary.warnings.extend(unputted);
@@ -613,36 +619,20 @@ fn write_outputs(
             write_history(&checkpoint.records, &param.names(), &setup.targets, &history, durability)?;
             let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
             atomic::write_bytes_with(&work.join(files::SUMMARY), durability, json.as_bytes())?;
+            let results = RunResults {
+                summary: &summary,
+                original: &demo.recording,
+                optimized: &optimized,
+                executed: executions.optimized.executed.then_some(&executions.optimized.trajectory),
+            };
+            if let Some(draw) = figures.filter(|_| setup.loaded.config.output.figures) {
+                draw(work, &results, durability)?;
+            }
             Ok(summary)
         },
-        || {
-            decompress(&Sampled { dt, positions: optimized }, demo.rate)
-                .map_err(core("decompressing the optimized trajectory"))
-        },
-    );
-    let (summary, optimized) = (summary?, Trajectory::at_rate(names, robot?, demo.rate));
-    // The optimized trajectory's two files, the run's largest (the
-    // recording's were written during the optimization), and the figures
-    // beside them from the same values.
-    let writes: Vec<_> = ["csv", "mcap"]
-        .map(|ext| work.join(format!("{}.{ext}", files::OPTIMIZED)))
-        .into_iter()
-        .map(|path| (path, &optimized))
-        .collect();
-    let results = RunResults {
-        summary: &summary,
-        original: &demo.recording,
-        optimized: &optimized,
-        executed: executions.optimized.executed.then_some(&executions.optimized.trajectory),
-    };
-    let draw = figures.filter(|_| setup.loaded.config.output.figures);
-    let (written, drawn) = rayon::join(
-        || writes.par_iter().try_for_each(|(path, t)| trajectory::write_with(path, topic, t, durability)),
-        || draw.map_or(Ok(()), |draw| draw(work, &results, durability)),
     );
     written?;
-    drawn?;
-    Ok(summary)
+    summary
 }
 
 /// Writes the recording's copies `original.{csv,mcap}` into `work` at a
