@@ -158,7 +158,10 @@ pub fn push_number(out: &mut String, v: f64) {
     }
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(v);
-    let Some((mantissa, exponent)) = text.split_once('e') else {
+    // A byte scan: `split_once('e')`'s searcher cost as much as the digits.
+    let Some((mantissa, exponent)) =
+        text.bytes().position(|b| b == b'e').map(|e| (&text[..e], &text[e + 1..]))
+    else {
         // Positional already; `Display` drops a trailing ".0".
         out.push_str(text.strip_suffix(".0").unwrap_or(text));
         return;

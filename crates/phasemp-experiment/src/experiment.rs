@@ -255,19 +255,26 @@ impl Setup {
     pub fn with_plants(loaded: LoadedConfig, plants: &Plants) -> Result<Self, Error> {
         let demo = Demonstration::load(&loaded)?;
         let c = &loaded.config;
-        let mut built = Vec::new();
-        let mut warnings = Vec::new();
-        for index in 0..c.target.all().len() {
-            let t = built_target(&loaded, &demo, index)?;
-            warnings.extend(reproduction_warning(&loaded, &demo, &t.original_velocity, &t.target)?);
-            built.push(t);
-        }
+        // The targets and the mode's tables are independent of each other.
+        let (built, param) = rayon::join(
+            || -> Result<_, Error> {
+                let mut built = Vec::new();
+                let mut warnings = Vec::new();
+                for index in 0..c.target.all().len() {
+                    let t = built_target(&loaded, &demo, index)?;
+                    warnings.extend(reproduction_warning(&loaded, &demo, &t.original_velocity, &t.target)?);
+                    built.push(t);
+                }
+                Ok((built, warnings))
+            },
+            || param(&loaded, &demo),
+        );
+        let ((mut built, mut warnings), param) = (built?, param?);
         warnings.extend(underflow_warning(&loaded, &built));
         let targets: Vec<Target> = built.iter().map(|t| t.target.clone()).collect();
         let original_velocities: Vec<OriginalVelocity> =
             built.iter().map(|t| t.original_velocity.clone()).collect();
         let BuiltTarget { joint, target, original_velocity, .. } = built.swap_remove(0);
-        let param = param(&loaded, &demo)?;
         let context = PlantContext {
             loaded: &loaded,
             demo: &demo,

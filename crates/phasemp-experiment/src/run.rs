@@ -186,9 +186,9 @@ pub fn start(
         std::fs::remove_dir_all(&work)
             .map_err(|e| IoError::new(&work, "cannot remove the interrupted run", e))?;
     }
-    let setup = Setup::with_plants(loaded, &options.plants)?;
-    setup.warnings.iter().for_each(|w| observer.warning(w));
     let pool = thread_pool(options.threads, observer)?;
+    let setup = pool.install(|| Setup::with_plants(loaded, &options.plants))?;
+    setup.warnings.iter().for_each(|w| observer.warning(w));
     if setup.loaded.config.optimizer.init == Init::Convex {
         observer.warm_starting();
     }
