@@ -6,8 +6,9 @@
 //! after every iteration. When the run finishes, every output is written
 //! there (the recording's copies already while the optimizer runs, as they
 //! depend on nothing it does), fsynced, and the directory is renamed to
-//! `<out>`, so `<out>` only ever exists complete. A run that fails before its first checkpoint removes
-//! its working directory; after that it is kept for `--resume`.
+//! `<out>`, so `<out>` only ever exists complete. A run that fails before
+//! its first checkpoint removes its working directory; after that it is
+//! kept for `--resume`.
 
 use crate::atomic::{self, Durability, IoError, Syncer};
 use crate::config::{Init, LoadedConfig};
