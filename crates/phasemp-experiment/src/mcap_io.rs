@@ -508,7 +508,17 @@ impl Samples {
 /// The output depends only on the trajectory (single-threaded compression,
 /// no wall-clock time anywhere).
 pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
-    write_topics(path, &[Topic { name: topic, trajectory, effort: None }])
+    write_with(path, topic, trajectory, Durability::Synced)
+}
+
+/// [`write`] with `durability`.
+pub fn write_with(
+    path: &Path,
+    topic: &str,
+    trajectory: &Trajectory,
+    durability: Durability,
+) -> Result<(), TrajectoryError> {
+    write_topics_and_points(path, &[Topic { name: topic, trajectory, effort: None }], &[], durability)
 }
 
 /// One topic of an MCAP file with several (e.g. link angles on

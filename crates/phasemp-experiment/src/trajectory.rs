@@ -145,10 +145,7 @@ pub fn write_with(
 ) -> Result<(), TrajectoryError> {
     check_names(&trajectory.names, path)?;
     match Format::of(path)? {
-        Format::Mcap => {
-            let topics = [crate::mcap_io::Topic { name: topic, trajectory, effort: None }];
-            crate::mcap_io::write_topics_and_points(path, &topics, &[], durability)
-        }
+        Format::Mcap => crate::mcap_io::write_with(path, topic, trajectory, durability),
         Format::Csv => Ok(crate::csv_io::write(path, trajectory, durability)?),
     }
 }
