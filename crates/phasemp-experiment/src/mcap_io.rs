@@ -7,8 +7,10 @@ use crate::atomic::{self, Durability, IoError};
 use crate::trajectory::{Trajectory, TrajectoryError};
 use nalgebra::DMatrix;
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::{Seek, Write};
+use std::io::Write;
 use std::path::Path;
+
+mod writer;
 
 /// Schema name of the messages.
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/JointState";
@@ -503,15 +505,11 @@ impl Samples {
     }
 }
 
-/// Writes `trajectory` as MCAP on `topic`, atomically. Velocities are the
-/// finite-difference estimates of [`Trajectory::velocities`]; efforts are empty.
-/// The output depends only on the trajectory (single-threaded compression,
-/// no wall-clock time anywhere).
-pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
-    write_with(path, topic, trajectory, Durability::Synced)
-}
-
-/// [`write`] with `durability`.
+/// Writes `trajectory` as MCAP on `topic`, atomically, with `durability`
+/// ([`crate::trajectory::write`] picks the format by extension). Velocities
+/// are the finite-difference estimates of [`Trajectory::velocities`];
+/// efforts are empty. The output depends only on the trajectory
+/// (single-threaded compression, no wall-clock time anywhere).
 pub fn write_with(
     path: &Path,
     topic: &str,
@@ -557,7 +555,7 @@ pub fn encode_point(t: f64, frame_id: &str, p: [f64; 3]) -> Vec<u8> {
 
 /// Writes every topic into one MCAP file, atomically, messages interleaved
 /// by sample (sample `i` of every topic, then sample `i + 1`). Deterministic
-/// like [`write`].
+/// like [`write_with`].
 pub fn write_topics(path: &Path, topics: &[Topic]) -> Result<(), TrajectoryError> {
     write_topics_and_points(path, topics, &[], Durability::Synced)
 }
@@ -581,25 +579,22 @@ pub fn write_topics_and_points(
             });
         }
     }
-    atomic::write_file_with(path, durability, |w| {
-        write_to(w, topics, points).map_err(std::io::Error::other)
-    })?;
+    atomic::write_file_with(path, durability, |w| write_to(w, topics, points))?;
     Ok(())
 }
 
-fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> Result<(), mcap::McapError> {
-    let options = mcap::WriteOptions::new().profile("ros2").compression_threads(0).compression_level(1);
-    let mut writer = options.create(w)?;
+fn write_to<W: Write>(w: W, topics: &[Topic], points: &[PointTopic]) -> std::io::Result<()> {
+    let mut writer = writer::Writer::new(w, "ros2")?;
     let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
     let mut channels = Vec::with_capacity(topics.len());
     for t in topics {
-        channels.push(writer.add_channel(schema, t.name, "cdr", &BTreeMap::new())?);
+        channels.push(writer.add_channel(schema, t.name, "cdr")?);
     }
     let mut point_channels = Vec::with_capacity(points.len());
     if !points.is_empty() {
         let schema = writer.add_schema(POINT_SCHEMA_NAME, "ros2msg", POINT_SCHEMA_TEXT.as_bytes())?;
         for p in points {
-            point_channels.push(writer.add_channel(schema, p.name, "cdr", &BTreeMap::new())?);
+            point_channels.push(writer.add_channel(schema, p.name, "cdr")?);
         }
     }
     let velocities: Vec<DMatrix<f64>> = topics.iter().map(|t| t.trajectory.velocities()).collect();
@@ -621,24 +616,12 @@ fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> R
             let (position, velocity, effort) =
                 (position.iter().copied(), velocity.iter().copied(), effort.iter().copied());
             message = encode_joint_state(message, stamp, "", &trajectory.names, position, velocity, effort);
-            let header = mcap::records::MessageHeader {
-                channel_id: channel,
-                sequence: i as u32,
-                log_time: ns,
-                publish_time: ns,
-            };
-            writer.write_to_known_channel(&header, &message)?;
+            writer.write(channel, i as u32, ns, &message)?;
         }
         for (p, &channel) in points.iter().zip(&point_channels) {
             let Some(&[t, x, y, z]) = p.samples.get(i) else { continue };
             let ns = (t * 1e9).round().max(0.0) as u64;
-            let header = mcap::records::MessageHeader {
-                channel_id: channel,
-                sequence: i as u32,
-                log_time: ns,
-                publish_time: ns,
-            };
-            writer.write_to_known_channel(&header, &encode_point(t, p.frame_id, [x, y, z]))?;
+            writer.write(channel, i as u32, ns, &encode_point(t, p.frame_id, [x, y, z]))?;
         }
     }
     writer.finish()?;
@@ -738,13 +721,13 @@ mod tests {
         let names = vec!["a".to_string()];
         let out_of_order =
             Trajectory { names: names.clone(), times: vec![0.0, 0.2, 0.1], positions: q.clone() };
-        write(&path, "/joint_states", &out_of_order).unwrap();
+        write_with(&path, "/joint_states", &out_of_order, Durability::Synced).unwrap();
         let back = read(&path, "/joint_states").unwrap();
         assert_eq!(back.times.len(), 3);
         assert!((back.times[1] - 0.1).abs() < 1e-9 && (back.times[2] - 0.2).abs() < 1e-9);
         assert_eq!(back.positions.as_slice(), &[1.0, 3.0, 2.0], "each position keeps its time");
         let repeated = Trajectory { names, times: vec![0.0, 0.1, 0.1], positions: q };
-        write(&path, "/joint_states", &repeated).unwrap();
+        write_with(&path, "/joint_states", &repeated, Durability::Synced).unwrap();
         let e = read(&path, "/joint_states").unwrap_err().to_string();
         assert!(
             e.contains("messages 2 and 3 (in log-time order) have the same log time, 100000000 ns"),
@@ -758,8 +741,8 @@ mod tests {
         let t = Trajectory::at_rate(vec!["a".into(), "b".into(), "c".into()], q, 480.0);
         let dir = tempfile::tempdir().unwrap();
         let (p1, p2) = (dir.path().join("1.mcap"), dir.path().join("2.mcap"));
-        write(&p1, "/joint_states", &t).unwrap();
-        write(&p2, "/joint_states", &t).unwrap();
+        write_with(&p1, "/joint_states", &t, Durability::Synced).unwrap();
+        write_with(&p2, "/joint_states", &t, Durability::Synced).unwrap();
         assert_eq!(std::fs::read(&p1).unwrap(), std::fs::read(&p2).unwrap());
         let back = read(&p1, "/joint_states").unwrap();
         assert_eq!(back.names, t.names);
