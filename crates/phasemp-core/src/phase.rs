@@ -1,9 +1,10 @@
 //! The phase: the multi-parameter phase of eqs. (4)-(6) and the uniform
 //! (single-parameter) phase (docs/method.md §2.4).
 
-use crate::basis::{BasisError, PHASE_RANGE, phase_rate_basis};
+use crate::basis::{BasisError, GaussianBasis, PHASE_RANGE, phase_rate_basis};
 use nalgebra::DMatrix;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, RwLock};
 use thiserror::Error;
 
@@ -204,6 +205,23 @@ impl BlockedBasis {
         Self { rows, columns, data }
     }
 
+    /// The blocked layout of [`phase_rate_basis`]`(t_steps, m, k_phi)`,
+    /// built row by row in place: the same values without the matrix and
+    /// its copy (a new `T`'s phase at `T` = 400-800, `M` = 9: 47 -> 42 us).
+    fn phase_rate(t_steps: usize, m: usize, k_phi: f64) -> Result<Self, BasisError> {
+        let basis = GaussianBasis::phase_rate(t_steps, m, k_phi)?;
+        let rows = t_steps - 1;
+        let mut data = vec![0.0; rows.div_ceil(RATE_BLOCK) * RATE_BLOCK * m];
+        let mut row = vec![0.0; m];
+        for t in 0..rows {
+            basis.row((t + 1) as f64, &mut row);
+            let start = Self::index(m, t, 0);
+            let block = data[start..].iter_mut().step_by(RATE_BLOCK);
+            block.zip(&row).for_each(|(d, v)| *d = *v);
+        }
+        Ok(Self { rows, columns: m, data })
+    }
+
     /// Where element `(t, k)` is in `data`.
     fn index(columns: usize, t: usize, k: usize) -> usize {
         (t / RATE_BLOCK * columns + k) * RATE_BLOCK + t % RATE_BLOCK
@@ -258,6 +276,11 @@ impl PhaseCache {
         Self { m, k_phi, capacity, bases: RwLock::new(Stored::default()) }
     }
 
+    /// Whether this caches the bases of `m` functions with variance factor `k_phi`.
+    pub(crate) fn is_for(&self, m: usize, k_phi: f64) -> bool {
+        self.m == m && self.k_phi.to_bits() == k_phi.to_bits()
+    }
+
     /// `Phi` for `t_steps` samples.
     pub fn basis(&self, t_steps: usize) -> Result<Arc<DMatrix<f64>>, PhaseError> {
         Ok(Arc::new(self.blocked(t_steps)?.to_matrix()))
@@ -268,13 +291,42 @@ impl PhaseCache {
         if let Some(b) = self.bases.read().unwrap_or_else(|e| e.into_inner()).bases.get(&t_steps) {
             return Ok(Arc::clone(b));
         }
-        let basis = Arc::new(BlockedBasis::new(&phase_rate_basis(t_steps, self.m, self.k_phi)?));
-        let mut stored = self.bases.write().unwrap_or_else(|e| e.into_inner());
-        if stored.elements + basis.data.len() <= self.capacity {
-            stored.elements += basis.data.len();
-            stored.bases.insert(t_steps, Arc::clone(&basis));
-        }
+        let basis = Arc::new(BlockedBasis::phase_rate(t_steps, self.m, self.k_phi)?);
+        self.store(t_steps, Arc::clone(&basis));
         Ok(basis)
+    }
+
+    /// Stores the bases of `steps`, in their order, until `stop` is set or
+    /// the cache is full: the work of a run's first iterations, which meet
+    /// most of their `T` for the first time, done ahead on a core that
+    /// would idle (while the demonstration is read). What is cached never
+    /// changes a result, so neither does when `stop` comes. A `T` whose
+    /// basis cannot be built ends the warm-up: the rollout that needs it
+    /// reports why.
+    pub fn warm(&self, steps: impl IntoIterator<Item = usize>, stop: &AtomicBool) {
+        for t_steps in steps {
+            if stop.load(Ordering::Relaxed) {
+                return;
+            }
+            if self.bases.read().unwrap_or_else(|e| e.into_inner()).bases.contains_key(&t_steps) {
+                continue;
+            }
+            let Ok(basis) = BlockedBasis::phase_rate(t_steps, self.m, self.k_phi) else { return };
+            if !self.store(t_steps, Arc::new(basis)) {
+                return;
+            }
+        }
+    }
+
+    /// Keeps `basis` for `t_steps` if it fits; whether it did.
+    fn store(&self, t_steps: usize, basis: Arc<BlockedBasis>) -> bool {
+        let mut stored = self.bases.write().unwrap_or_else(|e| e.into_inner());
+        let fits = stored.elements + basis.data.len() <= self.capacity;
+        if fits && !stored.bases.contains_key(&t_steps) {
+            stored.elements += basis.data.len();
+            stored.bases.insert(t_steps, basis);
+        }
+        fits
     }
 
     /// The phase for weights `alpha` (length `M`) and `t_steps` samples.
@@ -300,5 +352,54 @@ impl PhaseCache {
 impl Clone for PhaseCache {
     fn clone(&self) -> Self {
         Self::new(self.m, self.k_phi, self.capacity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_blocked_basis_built_in_place_is_the_matrix_bit_for_bit() {
+        for (t_steps, m, k_phi) in [(2, 1, 1.0), (9, 3, 0.5), (17, 9, 1.0), (500, 9, 1.0), (1001, 20, 0.01)] {
+            let built = BlockedBasis::phase_rate(t_steps, m, k_phi).unwrap();
+            let copied = BlockedBasis::new(&phase_rate_basis(t_steps, m, k_phi).unwrap());
+            assert_eq!((built.rows, built.columns), (copied.rows, copied.columns));
+            let bits = |b: &BlockedBasis| b.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&built), bits(&copied), "T = {t_steps}, M = {m}");
+        }
+        assert!(BlockedBasis::phase_rate(1, 9, 1.0).is_err());
+    }
+
+    fn cached(cache: &PhaseCache) -> Vec<usize> {
+        let mut steps: Vec<usize> = cache.bases.read().unwrap().bases.keys().copied().collect();
+        steps.sort();
+        steps
+    }
+
+    #[test]
+    fn warming_stores_the_steps_until_stopped_or_full_and_changes_no_phase() {
+        let go = AtomicBool::new(false);
+        let warm = PhaseCache::new(4, 1.0, 1 << 20);
+        warm.warm([50, 51, 49, 50], &go);
+        assert_eq!(cached(&warm), [49, 50, 51]);
+        let cold = PhaseCache::new(4, 1.0, 0);
+        let alpha = [1.0, 0.5, 2.0, 1.5];
+        for t in [49, 50, 51, 52] {
+            let bits =
+                |c: &PhaseCache| c.phase(&alpha, t).unwrap().iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&warm), bits(&cold), "T = {t}");
+        }
+        let stop = AtomicBool::new(true);
+        warm.warm([60], &stop);
+        assert!(!cached(&warm).contains(&60));
+        // 49 rows padded to 56, 4 columns: room for T = 50 only.
+        let small = PhaseCache::new(4, 1.0, 56 * 4);
+        small.warm([50, 51, 40], &go);
+        assert_eq!(cached(&small), [50]);
+        // A T without a basis ends the warm-up.
+        let ended = PhaseCache::new(4, 1.0, 1 << 20);
+        ended.warm([30, 1, 31], &go);
+        assert_eq!(cached(&ended), [30]);
     }
 }

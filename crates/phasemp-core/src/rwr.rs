@@ -341,10 +341,13 @@ impl Rwr {
         let (factor, jitter) = cholesky_with_jitter(&self.cov)?;
         let p = self.mean.len();
         let mut samples = DMatrix::zeros(self.samples, p);
-        let mut eps = DVector::zeros(p);
+        let (mut eps, mut step) = (DVector::zeros(p), DVector::zeros(p));
+        let mut theta = vec![0.0; p];
         for i in 0..self.samples {
             eps.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut self.rng));
-            let mut theta: Vec<f64> = (&self.mean + &factor * &eps).iter().copied().collect();
+            // `mean + L eps`, computed as the operators compute it, into buffers.
+            step.gemv(1.0, &factor, &eps, 0.0);
+            theta.iter_mut().zip(self.mean.iter().zip(&step)).for_each(|(t, (m, s))| *t = m + s);
             self.bounds.project(&mut theta);
             samples.row_mut(i).copy_from_slice(&theta);
         }

@@ -13,6 +13,7 @@ use biorob_sim::FlagCounts;
 use nalgebra::{DMatrix, DVector};
 use phasemp_core::crossing::{Crossing, CrossingCounter};
 use phasemp_core::params::ParamError;
+use phasemp_core::phase::PhaseCache;
 use phasemp_core::plan::{Plan, PlanProblem};
 use phasemp_core::prelude::*;
 use phasemp_core::rwr::Bounds;
@@ -251,9 +252,30 @@ impl Setup {
         Self::with_plants(loaded, &Plants::builtin())
     }
 
-    /// As [`Setup::new`], with the plant kinds of `plants`.
+    /// As [`Setup::new`], with the plant kinds of `plants`. A multi-phase
+    /// mode's phase bases for the first iterations' likely `T` are built
+    /// while the demonstration is read, on another thread of the current
+    /// pool (docs/method.md §2.4).
     pub fn with_plants(loaded: LoadedConfig, plants: &Plants) -> Result<Self, Error> {
-        let demo = Demonstration::load(&loaded)?;
+        let warm = WarmPhase::of(&loaded);
+        let read = std::sync::atomic::AtomicBool::new(false);
+        let (demo, ()) = rayon::join(
+            || {
+                let demo = Demonstration::load(&loaded);
+                read.store(true, std::sync::atomic::Ordering::Relaxed);
+                demo
+            },
+            || warm.iter().for_each(|w| w.cache.warm(w.steps(), &read)),
+        );
+        Self::build(loaded, demo?, plants, warm.map(|w| w.cache))
+    }
+
+    fn build(
+        loaded: LoadedConfig,
+        demo: Demonstration,
+        plants: &Plants,
+        cache: Option<Arc<PhaseCache>>,
+    ) -> Result<Self, Error> {
         let c = &loaded.config;
         // The targets and the mode's tables are independent of each other.
         let (built, param) = rayon::join(
@@ -267,7 +289,7 @@ impl Setup {
                 }
                 Ok((built, warnings))
             },
-            || param(&loaded, &demo),
+            || param(&loaded, &demo, cache),
         );
         let ((mut built, mut warnings), param) = (built?, param?);
         warnings.extend(underflow_warning(&loaded, &built));
@@ -622,7 +644,11 @@ fn wanted_velocity(
     Ok(target)
 }
 
-fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error> {
+fn param(
+    loaded: &LoadedConfig,
+    demo: &Demonstration,
+    cache: Option<Arc<PhaseCache>>,
+) -> Result<AnyParam, Error> {
     let fitted = &demo.fitted;
     // Joint lists are checked against the demonstration here, where it is known.
     let joints_error = |e: ParamError, what: &str| match e {
@@ -640,9 +666,9 @@ fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error>
         e => core(what)(e),
     };
     let multi_phase = || {
-        multi_phase_settings(loaded)
-            .check(fitted)
-            .map_err(|e| joints_error(e, "building the multi-phase mode"))
+        let settings = multi_phase_settings(loaded);
+        let cache = cache.unwrap_or_else(|| Arc::new(settings.phase_cache()));
+        settings.check_with_cache(fitted, cache).map_err(|e| joints_error(e, "building the multi-phase mode"))
     };
     let boxed: Box<dyn Parameterization> = match loaded.config.optimizer.mode {
         Mode::MultiPhase => Box::new(multi_phase()?),
@@ -661,6 +687,57 @@ fn param(loaded: &LoadedConfig, demo: &Demonstration) -> Result<AnyParam, Error>
         Mode::ShapeOnly => Box::new(ShapeOnly::new(fitted).map_err(core("building the shape-only mode"))?),
     };
     Ok(AnyParam(Arc::from(boxed)))
+}
+
+/// The phase bases a multi-phase run's first iterations are likely to
+/// need, built while the demonstration is read (as many as fit in that
+/// time). The paper's initialization samples `T` around `T0`
+/// (`demonstration.resample`) with the variance `optimizer.variance.t`;
+/// a rollout that meets a `T` for the first time builds its basis (one
+/// exponential a row), which costs about a dozen rollouts. What is cached
+/// changes no result.
+struct WarmPhase {
+    cache: Arc<PhaseCache>,
+    t0: usize,
+    /// Farthest `T` from `T0` built, each side.
+    reach: usize,
+    range: (usize, usize),
+}
+
+impl WarmPhase {
+    /// Standard deviations of `T` around `T0` built: in the Sec. V-A runs
+    /// every `T` the first iterations met was within 3.5 of them.
+    const REACH: f64 = 3.0;
+
+    /// The warm-up of `loaded`'s run: for the multi-phase modes with the
+    /// paper's initialization (the convex warm start moves `T` first).
+    fn of(loaded: &LoadedConfig) -> Option<Self> {
+        let c = &loaded.config;
+        let phase_mode = matches!(c.optimizer.mode, Mode::MultiPhase | Mode::MultiPhaseShape);
+        if !phase_mode || c.optimizer.init != Init::Paper {
+            return None;
+        }
+        let sd = c.optimizer.variance.t.sqrt();
+        let reach = (Self::REACH * sd).round();
+        let cache = Arc::new(multi_phase_settings(loaded).phase_cache());
+        (reach.is_finite() && reach >= 0.0).then(|| Self {
+            cache,
+            t0: c.demonstration.resample,
+            reach: reach as usize,
+            range: loaded.step_range(),
+        })
+    }
+
+    /// `T0`, then outwards one step a side at a time, within the mode's range.
+    fn steps(&self) -> impl Iterator<Item = usize> + '_ {
+        let (lo, hi) = self.range;
+        // However wide the distribution, no farther than the range reaches.
+        let reach = self.reach.min(self.t0.abs_diff(lo).max(self.t0.abs_diff(hi)));
+        (0..=reach)
+            .flat_map(|d| [self.t0.checked_add(d), self.t0.checked_sub(d).filter(|_| d > 0)])
+            .flatten()
+            .filter(move |t| (lo..=hi).contains(t))
+    }
 }
 
 /// How [`Checkpoint::append`] saves an iteration.
@@ -929,4 +1006,31 @@ fn continue_digest(hex: &str, bytes: &[u8]) -> String {
         h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn loaded(extra: &str) -> LoadedConfig {
+        let source = format!(
+            "[demonstration]\nresample = 100\n[phase]\nt_min = 95\n[optimizer]\nmode = \"multi_phase\"\n{extra}"
+        );
+        LoadedConfig::parse(Path::new("experiments/test.toml"), source).unwrap()
+    }
+
+    #[test]
+    fn the_warm_up_builds_t0_then_outwards_within_three_deviations_and_the_range() {
+        let warm = WarmPhase::of(&loaded("[optimizer.variance]\nt = 4.0")).expect("a multi-phase run");
+        // sd 2: T0 +- 6, with T >= 95.
+        assert_eq!(warm.steps().collect::<Vec<_>>(), [100, 101, 99, 102, 98, 103, 97, 104, 96, 105, 95, 106]);
+        // Every T of the range (95..=2000, 20 T0), once, for a variance that reaches past it.
+        let wide = WarmPhase::of(&loaded("[optimizer.variance]\nt = 1e30")).unwrap();
+        let mut steps: Vec<usize> = wide.steps().collect();
+        steps.sort();
+        assert_eq!(steps, (95..=2000).collect::<Vec<_>>());
+        assert!(WarmPhase::of(&loaded("init = \"convex\"")).is_none());
+        let uniform = "[demonstration]\nresample = 100\n[optimizer]\nmode = \"uniform_phase\"\n".to_string();
+        assert!(WarmPhase::of(&LoadedConfig::parse(Path::new("u.toml"), uniform).unwrap()).is_none());
+    }
 }

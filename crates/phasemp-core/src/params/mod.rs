@@ -17,6 +17,7 @@ use crate::rwr::Bounds;
 use crate::screen::{Level, Screen, Side};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use thiserror::Error;
 
 /// Errors from building a parameter mode or mapping `theta`.
@@ -265,6 +266,23 @@ impl MultiPhaseSettings {
 
     /// The multi-phase mode of the fitted demonstration `demo`.
     pub fn check(&self, demo: &FittedDemo) -> Result<MultiPhase, ParamError> {
+        self.check_with_cache(demo, Arc::new(self.phase_cache()))
+    }
+
+    /// The empty phase-basis cache of the mode these settings give, to
+    /// [`PhaseCache::warm`] before the demonstration is known.
+    pub fn phase_cache(&self) -> PhaseCache {
+        PhaseCache::new(self.m, self.k_phi, PHASE_CACHE_CAPACITY)
+    }
+
+    /// [`MultiPhaseSettings::check`] with the cache of
+    /// [`MultiPhaseSettings::phase_cache`], warmed or not (the mode and its
+    /// clones share it).
+    pub fn check_with_cache(
+        &self,
+        demo: &FittedDemo,
+        cache: Arc<PhaseCache>,
+    ) -> Result<MultiPhase, ParamError> {
         if self.m == 0 {
             return Err(BasisError::NoFunctions.into());
         }
@@ -281,7 +299,13 @@ impl MultiPhaseSettings {
         let (t_min, t_max) = self.step_range(demo.t0());
         let steps = StepRange::new(t_min, t_max)?;
         let amplitude = self.amplitude_of(demo.primitive())?;
-        let cache = PhaseCache::new(self.m, self.k_phi, PHASE_CACHE_CAPACITY);
+        if !cache.is_for(self.m, self.k_phi) {
+            return Err(ParamError::BadSetting {
+                what: "phase cache",
+                value: self.k_phi,
+                expected: "the cache of these settings (MultiPhaseSettings::phase_cache)",
+            });
+        }
         let screen = Screen::new(demo.primitive());
         let settings = self.clone();
         Ok(MultiPhase { demo: demo.clone(), m: self.m, settings, steps, amplitude, cache, screen })
@@ -305,7 +329,7 @@ pub struct MultiPhase {
     settings: MultiPhaseSettings,
     steps: StepRange,
     amplitude: Amplitude,
-    cache: PhaseCache,
+    cache: Arc<PhaseCache>,
     screen: Screen,
 }
 
