@@ -571,3 +571,33 @@ fn a_movement_ending_just_short_of_the_position_does_not_cross_it() {
         assert!(mp.first_crossing(&theta, 0, end).unwrap().is_some());
     }
 }
+
+/// A mode built on a warmed cache of its own settings rolls out as one
+/// built cold; a cache of other settings (its bases would be of another
+/// `M` or `k_phi`) is refused.
+#[test]
+fn a_warmed_phase_cache_changes_no_rollout_and_a_foreign_one_is_refused() {
+    let s = paper_setup();
+    let settings = MultiPhaseSettings::default();
+    let cache = settings.phase_cache();
+    cache.warm(490..=510, &std::sync::atomic::AtomicBool::new(false));
+    let warm = settings.check_with_cache(&s.demo, std::sync::Arc::new(cache)).unwrap();
+    let cold = settings.check(&s.demo).unwrap();
+    let mut theta = cold.initial_mean();
+    theta[2] = 1.7;
+    for t in [490.0, 500.0, 510.0, 520.0] {
+        theta[8] = t;
+        let bits = |m: &dyn Parameterization| {
+            m.phase(&theta).unwrap().iter().map(|z| z.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&warm), bits(&cold), "T = {t}");
+    }
+    for other in [
+        MultiPhaseSettings { m: 8, ..Default::default() },
+        MultiPhaseSettings { k_phi: 0.5, ..Default::default() },
+    ] {
+        let foreign = std::sync::Arc::new(other.phase_cache());
+        let e = settings.check_with_cache(&s.demo, foreign).unwrap_err();
+        assert!(matches!(e, ParamError::BadSetting { what: "phase cache", .. }), "{e}");
+    }
+}
