@@ -393,10 +393,10 @@ mod tests {
         let stop = AtomicBool::new(true);
         warm.warm([60], &stop);
         assert!(!cached(&warm).contains(&60));
-        // 49 rows padded to 56, 4 columns: room for T = 50 only.
-        let small = PhaseCache::new(4, 1.0, 56 * 4);
-        small.warm([50, 51, 40], &go);
-        assert_eq!(cached(&small), [50]);
+        // 49 to 51 rows, each padded to 56, 4 columns: room for two of them.
+        let small = PhaseCache::new(4, 1.0, 2 * 56 * 4);
+        small.warm([50, 51, 52, 40], &go);
+        assert_eq!(cached(&small), [50, 51]);
         // A T without a basis ends the warm-up.
         let ended = PhaseCache::new(4, 1.0, 1 << 20);
         ended.warm([30, 1, 31], &go);
