@@ -717,13 +717,13 @@ impl WarmPhase {
         if !phase_mode || c.optimizer.init != Init::Paper {
             return None;
         }
-        let sd = c.optimizer.variance.t.sqrt();
-        let reach = (Self::REACH * sd).round();
-        let cache = Arc::new(multi_phase_settings(loaded).phase_cache());
-        (reach.is_finite() && reach >= 0.0).then(|| Self {
-            cache,
+        // The variance is checked positive and finite; `as` saturates a
+        // reach beyond usize, which `steps` clips to the range.
+        let reach = (Self::REACH * c.optimizer.variance.t.sqrt()).round() as usize;
+        Some(Self {
+            cache: Arc::new(multi_phase_settings(loaded).phase_cache()),
             t0: c.demonstration.resample,
-            reach: reach as usize,
+            reach,
             range: loaded.step_range(),
         })
     }
