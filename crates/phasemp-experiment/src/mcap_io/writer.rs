@@ -372,8 +372,16 @@ mod tests {
         let starts = summary.chunk_indexes.iter().skip(1).map(|c| c.chunk_start_offset).chain([data_end]);
         assert!(ends.eq(starts));
         let mut indexed = Vec::new();
-        for chunk in &summary.chunk_indexes {
-            assert!(chunk.uncompressed_size <= (CHUNK_SIZE + 1000) as u64);
+        let last = summary.chunk_indexes.len() - 1;
+        for (c, chunk) in summary.chunk_indexes.iter().enumerate() {
+            // Chunks of about 1 MiB (docs/method.md §5): closed by the
+            // message that fills one, which is at most 730 bytes here.
+            assert!(chunk.uncompressed_size <= (1 << 20) + 1000);
+            assert!(
+                c == last || chunk.uncompressed_size >= 1 << 20,
+                "chunk {c}: {}",
+                chunk.uncompressed_size
+            );
             for (channel, entries) in summary.read_message_indexes(&bytes, chunk).unwrap() {
                 for (k, entry) in entries.iter().enumerate() {
                     assert!(
