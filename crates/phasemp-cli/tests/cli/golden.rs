@@ -1,11 +1,11 @@
-//! The shipped experiments of the paper (and two beyond it: the amplitude
-//! about the start pose, two targets) against their committed outputs
+//! The shipped experiments against their committed outputs
 //! (`tests/golden/<experiment>/`): every file of each run directory, byte
 //! for byte, so that a change that is meant to keep the results (a
 //! refactoring, a speed-up) shows at once when it does not.
 //!
-//! The arm experiments run at fewer iterations than shipped (the physics
-//! costs ~0.2 s of CPU a rollout); everything else is the shipped config.
+//! Every shipped experiment is here. The arm and putt experiments run at
+//! fewer iterations than shipped (the physics costs ~0.2 s of CPU a
+//! rollout); everything else is the shipped config.
 //! After a change that is meant to change results, bless the new outputs
 //! and review their diff:
 //! `PHASEMP_BLESS=1 cargo test -p phasemp-cli --test cli golden`.
@@ -16,8 +16,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The shipped experiments and the iterations the test runs them at.
-pub const SHIPPED: [(&str, Option<usize>); 9] = [
+pub const SHIPPED: [(&str, Option<usize>); 19] = [
     ("v_a_multi_phase", None),
+    ("v_a_multi_phase_cmaes", None),
     ("v_a_multi_phase_shape", None),
     ("v_a_multi_phase_start", None),
     ("v_a_two_targets", None),
@@ -26,6 +27,15 @@ pub const SHIPPED: [(&str, Option<usize>); 9] = [
     ("v_b_half", Some(2)),
     ("v_b_double", Some(8)),
     ("v_b_double_convex", Some(2)),
+    ("v_b_double_energy", Some(2)),
+    ("putt_1_5m_multi_phase", Some(2)),
+    ("putt_1_5m_shape_only", Some(1)),
+    ("putt_1_5m_uniform_phase", Some(1)),
+    ("putt_2_5m_multi_phase", Some(1)),
+    ("putt_3_5m_multi_phase", Some(1)),
+    ("putt_3_5m_multi_phase_shape", Some(1)),
+    ("putt_3_5m_shape_only", Some(1)),
+    ("putt_3_5m_uniform_phase", Some(1)),
 ];
 
 pub fn repo() -> PathBuf {
