@@ -8,16 +8,12 @@
 //!   marked (Figs. 3-5, 8-9, right);
 //! - `phase.svg`: the phase before and after (Figs. 6, 10);
 //! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7);
-//! - `energy.svg` (plants with motors): each motor's torque and the
-//!   motors' positive work so far, for the original and the optimized
-//!   movement as executed;
-//! - `green.svg` (putt runs): the green seen from above in the putt's
-//!   frame, the ball's path for the original and the optimized movement,
-//!   for the policy mean after every iteration and the best sample, and
-//!   the hole.
+//! - one figure for each section of `summary.json` that a plant or a task
+//!   added and [`crate::extension_figures`] has a drawing for.
 //!
-//! Arm runs add the optimized trajectory as the arm executed it, and mark
-//! the crossings on what was executed (where the reward is measured).
+//! Runs on an executing plant add the optimized trajectory as the plant
+//! executed it, and mark the crossings on what was executed (where the
+//! reward is measured).
 
 use phasemp_core::crossing::nth_crossing;
 use phasemp_experiment::atomic::{self, Durability};
@@ -29,9 +25,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
-const ORIGINAL: RGBColor = RGBColor(31, 119, 180);
-const OPTIMIZED: RGBColor = RGBColor(214, 39, 40);
-const TARGET: RGBColor = RGBColor(44, 160, 44);
+pub(crate) const ORIGINAL: RGBColor = RGBColor(31, 119, 180);
+pub(crate) const OPTIMIZED: RGBColor = RGBColor(214, 39, 40);
+pub(crate) const TARGET: RGBColor = RGBColor(44, 160, 44);
 const EXECUTED: RGBColor = RGBColor(255, 127, 14);
 const PALETTE: [RGBColor; 6] = [
     RGBColor(214, 39, 40),
@@ -82,7 +78,12 @@ pub fn draw(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Error> {
 }
 
 /// [`draw`], the file written with `durability`.
-fn draw_with(path: &Path, x_label: &str, panels: &[Panel], durability: Durability) -> Result<(), Error> {
+pub(crate) fn draw_with(
+    path: &Path,
+    x_label: &str,
+    panels: &[Panel],
+    durability: Durability,
+) -> Result<(), Error> {
     let height = 60 + 280 * panels.len() as u32;
     let mut svg = String::new();
     {
@@ -280,136 +281,15 @@ pub fn draw_run(dir: &Path, run: &RunResults, durability: Durability) -> Result<
         },
     );
     first.and(second)?;
-    if run.summary.energy.is_some() {
-        draw_energy(dir, &dir.join("energy.svg"), d)?;
-    }
-    if let Some(putt) = &run.summary.putt {
-        draw_green(dir, putt, &dir.join("green.svg"), d)?;
+    for figure in crate::extension_figures::FIGURES {
+        if let Some(section) = run.summary.sections.get(figure.section) {
+            (figure.draw)(dir, section, d)?;
+        }
     }
     Ok(())
 }
 
-/// The ball's path for every iteration's policy mean (grey, darker for
-/// later iterations) and for the best sample, from `ball_learning.csv`.
-fn learning_paths(path: &Path, frame: &dyn Fn(f64, f64) -> (f64, f64), p: &mut Panel) -> Result<(), Error> {
-    let (header, rows) = read_table(path)?;
-    if header != ["putt", "time", "x", "y", "z"] {
-        return Err(Error::run_file(
-            path,
-            format!("header is {}, expected putt,time,x,y,z", header.join(",")),
-        ));
-    }
-    let mut putts: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (i, row) in rows.iter().enumerate() {
-        let number = |c: usize| {
-            row[c]
-                .parse::<f64>()
-                .map_err(|_| Error::run_file(path, format!("row {}: {:?} is not a number", i + 2, row[c])))
-        };
-        let point = frame(number(2)?, number(3)?);
-        match putts.last_mut() {
-            Some((name, points)) if *name == row[0] => points.push(point),
-            _ => putts.push((row[0].clone(), vec![point])),
-        }
-    }
-    let iterations = putts.iter().filter(|(n, _)| n != "best").count().max(1);
-    for (k, (name, points)) in putts.into_iter().enumerate() {
-        let (x, y) = points.into_iter().unzip();
-        let (label, color) = if name == "best" {
-            ("best sample".to_string(), TARGET)
-        } else {
-            let shade = (200.0 - 150.0 * k as f64 / iterations as f64) as u8;
-            let label = if k == 0 {
-                "policy mean after each iteration (darker: later)".into()
-            } else {
-                String::new()
-            };
-            (label, RGBColor(shade, shade, shade))
-        };
-        p.lines.push(Line { label, color, x, y });
-    }
-    Ok(())
-}
-
-/// Torque per joint, then the positive work of all motors so far, from
-/// `motors_executed_{initial,optimized}.csv`.
-fn draw_energy(dir: &Path, path: &Path, durability: Durability) -> Result<(), Error> {
-    let read = |stem: &str| {
-        let file = dir.join(format!("{}_{stem}.csv", files::MOTORS));
-        trajectory::read(&file, trajectory::DEFAULT_TOPIC)
-    };
-    let runs = [
-        ("original", ORIGINAL, read(files::EXECUTED_INITIAL)?),
-        ("optimized", OPTIMIZED, read(files::EXECUTED_OPTIMIZED)?),
-    ];
-    let joints = runs[0].2.names.len() / 2;
-    let mut panels = Vec::new();
-    for j in 0..joints {
-        let name = runs[0].2.names[j].trim_start_matches("tau_").to_string();
-        let mut p = Panel {
-            title: format!("motor torque, joint {} ({name})", j + 1),
-            y_label: "N m".into(),
-            ..Panel::default()
-        };
-        for (label, color, t) in &runs {
-            p.lines.push(line(label, *color, &t.times, t.positions.column(j).iter().copied()));
-        }
-        panels.push(p);
-    }
-    let mut work =
-        Panel { title: "positive work of all motors so far".into(), y_label: "J".into(), ..Panel::default() };
-    for (label, color, t) in &runs {
-        let total = t.positions.row_iter().map(|r| r.iter().skip(joints).sum::<f64>());
-        let last = t.positions.row(t.len() - 1).iter().skip(joints).sum::<f64>();
-        work.lines.push(line(&format!("{label} ({last:.3} J)"), *color, &t.times, total));
-    }
-    panels.push(work);
-    draw_with(path, "time (s)", &panels, durability)
-}
-
-/// The green from above: distance along the putt's line from the ball
-/// (x) and across it, positive to the left (y), both in metres.
-fn draw_green(
-    dir: &Path,
-    putt: &summary::PuttSummary,
-    path: &Path,
-    durability: Durability,
-) -> Result<(), Error> {
-    let (b, d) = (putt.layout.ball, putt.layout.direction);
-    let frame = |x: f64, y: f64| {
-        let (dx, dy) = (x - b[0], y - b[1]);
-        (dx * d[0] + dy * d[1], -dx * d[1] + dy * d[0])
-    };
-    let mut p = Panel {
-        title: "the green from above".into(),
-        y_label: "across the line (m)".into(),
-        ..Panel::default()
-    };
-    let learning = dir.join(files::BALL_LEARNING);
-    if learning.exists() {
-        learning_paths(&learning, &frame, &mut p)?;
-    }
-    for (stem, label, color, figures) in [
-        (files::EXECUTED_INITIAL, "original", ORIGINAL, &putt.original),
-        (files::EXECUTED_OPTIMIZED, "optimized", OPTIMIZED, &putt.optimized),
-    ] {
-        let file = dir.join(format!("{}_{stem}.csv", files::BALL));
-        let ball = trajectory::read(&file, phasemp_experiment::run::BALL_TOPIC)?;
-        let (x, y): (Vec<f64>, Vec<f64>) = ball.positions.row_iter().map(|r| frame(r[0], r[1])).unzip();
-        let end = if figures.holed {
-            "holed".to_string()
-        } else {
-            format!("{:.2} m from the hole", figures.final_distance)
-        };
-        p.lines.push(Line { label: format!("{label} ({end})"), color, x, y });
-    }
-    let (hx, hy) = frame(putt.layout.hole[0], putt.layout.hole[1]);
-    p.points.push((hx, hy, TARGET, format!("hole, {:.2} m", putt.green.hole_distance)));
-    p.points.push((0.0, 0.0, RGBColor(0, 0, 0), "ball at rest".into()));
-    draw_with(path, "along the putt's line (m)", &[p], durability)
-}
-
-fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -> Line {
+pub(crate) fn line(label: &str, color: RGBColor, x: &[f64], y: impl Iterator<Item = f64>) -> Line {
     Line { label: label.into(), color, x: x.to_vec(), y: y.collect() }
 }
 
@@ -511,7 +391,7 @@ fn draw_velocities(run: &RunResults, path: &Path, durability: Durability) -> Res
 }
 
 /// A small CSV table: header and rows of text fields.
-fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
+pub(crate) fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| phasemp_experiment::atomic::IoError::new(path, "cannot read", e))?;
     let mut lines = text.lines().filter(|l| !l.is_empty());

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod commands;
+mod extension_figures;
 mod figures;
 
 /// Movement primitives with multiple phase parameters: adapt a demonstrated
@@ -550,7 +551,7 @@ impl Observer for Progress {
     fn iteration(&mut self, record: &Record, done: usize, total: usize) {
         let s = &record.report.stats;
         let misses = record.report.no_crossing + record.report.non_finite + record.report.failed;
-        let flagged = record.flags.map_or(0, |f| f.flagged);
+        let flagged = record.flags.as_ref().map_or(0, |f| f.get("flagged"));
         let text = format!(
             "mean reward {:.4} ± {:.4}, policy mean {:.4}, best {:.4}{}{}",
             s.mean_reward,

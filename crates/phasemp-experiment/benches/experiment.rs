@@ -24,10 +24,10 @@ fn shipped(name: &str) -> Setup {
 fn arm_rollout(c: &mut Criterion) {
     let setup = shipped("v_b_double.toml");
     let mu0 = setup.param().initial_mean();
-    assert_eq!(setup.plant.evaluate(&mu0).status, Status::Crossed);
+    assert_eq!(setup.evaluate(&mu0).status, Status::Crossed);
     let mut g = c.benchmark_group("arm_rollout");
     g.sample_size(10);
-    g.bench_function("v_b_double_evaluate_mu0", |b| b.iter(|| setup.plant.evaluate(black_box(&mu0))));
+    g.bench_function("v_b_double_evaluate_mu0", |b| b.iter(|| setup.evaluate(black_box(&mu0))));
     g.finish();
 }
 
@@ -40,7 +40,7 @@ fn sec_va_optimization(c: &mut Criterion) {
             // A fresh setup each time, so the phase-basis cache starts empty.
             let setup = shipped("v_a_multi_phase.toml");
             let mut rwr = setup.optimizer(None).unwrap();
-            pool.install(|| Executor::new(&*setup.plant).run(&mut rwr, 100).unwrap());
+            pool.install(|| Executor::new(&setup).run(&mut rwr, 100).unwrap());
             rwr.projected_mean()
         })
     });

@@ -148,7 +148,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
 
     let plant = &*setup.plant;
     let mu0 = setup.param().initial_mean();
-    let at_mu0 = plant.evaluate(&mu0);
+    let at_mu0 = setup.evaluate(&mu0);
     let v0 = at_mu0.crossing.as_ref().map_or(f64::NAN, |c| c.velocity[joint]);
     println!("at mu_0: v{} = {v0:.4} rad/s, reward {:.3e}", joint + 1, at_mu0.reward);
     plant.take_flags();
@@ -164,7 +164,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             r.ratio,
             r.error,
             r.reward(c.reward.beta),
-            w.flags.map_or(0, |f| f.flagged)
+            w.flags.as_ref().map_or(0, |f| f.get("flagged"))
         );
     }
     let mut rwr = setup.optimizer(warm.as_ref().map(|w| &w.result))?;
@@ -192,7 +192,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let opt_start = Instant::now();
     let mut last = Instant::now();
     for _ in 0..iterations {
-        let report = step(&mut rwr, plant)?;
+        let report = step(&mut rwr, &setup)?;
         let s = &report.stats;
         let flags = plant.take_flags().unwrap_or_default();
         let mean = rwr.projected_mean();
@@ -207,10 +207,10 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             s.max_reward,
             s.policy_mean_reward.unwrap_or(f64::NAN),
             report.no_crossing + report.non_finite + report.failed,
-            flags.flagged,
-            flags.saturated,
-            flags.hit_stop,
-            flags.desired_clamped,
+            flags.get("flagged"),
+            flags.get("saturated"),
+            flags.get("hit_stop"),
+            flags.get("desired_clamped"),
             show(t, &|i| format!("{:.1}", mean[i])),
             show(t, &|i| format!("{:.1}", sd(i))),
             show(lambda, &|i| format!("{:.4}", mean[i])),
@@ -222,8 +222,8 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let opt_time = opt_start.elapsed();
 
     let theta = rwr.projected_mean();
-    let outcome = plant.evaluate(&theta);
-    let flagged = plant.take_flags().is_some_and(|f| f.flagged > 0);
+    let outcome = setup.evaluate(&theta);
+    let flagged = plant.take_flags().is_some_and(|f| f.get("flagged") > 0);
     let target = &setup.target.velocity;
     println!("\nfinal mean theta: {:?}", theta.iter().map(|x| (x * 1e4).round() / 1e4).collect::<Vec<_>>());
     match &outcome.crossing {

@@ -44,6 +44,15 @@ pub enum Error {
         #[source]
         source: biorob_sim::RolloutError,
     },
+    /// A plant could not execute a trajectory (exit code 1): a plant of
+    /// the caller's, e.g. a Python callable, that failed.
+    #[error("{what}: {message}")]
+    Plant {
+        /// What was being executed.
+        what: String,
+        /// Why it failed.
+        message: String,
+    },
     /// A checkpoint or run-directory file that cannot be used (exit code 1).
     #[error("{}: {message}", path.display())]
     RunFile {

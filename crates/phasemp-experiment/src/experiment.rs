@@ -1,15 +1,15 @@
 //! The experiment pipeline, the one place an experiment is assembled: load
 //! the demonstration, resample and fit it (docs/method.md §2.3, §2.6),
 //! build the target on the reference trajectory (§2.5: the recording by
-//! default), the mode and the plant of the config; [`crate::run`] then runs
+//! default), the mode, the plant and the task of the config; [`crate::run`] then runs
 //! RWR with checkpoints and writes the run directory (§5).
 
 use crate::atomic::{self, Durability, IoError};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::error::{Error, core};
-use crate::plant::{Plant, PlantContext, Plants};
+use crate::plant::{Execution, Extension, Flags, Plant, PlantContext, Plants};
+use crate::task::{self, Task, TaskContext};
 use crate::trajectory::{self, Trajectory};
-use biorob_sim::FlagCounts;
 use nalgebra::{DMatrix, DVector};
 use phasemp_core::crossing::{Crossing, CrossingCounter};
 use phasemp_core::params::ParamError;
@@ -156,6 +156,8 @@ pub struct Setup {
     pub param: AnyParam,
     /// The plant of `rollout.kind`.
     pub plant: Box<dyn Plant>,
+    /// The task of `[reward]`, which rewards what the plant measured.
+    pub task: Box<dyn Task>,
     /// `optimizer.init = "convex"`: the plan `mu_0` comes from.
     pub planned: Option<Planned>,
 }
@@ -303,8 +305,11 @@ impl Setup {
             param: param.clone(),
             target: &target,
             targets: &targets,
+            whole: task::rewards_whole_movement(c),
         };
         let plant = plants.build(&context)?;
+        let task =
+            task::build(&TaskContext { loaded: &loaded, targets: &targets, param: &param, plant: &*plant })?;
         let planned = match c.optimizer.init {
             Init::Convex => Some(plan_target(&loaded, &demo, &targets)?),
             Init::Paper => None,
@@ -320,6 +325,7 @@ impl Setup {
             warnings,
             param,
             plant,
+            task,
             planned,
         })
     }
@@ -370,8 +376,8 @@ impl Setup {
         let start = WarmStart::new(problem, self.loaded.config.plan.clone(), settings)
             .map_err(core("starting the warm start"))?;
         // The plan sets the phase parameters; a shape offset stays at 0.
-        let plant = ZeroOffset { plant: &*self.plant, dim: self.param().dim() };
-        let result = warm_start(start, &plant).map_err(core("warm-starting from the plan"))?;
+        let rollouts = ZeroOffset { rollouts: self, dim: self.param().dim() };
+        let result = warm_start(start, &rollouts).map_err(core("warm-starting from the plan"))?;
         Ok(Some(WarmRecord { result, flags: self.plant.take_flags() }))
     }
 
@@ -413,22 +419,53 @@ impl Setup {
     }
 }
 
-/// A plant evaluated on the phase parameters alone: every `theta` gets a
+/// A run's rollouts: `theta` executed by the plant, rewarded by the task.
+impl Evaluator for Setup {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
+        self.task.score(&self.plant.rollout(theta))
+    }
+}
+
+impl Setup {
+    /// What the plant and the task add to the run's outputs.
+    pub fn extensions(&self) -> Vec<&dyn Extension> {
+        self.plant.extension().into_iter().chain(self.task.extension()).collect()
+    }
+
+    /// `theta` executed whole by the plant, with the task's outcome;
+    /// errors name it `what`.
+    pub fn execute(&self, theta: &[f64], what: &str) -> Result<Scored, Error> {
+        let execution = self.plant.execute(theta, what)?;
+        let outcome = self.task.score(&execution.measured);
+        Ok(Scored { execution, outcome })
+    }
+}
+
+/// An execution and how the task scored it.
+#[derive(Debug, Clone)]
+pub struct Scored {
+    /// What the plant executed and measured.
+    pub execution: Execution,
+    /// The task's reward of it.
+    pub outcome: Outcome,
+}
+
+/// A run's rollouts on the phase parameters alone: every `theta` gets a
 /// zero shape offset up to `dim` entries (the warm start of
 /// `multi_phase_shape`; nothing is added for `multi_phase`).
 struct ZeroOffset<'a> {
-    plant: &'a dyn Plant,
+    rollouts: &'a Setup,
     dim: usize,
 }
 
 impl Evaluator for ZeroOffset<'_> {
-    fn evaluate(&self, theta: &[f64]) -> phasemp_core::rollout::Outcome {
+    fn evaluate(&self, theta: &[f64]) -> Outcome {
         if theta.len() >= self.dim {
-            return self.plant.evaluate(theta);
+            return self.rollouts.evaluate(theta);
         }
         let mut padded = theta.to_vec();
         padded.resize(self.dim, 0.0);
-        self.plant.evaluate(&padded)
+        self.rollouts.evaluate(&padded)
     }
 }
 
@@ -552,7 +589,7 @@ pub struct WarmRecord {
     /// Arm rollouts: how many of the warm start's rollouts the tracker
     /// flagged, by cause.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub flags: Option<FlagCounts>,
+    pub flags: Option<Flags>,
 }
 
 /// One configured target, built.
@@ -759,10 +796,10 @@ pub struct Record {
     pub report: IterationReport,
     /// The policy mean after the update.
     pub mean: Vec<f64>,
-    /// Arm rollouts: how many of this iteration's rollouts (samples and
-    /// policy mean) the tracker flagged, by cause.
+    /// How many of this iteration's rollouts (samples and policy mean) the
+    /// plant flagged, by cause (plants that flag rollouts).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub flags: Option<FlagCounts>,
+    pub flags: Option<Flags>,
 }
 
 /// The resumable state of a run after every iteration: `checkpoint.json`

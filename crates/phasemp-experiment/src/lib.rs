@@ -5,7 +5,9 @@
 //!
 //! - [`config`]: experiment configs (TOML) with located errors;
 //! - [`trajectory`], [`mcap_io`], [`csv_io`]: trajectory files;
-//! - [`experiment`]: demonstration, fit, target, parameter mode, plant;
+//! - [`experiment`]: demonstration, fit, target, parameter mode, plant, task;
+//! - [`plant`]: what executes the trajectories and measures them;
+//! - [`task`]: what a run rewards;
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
@@ -31,4 +33,5 @@ pub mod plant;
 pub mod run;
 pub mod summary;
 pub mod sweep;
+pub mod task;
 pub mod trajectory;

@@ -15,7 +15,8 @@ use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
 use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
 use crate::mcap_io::{self, Topic};
-use crate::plant::{Execution, Plants};
+use crate::plant::extension::{Column, FinishedRun, Iteration};
+use crate::plant::{Execution, Extension, Plants};
 use crate::summary::{self, Summary};
 use crate::trajectory::{self, Trajectory};
 use phasemp_core::driver::{Executor, ExecutorError};
@@ -419,7 +420,7 @@ fn continue_run(
         // only takes the cores the rollouts leave idle.
         let recording = (stop == total).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
         let optimized = pool
-            .install(|| Executor::new(&*setup.plant).checkpoint(&mut saver).run(&mut optimizer, stop))
+            .install(|| Executor::new(setup).checkpoint(&mut saver).run(&mut optimizer, stop))
             .map_err(|e| match e {
                 ExecutorError::Optimizer(e) => core("running the optimizer")(e),
                 ExecutorError::Checkpoint(e) => e,
@@ -544,21 +545,12 @@ pub mod files {
     pub const OPTIMIZED: &str = "optimized";
     /// Phase before and after, `curve,time,z`.
     pub const PHASE: &str = "phase.csv";
-    /// Arm runs: the optimized trajectory as the arm executed it (link
-    /// angles; the MCAP adds motor angles and torques on `/motor_states`).
+    /// Executing plants: the optimized trajectory as the plant executed it
+    /// (the MCAP adds the plant's channels and the extensions' topics).
     pub const EXECUTED_OPTIMIZED: &str = "executed_optimized";
-    /// Arm runs: the initial policy mean `mu_0` (the primitive's
-    /// reproduction of the original) as the arm executed it.
+    /// Executing plants: the initial policy mean `mu_0` (the primitive's
+    /// reproduction of the original) as the plant executed it.
     pub const EXECUTED_INITIAL: &str = "executed_initial";
-    /// Prefix of the golf ball's paths, `ball_executed_optimized.csv` and
-    /// `ball_executed_initial.csv` (putt runs).
-    pub const BALL: &str = "ball";
-    /// Prefix of the motors' torques and work, `motors_executed_optimized.csv`
-    /// and `motors_executed_initial.csv` (plants with motors).
-    pub const MOTORS: &str = "motors";
-    /// The ball's path for every iteration's policy mean and the best
-    /// sample (putt runs).
-    pub const BALL_LEARNING: &str = "ball_learning.csv";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.
@@ -577,32 +569,36 @@ fn write_outputs(
     let demo = &setup.demo;
     let names = demo.names().to_vec();
     let mu0 = param.initial_mean();
-    let (initial, executed) = rayon::join(
-        || setup.plant.execute(&mu0, "mu_0"),
-        || setup.plant.execute(&theta, "the optimized theta"),
-    );
+    let (initial, executed) =
+        rayon::join(|| setup.execute(&mu0, "mu_0"), || setup.execute(&theta, "the optimized theta"));
     let executions = summary::Executions { initial: initial?, optimized: executed? };
-    if executions.optimized.executed {
-        for (stem, ex) in [
-            (files::EXECUTED_OPTIMIZED, &executions.optimized),
-            (files::EXECUTED_INITIAL, &executions.initial),
-        ] {
+    let (initial, executed) = (&executions.initial.execution, &executions.optimized.execution);
+    let extensions = setup.extensions();
+    if executed.executed {
+        for (stem, ex) in [(files::EXECUTED_OPTIMIZED, executed), (files::EXECUTED_INITIAL, initial)] {
             for ext in ["csv", "mcap"] {
-                write_execution(&work.join(format!("{stem}.{ext}")), topic, ex, durability)?;
-            }
-            if let Some(putt) = &ex.putt {
-                write_ball(&work.join(format!("{}_{stem}.csv", files::BALL)), &putt.path, durability)?;
-            }
-            if let Some(motors) = &ex.motors {
-                let path = work.join(format!("{}_{stem}.csv", files::MOTORS));
-                trajectory::write_with(&path, topic, motors, durability)?;
+                write_execution(&work.join(format!("{stem}.{ext}")), topic, ex, &extensions, durability)?;
             }
         }
     }
-    let unputted = match setup.plant.putt() {
-        Some(_) => write_ball_learning(setup, checkpoint, &work.join(files::BALL_LEARNING), durability)?,
-        None => Vec::new(),
+    let iterations: Vec<Iteration> =
+        checkpoint.records.iter().map(|r| Iteration { mean: &r.mean, flags: r.flags.as_ref() }).collect();
+    let finished = FinishedRun {
+        initial: (files::EXECUTED_INITIAL, initial),
+        optimized: (files::EXECUTED_OPTIMIZED, executed),
+        iterations: &iterations,
+        best: checkpoint.optimizer.best().map(|b| b.theta.as_slice()),
+        topic,
+        durability,
     };
+    let mut sections = serde_json::Map::new();
+    let mut warnings = Vec::new();
+    let mut columns = Vec::new();
+    for extension in &extensions {
+        sections.extend(extension.summary(&finished)?.into_iter().map(|(k, v)| (k.to_string(), v)));
+        warnings.extend(extension.write(&finished, work)?);
+        columns.extend(extension.history(&iterations));
+    }
     let robot = decompress(&Sampled { dt, positions: optimized }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
     let optimized = Trajectory::at_rate(names, robot, demo.rate);
@@ -613,18 +609,23 @@ fn write_outputs(
     let (written, summary) = rayon::join(
         || writes.par_iter().try_for_each(|path| trajectory::write_with(path, topic, &optimized, durability)),
         || -> Result<Summary, Error> {
-            let mut summary = summary::build(setup, checkpoint, &theta, &executions)?;
-            summary.warnings.extend(unputted);
+            let mut summary = summary::build(setup, checkpoint, &theta, &executions, sections)?;
+            summary.warnings.extend(warnings);
             write_phase(setup, &theta, &work.join(files::PHASE), durability)?;
-            let history = work.join(files::HISTORY);
-            write_history(&checkpoint.records, &param.names(), &setup.targets, &history, durability)?;
+            let history = History {
+                records: &checkpoint.records,
+                names: &param.names(),
+                targets: &setup.targets,
+                columns: &columns,
+            };
+            history.write(&work.join(files::HISTORY), durability)?;
             let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
             atomic::write_bytes_with(&work.join(files::SUMMARY), durability, json.as_bytes())?;
             let results = RunResults {
                 summary: &summary,
                 original: &demo.recording,
                 optimized: &optimized,
-                executed: executions.optimized.executed.then_some(&executions.optimized.trajectory),
+                executed: executed.executed.then_some(&executed.trajectory),
             };
             if let Some(draw) = figures.filter(|_| setup.loaded.config.output.figures) {
                 draw(work, &results, durability)?;
@@ -659,11 +660,13 @@ fn lower_this_threads_priority() {
 }
 
 /// Writes an execution to `path` atomically: MCAP with the joint positions
-/// on `topic` and the plant's channels on theirs, or CSV with the positions.
+/// on `topic`, the plant's channels and the extensions' point topics on
+/// theirs, or CSV with the positions.
 fn write_execution(
     path: &Path,
     topic: &str,
     execution: &Execution,
+    extensions: &[&dyn Extension],
     durability: Durability,
 ) -> Result<(), Error> {
     match trajectory::Format::of(path)? {
@@ -676,69 +679,10 @@ fn write_execution(
                 effort: c.effort.as_ref(),
             });
             let topics: Vec<_> = std::iter::once(main).chain(channels).collect();
-            let ball = execution.putt.as_ref().map(|p| mcap_io::PointTopic {
-                name: BALL_TOPIC,
-                frame_id: "world",
-                samples: &p.path,
-            });
-            mcap_io::write_topics_and_points(path, &topics, ball.as_slice(), durability)?
+            let points: Vec<_> = extensions.iter().flat_map(|e| e.points(execution)).collect();
+            mcap_io::write_topics_and_points(path, &topics, &points, durability)?
         }
     }
-    Ok(())
-}
-
-/// The ball's path for the policy mean after every iteration and for the
-/// best sample, as CSV: `putt,time,x,y,z` with `putt` = `iteration_<k>`
-/// (1-based) or `best`. A mean the arm cannot putt (e.g. its start pose
-/// puts the head inside the ball; its samples were failed rollouts alike)
-/// has no rows: the returned warnings name each.
-fn write_ball_learning(
-    setup: &Setup,
-    checkpoint: &Checkpoint,
-    path: &Path,
-    durability: Durability,
-) -> Result<Vec<String>, Error> {
-    use rayon::prelude::*;
-    let mut putts: Vec<(String, Vec<f64>)> = checkpoint
-        .records
-        .iter()
-        .enumerate()
-        .map(|(k, r)| (format!("iteration_{}", k + 1), r.mean.clone()))
-        .collect();
-    if let Some(best) = checkpoint.optimizer.best() {
-        putts.push(("best".into(), best.theta.clone()));
-    }
-    let results: Vec<_> = putts
-        .par_iter()
-        .map(|(_, theta)| setup.plant.ball_path(theta).expect("a plant with a putt"))
-        .collect();
-    let mut paths = Vec::with_capacity(putts.len());
-    let mut warnings = Vec::new();
-    for ((name, _), result) in putts.iter().zip(results) {
-        paths.push(result.unwrap_or_else(|e| {
-            warnings.push(format!("{}: no ball path for {name}: {e}", files::BALL_LEARNING));
-            Vec::new()
-        }));
-    }
-    let mut csv = String::from("putt,time,x,y,z\n");
-    for ((name, _), path) in putts.iter().zip(&paths) {
-        for [t, x, y, z] in path {
-            csv.push_str(&format!("{name},{t},{x},{y},{z}\n"));
-        }
-    }
-    atomic::write_bytes_with(path, durability, csv.as_bytes())?;
-    Ok(warnings)
-}
-
-/// The MCAP topic of the golf ball's centre (`geometry_msgs/msg/PointStamped`).
-pub const BALL_TOPIC: &str = "/ball";
-
-/// The ball's path as CSV: time, x, y, z of its centre in the world (m).
-fn write_ball(path: &Path, samples: &[[f64; 4]], durability: Durability) -> Result<(), Error> {
-    let names = ["x", "y", "z"].map(String::from).to_vec();
-    let times = samples.iter().map(|s| s[0]).collect();
-    let positions = nalgebra::DMatrix::from_fn(samples.len(), 3, |i, j| samples[i][j + 1]);
-    trajectory::write_with(path, BALL_TOPIC, &Trajectory { names, times, positions }, durability)?;
     Ok(())
 }
 
@@ -766,78 +710,75 @@ fn write_phase(setup: &Setup, theta: &[f64], path: &Path, durability: Durability
 /// Most parameters whose policy mean `history.csv` lists per iteration.
 const HISTORY_THETA_LIMIT: usize = 32;
 
-/// Writes `history.csv`; with several targets, each one's velocity and
-/// relative error at the policy mean's crossing (`target<k>_velocity`,
-/// `target<k>_error`, empty when the mean does not cross it).
-fn write_history(
-    records: &[Record],
-    names: &[String],
-    targets: &[Target],
-    path: &Path,
-    durability: Durability,
-) -> Result<(), Error> {
-    let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
-    // One target's error is the reward's: history.csv stays as it was.
-    let targets = if targets.len() > 1 { targets } else { &[] };
-    let arm = records.iter().any(|r| r.flags.is_some());
-    // CMA-ES's step size after each update; RWR has none.
-    let cmaes = records.iter().any(|r| r.report.stats.step_size.is_some());
-    atomic::write_file_with(path, durability, |w| {
-        use std::io::Write;
-        write!(
-            w,
-            "iteration,mean_reward,std_reward,max_reward,policy_mean_reward,best_reward,zero_rewards,no_crossing,non_finite,failed,updated,jitter"
-        )?;
-        if cmaes {
-            write!(w, ",step_size")?;
-        }
-        if arm {
-            write!(w, ",arm_flagged,arm_saturated,arm_hit_stop,arm_desired_clamped,arm_non_finite")?;
-        }
-        (1..=targets.len()).try_for_each(|k| write!(w, ",target{k}_velocity,target{k}_error"))?;
-        names.iter().try_for_each(|n| write!(w, ",mean_{n}"))?;
-        writeln!(w)?;
-        for r in records {
-            let (s, rep) = (&r.report.stats, &r.report);
-            let mean_reward = s.policy_mean_reward.map(|v| v.to_string()).unwrap_or_default();
+/// What `history.csv` lists: one row a record; with several targets, each
+/// one's velocity and relative error at the policy mean's crossing
+/// (`target<k>_velocity`, `target<k>_error`, empty when the mean does not
+/// cross it); the extensions' columns after the optimizer's.
+struct History<'a> {
+    records: &'a [Record],
+    names: &'a [String],
+    targets: &'a [Target],
+    columns: &'a [Column],
+}
+
+impl History<'_> {
+    fn write(&self, path: &Path, durability: Durability) -> Result<(), Error> {
+        let (records, names, targets, columns) = (self.records, self.names, self.targets, self.columns);
+        let names = if names.len() <= HISTORY_THETA_LIMIT { names } else { &[] };
+        // One target's error is the reward's: history.csv stays as it was.
+        let targets = if targets.len() > 1 { targets } else { &[] };
+        // CMA-ES's step size after each update; RWR has none.
+        let cmaes = records.iter().any(|r| r.report.stats.step_size.is_some());
+        atomic::write_file_with(path, durability, |w| {
+            use std::io::Write;
             write!(
                 w,
-                "{},{},{},{},{mean_reward},{},{},{},{},{},{},{}",
-                s.iteration + 1,
-                s.mean_reward,
-                s.std_reward,
-                s.max_reward,
-                s.best_reward,
-                s.zero_rewards,
-                rep.no_crossing,
-                rep.non_finite,
-                rep.failed,
-                s.updated,
-                s.jitter
+                "iteration,mean_reward,std_reward,max_reward,policy_mean_reward,best_reward,zero_rewards,no_crossing,non_finite,failed,updated,jitter"
             )?;
             if cmaes {
-                write!(w, ",{}", s.step_size.map(|v| v.to_string()).unwrap_or_default())?;
+                write!(w, ",step_size")?;
             }
-            if arm {
-                let f = r.flags.unwrap_or_default();
+            columns.iter().try_for_each(|c| write!(w, ",{}", c.header))?;
+            (1..=targets.len()).try_for_each(|k| write!(w, ",target{k}_velocity,target{k}_error"))?;
+            names.iter().try_for_each(|n| write!(w, ",mean_{n}"))?;
+            writeln!(w)?;
+            for (row, r) in records.iter().enumerate() {
+                let (s, rep) = (&r.report.stats, &r.report);
+                let mean_reward = s.policy_mean_reward.map(|v| v.to_string()).unwrap_or_default();
                 write!(
                     w,
-                    ",{},{},{},{},{}",
-                    f.flagged, f.saturated, f.hit_stop, f.desired_clamped, f.non_finite
+                    "{},{},{},{},{mean_reward},{},{},{},{},{},{},{}",
+                    s.iteration + 1,
+                    s.mean_reward,
+                    s.std_reward,
+                    s.max_reward,
+                    s.best_reward,
+                    s.zero_rewards,
+                    rep.no_crossing,
+                    rep.non_finite,
+                    rep.failed,
+                    s.updated,
+                    s.jitter
                 )?;
-            }
-            for (k, t) in targets.iter().enumerate() {
-                match r.report.mean_crossings.get(k).and_then(Option::as_ref) {
-                    Some(c) => {
-                        write!(w, ",{},{}", c.velocity[t.joint], t.joint_error(c.velocity.as_slice()))?
-                    }
-                    None => write!(w, ",,")?,
+                if cmaes {
+                    write!(w, ",{}", s.step_size.map(|v| v.to_string()).unwrap_or_default())?;
                 }
+                columns
+                    .iter()
+                    .try_for_each(|c| write!(w, ",{}", c.values.get(row).map_or("", String::as_str)))?;
+                for (k, t) in targets.iter().enumerate() {
+                    match r.report.mean_crossings.get(k).and_then(Option::as_ref) {
+                        Some(c) => {
+                            write!(w, ",{},{}", c.velocity[t.joint], t.joint_error(c.velocity.as_slice()))?
+                        }
+                        None => write!(w, ",,")?,
+                    }
+                }
+                r.mean.iter().take(names.len()).try_for_each(|v| write!(w, ",{v}"))?;
+                writeln!(w)?;
             }
-            r.mean.iter().take(names.len()).try_for_each(|v| write!(w, ",{v}"))?;
-            writeln!(w)?;
-        }
+            Ok(())
+        })?;
         Ok(())
-    })?;
-    Ok(())
+    }
 }

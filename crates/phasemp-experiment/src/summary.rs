@@ -16,7 +16,7 @@
 
 use crate::config::{Init, Method, Mode, Reference};
 use crate::error::{Error, core};
-use crate::experiment::{Checkpoint, Setup, WarmRecord};
+use crate::experiment::{Checkpoint, Scored, Setup, WarmRecord};
 use crate::plant::Execution;
 use phasemp_core::metrics::trajectory_metrics;
 use phasemp_core::prelude::*;
@@ -67,126 +67,17 @@ pub struct Summary {
     /// deviation to `original`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub executed_initial: Option<Metrics>,
-    /// Arm runs: rollouts of all iterations that the tracker flagged
-    /// (saturation, a stop or range hit, a clamped desired angle), by cause.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub arm_flags: Option<biorob_sim::FlagCounts>,
     /// How the initial policy mean was chosen (`optimizer.init`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initialization: Option<Initialization>,
-    /// Plants with motors: what the motors spent on the original movement
-    /// (`mu_0` executed) and on the optimized one, over the whole movement.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub energy: Option<EnergySummary>,
-    /// Plants with a ball: the green, and where the original and the
-    /// optimized putts sent the ball.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub putt: Option<PuttSummary>,
+    /// The sections the plant and the task add
+    /// ([`Extension::summary`](crate::plant::Extension::summary)),
+    /// by key, in their order.
+    #[serde(flatten)]
+    pub sections: serde_json::Map<String, serde_json::Value>,
     /// What the user should know about the run's setup.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
-}
-
-/// The motors' energy of two executions (docs/arm.md §5).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnergySummary {
-    /// The original movement, `mu_0` executed.
-    pub original: EnergyFigures,
-    /// The final policy mean executed.
-    pub optimized: EnergyFigures,
-    /// Optimized over original positive work.
-    pub positive_work_ratio: Option<f64>,
-    /// Optimized over original torque effort.
-    pub torque_squared_ratio: Option<f64>,
-}
-
-/// What the motors spent on one execution.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnergyFigures {
-    /// Positive mechanical work `sum max(tau thetadot, 0) dt`, J.
-    pub positive_work: f64,
-    /// Torque effort `sum tau^2 dt`, N^2 m^2 s.
-    pub torque_squared: f64,
-    /// The positive work per joint, J.
-    pub positive_work_per_joint: Vec<f64>,
-    /// The torque effort per joint, N^2 m^2 s.
-    pub torque_squared_per_joint: Vec<f64>,
-}
-
-impl EnergyFigures {
-    fn of(e: &biorob_sim::Energy) -> Self {
-        Self {
-            positive_work: e.total_positive_work(),
-            torque_squared: e.total_torque_squared(),
-            positive_work_per_joint: e.positive_work.to_vec(),
-            torque_squared_per_joint: e.torque_squared.to_vec(),
-        }
-    }
-}
-
-/// The green and two putts.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PuttSummary {
-    /// The green and the hole's distance (`[rollout.options]`).
-    pub green: biorob_sim::golf::GreenSettings,
-    /// Where the ball lies, the putt's line and the hole.
-    pub layout: biorob_sim::golf::PuttLayout,
-    /// The original movement's putt (`mu_0` executed).
-    pub original: PuttFigures,
-    /// The final policy mean's putt.
-    pub optimized: PuttFigures,
-}
-
-/// What one putt did.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PuttFigures {
-    /// How it ended.
-    pub end: biorob_sim::golf::PuttEnd,
-    /// True if the ball dropped.
-    pub holed: bool,
-    /// Final distance from the ball's centre to the hole's centre, m (0 if holed).
-    pub final_distance: f64,
-    /// Angle from the putt's line to the ball's travel, rad (positive left).
-    pub aim_error: Option<f64>,
-    /// The ball's largest speed, m/s.
-    pub launch_speed: f64,
-    /// When the head struck the ball, s.
-    pub impact_time: Option<f64>,
-}
-
-impl PuttFigures {
-    fn of(r: &biorob_sim::golf::PuttResult) -> Self {
-        Self {
-            end: r.end,
-            holed: r.holed(),
-            final_distance: r.final_distance,
-            aim_error: r.aim_error,
-            launch_speed: r.launch_speed,
-            impact_time: r.impact_time,
-        }
-    }
-}
-
-fn energy_summary(executions: &Executions) -> Option<EnergySummary> {
-    let (o, p) = (executions.initial.energy.as_ref()?, executions.optimized.energy.as_ref()?);
-    let ratio = |a: f64, b: f64| (a != 0.0).then_some(b / a);
-    Some(EnergySummary {
-        original: EnergyFigures::of(o),
-        optimized: EnergyFigures::of(p),
-        positive_work_ratio: ratio(o.total_positive_work(), p.total_positive_work()),
-        torque_squared_ratio: ratio(o.total_torque_squared(), p.total_torque_squared()),
-    })
-}
-
-fn putt_summary(setup: &Setup, executions: &Executions) -> Option<PuttSummary> {
-    let putt = setup.plant.putt()?;
-    let (o, p) = (executions.initial.putt.as_ref()?, executions.optimized.putt.as_ref()?);
-    Some(PuttSummary {
-        green: putt.green().clone(),
-        layout: putt.layout().clone(),
-        original: PuttFigures::of(o),
-        optimized: PuttFigures::of(p),
-    })
 }
 
 /// How a run was initialized.
@@ -276,9 +167,9 @@ pub struct MeasuredOn {
 /// whole trajectories.
 pub struct Executions {
     /// `mu_0` executed.
-    pub initial: Execution,
+    pub initial: Scored,
     /// The final policy mean executed.
-    pub optimized: Execution,
+    pub optimized: Scored,
 }
 
 /// The demonstration as used.
@@ -444,6 +335,7 @@ pub fn build(
     checkpoint: &Checkpoint,
     theta: &[f64],
     executions: &Executions,
+    sections: serde_json::Map<String, serde_json::Value>,
 ) -> Result<Summary, Error> {
     let c = &setup.loaded.config;
     let demo = &setup.demo;
@@ -454,7 +346,7 @@ pub fn build(
     let (reference, reference_dt) = setup.reference();
     let original = Timed { positions: reference, dt: reference_dt };
     let n = setup.target.crossing;
-    let cmp = compare(original, timed(&executions.optimized), joint, position, n, half_window)
+    let cmp = compare(original, timed(&executions.optimized.execution), joint, position, n, half_window)
         .map_err(core("measuring the trajectories"))?;
     let crossings = setup
         .targets
@@ -464,10 +356,10 @@ pub fn build(
         .map_err(core("measuring the original trajectory"))?;
     let original_reward = Outcome::from_crossings(crossings, &setup.targets, c.reward.beta).reward;
     let executed_initial = match &executions.initial {
-        e if e.executed => {
+        Scored { execution: e, outcome } if e.executed => {
             let m = trajectory_metrics(timed(e), reference, joint, position, n, half_window)
                 .map_err(core("measuring the executed mu_0"))?;
-            Some(metrics(&m, e.outcome.reward))
+            Some(metrics(&m, outcome.reward))
         }
         _ => None,
     };
@@ -480,21 +372,8 @@ pub fn build(
         },
         original_dt: reference_dt,
         optimized: setup.plant.describe("the final policy mean"),
-        optimized_dt: executions.optimized.dt,
+        optimized_dt: executions.optimized.execution.dt,
     };
-    let flagged = checkpoint.records.iter().any(|r| r.flags.is_some());
-    let arm_flags = flagged.then(|| {
-        checkpoint.records.iter().filter_map(|r| r.flags).fold(biorob_sim::FlagCounts::default(), |a, f| {
-            biorob_sim::FlagCounts {
-                tracked: a.tracked + f.tracked,
-                flagged: a.flagged + f.flagged,
-                saturated: a.saturated + f.saturated,
-                hit_stop: a.hit_stop + f.hit_stop,
-                desired_clamped: a.desired_clamped + f.desired_clamped,
-                non_finite: a.non_finite + f.non_finite,
-            }
-        })
-    });
     let target_error = cmp.optimized.crossing_velocity.as_ref().map(|v| setup.target.joint_error(v));
     let every_joint = matches!(c.target.first().velocity, Some(crate::config::TargetVelocity::Every(_)));
     let velocity_error = every_joint.then(|| {
@@ -540,10 +419,8 @@ pub fn build(
         history: crate::run::files::HISTORY.into(),
         measured_on: Some(measured_on),
         executed_initial,
-        arm_flags,
         initialization: Some(initialization(setup, checkpoint)),
-        energy: energy_summary(executions),
-        putt: putt_summary(setup, executions),
+        sections,
         warnings: setup.warnings.clone(),
     })
 }
@@ -581,7 +458,7 @@ fn target_reports(setup: &Setup, executions: &Executions) -> Result<Vec<TargetRe
     if setup.targets.len() == 1 {
         return Ok(Vec::new());
     }
-    let optimized = &executions.optimized;
+    let optimized = &executions.optimized.execution;
     let crossing = |q, dt, t: &phasemp_core::reward::Target| {
         t.crossing_on(q, dt).map_err(core("measuring a target's crossing"))
     };
@@ -615,7 +492,7 @@ fn initialization(setup: &Setup, checkpoint: &Checkpoint) -> Initialization {
             Method::Rwr => None,
             Method::Cmaes => Some(setup.loaded.config.optimizer.cmaes.sigma),
         },
-        reward: setup.plant.evaluate(&mean).reward,
+        reward: setup.evaluate(&mean).reward,
         plan: setup.planned.as_ref().map(PlanSummary::of),
         warm_start: warm,
     }

@@ -25,6 +25,7 @@
 use crate::atomic;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
+use crate::plant::{Plants, SweepColumn};
 use crate::run::{self, Finished, RunOptions, Silent, files};
 use crate::summary::{self, Summary};
 use serde::Deserialize;
@@ -321,29 +322,33 @@ fn process_cpu() -> f64 {
     secs(usage.ru_utime) + secs(usage.ru_stime)
 }
 
-/// The columns of `sweep.csv` after the case's name and overrides.
-pub const FIGURES: [&str; 13] = [
-    "status",
-    "target_error",
-    "reward",
-    "achieved_ratio",
-    "far_speed_ratio",
-    "path_deviation",
-    "duration",
-    "positive_work",
-    "holed",
-    "final_distance",
-    "wall_s",
-    "cpu_s",
-    "error",
-];
+/// The columns of `sweep.csv` after the case's name and overrides, before
+/// the plants' ([`Plants::sweep_columns`]) and [`TIMING`].
+pub const FIGURES: [&str; 7] =
+    ["status", "target_error", "reward", "achieved_ratio", "far_speed_ratio", "path_deviation", "duration"];
+
+/// The last columns of `sweep.csv`.
+pub const TIMING: [&str; 3] = ["wall_s", "cpu_s", "error"];
+
+/// Every column of `sweep.csv` after the case's name and overrides, with
+/// the plants' `columns`.
+pub fn figure_headers(columns: &[SweepColumn]) -> Vec<&'static str> {
+    FIGURES.into_iter().chain(columns.iter().map(|c| c.header)).chain(TIMING).collect()
+}
 
 /// Gathers `out/sweep.csv` from the cases' run directories (atomically):
-/// one row a case, its overrides, then [`FIGURES`]; `failures` holds the
-/// error of each case that failed in this sweep (by name).
-pub fn collect(sweep: &Sweep, out: &Path, failures: &[(String, String)]) -> Result<PathBuf, Error> {
+/// one row a case, its overrides, then [`figure_headers`] of `plants`;
+/// `failures` holds the error of each case that failed in this sweep (by
+/// name).
+pub fn collect(
+    sweep: &Sweep,
+    out: &Path,
+    failures: &[(String, String)],
+    plants: &Plants,
+) -> Result<PathBuf, Error> {
+    let columns = plants.sweep_columns();
     let mut csv = String::from("case");
-    for k in sweep.keys.iter().map(String::as_str).chain(FIGURES) {
+    for k in sweep.keys.iter().map(String::as_str).chain(figure_headers(columns)) {
         csv.push(',');
         csv.push_str(&csv_field(k));
     }
@@ -358,7 +363,7 @@ pub fn collect(sweep: &Sweep, out: &Path, failures: &[(String, String)]) -> Resu
             }));
         }
         let failed = failures.iter().find(|(n, _)| n == &case.name).map(|(_, e)| e.as_str());
-        row.extend(figures_of(out, &case.name, failed));
+        row.extend(figures_of(out, &case.name, failed, columns));
         csv.push_str(&row.iter().map(|f| csv_field(f)).collect::<Vec<_>>().join(","));
         csv.push('\n');
     }
@@ -367,11 +372,11 @@ pub fn collect(sweep: &Sweep, out: &Path, failures: &[(String, String)]) -> Resu
     Ok(path)
 }
 
-/// The [`FIGURES`] of one case.
-fn figures_of(out: &Path, name: &str, failed: Option<&str>) -> Vec<String> {
+/// The [`figure_headers`] of one case.
+fn figures_of(out: &Path, name: &str, failed: Option<&str>, columns: &[SweepColumn]) -> Vec<String> {
     let blank = |status: &str, error: &str| {
         let mut v = vec![status.to_string()];
-        v.extend(std::iter::repeat_n(String::new(), FIGURES.len() - 2));
+        v.extend(std::iter::repeat_n(String::new(), figure_headers(columns).len() - 2));
         v.push(error.to_string());
         v
     };
@@ -386,7 +391,7 @@ fn figures_of(out: &Path, name: &str, failed: Option<&str>) -> Vec<String> {
         .unwrap_or_default();
     let num = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
     let j = s.target.joint - 1;
-    vec![
+    let mut row = vec![
         "complete".into(),
         num(s.optimized.target_error),
         num(Some(s.optimized.metrics.reward)),
@@ -394,13 +399,23 @@ fn figures_of(out: &Path, name: &str, failed: Option<&str>) -> Vec<String> {
         num(s.peak_speed_far_ratio.get(j).copied().flatten()),
         num(Some(s.optimized.metrics.trajectory.path_deviation)),
         num(Some(s.optimized.metrics.trajectory.duration)),
-        num(s.energy.as_ref().map(|e| e.optimized.positive_work)),
-        s.putt.as_ref().map_or(String::new(), |p| p.optimized.holed.to_string()),
-        num(s.putt.as_ref().map(|p| p.optimized.final_distance)),
-        num(times["wall_s"].as_f64()),
-        num(times["cpu_s"].as_f64()),
-        String::new(),
-    ]
+    ];
+    row.extend(columns.iter().map(|c| section_value(&s, c)));
+    row.extend([num(times["wall_s"].as_f64()), num(times["cpu_s"].as_f64()), String::new()]);
+    row
+}
+
+/// The value of `column` in the summary `s`, as text: a number as the
+/// other columns write theirs, a string as it is, a boolean or anything
+/// else as JSON; empty where it is absent.
+fn section_value(s: &Summary, column: &SweepColumn) -> String {
+    use serde_json::Value;
+    match s.sections.get(column.section).and_then(|v| v.pointer(column.pointer)) {
+        None | Some(Value::Null) => String::new(),
+        Some(Value::String(text)) => text.clone(),
+        Some(Value::Number(x)) => x.as_f64().map_or_else(|| x.to_string(), |x| x.to_string()),
+        Some(value) => value.to_string(),
+    }
 }
 
 /// The target joint's crossing velocity, optimized over original (what
@@ -466,7 +481,7 @@ pub fn run(
             _ => None,
         })
         .collect();
-    let table = collect(sweep, out, &failures)?;
+    let table = collect(sweep, out, &failures, &options.plants)?;
     Ok(SweepReport { outcomes, table })
 }
 

@@ -1,15 +1,24 @@
 //! A plant added from outside the library in one file: ideal tracking with
 //! a constant lag of `lag` samples (the execution holds the first pose for
-//! `lag` samples, then follows the desired trajectory). It is registered
-//! with one line and run from a TOML config like the built-in plants.
+//! `lag` samples, then follows the desired trajectory), with "motors" whose
+//! work is `sum v^2 dt` per joint. It is registered with one line and run
+//! from a TOML config like the built-in plants; it gets several targets,
+//! later crossings and the energy term from the run's task, and adds a
+//! section to `summary.json`, a file, an MCAP topic and columns of
+//! `history.csv` and `sweep.csv` through its extension.
 
 use nalgebra::DMatrix;
-use phasemp_core::crossing::first_crossing;
+use phasemp_core::crossing::{first_crossing, nth_crossing};
 use phasemp_core::prelude::*;
 use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::experiment::AnyParam;
-use phasemp_experiment::plant::{Execution, Plant, PlantContext, Plants};
+use phasemp_experiment::mcap_io::PointTopic;
+use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
+use phasemp_experiment::plant::signal::MotorEnergy;
+use phasemp_experiment::plant::{
+    Execution, Extension, Failure, Measured, Plant, PlantContext, Plants, Signal, SweepColumn,
+};
 use phasemp_experiment::run::{self, Finished, RunOptions, Silent};
 use phasemp_experiment::trajectory::{self, Trajectory};
 use serde::Deserialize;
@@ -25,63 +34,102 @@ struct LagOptions {
 
 struct Lagged {
     param: AnyParam,
-    target: Target,
-    beta: f64,
+    targets: Vec<Target>,
     lag: usize,
     names: Vec<String>,
+    /// The `/lag` point: when the lag ends, at the origin.
+    marker: [[f64; 4]; 1],
 }
 
 fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     let options: LagOptions = context.options()?;
     Ok(Box::new(Lagged {
         param: context.param.clone(),
-        target: context.target.clone(),
-        beta: context.loaded.config.reward.beta,
+        targets: context.targets.to_vec(),
         lag: options.lag,
         names: context.demo.names().to_vec(),
+        marker: [[options.lag as f64 * context.param.dt(), 0.0, 0.0, 0.0]],
     }))
 }
 
 impl Lagged {
-    fn lagged(&self, theta: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn lagged(&self, theta: &[f64]) -> Result<Trajectory, String> {
         let q = self.param.trajectory(theta).map_err(|e| e.to_string())?;
-        Ok(DMatrix::from_fn(q.nrows() + self.lag, q.ncols(), |i, j| q[(i.saturating_sub(self.lag), j)]))
+        let positions =
+            DMatrix::from_fn(q.nrows() + self.lag, q.ncols(), |i, j| q[(i.saturating_sub(self.lag), j)]);
+        let times = (0..positions.nrows()).map(|i| i as f64 * self.param.dt()).collect();
+        Ok(Trajectory { names: self.names.clone(), times, positions })
     }
 }
 
-impl Evaluator for Lagged {
-    fn evaluate(&self, theta: &[f64]) -> Outcome {
-        let q = match self.lagged(theta) {
-            Ok(q) => q,
-            Err(e) => return Outcome::failed(e),
-        };
-        match first_crossing(&q, self.param.dt(), self.target.joint, self.target.position) {
-            Ok(c) => Outcome::from_crossing(c, &self.target, self.beta),
-            Err(e) => Outcome::failed(e),
+/// The "motors'" work of `q` at step `dt`: `sum v^2 dt` per joint, `v` the
+/// forward differences; the torque effort is the same.
+fn work(q: &DMatrix<f64>, dt: f64) -> MotorEnergy {
+    let per_joint: Vec<f64> = (0..q.ncols())
+        .map(|j| (1..q.nrows()).map(|i| ((q[(i, j)] - q[(i - 1, j)]) / dt).powi(2) * dt).sum())
+        .collect();
+    MotorEnergy { positive_work: per_joint.clone(), torque_squared: per_joint }
+}
+
+/// The plant executes, records and measures; the run's task rewards.
+impl Plant for Lagged {
+    fn rollout(&self, theta: &[f64]) -> Measured {
+        match self.lagged(theta) {
+            Ok(q) => {
+                let dt = self.param.dt();
+                Measured::on(&q.positions, dt, &self.targets).with(work(&q.positions, dt))
+            }
+            Err(e) => Measured::failed(Failure::Failed(e)),
         }
     }
-}
 
-impl Plant for Lagged {
     fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error> {
-        let positions = self.lagged(theta).map_err(|e| Error::Usage(format!("{what}: {e}")))?;
-        let dt = self.param.dt();
-        let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
-        let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution {
-            trajectory,
-            dt,
-            executed: true,
-            channels: Vec::new(),
-            outcome: self.evaluate(theta),
-            energy: None,
-            motors: None,
-            putt: None,
-        })
+        let trajectory =
+            self.lagged(theta).map_err(|message| Error::Plant { what: what.to_string(), message })?;
+        let energy = work(&trajectory.positions, self.param.dt());
+        let mut execution = Execution::recorded(trajectory, self.param.dt(), &self.targets);
+        execution.measured = execution.measured.with(energy);
+        Ok(execution)
     }
 
     fn describe(&self, what: &str) -> String {
         format!("{what} with a lag of {} samples", self.lag)
+    }
+
+    fn signals(&self) -> Vec<&'static str> {
+        vec![MotorEnergy::NAME]
+    }
+
+    fn extension(&self) -> Option<&dyn Extension> {
+        Some(self)
+    }
+}
+
+/// The lag's section in `summary.json`, in `sweep.csv`.
+const LAG_COLUMN: SweepColumn = SweepColumn { header: "lag_samples", section: "lag", pointer: "/samples" };
+
+/// What the lag adds to a run: `"lag": {"samples": .., "executed_samples": ..}`
+/// in `summary.json`, `lag.csv`, a `/lag` point (the time the lag ends) in
+/// each execution's MCAP file, and `lag_samples` in `history.csv`.
+impl Extension for Lagged {
+    fn summary(&self, run: &FinishedRun) -> Result<Vec<(&'static str, serde_json::Value)>, Error> {
+        let executed = run.optimized.1.trajectory.len();
+        Ok(vec![("lag", serde_json::json!({"samples": self.lag, "executed_samples": executed}))])
+    }
+
+    fn write(&self, run: &FinishedRun, dir: &Path) -> Result<Vec<String>, Error> {
+        let text = format!("samples\n{}\n", self.lag);
+        phasemp_experiment::atomic::write_bytes_with(&dir.join("lag.csv"), run.durability, text.as_bytes())?;
+        Ok(vec!["the lag is simulated".into()])
+    }
+
+    fn points<'a>(&'a self, execution: &'a Execution) -> Vec<PointTopic<'a>> {
+        let _ = execution;
+        vec![PointTopic { name: "/lag", frame_id: "world", samples: &self.marker }]
+    }
+
+    fn history(&self, iterations: &[Iteration]) -> Vec<Column> {
+        vec![Column { header: "lag_samples".into(), values: vec![self.lag.to_string(); iterations.len()] }]
     }
 }
 
@@ -154,5 +202,102 @@ fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
         .err()
         .unwrap();
     assert!(e.to_string().contains("rollout.kind: is \"lagged\", expected one of \"ideal\", \"arm\""), "{e}");
+    assert_eq!(e.exit_code(), 2);
+}
+
+/// Two targets (joint 1 at 0.1 rad on its way up, 1.5 times as fast, and
+/// on its way down, its second crossing, at its original velocity), with
+/// the energy term: the run's reward is eq. (7) over both crossings of the
+/// lagged execution times `exp(-w W / W_0)`, recomputed here from the
+/// summary's parameters.
+const TWO_TARGETS_WITH_ENERGY: &str = "[rollout.options]\nlag = 5\n[reward]\nenergy_weight = 0.5\n";
+
+fn two_target_config(dir: &Path) -> LoadedConfig {
+    let demo = dir.join("demo.csv");
+    write_demo(&demo);
+    let text = format!(
+        "[demonstration]\npath = {:?}\nresample = 100\n[primitive]\nn = 10\n[phase]\nm = 3\n[optimizer]\niterations = 3\nsamples = 8\n\
+         [[target]]\njoint = 1\nposition = 0.1\nratio = 1.5\n[[target]]\njoint = 1\nposition = 0.1\ncrossing = 2\nratio = 1.0\n\
+         [rollout]\nkind = \"lagged\"\n{TWO_TARGETS_WITH_ENERGY}",
+        demo.to_str().unwrap()
+    );
+    LoadedConfig::parse(&dir.join("lagged.toml"), text).unwrap()
+}
+
+#[test]
+fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and_adds_its_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let plants = Plants::builtin().with("lagged", build).with_columns(&[LAG_COLUMN]);
+    let options = RunOptions { out: dir.path().join("run"), plants: plants.clone(), ..Default::default() };
+    let Finished::Complete { summary, dir: out } =
+        run::start(two_target_config(dir.path()), &options, &mut Silent).unwrap()
+    else {
+        panic!("the run did not complete");
+    };
+    // The reward, from the parameters alone.
+    let setup =
+        phasemp_experiment::experiment::Setup::with_plants(two_target_config(dir.path()), &plants).unwrap();
+    let (param, dt, lag) = (setup.param(), setup.param().dt(), 5);
+    let lagged = |theta: &[f64]| {
+        let q = param.trajectory(theta).unwrap();
+        DMatrix::from_fn(q.nrows() + lag, q.ncols(), |i, j| q[(i.saturating_sub(lag), j)])
+    };
+    let values =
+        |named: &phasemp_experiment::summary::Named| named.0.iter().map(|(_, v)| *v).collect::<Vec<_>>();
+    let theta = values(&summary.optimized.theta);
+    let mu0 = values(&summary.initialization.as_ref().unwrap().mean);
+    let q = lagged(&theta);
+    let mut squared = 0.0;
+    assert_eq!(summary.targets.len(), 2);
+    for (n, report) in [1, 2].into_iter().zip(&summary.targets) {
+        let c = nth_crossing(&q, dt, 0, 0.1, n).unwrap().expect("the optimized mean crosses both times");
+        let wanted = &report.target.velocity;
+        squared += c.velocity.iter().zip(wanted).map(|(v, w)| (v - w).powi(2)).sum::<f64>();
+    }
+    let total = |q: &DMatrix<f64>| work(q, dt).total_positive_work();
+    let expected = (-10.0 * squared.sqrt()).exp() * (-0.5 * total(&q) / total(&lagged(&mu0))).exp();
+    let reward = summary.optimized.metrics.reward;
+    assert!((reward - expected).abs() <= 1e-12 * expected, "reward {reward}, recomputed {expected}");
+    assert!(reward > 0.0);
+    // The extension's outputs.
+    assert_eq!(summary.sections["lag"]["samples"], 5);
+    assert_eq!(std::fs::read_to_string(out.join("lag.csv")).unwrap(), "samples\n5\n");
+    assert!(summary.warnings.iter().any(|w| w == "the lag is simulated"));
+    let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
+    let at = header.iter().position(|h| *h == "lag_samples").expect("a lag_samples column");
+    assert!(history.lines().skip(1).all(|row| row.split(',').nth(at) == Some("5")), "{history}");
+    let mcap = std::fs::read(out.join("executed_optimized.mcap")).unwrap();
+    let summary_section = mcap::Summary::read(&mcap).unwrap().unwrap();
+    let topics: Vec<&str> = summary_section.channels.values().map(|c| c.topic.as_str()).collect();
+    assert!(topics.contains(&"/lag") && topics.contains(&"/joint_states"), "{topics:?}");
+    // The sweep's column: a one-case sweep of this config.
+    let base = dir.path().join("lagged.toml");
+    std::fs::write(&base, two_target_config(dir.path()).source.clone()).unwrap();
+    let sweep_file = dir.path().join("sweep.toml");
+    std::fs::write(&sweep_file, "base = \"lagged.toml\"\n[grid]\n\"optimizer.seed\" = [2]\n").unwrap();
+    let plan = phasemp_experiment::sweep::Sweep::read(&sweep_file).unwrap();
+    let report =
+        phasemp_experiment::sweep::run(&plan, &dir.path().join("sweep"), 1, &options, &|_, _| {}).unwrap();
+    let table = std::fs::read_to_string(&report.table).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = header.iter().position(|h| *h == "lag_samples").expect("a lag_samples column in sweep.csv");
+    assert_eq!(lines.next().unwrap().split(',').nth(at), Some("5"), "{table}");
+}
+
+#[test]
+fn a_task_that_needs_a_signal_the_plant_does_not_report_is_a_config_error_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let loaded = config(dir.path(), "[reward]\nenergy_weight = 1.0\n");
+    let text = loaded.source.replace("kind = \"lagged\"", "kind = \"ideal\"");
+    let loaded = LoadedConfig::parse(&dir.path().join("ideal.toml"), text).unwrap();
+    let e = phasemp_experiment::experiment::Setup::new(loaded).err().unwrap();
+    let message = e.to_string();
+    assert!(
+        message.contains("reward.energy_weight: is 1, which needs the motors' torques and work"),
+        "{message}"
+    );
+    assert!(message.contains("rollout.kind = \"ideal\" reports none"), "{message}");
     assert_eq!(e.exit_code(), 2);
 }

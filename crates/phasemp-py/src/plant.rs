@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::experiment::AnyParam;
-use phasemp_experiment::plant::{Execution, Plant, PlantContext, Plants};
+use phasemp_experiment::plant::{Execution, Failure, Measured, Plant, PlantContext, Plants};
 use phasemp_experiment::trajectory::Trajectory;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -38,18 +38,15 @@ struct PyPlant {
     callback: Arc<Py<PyAny>>,
     param: AnyParam,
     targets: Vec<Target>,
-    beta: f64,
     names: Vec<String>,
 }
 
 fn build(context: &PlantContext, kind: &str, callback: Arc<Py<PyAny>>) -> Result<Box<dyn Plant>, Error> {
-    phasemp_experiment::plant::require_velocity_reward(context, kind)?;
     Ok(Box::new(PyPlant {
         kind: kind.to_string(),
         callback,
         param: context.param.clone(),
         targets: context.targets.to_vec(),
-        beta: context.loaded.config.reward.beta,
         names: context.demo.names().to_vec(),
     }))
 }
@@ -80,44 +77,24 @@ impl PyPlant {
         }
         Ok((q, step))
     }
-
-    fn outcome(&self, q: &DMatrix<f64>, dt: f64) -> Outcome {
-        if q.iter().any(|x| !x.is_finite()) {
-            return Outcome::non_finite();
-        }
-        let crossings: Result<Vec<_>, _> = self.targets.iter().map(|t| t.crossing_on(q, dt)).collect();
-        match crossings {
-            Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.beta),
-            Err(e) => Outcome::failed(e),
-        }
-    }
 }
 
-impl Evaluator for PyPlant {
-    fn evaluate(&self, theta: &[f64]) -> Outcome {
-        match self.run(theta) {
-            Ok((q, dt)) => self.outcome(&q, dt),
-            Err(e) => Outcome::failed(e),
-        }
-    }
-}
-
+/// The callable executes; the run's task measures the reward on what it
+/// returned.
 impl Plant for PyPlant {
+    fn rollout(&self, theta: &[f64]) -> Measured {
+        match self.run(theta) {
+            Ok((q, dt)) => Measured::on(&q, dt, &self.targets),
+            Err(e) => Measured::failed(Failure::Failed(e)),
+        }
+    }
+
     fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error> {
-        let (positions, dt) = self.run(theta).map_err(|e| Error::Usage(format!("executing {what}: {e}")))?;
-        let outcome = self.outcome(&positions, dt);
+        let (positions, dt) =
+            self.run(theta).map_err(|message| Error::Plant { what: format!("executing {what}"), message })?;
         let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
         let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution {
-            trajectory,
-            dt,
-            executed: true,
-            channels: Vec::new(),
-            outcome,
-            energy: None,
-            motors: None,
-            putt: None,
-        })
+        Ok(Execution::recorded(trajectory, dt, &self.targets))
     }
 
     fn describe(&self, what: &str) -> String {

@@ -69,7 +69,7 @@ fn sweep_collect(
         let plan = Sweep::read(&config)?;
         let mut failures: Vec<(String, String)> = failures.into_iter().collect();
         failures.sort();
-        sweep::collect(&plan, &out, &failures)
+        sweep::collect(&plan, &out, &failures, &phasemp_experiment::plant::Plants::builtin())
     })
     .map_err(|e: phasemp_experiment::error::Error| error_with_causes(e))
 }

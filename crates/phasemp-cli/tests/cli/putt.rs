@@ -149,7 +149,7 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
         (
             "kind = \"putt\"\nbeta_distance = 2.0",
             "energy_weight = 1.0",
-            "but \"ideal\" rollouts report no motor energy",
+            "which needs the motors' torques and work (signal \"motor_energy\"); rollout.kind = \"ideal\" reports none",
         ),
     ];
     for (i, (from, to, says)) in cases.into_iter().enumerate() {

@@ -1,12 +1,15 @@
-//! Plants: what executes the trajectories of a run and reports what
-//! happened.
+//! Plants: what executes the trajectories of a run and reports what it
+//! measured.
 //!
-//! A run's rollouts are `theta` -> trajectory (the mode) -> execution (the
-//! plant) -> crossing and reward (docs/method.md §2.5). The plant is chosen
-//! by `rollout.kind` from a registry, [`Plants`]: ideal tracking
-//! ([`ideal`]) and the simulated elastic arm ([`arm`]) are built in. The
-//! run, its checkpoints, the summary and the files never ask which kind
-//! they have: everything they need is in the [`Plant`] trait.
+//! A run's rollouts are `theta` -> trajectory (the mode) -> execution and
+//! measurement (the plant: the crossing of every target, named signals
+//! such as the motors' energy) -> reward (the task, [`crate::task`];
+//! docs/method.md §2.5). The plant is chosen by `rollout.kind` from a
+//! registry, [`Plants`]: ideal tracking ([`ideal`]), the simulated elastic
+//! arm ([`arm`]) and the arm putting a ball ([`putt`]) are built in. The
+//! run, its checkpoints, the summary, the sweep and the figures never ask
+//! which kind they have: what a plant adds to a run's outputs goes through
+//! its [`Extension`].
 //!
 //! A new plant kind is one file with a type implementing [`Plant`] and a
 //! [`BuildPlant`] function, plus one line in [`Plants::builtin`] (or
@@ -19,24 +22,35 @@
 //! `phasemp_core::rwr::Rwr` (see `examples/python/ask_tell.py`).
 
 pub mod arm;
+mod builtin;
+pub mod execution;
+pub mod extension;
 pub mod ideal;
 pub mod putt;
+pub mod signal;
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
 use crate::experiment::{AnyParam, Demonstration};
-use crate::trajectory::Trajectory;
-use biorob_sim::FlagCounts;
-use nalgebra::DMatrix;
+pub use execution::{Channel, Execution, Failure, Flags, Measured};
+pub use extension::{Extension, SweepColumn};
 use phasemp_core::prelude::*;
 use serde::de::DeserializeOwned;
+pub use signal::{Signal, Signals};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// What executes a run's trajectories. An [`Evaluator`]: `evaluate(theta)`
-/// is one rollout (it may stop early once the reward is known), pure and
-/// callable from several threads at once.
-pub trait Plant: Evaluator + Send {
+/// What executes a run's trajectories and measures them. A plant reports
+/// what it measured (the crossings of the run's targets, its signals); the
+/// run's task ([`crate::task`]) turns that into the reward.
+pub trait Plant: Send + Sync {
+    /// One rollout of `theta`: its trajectory executed, the crossing of
+    /// every target measured on what was executed, and the plant's
+    /// signals. The plant may stop once every target has crossed, unless
+    /// [`PlantContext::whole`] asked for the whole movement. Pure and
+    /// callable from several threads at once.
+    fn rollout(&self, theta: &[f64]) -> Measured;
+
     /// Executes `theta`'s whole trajectory, for the run's outputs and the
     /// summary (no early stop); errors name it `what`.
     fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error>;
@@ -45,26 +59,26 @@ pub trait Plant: Evaluator + Send {
     /// described in `summary.json`'s `measured_on`.
     fn describe(&self, what: &str) -> String;
 
+    /// The names of the signals ([`signal::Signal::NAME`]) its rollouts
+    /// and executions report.
+    fn signals(&self) -> Vec<&'static str> {
+        Vec::new()
+    }
+
     /// Rollouts the plant flagged since the last call, by cause, resetting
     /// the counts; `None` for a plant that flags nothing.
-    fn take_flags(&self) -> Option<FlagCounts> {
+    fn take_flags(&self) -> Option<Flags> {
+        None
+    }
+
+    /// What the plant adds to a run's outputs.
+    fn extension(&self) -> Option<&dyn Extension> {
         None
     }
 
     /// The model file the plant was built from, which a resumed run must
     /// find unchanged.
     fn model_file(&self) -> Option<&ModelFile> {
-        None
-    }
-
-    /// The putt the plant executes, for a plant with a ball and a hole.
-    fn putt(&self) -> Option<&biorob_sim::golf::Putt> {
-        None
-    }
-
-    /// For a plant with a ball: the ball's path (time, x, y, z) when
-    /// `theta` is putted as in a rollout.
-    fn ball_path(&self, _theta: &[f64]) -> Option<Result<Vec<[f64; 4]>, Error>> {
         None
     }
 }
@@ -76,43 +90,6 @@ pub struct ModelFile {
     pub path: PathBuf,
     /// [`crate::arm::file_digest`] of its bytes.
     pub digest: String,
-}
-
-/// One whole execution of a trajectory.
-#[derive(Debug, Clone)]
-pub struct Execution {
-    /// The joint positions as executed, one row a sample, with their times.
-    pub trajectory: Trajectory,
-    /// The step of its samples, s: what velocities are measured with.
-    pub dt: f64,
-    /// True when the plant did not follow the desired trajectory exactly (a
-    /// simulated or real robot): the run then writes the executions as
-    /// files of their own and reports how the initial policy executed.
-    pub executed: bool,
-    /// More signals to write beside the positions in MCAP files, on topics
-    /// of their own (the arm's motor angles and torques).
-    pub channels: Vec<Channel>,
-    /// Crossing and reward measured on this execution.
-    pub outcome: Outcome,
-    /// What the motors spent, for a plant with motors.
-    pub energy: Option<biorob_sim::Energy>,
-    /// For a plant with motors, one row a sample: each motor's torque
-    /// (`tau_<joint>`, N m), then its positive work so far (`work_<joint>`,
-    /// J); the run writes it as `motors_<execution>.csv`.
-    pub motors: Option<Trajectory>,
-    /// What the ball did, for a plant with a ball.
-    pub putt: Option<biorob_sim::golf::PuttResult>,
-}
-
-/// A signal an execution carries besides the joint positions.
-#[derive(Debug, Clone)]
-pub struct Channel {
-    /// Its MCAP topic; the run's `output.topic` must differ.
-    pub topic: &'static str,
-    /// Its values (`JointState.position`), one row a sample.
-    pub trajectory: Trajectory,
-    /// `JointState.effort`, one row a sample, if any.
-    pub effort: Option<DMatrix<f64>>,
 }
 
 /// What a plant is built from.
@@ -127,6 +104,9 @@ pub struct PlantContext<'a> {
     pub target: &'a Target,
     /// Every target the rewards are measured against (the first one first).
     pub targets: &'a [Target],
+    /// True when the run's task rewards the whole movement (the energy
+    /// term): rollouts must not stop after the crossings.
+    pub whole: bool,
 }
 
 impl PlantContext<'_> {
@@ -167,36 +147,21 @@ impl PlantContext<'_> {
 /// Builds a plant of one kind.
 pub type BuildPlant = fn(&PlantContext) -> Result<Box<dyn Plant>, Error>;
 
-/// Rejects a reward that needs what a plant without motors or a ball
-/// cannot measure (`kind`: the plant's name, for the message).
-pub fn require_velocity_reward(context: &PlantContext, kind: &str) -> Result<(), Error> {
-    let r = &context.loaded.config.reward;
-    if r.kind == crate::config::RewardKind::Putt {
-        let message =
-            format!("is \"putt\", but \"{kind}\" rollouts have no ball: use rollout.kind = \"putt\"");
-        return Err(context.loaded.error_at("reward.kind", message).into());
-    }
-    if r.energy_weight > 0.0 {
-        let message = format!(
-            "is {}, but \"{kind}\" rollouts report no motor energy: use rollout.kind = \"arm\" or \"putt\"",
-            r.energy_weight
-        );
-        return Err(context.loaded.error_at("reward.energy_weight", message).into());
-    }
-    Ok(())
-}
-
 /// A plant builder that may hold state of its own (e.g. a Python callable).
 type Builder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync>;
 
-/// The plant kinds a run can use, by their `rollout.kind` name.
+/// The plant kinds a run can use, by their `rollout.kind` name, and the
+/// columns their summary sections give `sweep.csv`.
 #[derive(Clone)]
-pub struct Plants(Vec<(String, Builder)>);
+pub struct Plants {
+    kinds: Vec<(String, Builder)>,
+    columns: Vec<SweepColumn>,
+}
 
 impl Plants {
-    /// The built-in kinds: `ideal`, `arm` and `putt`.
-    pub fn builtin() -> Self {
-        Self(Vec::new()).with("ideal", ideal::build).with("arm", arm::build).with("putt", putt::build)
+    /// No kinds; [`Plants::builtin`] has the built-in ones.
+    pub fn none() -> Self {
+        Self { kinds: Vec::new(), columns: Vec::new() }
     }
 
     /// These kinds and `kind` (replacing a kind of that name), built by
@@ -206,21 +171,37 @@ impl Plants {
         kind: &str,
         build: impl Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync + 'static,
     ) -> Self {
-        self.0.retain(|(k, _)| k != kind);
-        self.0.push((kind.to_string(), Arc::new(build)));
+        self.kinds.retain(|(k, _)| k != kind);
+        self.kinds.push((kind.to_string(), Arc::new(build)));
         self
+    }
+
+    /// These kinds, and `columns` in `sweep.csv` after theirs (a header
+    /// already there is not added again).
+    pub fn with_columns(mut self, columns: &[SweepColumn]) -> Self {
+        for column in columns {
+            if !self.columns.iter().any(|c| c.header == column.header) {
+                self.columns.push(*column);
+            }
+        }
+        self
+    }
+
+    /// The columns the kinds' summary sections give `sweep.csv`.
+    pub fn sweep_columns(&self) -> &[SweepColumn] {
+        &self.columns
     }
 
     /// The kind names.
     pub fn kinds(&self) -> Vec<&str> {
-        self.0.iter().map(|(k, _)| k.as_str()).collect()
+        self.kinds.iter().map(|(k, _)| k.as_str()).collect()
     }
 
     /// Builds the plant `rollout.kind` names; an unknown kind is a config
     /// error listing the known ones.
     pub fn build(&self, context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
         let kind = &context.loaded.config.rollout.kind;
-        match self.0.iter().find(|(k, _)| k == kind) {
+        match self.kinds.iter().find(|(k, _)| k == kind) {
             Some((_, build)) => build(context),
             None => {
                 let known = self.kinds().iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ");
@@ -228,12 +209,6 @@ impl Plants {
                 Err(context.loaded.error_at("rollout.kind", message).into())
             }
         }
-    }
-}
-
-impl Default for Plants {
-    fn default() -> Self {
-        Self::builtin()
     }
 }
 

@@ -1,23 +1,35 @@
-//! The putting task (docs/arm.md §5): the simulated arm putts a ball on a
-//! green towards a hole. `[rollout.options]` places the hole and sets the
-//! green ([`GreenSettings`]); `reward.kind = "putt"` rewards the ball's
-//! final distance to the hole, `"velocity"` the crossing velocity as on the
-//! `arm` plant (the ball then shows where that speed sends it).
+//! The putting plant (docs/arm.md §5): the simulated arm putts a ball on
+//! a green towards a hole. `[rollout.options]` places the hole and sets the
+//! green ([`GreenSettings`]). Each execution reports the ball's roll (the
+//! [`PuttResult`] signal), which the putt task rewards
+//! (`reward.kind = "putt"`); the velocity task rewards the crossing as on
+//! the `arm` plant (the ball then shows where that speed sends it).
 
-use super::arm::{ArmParts, baseline_work, sim_error};
-use super::{Execution, ModelFile, Plant, PlantContext};
-use crate::config::RewardKind;
+use super::arm::{ArmParts, sim_error};
+use super::extension::{Column, Extension, FinishedRun, Iteration, SweepColumn};
+use super::signal::{MotorEnergy, Signal};
+use super::{Execution, Flags, Measured, ModelFile, Plant, PlantContext};
+use crate::atomic::{self, Durability};
 use crate::error::Error;
+use crate::mcap_io::PointTopic;
+use crate::trajectory::{self, Trajectory};
+use biorob_sim::Executed;
 use biorob_sim::golf::{GreenSettings, Putt, PuttResult, track_putt};
-use biorob_sim::{Executed, FlagCounts};
-use phasemp_core::prelude::*;
+use phasemp_core::params::Parameterization;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The arm putting a ball.
 pub struct Putting {
     parts: ArmParts,
     putt: Putt,
-    kind: RewardKind,
-    beta_distance: f64,
+    /// The task rewards the whole movement: rollouts run to its end.
+    whole: bool,
+}
+
+impl Signal for PuttResult {
+    const NAME: &'static str = "ball";
+    const DESCRIPTION: &'static str = "the ball's roll on a green";
 }
 
 /// Builds the `putt` plant. The ball lies where the putter's face meets it
@@ -27,7 +39,6 @@ pub struct Putting {
 /// executed by the arm sends the ball.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     let loaded = context.loaded;
-    let c = &loaded.config;
     let green: GreenSettings = context.options()?;
     let parts = ArmParts::build(context)?;
     let model = parts.rollout.model().clone();
@@ -47,13 +58,10 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     let (rate, joint, position) = (context.demo.rate, target.joint, target.position);
     let putt = Putt::at_crossing(&model, green, &recording, rate, joint, position, target.crossing)
         .map_err(sim_error("placing the ball"))?;
-    let mut plant = Putting { parts, putt, kind: c.reward.kind, beta_distance: c.reward.beta_distance };
+    let mut plant = Putting { parts, putt, whole: context.whole };
     let mu0 = context.param.initial_mean();
-    let (original, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
+    let (_, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
     plant.putt = plant.putt.aimed_along(&result);
-    if plant.parts.energy.weight > 0.0 {
-        plant.parts.energy.baseline = baseline_work(&original)?;
-    }
     Ok(Box::new(plant))
 }
 
@@ -66,39 +74,29 @@ impl Putting {
         track_putt(model, &desired, options, &self.putt, full).map_err(sim_error(what))
     }
 
-    /// The crossing measured on the executed link angles, rewarded by the
-    /// run's reward kind and energy term.
-    fn outcome(&self, executed: &Executed, result: &PuttResult) -> Outcome {
-        let mut outcome = self.parts.rollout.outcome_of(executed);
-        if self.kind == RewardKind::Putt && outcome.status != Status::NonFinite {
-            outcome.reward = result.reward(self.beta_distance);
-        }
-        outcome.reward *= self.parts.energy.factor(executed);
-        outcome
-    }
-}
-
-impl Evaluator for Putting {
-    fn evaluate(&self, theta: &[f64]) -> Outcome {
-        let full = self.parts.energy.weight > 0.0;
-        match self.putt_of(theta, "a sample", full) {
-            Ok((executed, result)) => {
-                self.parts.rollout.record_flags(&executed.status);
-                self.outcome(&executed, &result)
-            }
-            Err(e) => Outcome::failed(e),
-        }
+    /// What the arm measured, and the ball's roll.
+    fn measured(&self, executed: &Executed, result: PuttResult) -> Measured {
+        self.parts.measured(executed).with(result)
     }
 }
 
 impl Plant for Putting {
+    fn rollout(&self, theta: &[f64]) -> Measured {
+        match self.putt_of(theta, "a sample", self.whole) {
+            Ok((executed, result)) => {
+                self.parts.rollout.record_flags(&executed.status);
+                self.measured(&executed, result)
+            }
+            Err(e) => Measured::failed(super::Failure::failed(e)),
+        }
+    }
+
     /// `theta` putted by the arm: the whole movement, then until the ball
     /// has stopped, dropped or left the green.
     fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error> {
         let (executed, result) = self.putt_of(theta, what, true)?;
-        let outcome = self.outcome(&executed, &result);
-        let mut execution = self.parts.execution(&executed, outcome);
-        execution.putt = Some(result);
+        let mut execution = self.parts.execution(&executed);
+        execution.measured = execution.measured.with(result);
         Ok(execution)
     }
 
@@ -109,19 +107,159 @@ impl Plant for Putting {
         )
     }
 
-    fn take_flags(&self) -> Option<FlagCounts> {
-        Some(self.parts.rollout.take_flag_counts())
+    fn signals(&self) -> Vec<&'static str> {
+        vec![MotorEnergy::NAME, PuttResult::NAME]
+    }
+
+    fn take_flags(&self) -> Option<Flags> {
+        Some(self.parts.take_flags())
     }
 
     fn model_file(&self) -> Option<&ModelFile> {
         Some(&self.parts.model)
     }
 
-    fn putt(&self) -> Option<&Putt> {
-        Some(&self.putt)
+    fn extension(&self) -> Option<&dyn Extension> {
+        Some(self)
+    }
+}
+
+/// The MCAP topic of the ball's centre (`geometry_msgs/msg/PointStamped`).
+pub const BALL_TOPIC: &str = "/ball";
+/// Prefix of the ball's paths, `ball_executed_optimized.csv` and
+/// `ball_executed_initial.csv`.
+pub const BALL: &str = "ball";
+/// The ball's path for every iteration's policy mean and the best sample.
+pub const BALL_LEARNING: &str = "ball_learning.csv";
+
+/// The columns of `sweep.csv` the putt's summary section gives.
+pub const SWEEP_COLUMNS: [SweepColumn; 2] = [
+    SweepColumn { header: "holed", section: "putt", pointer: "/optimized/holed" },
+    SweepColumn { header: "final_distance", section: "putt", pointer: "/optimized/final_distance" },
+];
+
+/// What the putt adds to the arm's outputs: `putt` in `summary.json` (the
+/// green and where the two putts sent the ball), the ball's path of each
+/// execution (`ball_<execution>.csv`, and `/ball` in its MCAP file) and of
+/// every iteration's policy mean (`ball_learning.csv`).
+impl Extension for Putting {
+    fn summary(&self, run: &FinishedRun) -> Result<Vec<(&'static str, serde_json::Value)>, Error> {
+        let mut sections = self.parts.summary(run)?;
+        let ball = |e: &Execution| e.measured.signals.get::<PuttResult>().map(PuttFigures::of);
+        if let (Some(original), Some(optimized)) = (ball(run.initial.1), ball(run.optimized.1)) {
+            let green = self.putt.green().clone();
+            let summary = PuttSummary { green, layout: self.putt.layout().clone(), original, optimized };
+            sections.push(("putt", super::arm::json(&summary)));
+        }
+        Ok(sections)
     }
 
-    fn ball_path(&self, theta: &[f64]) -> Option<Result<Vec<[f64; 4]>, Error>> {
-        Some(self.putt_of(theta, "a policy mean", false).map(|(_, r)| r.path))
+    fn write(&self, run: &FinishedRun, dir: &Path) -> Result<Vec<String>, Error> {
+        self.parts.write(run, dir)?;
+        for (stem, execution) in [run.optimized, run.initial] {
+            if let Some(ball) = execution.measured.signals.get::<PuttResult>() {
+                write_ball(&dir.join(format!("{BALL}_{stem}.csv")), &ball.path, run.durability)?;
+            }
+        }
+        self.write_learning(run, &dir.join(BALL_LEARNING))
+    }
+
+    fn points<'a>(&'a self, execution: &'a Execution) -> Vec<PointTopic<'a>> {
+        let ball = execution.measured.signals.get::<PuttResult>();
+        ball.map(|b| PointTopic { name: BALL_TOPIC, frame_id: "world", samples: &b.path })
+            .into_iter()
+            .collect()
+    }
+
+    fn history(&self, iterations: &[Iteration]) -> Vec<Column> {
+        self.parts.history(iterations)
+    }
+}
+
+impl Putting {
+    /// The ball's path for the policy mean after every iteration and for
+    /// the best sample, as CSV: `putt,time,x,y,z` with `putt` =
+    /// `iteration_<k>` (1-based) or `best`. A mean the arm cannot putt
+    /// (e.g. its start pose puts the head inside the ball; its samples were
+    /// failed rollouts alike) has no rows: the returned warnings name each.
+    fn write_learning(&self, run: &FinishedRun, path: &Path) -> Result<Vec<String>, Error> {
+        use rayon::prelude::*;
+        let mut putts: Vec<(String, &[f64])> = run
+            .iterations
+            .iter()
+            .enumerate()
+            .map(|(k, i)| (format!("iteration_{}", k + 1), i.mean))
+            .collect();
+        if let Some(best) = run.best {
+            putts.push(("best".into(), best));
+        }
+        let results: Vec<_> =
+            putts.par_iter().map(|(_, theta)| self.putt_of(theta, "a policy mean", false)).collect();
+        let mut warnings = Vec::new();
+        let mut csv = String::from("putt,time,x,y,z\n");
+        for ((name, _), result) in putts.iter().zip(results) {
+            match result {
+                Ok((_, ball)) => {
+                    for [t, x, y, z] in &ball.path {
+                        csv.push_str(&format!("{name},{t},{x},{y},{z}\n"));
+                    }
+                }
+                Err(e) => warnings.push(format!("{BALL_LEARNING}: no ball path for {name}: {e}")),
+            }
+        }
+        atomic::write_bytes_with(path, run.durability, csv.as_bytes())?;
+        Ok(warnings)
+    }
+}
+
+/// The ball's path as CSV: time, x, y, z of its centre in the world (m).
+fn write_ball(path: &Path, samples: &[[f64; 4]], durability: Durability) -> Result<(), Error> {
+    let names = ["x", "y", "z"].map(String::from).to_vec();
+    let times = samples.iter().map(|s| s[0]).collect();
+    let positions = nalgebra::DMatrix::from_fn(samples.len(), 3, |i, j| samples[i][j + 1]);
+    trajectory::write_with(path, BALL_TOPIC, &Trajectory { names, times, positions }, durability)?;
+    Ok(())
+}
+
+/// The green and two putts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PuttSummary {
+    /// The green and the hole's distance (`[rollout.options]`).
+    pub green: GreenSettings,
+    /// Where the ball lies, the putt's line and the hole.
+    pub layout: biorob_sim::golf::PuttLayout,
+    /// The original movement's putt (`mu_0` executed).
+    pub original: PuttFigures,
+    /// The final policy mean's putt.
+    pub optimized: PuttFigures,
+}
+
+/// What one putt did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PuttFigures {
+    /// How it ended.
+    pub end: biorob_sim::golf::PuttEnd,
+    /// True if the ball dropped.
+    pub holed: bool,
+    /// Final distance from the ball's centre to the hole's centre, m (0 if holed).
+    pub final_distance: f64,
+    /// Angle from the putt's line to the ball's travel, rad (positive left).
+    pub aim_error: Option<f64>,
+    /// The ball's largest speed, m/s.
+    pub launch_speed: f64,
+    /// When the head struck the ball, s.
+    pub impact_time: Option<f64>,
+}
+
+impl PuttFigures {
+    fn of(r: &PuttResult) -> Self {
+        Self {
+            end: r.end,
+            holed: r.holed(),
+            final_distance: r.final_distance,
+            aim_error: r.aim_error,
+            launch_speed: r.launch_speed,
+            impact_time: r.impact_time,
+        }
     }
 }

@@ -1,0 +1,83 @@
+//! Tasks: what a run rewards. A plant executes a trajectory and reports
+//! what it measured ([`Measured`]: the crossings of the run's targets and
+//! its signals); the task turns that into the reward (docs/method.md §2.5).
+//! The tasks are the velocity targets ([`velocity`]: one or several, any
+//! crossing), the putt ([`putt`]: the ball's final distance to the hole),
+//! and the energy term ([`energy`]), which multiplies any task's reward.
+//!
+//! Every plant gets every task: a task needs the crossings every plant
+//! measures, and names the signal it needs beyond them, so that a plant
+//! that does not report it is a config error naming the key.
+
+pub mod energy;
+pub mod putt;
+pub mod velocity;
+
+use crate::config::{Config, LoadedConfig, RewardKind};
+use crate::error::Error;
+use crate::experiment::AnyParam;
+use crate::plant::{Extension, Measured, Plant, Signal};
+use phasemp_core::prelude::*;
+
+/// What turns a rollout's measurements into its reward.
+pub trait Task: Send + Sync {
+    /// The outcome (reward, status, crossings) of a rollout that measured
+    /// `measured`; a failed measurement scores 0.
+    fn score(&self, measured: &Measured) -> Outcome;
+
+    /// What the task adds to a run's outputs.
+    fn extension(&self) -> Option<&dyn Extension> {
+        None
+    }
+}
+
+/// What a task is built from: the config, the targets and the plant the
+/// run executes on.
+pub struct TaskContext<'a> {
+    /// The config.
+    pub loaded: &'a LoadedConfig,
+    /// Every target, the first one first.
+    pub targets: &'a [Target],
+    /// The mode (its initial mean is the original movement).
+    pub param: &'a AnyParam,
+    /// The run's plant.
+    pub plant: &'a dyn Plant,
+}
+
+impl TaskContext<'_> {
+    /// An error at `key` unless the plant reports the signal `S`.
+    pub fn require<S: Signal>(&self, key: &str, value: impl std::fmt::Display) -> Result<(), Error> {
+        let reports = self.plant.signals();
+        if reports.contains(&S::NAME) {
+            return Ok(());
+        }
+        let kind = &self.loaded.config.rollout.kind;
+        let has = if reports.is_empty() { "none".to_string() } else { reports.join(", ") };
+        let message = format!(
+            "is {value}, which needs {} (signal \"{}\"); rollout.kind = \"{kind}\" reports {has}",
+            S::DESCRIPTION,
+            S::NAME
+        );
+        Err(self.loaded.error_at(key, message).into())
+    }
+}
+
+/// True when the config's task rewards the whole movement, so that
+/// rollouts must not stop after the crossings (the energy term).
+pub fn rewards_whole_movement(config: &Config) -> bool {
+    config.reward.energy_weight > 0.0
+}
+
+/// The task of `[reward]`: `kind`, with the energy term when
+/// `energy_weight > 0`.
+pub fn build(context: &TaskContext) -> Result<Box<dyn Task>, Error> {
+    let reward = &context.loaded.config.reward;
+    let task: Box<dyn Task> = match reward.kind {
+        RewardKind::Velocity => Box::new(velocity::Velocity::build(context)),
+        RewardKind::Putt => Box::new(putt::Putt::build(context)?),
+    };
+    if reward.energy_weight > 0.0 {
+        return Ok(Box::new(energy::Energy::build(context, task)?));
+    }
+    Ok(task)
+}
