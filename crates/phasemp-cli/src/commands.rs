@@ -1,10 +1,11 @@
 //! The commands besides `optimize`: `fit`, `report`, `compare`.
 
 use phasemp_core::prelude::*;
-use phasemp_experiment::atomic::{self, IoError};
+use phasemp_experiment::atomic;
 use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::error::{Error, core};
 use phasemp_experiment::experiment::Demonstration;
+use phasemp_experiment::rundir::{self, Found, Maker, Marker};
 use phasemp_experiment::summary::Summary;
 use phasemp_experiment::trajectory::{self, Trajectory};
 use serde::Serialize;
@@ -53,7 +54,7 @@ pub struct Fitted {
 /// reproduction at the recording's rate as `reproduction.{csv,mcap}`, and
 /// `fit.svg` (demonstration against reproduction, every joint).
 pub fn fit(loaded: &LoadedConfig, out: &Path, force: bool) -> Result<Fitted, Error> {
-    phasemp_experiment::run::check_output_dir(out, force, "primitive.json", &loaded.inputs())?;
+    check_output(out, force, Maker::Fit, loaded)?;
     let demo = Demonstration::load(loaded)?;
     let c = &loaded.config;
     let w = demo.fit.primitive.weights();
@@ -73,19 +74,48 @@ pub fn fit(loaded: &LoadedConfig, out: &Path, force: bool) -> Result<Fitted, Err
     let sampled = Sampled { dt: demo.sampled.dt, positions: demo.reproduction.clone() };
     let robot = decompress(&sampled, demo.rate).map_err(core("decompressing the reproduction"))?;
     let reproduction = Trajectory::at_rate(fitted.names.clone(), robot, demo.rate);
-    let work = atomic::sibling(out, "partial");
-    if work.exists() {
-        std::fs::remove_dir_all(&work)
-            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
-    }
-    std::fs::create_dir_all(&work)
-        .map_err(|e| IoError::new(&work, "cannot create the output directory", e))?;
-    let written = write_fit(&work, &fitted, &demo.recording, &reproduction, &c.output.topic);
-    if let Err(e) = written.and_then(|()| Ok(atomic::publish_dir(&work, out, force)?)) {
-        let _ = std::fs::remove_dir_all(&work);
-        return Err(e);
-    }
+    let written = publish_whole(out, force, Maker::Fit, loaded, |work| {
+        write_fit(work, &fitted, &demo.recording, &reproduction, &c.output.topic)
+    });
+    written?;
     Ok(fitted)
+}
+
+/// Checks before any work that `maker` may write `out` (and its `.partial`
+/// and `.old` beside it).
+fn check_output(out: &Path, force: bool, maker: Maker, loaded: &LoadedConfig) -> Result<(), Error> {
+    rundir::check_output(out, force, maker, &loaded.inputs())?;
+    rundir::check_old(out, force)?;
+    let work = atomic::sibling(out, "partial");
+    match rundir::inspect(&work)? {
+        Found::Absent | Found::Empty => Ok(()),
+        Found::Made(m) if m == maker => Ok(()),
+        _ => rundir::remove_made(&work, Some(maker), "the working directory of this output"),
+    }
+}
+
+/// Writes `out` whole: `write` fills its working directory `out.partial`
+/// (made with `maker`'s marker and lock), which is then renamed to `out`;
+/// on failure the working directory is removed and `out` is as it was.
+fn publish_whole(
+    out: &Path,
+    force: bool,
+    maker: Maker,
+    loaded: &LoadedConfig,
+    write: impl FnOnce(&Path) -> Result<(), Error>,
+) -> Result<(), Error> {
+    let work = atomic::sibling(out, "partial");
+    rundir::clear_unfinished(&work, maker)?;
+    let marker = Marker::new(maker, &[loaded.source.as_bytes()]);
+    let lock = rundir::create(&work, &marker, Some(rundir::LOCK))?;
+    let written = write(&work).and_then(|()| {
+        drop(lock);
+        rundir::publish(&work, out, force)
+    });
+    if written.is_err() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
+    written
 }
 
 fn write_fit(
@@ -181,6 +211,50 @@ pub fn comparison_table(dirs: &[PathBuf], summaries: &[Summary]) -> String {
     out
 }
 
+/// Whether the comparison figure may be written to `out`: a name ending in
+/// `.svg`, not inside a directory phasemp made (a run's files are the
+/// run's), and, if it exists, only with `force` and only an SVG file.
+pub fn check_figure_out(out: &Path, force: bool) -> Result<(), Error> {
+    let svg = out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if !svg {
+        return Err(Error::Usage(format!(
+            "--out {}: the comparison figure is an SVG file; give a name ending in .svg",
+            out.display()
+        )));
+    }
+    let parent = atomic::parent_dir(out);
+    if let Found::Made(m) = rundir::inspect(&parent)? {
+        return Err(Error::Usage(format!(
+            "--out {}: {} is a directory {} made, whose files are its own; write the figure elsewhere",
+            out.display(),
+            parent.display(),
+            m.command()
+        )));
+    }
+    match std::fs::symlink_metadata(out) {
+        Err(_) => Ok(()),
+        Ok(_) if !force => {
+            Err(Error::Usage(format!("{} already exists (pass --force to replace it)", out.display())))
+        }
+        Ok(meta) if meta.is_file() && is_svg(out) => Ok(()),
+        Ok(_) => Err(Error::Usage(format!(
+            "{} is not an SVG file; --force replaces only an SVG figure: move it, or choose another --out",
+            out.display()
+        ))),
+    }
+}
+
+/// Whether the file at `path` begins as an SVG document does.
+fn is_svg(path: &Path) -> bool {
+    let mut head = [0u8; 256];
+    let Ok(n) = std::fs::File::open(path).and_then(|mut f| std::io::Read::read(&mut f, &mut head)) else {
+        return false;
+    };
+    let text = String::from_utf8_lossy(&head[..n]);
+    let text = text.trim_start();
+    text.starts_with("<svg") || (text.starts_with("<?xml") && text.contains("<svg"))
+}
+
 /// Draws the comparison figure of `runs` into `out`.
 pub fn comparison_figure(runs: &[PathBuf], out: &Path) -> Result<(), Error> {
     crate::figures::draw_comparison(runs, out)
@@ -202,24 +276,13 @@ pub struct Planned {
 /// (`z_t`) and `velocity.svg` (the target joint's velocity), each against the
 /// original. The directory appears whole or not at all.
 pub fn plan(loaded: LoadedConfig, out: &Path, force: bool) -> Result<Planned, Error> {
-    phasemp_experiment::run::check_output_dir(out, force, "plan.json", &loaded.inputs())?;
+    check_output(out, force, Maker::Plan, &loaded)?;
     let setup = phasemp_experiment::experiment::Setup::new(loaded)?;
     let planned = match &setup.planned {
         Some(p) => p.clone(),
         None => phasemp_experiment::experiment::plan_target(&setup.loaded, &setup.demo, &setup.targets)?,
     };
-    let work = atomic::sibling(out, "partial");
-    if work.exists() {
-        std::fs::remove_dir_all(&work)
-            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
-    }
-    std::fs::create_dir_all(&work)
-        .map_err(|e| IoError::new(&work, "cannot create the output directory", e))?;
-    let written = write_plan(&work, &setup, &planned);
-    if let Err(e) = written.and_then(|()| Ok(atomic::publish_dir(&work, out, force)?)) {
-        let _ = std::fs::remove_dir_all(&work);
-        return Err(e);
-    }
+    publish_whole(out, force, Maker::Plan, &setup.loaded, |work| write_plan(work, &setup, &planned))?;
     let joint = (setup.joint + 1, setup.demo.names()[setup.joint].clone());
     Ok(Planned { planned, joint })
 }

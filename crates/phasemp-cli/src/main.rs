@@ -211,6 +211,9 @@ struct CompareArgs {
     /// The comparison figure (SVG) to write.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace an existing figure (only an SVG file).
+    #[arg(long)]
+    force: bool,
 }
 
 fn main() -> ExitCode {
@@ -475,6 +478,9 @@ fn toml_string(path: &Path) -> String {
 }
 
 fn compare(args: CompareArgs) -> anyhow::Result<()> {
+    if let Some(out) = &args.out {
+        commands::check_figure_out(out, args.force)?;
+    }
     let summaries = args
         .runs
         .iter()

@@ -12,7 +12,7 @@
 //! directory whose files are written again.
 
 use std::collections::BTreeSet;
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -202,27 +202,6 @@ fn sync_dir(dir: &Path) {
     }
 }
 
-/// Moves the finished directory `work` to `target`. With `replace`, an
-/// existing `target` is swapped out and deleted only after the move.
-pub fn publish_dir(work: &Path, target: &Path, replace: bool) -> Result<(), IoError> {
-    let old = if replace && target.exists() { Some(sibling(target, "old")) } else { None };
-    if let Some(old) = old.as_ref().filter(|o| o.exists()) {
-        fs::remove_dir_all(old)
-            .map_err(|e| IoError::new(old, "cannot remove a stale old run directory", e))?;
-    }
-    if let Some(old) = &old {
-        fs::rename(target, old)
-            .map_err(|e| IoError::new(target, "cannot move the old run directory aside", e))?;
-    }
-    fs::rename(work, target)
-        .map_err(|e| IoError::new(target, "cannot move the finished run directory here", e))?;
-    sync_dir(&parent_dir(target));
-    if let Some(old) = old {
-        fs::remove_dir_all(&old).map_err(|e| IoError::new(&old, "cannot remove the old run directory", e))?;
-    }
-    Ok(())
-}
-
 /// `dir.<suffix>` next to `dir` (e.g. `runs/a.partial` for `runs/a`).
 pub fn sibling(dir: &Path, suffix: &str) -> PathBuf {
     let mut name = dir.file_name().map(|n| n.to_os_string()).unwrap_or_else(|| "run".into());
@@ -234,6 +213,7 @@ pub fn sibling(dir: &Path, suffix: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
 
     #[test]
     fn failed_write_leaves_the_old_file_and_no_temporary() {
@@ -275,19 +255,5 @@ mod tests {
         let e = syncer.finish().unwrap_err();
         assert_eq!(e.path, Path::new("runs/a.partial/summary.json"));
         assert!(e.to_string().contains("cannot fsync"), "{e}");
-    }
-
-    #[test]
-    fn publish_replaces_only_when_asked() {
-        let dir = tempfile::tempdir().unwrap();
-        let (work, target) = (dir.path().join("w"), dir.path().join("t"));
-        fs::create_dir(&work).unwrap();
-        fs::write(work.join("new"), "1").unwrap();
-        fs::create_dir(&target).unwrap();
-        fs::write(target.join("old"), "0").unwrap();
-        assert!(publish_dir(&work, &target, false).is_err());
-        publish_dir(&work, &target, true).unwrap();
-        assert!(target.join("new").exists() && !target.join("old").exists());
-        assert!(!work.exists() && !sibling(&target, "old").exists());
     }
 }

@@ -7,6 +7,7 @@
 //! - [`trajectory`], [`mcap_io`], [`csv_io`]: trajectory files;
 //! - [`experiment`]: demonstration, fit, target, parameter mode, plant;
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
+//! - [`rundir`]: the directories phasemp makes: markers, locks, removal;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
 //! - [`atomic`]: files and directories that appear whole or not at all.
@@ -29,6 +30,7 @@ pub mod experiment;
 pub mod mcap_io;
 pub mod plant;
 pub mod run;
+pub mod rundir;
 pub mod summary;
 pub mod sweep;
 pub mod trajectory;

@@ -16,6 +16,7 @@ use crate::error::{Error, core};
 use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
 use crate::mcap_io::{self, Topic};
 use crate::plant::{Execution, Plants};
+use crate::rundir::{self, Found, Holder, Maker, Marker};
 use crate::summary::{self, Summary};
 use crate::trajectory::{self, Trajectory};
 use phasemp_core::driver::{Executor, ExecutorError};
@@ -109,53 +110,6 @@ pub enum Finished {
     },
 }
 
-/// Whether `out` may be written: it must not exist, unless `replace`, and
-/// then only as a directory that phasemp wrote (it holds `marker`) and that
-/// holds none of the run's `inputs` (config, demonstration, model). Anything
-/// else is a usage error that names what is there; nothing is deleted. An
-/// empty directory may always be replaced.
-pub fn check_output_dir(out: &Path, replace: bool, marker: &str, inputs: &[PathBuf]) -> Result<(), Error> {
-    if !out.exists() {
-        return Ok(());
-    }
-    if !replace {
-        return Err(Error::Usage(format!("{} already exists (pass --force to replace it)", out.display())));
-    }
-    if !out.is_dir() {
-        return Err(Error::Usage(format!(
-            "{} is a file, not a phasemp output directory; --force only replaces directories phasemp wrote",
-            out.display()
-        )));
-    }
-    let inside = std::fs::canonicalize(out).ok();
-    if let Some(input) = inputs.iter().find(|i| {
-        let input = std::fs::canonicalize(i).ok();
-        matches!((&input, &inside), (Some(i), Some(o)) if i.starts_with(o))
-    }) {
-        return Err(Error::Usage(format!(
-            "{} holds {}, an input of this run; choose another output directory",
-            out.display(),
-            input.display()
-        )));
-    }
-    let mut entries: Vec<String> = std::fs::read_dir(out)
-        .map_err(|e| IoError::new(out, "cannot list the output directory", e))?
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    // An empty directory has nothing to lose.
-    if out.join(marker).is_file() || entries.is_empty() {
-        return Ok(());
-    }
-    entries.sort();
-    let shown = entries.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
-    let more = if entries.len() > 5 { format!(" and {} more", entries.len() - 5) } else { String::new() };
-    Err(Error::Usage(format!(
-        "{} is not a phasemp output directory (it has no {marker}; it holds {shown}{more}); --force only replaces directories phasemp wrote",
-        out.display()
-    )))
-}
-
 /// The working directory of the run whose final directory is `out`.
 pub fn work_dir(out: &Path) -> PathBuf {
     atomic::sibling(out, "partial")
@@ -168,25 +122,9 @@ pub fn start(
     observer: &mut dyn Observer,
 ) -> Result<Finished, Error> {
     let work = work_dir(&options.out);
-    RunLock::refuse_live(&work)?;
-    check_output_dir(&options.out, options.force, files::SUMMARY, &loaded.inputs())?;
-    check_output_dir(&work, true, crate::experiment::CONFIG, &loaded.inputs())?;
-    if work.exists() && !work.join(crate::experiment::CHECKPOINT).exists() {
-        // Killed before its first checkpoint: nothing to resume.
-        std::fs::remove_dir_all(&work)
-            .map_err(|e| IoError::new(&work, "cannot remove a stale working directory", e))?;
-    }
-    if work.exists() {
-        if !options.force {
-            return Err(Error::Usage(format!(
-                "an interrupted run is in {}: continue it with --resume {}, or pass --force to start over",
-                work.display(),
-                options.out.display()
-            )));
-        }
-        std::fs::remove_dir_all(&work)
-            .map_err(|e| IoError::new(&work, "cannot remove the interrupted run", e))?;
-    }
+    rundir::check_output(&options.out, options.force, Maker::Optimize, &loaded.inputs())?;
+    rundir::check_old(&options.out, options.force)?;
+    clear_work(&work, &loaded, options)?;
     let pool = thread_pool(options.threads, observer)?;
     let setup = pool.install(|| Setup::with_plants(loaded, &options.plants))?;
     setup.warnings.iter().for_each(|w| observer.warning(w));
@@ -198,14 +136,10 @@ pub fn start(
         observer.warm_started(record);
     }
     let optimizer = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
-    if let Some(parent) = options.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .map_err(|e| IoError::new(parent, "cannot create the output directory", e))?;
-    }
-    std::fs::create_dir(&work)
-        .map_err(|e| IoError::new(&work, "cannot create the run's working directory", e))?;
+    let demonstration = setup.demo.digest();
+    let marker = Marker::new(Maker::Optimize, &[setup.loaded.source.as_bytes(), demonstration.as_bytes()]);
+    let lock = rundir::create(&work, &marker, Some(rundir::LOCK))?.expect("a lock was asked for");
     let mut guard = WorkGuard { path: work.clone(), keep: false };
-    let lock = RunLock::acquire(&work)?;
     // The first files reach the disk while the first iterations run: a
     // machine crash before then loses no work, and leaves a directory that
     // `--force` starts over.
@@ -216,7 +150,7 @@ pub fn start(
     let checkpoint = Checkpoint {
         format: crate::experiment::FORMAT,
         config: resolved,
-        demonstration: setup.demo.digest(),
+        demonstration,
         model: setup.plant.model_file().map(|m| m.digest.clone()),
         warm_start,
         optimizer,
@@ -228,6 +162,49 @@ pub fn start(
     continue_run(&setup, checkpoint, &work, options, &pool, observer, (lock, syncer))
 }
 
+/// Clears the way for a new run in `work` (the working directory of
+/// `options.out`): nothing there, or an empty directory, or, with
+/// `--force`, a run of phasemp's that no process is running. A live run is
+/// refused; so is an interrupted or dead one without `--force` (naming the
+/// command that continues or clears it), and anything phasemp did not make.
+fn clear_work(work: &Path, loaded: &LoadedConfig, options: &RunOptions) -> Result<(), Error> {
+    if rundir::inspect(work)? != Found::Made(Maker::Optimize) {
+        return rundir::remove_made(work, Some(Maker::Optimize), "the working directory of this run");
+    }
+    let holder = Holder::of(work, rundir::LOCK)?;
+    if let Holder::Live(pid) = holder {
+        return Err(in_progress(work, pid));
+    }
+    if !options.force {
+        let lock = match holder {
+            Holder::Gone(_) => format!(" ({})", holder.describe(work, rundir::LOCK)),
+            _ => String::new(),
+        };
+        let out = options.out.display();
+        return Err(Error::Usage(if work.join(crate::experiment::CHECKPOINT).is_file() {
+            format!(
+                "an interrupted run is in {}{lock}: continue it with --resume {out}, or pass --force to start over",
+                work.display()
+            )
+        } else {
+            format!(
+                "{} holds a run that was stopped before its first checkpoint{lock}: clear it and start over with \
+                 phasemp optimize --config {} --out {out} --force",
+                work.display(),
+                loaded.file.display()
+            )
+        }));
+    }
+    std::fs::remove_dir_all(work)
+        .map_err(|e| IoError::new(work, "cannot remove the interrupted run", e).into())
+}
+
+/// The error for a run that a live process is running in `work`.
+fn in_progress(work: &Path, pid: Option<u32>) -> Error {
+    let pid = pid.map_or(String::new(), |p| format!(" (pid {p})"));
+    Error::Usage(format!("a run is in progress in {}{pid}; wait for it, or stop it first", work.display()))
+}
+
 /// Resumes the interrupted run of `dir` (its final directory or its
 /// `.partial` working directory), with the config it started with.
 pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> Result<Finished, Error> {
@@ -236,15 +213,40 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         Some(stem) => (atomic::parent_dir(dir).join(stem), dir.to_path_buf()),
         None => (dir.to_path_buf(), work_dir(dir)),
     };
-    if !work.join(crate::experiment::CHECKPOINT).exists() {
-        let why = if out.exists() { "the run is already complete" } else { "no interrupted run there" };
-        return Err(Error::Usage(format!(
-            "cannot resume {}: {why} (no {})",
-            dir.display(),
-            work.join("checkpoint.json").display()
+    let cannot = |why: String| Error::Usage(format!("cannot resume {}: {why}", dir.display()));
+    match rundir::inspect(&work)? {
+        Found::Made(Maker::Optimize) => {}
+        Found::Absent if out.exists() => {
+            return Err(cannot(format!("the run is already complete (no {})", work.display())));
+        }
+        Found::Absent => return Err(cannot(format!("no interrupted run there (no {})", work.display()))),
+        Found::Empty => return Err(cannot(format!("{} is empty", work.display()))),
+        Found::File => return Err(cannot(format!("{} is a file", work.display()))),
+        Found::Made(m) => {
+            return Err(cannot(format!("{} was made by {}, not by a run", work.display(), m.command())));
+        }
+        Found::Foreign(what) => {
+            return Err(cannot(format!(
+                "{} is not a run's working directory phasemp made ({what}), so nothing in it is trusted; if it is \
+                 an interrupted run of a phasemp that did not mark its directories, start it over: remove it \
+                 (rm -r {}) and run again",
+                work.display(),
+                work.display()
+            )));
+        }
+    }
+    let lock = rundir::Lock::take(&work, rundir::LOCK)?.map_err(|holder| match holder {
+        Holder::Live(pid) => in_progress(&work, pid),
+        _ => in_progress(&work, None),
+    })?;
+    if !work.join(crate::experiment::CHECKPOINT).is_file() {
+        return Err(cannot(format!(
+            "{} holds no checkpoint (the run was stopped before its first one); start it over with \
+             phasemp optimize --config <its config> --out {} --force",
+            work.display(),
+            out.display()
         )));
     }
-    let lock = RunLock::acquire(&work)?;
     remove_temporaries(&work)?;
     let loaded = LoadedConfig::read(&work.join(CONFIG))?;
     let checkpoint = Checkpoint::recover(&work)?;
@@ -287,66 +289,6 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
     continue_run(&setup, checkpoint, &work, &options, &pool, observer, (lock, Syncer::new()))
 }
 
-/// The advisory lock of a run's working directory: a file holding the pid
-/// of the process that runs it, removed when the run ends. A second process
-/// is refused while that pid lives; a lock whose process is gone (killed)
-/// is taken over.
-struct RunLock {
-    path: PathBuf,
-}
-
-/// Name of the lock file in a working directory.
-const LOCK: &str = "run.lock";
-
-impl RunLock {
-    /// Takes the lock of `work`, or names the live process that holds it.
-    fn acquire(work: &Path) -> Result<Self, Error> {
-        let path = work.join(LOCK);
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut file) => {
-                    use std::io::Write;
-                    write!(file, "{}", std::process::id())
-                        .map_err(|e| IoError::new(&path, "cannot write the run lock", e))?;
-                    return Ok(Self { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    Self::refuse_live(work)?;
-                    // The holder is gone: take the lock over.
-                    let _ = std::fs::remove_file(&path);
-                }
-                Err(e) => return Err(IoError::new(&path, "cannot create the run lock", e).into()),
-            }
-        }
-        Err(Error::Usage(format!("{}: another process keeps taking the run lock", path.display())))
-    }
-
-    /// An error if a live process holds the lock of `work`.
-    fn refuse_live(work: &Path) -> Result<(), Error> {
-        let path = work.join(LOCK);
-        let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
-        match text.trim().parse::<u32>() {
-            Ok(pid) if process_lives(pid) => Err(Error::Usage(format!(
-                "a run is in progress in {} (pid {pid}); wait for it, or stop it first",
-                work.display()
-            ))),
-            _ => Ok(()),
-        }
-    }
-}
-
-impl Drop for RunLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-    }
-}
-
-/// Whether process `pid` is running (Linux: it has a `/proc` entry;
-/// elsewhere every pid is taken to be alive, which never takes a live lock).
-fn process_lives(pid: u32) -> bool {
-    if cfg!(target_os = "linux") { Path::new("/proc").join(pid.to_string()).exists() } else { true }
-}
-
 /// Removes the temporary files of atomic writes that a killed run left in
 /// its working directory, so that the finished directory holds none.
 fn remove_temporaries(work: &Path) -> Result<(), Error> {
@@ -366,7 +308,7 @@ fn remove_temporaries(work: &Path) -> Result<(), Error> {
 /// The first key whose value differs between the resolved config a run
 /// started with and `now` (`None` when they are the same TOML), described
 /// with both values.
-fn config_change(started: &str, now: &str) -> Option<String> {
+pub(crate) fn config_change(started: &str, now: &str) -> Option<String> {
     let parse = |text: &str| text.parse::<toml::Table>().ok();
     let (Some(a), Some(b)) = (parse(started), parse(now)) else {
         return (started != now).then(|| "the file no longer parses as it did".into());
@@ -396,7 +338,7 @@ fn continue_run(
     options: &RunOptions,
     pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
-    (lock, syncer): (RunLock, Syncer),
+    (lock, syncer): (rundir::Lock, Syncer),
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
@@ -442,7 +384,8 @@ fn continue_run(
     // leaves the working directory, and resuming it writes them again.
     syncer.finish()?;
     drop(lock); // the finished directory holds no lock
-    atomic::publish_dir(work, &options.out, options.force)?;
+    rundir::publish(work, &options.out, options.force)?;
+    rundir::seal(&options.out)?;
     Ok(Finished::Complete { dir: options.out.clone(), summary: Box::new(summary) })
 }
 

@@ -26,6 +26,7 @@ use crate::atomic;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
 use crate::run::{self, Finished, RunOptions, Silent, files};
+use crate::rundir::{self, Maker, Marker};
 use crate::summary::{self, Summary};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -39,6 +40,8 @@ pub const CASES: &str = "cases";
 pub const SWEEP_CSV: &str = "sweep.csv";
 /// Per case, how long its run took (written when it completes).
 const TIMES: &str = "times";
+/// The lock of the sweep running in a sweep's directory.
+pub const LOCK: &str = "sweep.lock";
 
 /// A sweep file, as written.
 #[derive(Debug, Deserialize)]
@@ -118,10 +121,40 @@ impl Sweep {
 
     /// Writes every case's config into `out/cases/` (atomically, each), so
     /// that a runner needs only the file and its run directory `out/<case>`;
-    /// `out` must be new, empty, or a sweep's directory.
+    /// `out` must be new, empty, or a directory a sweep made. A case that
+    /// has run (complete or interrupted) with another config than the one
+    /// it has now is an error naming each such case; nothing is written.
     pub fn prepare(&self, out: &Path) -> Result<Vec<PathBuf>, Error> {
-        check_sweep_dir(out)?;
+        rundir::open(out, &self.marker()?, None)?;
+        self.write_cases(out)
+    }
+
+    /// The marker of this sweep's directory.
+    fn marker(&self) -> Result<Marker, Error> {
+        let text = std::fs::read(&self.file)
+            .map_err(|e| atomic::IoError::new(&self.file, "cannot read the sweep file", e))?;
+        Ok(Marker::new(Maker::Sweep, &[&text]))
+    }
+
+    fn write_cases(&self, out: &Path) -> Result<Vec<PathBuf>, Error> {
         let dir = out.join(CASES);
+        let changed = self.changed_cases(out);
+        if !changed.is_empty() {
+            let list = changed.iter().map(|(name, change)| format!("{name} ({change})")).collect::<Vec<_>>();
+            let dirs =
+                changed.iter().map(|(name, _)| out.join(name).display().to_string()).collect::<Vec<_>>();
+            return Err(Error::Usage(format!(
+                "{}: the config of {} case{} changed since {} ran in {}: {}; their results are of the old \
+                 config: to run them again, remove {} (and any .partial beside them), or choose another --out",
+                self.file.display(),
+                changed.len(),
+                if changed.len() == 1 { "" } else { "s" },
+                if changed.len() == 1 { "it" } else { "they" },
+                out.display(),
+                list.join(", "),
+                dirs.join(", ")
+            )));
+        }
         std::fs::create_dir_all(&dir).map_err(|e| atomic::IoError::new(&dir, "cannot create", e))?;
         let mut paths = Vec::with_capacity(self.cases.len());
         for case in &self.cases {
@@ -130,6 +163,27 @@ impl Sweep {
             paths.push(path);
         }
         Ok(paths)
+    }
+
+    /// The cases that have run in `out` (a run or working directory of
+    /// theirs is there) under a config other than theirs now, as recorded
+    /// in `out/cases/`, each with its first changed key.
+    fn changed_cases(&self, out: &Path) -> Vec<(String, String)> {
+        self.cases
+            .iter()
+            .filter(|case| {
+                let dir = out.join(&case.name);
+                dir.exists() || run::work_dir(&dir).exists()
+            })
+            .filter_map(|case| {
+                let recorded = out.join(CASES).join(format!("{}.toml", case.name));
+                let change = match std::fs::read_to_string(&recorded) {
+                    Ok(text) => run::config_change(&text, &case.config)?,
+                    Err(_) => format!("its recorded config {} is missing", recorded.display()),
+                };
+                Some((case.name.clone(), change))
+            })
+            .collect()
     }
 }
 
@@ -437,7 +491,9 @@ pub fn run(
     options: &RunOptions,
     progress: &(dyn Fn(&Case, &CaseOutcome) + Sync),
 ) -> Result<SweepReport, Error> {
-    let configs = sweep.prepare(out)?;
+    // One sweep at a time in `out`: the lock is held until the table is written.
+    let _lock = rundir::open(out, &sweep.marker()?, Some(LOCK))?;
+    let configs = sweep.write_cases(out)?;
     let jobs = jobs.clamp(1, sweep.cases.len());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = options.threads.unwrap_or((cores / jobs).max(1));
@@ -468,19 +524,4 @@ pub fn run(
         .collect();
     let table = collect(sweep, out, &failures)?;
     Ok(SweepReport { outcomes, table })
-}
-
-/// A sweep directory is new, empty, or one a sweep wrote (it has `cases/`).
-fn check_sweep_dir(out: &Path) -> Result<(), Error> {
-    if out.is_file() {
-        return Err(Error::Usage(format!("{} is a file, not a sweep directory", out.display())));
-    }
-    let Ok(mut entries) = std::fs::read_dir(out) else { return Ok(()) };
-    if out.join(CASES).is_dir() || entries.next().is_none() {
-        return Ok(());
-    }
-    Err(Error::Usage(format!(
-        "{} is not a sweep directory (it has no {CASES}/ and is not empty); choose another --out",
-        out.display()
-    )))
 }

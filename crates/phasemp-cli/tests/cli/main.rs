@@ -229,7 +229,11 @@ fn a_run_killed_at_any_moment_resumes_to_the_same_result() {
     // being written (the resume removes it).
     let written_early = |f: &String| f.starts_with("original.") || f.starts_with(".tmp-");
     let (early, state): (Vec<_>, Vec<_>) = leftovers.iter().partition(|f| written_early(f));
-    assert_eq!(state, ["checkpoint.json", "config.toml", "records.jsonl", "run.lock"], "{leftovers:?}");
+    assert_eq!(
+        state,
+        ["checkpoint.json", "config.toml", "phasemp.json", "records.jsonl", "run.lock"],
+        "{leftovers:?}"
+    );
     assert!(early.len() <= 3, "{leftovers:?}");
     phasemp(&["optimize", "--resume", s(&killed), "--quiet"]).success();
     assert!(!killed.join("run.lock").exists());
@@ -620,7 +624,7 @@ fn force_replaces_only_directories_phasemp_wrote() {
     fs::create_dir(&user).unwrap();
     fs::write(user.join("thesis.tex"), "years of work").unwrap();
     let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&user), "--force", "--quiet"]);
-    run.fails(2, "is not a phasemp output directory (it has no summary.json; it holds thesis.tex)");
+    run.fails(2, "is not a phasemp output directory (it has no phasemp.json; it holds thesis.tex)");
     let file = t.file("results.txt", "keep me");
     let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&file), "--force", "--quiet"]);
     run.fails(2, "is a file, not a phasemp output directory");
@@ -640,7 +644,7 @@ fn force_replaces_only_directories_phasemp_wrote() {
     fs::create_dir(&named).unwrap();
     fs::write(named.join("data.csv"), "1,2").unwrap();
     let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&t.path("r")), "--quiet"]);
-    run.fails(2, "is not a phasemp output directory (it has no config.toml");
+    run.fails(2, "is not a directory phasemp made (it has no phasemp.json; it holds data.csv)");
     assert!(named.join("data.csv").is_file());
 }
 
@@ -682,34 +686,6 @@ fn repeated_or_empty_joint_names_are_rejected_on_read_and_write() {
     let fit_out = t.path("fit");
     phasemp(&["fit", "--config", s(&config), "--out", s(&fit_out)]).fails(1, "appears twice");
     assert!(!fit_out.exists() && !t.path("r.mcap").exists() && !t.path("e.mcap").exists());
-}
-
-/// A live run holds a lock in its working directory: a second `--resume`,
-/// `--force` or plain start is refused naming its pid and changes nothing;
-/// the lock of a process that is gone is taken over.
-#[test]
-fn a_live_run_is_locked_and_a_dead_ones_lock_is_taken_over() {
-    let t = Tmp::new();
-    let demo = t.csv_demo();
-    let config = t.config("e.toml", &demo, &few_iterations("multi_phase"));
-    let out = t.path("r");
-    let partial = t.path("r.partial");
-    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet", "--stop-after", "2"])
-        .success();
-    assert!(!partial.join("run.lock").exists(), "a stopped run keeps no lock");
-    let checkpoint = fs::read(partial.join("checkpoint.json")).unwrap();
-    let mut holder = std::process::Command::new("sleep").arg("30").spawn().unwrap();
-    fs::write(partial.join("run.lock"), holder.id().to_string()).unwrap();
-    let in_progress = format!("a run is in progress in {} (pid {})", s(&partial), holder.id());
-    phasemp(&["optimize", "--resume", s(&out), "--quiet"]).fails(2, &in_progress);
-    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet", "--force"])
-        .fails(2, &in_progress);
-    phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).fails(2, &in_progress);
-    assert_eq!(fs::read(partial.join("checkpoint.json")).unwrap(), checkpoint);
-    holder.kill().unwrap();
-    holder.wait().unwrap();
-    phasemp(&["optimize", "--resume", s(&out), "--quiet"]).success();
-    assert!(out.join("summary.json").is_file() && !out.join("run.lock").exists() && !partial.exists());
 }
 
 /// Sizes beyond their bounds are config errors before anything is
@@ -784,6 +760,7 @@ mod cmaes;
 mod config_space;
 mod golden;
 mod putt;
+mod rundirs;
 mod sweep;
 
 /// `mean_reward` of iteration `i` (1-based) in a run's `history.csv`.

@@ -148,5 +148,6 @@ fn bad_sweeps_are_refused_before_anything_runs() {
     fs::create_dir(&user).unwrap();
     fs::write(user.join("notes.txt"), "mine").unwrap();
     let sweep = sweep_file(&t, GRID);
-    phasemp(&["sweep", "--config", s(&sweep), "--out", s(&user)]).fails(2, "is not a sweep directory");
+    phasemp(&["sweep", "--config", s(&sweep), "--out", s(&user)])
+        .fails(2, "is not a directory phasemp sweep made");
 }
