@@ -862,11 +862,14 @@ impl Checkpoint {
     }
 
     /// Reads the checkpoint in `dir` and its records, dropping a record
-    /// line the checkpoint does not cover yet (appended before a kill).
+    /// line the checkpoint does not cover yet (appended before a kill);
+    /// a checkpoint whose digest the run's marker does not record (one
+    /// edited or replaced) is refused.
     pub fn recover(dir: &Path) -> Result<Self, Error> {
         let path = dir.join(CHECKPOINT);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| IoError::new(&path, "cannot read the checkpoint", e))?;
+        crate::rundir::verify_checkpoint(dir, &path, text.as_bytes())?;
         #[derive(Deserialize)]
         struct Format {
             format: u32,
@@ -965,6 +968,8 @@ impl Checkpoint {
             records_digest: &self.records_digest,
         };
         let json = serde_json::to_vec(&file).expect("checkpoints serialize");
+        // The marker first: until the new file replaces the old, both are the run's.
+        crate::rundir::record_checkpoint(dir, &json, durability)?;
         let path = dir.join(CHECKPOINT);
         Ok(atomic::write_bytes_with(&path, durability, &json)?)
     }

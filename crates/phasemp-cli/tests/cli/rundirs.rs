@@ -193,6 +193,44 @@ fn stopped(config: &Path, r: &Path) -> PathBuf {
 }
 
 #[test]
+fn resume_refuses_an_edited_checkpoint() {
+    let t = Tmp::new();
+    let config = short(&t);
+    let r = t.path("r");
+    let partial = stopped(&config, &r);
+    let path = partial.join("checkpoint.json");
+    let original = fs::read_to_string(&path).unwrap();
+    let refused = |why: &str| {
+        let run = phasemp(&["optimize", "--resume", s(&r), "--quiet"]);
+        run.fails(1, &format!("{}: is not the checkpoint this run wrote", s(&path)));
+        assert!(!r.exists(), "{why}: a run was published");
+    };
+    // The first coordinate of the mean moved by 0.5, the rest of the file as it was.
+    let at = original.find("\"mean\":").unwrap();
+    let start = at + original[at..].find(|c: char| c == '-' || c.is_ascii_digit()).unwrap();
+    let end = start + original[start..].find([',', ']']).unwrap();
+    let mean: f64 = original[start..end].parse().unwrap();
+    fs::write(&path, format!("{}{}{}", &original[..start], mean + 0.5, &original[end..])).unwrap();
+    refused("the mean");
+    // The config and the checkpoint's copy of it edited alike.
+    let resolved = partial.join("config.toml");
+    let config_text = fs::read_to_string(&resolved).unwrap();
+    assert!(config_text.contains("samples = 12") && original.contains("samples = 12"));
+    fs::write(&resolved, config_text.replace("samples = 12", "samples = 13")).unwrap();
+    fs::write(&path, original.replace("samples = 12", "samples = 13")).unwrap();
+    refused("the config");
+    // Unedited, it resumes to the uninterrupted run.
+    fs::write(&resolved, &config_text).unwrap();
+    fs::write(&path, &original).unwrap();
+    phasemp(&["optimize", "--resume", s(&r), "--quiet"]).success();
+    let whole = t.path("whole");
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet"]).success();
+    for file in ["summary.json", "checkpoint.json", "phasemp.json"] {
+        assert!(fs::read(whole.join(file)).unwrap() == fs::read(r.join(file)).unwrap(), "{file} differs");
+    }
+}
+
+#[test]
 fn a_sweep_whose_base_config_changed_does_not_reuse_old_results() {
     let t = Tmp::new();
     let config = short(&t);
