@@ -107,7 +107,7 @@ fn publish_whole(
     let work = atomic::sibling(out, "partial");
     rundir::clear_unfinished(&work, maker)?;
     let marker = Marker::new(maker, &[loaded.source.as_bytes()]);
-    let lock = rundir::create(&work, &marker, Some(rundir::LOCK))?;
+    let lock = rundir::create(&work, &marker, rundir::LOCK)?;
     let written = write(&work).and_then(|()| {
         drop(lock);
         rundir::publish(&work, out, force)

@@ -138,7 +138,7 @@ pub fn start(
     let optimizer = setup.optimizer(warm_start.as_ref().map(|w| &w.result))?;
     let demonstration = setup.demo.digest();
     let marker = Marker::new(Maker::Optimize, &[setup.loaded.source.as_bytes(), demonstration.as_bytes()]);
-    let lock = rundir::create(&work, &marker, Some(rundir::LOCK))?.expect("a lock was asked for");
+    let lock = rundir::create(&work, &marker, rundir::LOCK)?;
     let mut guard = WorkGuard { path: work.clone(), keep: false };
     // The first files reach the disk while the first iterations run: a
     // machine crash before then loses no work, and leaves a directory that

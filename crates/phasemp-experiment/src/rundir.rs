@@ -202,14 +202,8 @@ pub fn check_output(out: &Path, replace: bool, maker: Maker, inputs: &[PathBuf])
     if !replace {
         return Err(Error::Usage(format!("{} already exists (pass --force to replace it)", out.display())));
     }
-    if found == Found::File {
-        return Err(Error::Usage(format!(
-            "{} is a file, not a phasemp output directory; --force only replaces directories phasemp made",
-            out.display()
-        )));
-    }
     let inside = fs::canonicalize(out).ok();
-    if let Some(input) = inputs.iter().find(|i| {
+    if let Some(input) = inputs.iter().filter(|_| found != Found::File).find(|i| {
         let input = fs::canonicalize(i).ok();
         matches!((&input, &inside), (Some(i), Some(o)) if i.starts_with(o))
     }) {
@@ -233,7 +227,11 @@ pub fn check_output(out: &Path, replace: bool, maker: Maker, inputs: &[PathBuf])
             out.display(),
             by_hand(out)
         ))),
-        Found::Absent | Found::File => unreachable!("handled above"),
+        Found::File => Err(Error::Usage(format!(
+            "{} is a file, not a phasemp output directory; --force only replaces directories phasemp made",
+            out.display()
+        ))),
+        Found::Absent => Ok(()),
     }
 }
 
@@ -387,20 +385,31 @@ fn same_file(_file: &File, path: &Path) -> bool {
     path.exists()
 }
 
-/// Creates the directory `dir` whole with `marker` (and the lock `lock`
-/// taken, when given): built under a temporary name beside it and renamed
-/// into place. A directory that appears at `dir` meanwhile is another
-/// process's: the error says so.
-pub fn create(dir: &Path, marker: &Marker, lock: Option<&str>) -> Result<Option<Lock>, Error> {
+/// Creates the directory `dir` whole with `marker` and the lock `lock`
+/// taken: built under a temporary name beside it and renamed into place,
+/// so nobody sees the one without the other. A directory that appears at
+/// `dir` meanwhile is another process's: the error says so.
+pub fn create(dir: &Path, marker: &Marker, lock: &str) -> Result<Lock, Error> {
+    let mut taken = build(dir, marker, Some(lock))?
+        .ok_or_else(|| Error::Usage(format!("{}: its lock could not be taken", dir.display())))?;
+    taken.path = dir.join(lock);
+    Ok(taken)
+}
+
+/// [`create`] without a lock.
+pub fn create_unlocked(dir: &Path, marker: &Marker) -> Result<(), Error> {
+    build(dir, marker, None).map(drop)
+}
+
+fn build(dir: &Path, marker: &Marker, lock: Option<&str>) -> Result<Option<Lock>, Error> {
     let parent = atomic::parent_dir(dir);
     fs::create_dir_all(&parent)
         .map_err(|e| IoError::new(&parent, "cannot create the output directory", e))?;
     let staging = staging_dir(&parent, dir)?;
     let built = marker.write(&staging, Durability::Synced).and_then(|()| match lock {
-        Some(name) => match Lock::take(&staging, name)? {
-            Ok(lock) => Ok(Some(lock)),
-            Err(_) => unreachable!("nobody else knows the staging directory"),
-        },
+        Some(name) => Lock::take(&staging, name)?
+            .map(Some)
+            .map_err(|_| Error::Usage(format!("{}: another process holds its lock", staging.display()))),
         None => Ok(None),
     });
     let lock = match built {
@@ -430,14 +439,7 @@ pub fn create(dir: &Path, marker: &Marker, lock: Option<&str>) -> Result<Option<
     if let Ok(d) = File::open(&parent) {
         let _ = d.sync_all();
     }
-    Ok(lock.map(|mut l| {
-        l.path = dir.join(lock_name(&l.path));
-        l
-    }))
-}
-
-fn lock_name(path: &Path) -> PathBuf {
-    PathBuf::from(path.file_name().expect("a lock file has a name"))
+    Ok(lock)
 }
 
 /// A new empty directory in `parent`, named for `dir` and this process.
@@ -524,14 +526,22 @@ pub fn check_old(target: &Path, replace: bool) -> Result<(), Error> {
 /// empty (the marker is added) or `maker` made it; the lock `lock` taken
 /// when given. Anything else is refused.
 pub fn open(dir: &Path, marker: &Marker, lock: Option<&str>) -> Result<Option<Lock>, Error> {
-    let maker = marker.maker().expect("phasemp's own markers name a phasemp command");
+    let Some(maker) = marker.maker() else {
+        return Err(Error::Usage(format!("{}: {:?} is no phasemp command", dir.display(), marker.made_by)));
+    };
     for _ in 0..2 {
         match inspect(dir)? {
-            Found::Absent => match create(dir, marker, lock) {
-                // Another process made it meanwhile: look again.
-                Err(Error::Usage(_)) if dir.exists() => continue,
-                made => return made,
-            },
+            Found::Absent => {
+                let made = match lock {
+                    Some(name) => create(dir, marker, name).map(Some),
+                    None => create_unlocked(dir, marker).map(|()| None),
+                };
+                match made {
+                    // Another process made it meanwhile: look again.
+                    Err(Error::Usage(_)) if dir.exists() => continue,
+                    made => return made,
+                }
+            }
             Found::Empty => marker.write(dir, Durability::Synced)?,
             Found::Made(m) if m == maker => {}
             Found::Made(m) => {
@@ -632,13 +642,13 @@ mod tests {
         let t = tempfile::tempdir().unwrap();
         let dir = t.path().join("r.partial");
         let marker = Marker::new(Maker::Optimize, &[b"config"]);
-        let lock = create(&dir, &marker, Some(LOCK)).unwrap().unwrap();
+        let lock = create(&dir, &marker, LOCK).unwrap();
         assert_eq!(Marker::read(&dir).unwrap().unwrap(), marker);
         assert_eq!(inspect(&dir).unwrap(), Found::Made(Maker::Optimize));
         assert!(
             matches!(Holder::of(&dir, LOCK).unwrap(), Holder::Live(Some(pid)) if pid == std::process::id())
         );
-        let e = create(&dir, &marker, Some(LOCK)).unwrap_err().to_string();
+        let e = create(&dir, &marker, LOCK).unwrap_err().to_string();
         assert!(e.contains("another run is starting in"), "{e}");
         drop(lock);
         assert_eq!(Holder::of(&dir, LOCK).unwrap(), Holder::Nobody);
@@ -670,6 +680,29 @@ mod tests {
         assert!(remove_made(&mine, Some(Maker::Plan), "test").is_err());
         remove_made(&mine, Some(Maker::Fit), "test").unwrap();
         assert!(!mine.exists());
+    }
+
+    #[test]
+    fn publish_replaces_only_when_asked_and_never_a_users_old_directory() {
+        let t = tempfile::tempdir().unwrap();
+        let (work, target) = (t.path().join("w"), t.path().join("t"));
+        for dir in [&work, &target] {
+            fs::create_dir(dir).unwrap();
+            Marker::new(Maker::Fit, &[]).write(dir, Durability::Unsynced).unwrap();
+        }
+        fs::write(work.join("new"), "1").unwrap();
+        fs::write(target.join("old"), "0").unwrap();
+        assert!(publish(&work, &target, false).is_err());
+        let old = atomic::sibling(&target, "old");
+        fs::create_dir(&old).unwrap();
+        fs::write(old.join("mine"), "k").unwrap();
+        let e = publish(&work, &target, true).unwrap_err().to_string();
+        assert!(e.contains("t.old is in the way"), "{e}");
+        assert!(old.join("mine").is_file() && target.join("old").is_file() && work.join("new").is_file());
+        fs::remove_dir_all(&old).unwrap();
+        publish(&work, &target, true).unwrap();
+        assert!(target.join("new").exists() && !target.join("old").exists());
+        assert!(!work.exists() && !old.exists());
     }
 
     #[test]
