@@ -622,12 +622,13 @@ pub fn verify_checkpoint(work: &Path, path: &Path, bytes: &[u8]) -> Result<(), E
 
 /// Drops the checkpoint digests from the marker of the published run
 /// directory `dir`: a finished run is not resumed, and its marker is then
-/// the same wherever it ran.
+/// the same wherever it ran. Not fsynced: after a machine crash the
+/// marker may still list them, which is as valid.
 pub fn seal(dir: &Path) -> Result<(), Error> {
     match Marker::read(dir)? {
         Some(mut marker) if !marker.checkpoints.is_empty() => {
             marker.checkpoints.clear();
-            marker.write(dir, Durability::Synced)
+            marker.write(dir, Durability::Unsynced)
         }
         _ => Ok(()),
     }
