@@ -177,18 +177,18 @@ fn clear_work(work: &Path, loaded: &LoadedConfig, options: &RunOptions) -> Resul
     }
     if !options.force {
         let lock = match holder {
-            Holder::Gone(_) => format!(" ({})", holder.describe(work, rundir::LOCK)),
+            Holder::Gone(_) => format!(", with {}", holder.describe(work, rundir::LOCK)),
             _ => String::new(),
         };
         let out = options.out.display();
         return Err(Error::Usage(if work.join(crate::experiment::CHECKPOINT).is_file() {
             format!(
-                "an interrupted run is in {}{lock}: continue it with --resume {out}, or pass --force to start over",
+                "an interrupted run is in {}{lock}; continue it with --resume {out}, or pass --force to start over",
                 work.display()
             )
         } else {
             format!(
-                "{} holds a run that was stopped before its first checkpoint{lock}: clear it and start over with \
+                "{} holds a run that was stopped before its first checkpoint{lock}; clear it and start over with \
                  phasemp optimize --config {} --out {out} --force",
                 work.display(),
                 loaded.file.display()

@@ -289,12 +289,10 @@ impl Holder {
             Holder::Nobody => "no lock".into(),
             Holder::Live(Some(pid)) => format!("the lock of running process {pid}"),
             Holder::Live(None) => "the lock of a running process".into(),
-            Holder::Gone(Some(pid)) => {
-                format!(
-                    "a stale lock ({path} names pid {pid}, which no longer holds it: the process that wrote it is gone)"
-                )
-            }
-            Holder::Gone(None) => format!("a stale lock ({path}, held by no process)"),
+            Holder::Gone(Some(pid)) => format!(
+                "a stale lock: {path} names pid {pid}, which no longer holds it (the process that wrote it is gone)"
+            ),
+            Holder::Gone(None) => format!("a stale lock: {path} is held by no process"),
         }
     }
 }
