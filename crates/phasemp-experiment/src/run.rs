@@ -228,7 +228,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         Found::Foreign(what) => {
             return Err(cannot(format!(
                 "{} is not a run's working directory phasemp made ({what}), so nothing in it is trusted; if it is \
-                 an interrupted run of a phasemp that did not mark its directories, start it over: remove it \
+                 an interrupted run of a phasemp release that writes no marker, start it over: remove it \
                  (rm -r {}) and run again",
                 work.display(),
                 work.display()

@@ -182,8 +182,9 @@ pub fn inspect(dir: &Path) -> Result<Found, Error> {
 /// What a user can do with a directory phasemp will not remove.
 fn by_hand(dir: &Path) -> String {
     format!(
-        "phasemp removes only directories it made; if {} is one you no longer need (phasemp made none before it \
-         marked them with {MARKER}), remove it yourself (rm -r {}), or choose another output",
+        "phasemp removes only directories it made, which hold {MARKER}; if {} is one you no longer need (a \
+         phasemp release that writes no {MARKER} leaves its runs without one), remove it yourself (rm -r {}), \
+         or choose another output",
         dir.display(),
         dir.display()
     )

@@ -93,10 +93,10 @@ fn force_replaces_no_directory_phasemp_did_not_make() {
     run.fails(2, "was made by phasemp optimize, not by phasemp fit");
     assert!(r.join("summary.json").is_file());
     phasemp(&["optimize", "--config", s(&config), "--out", s(&r), "--quiet", "--force"]).success();
-    // A run made before runs had markers is the user's to remove.
+    // A run directory without a marker (as a release without markers writes) is the user's to remove.
     fs::remove_file(r.join("phasemp.json")).unwrap();
     let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&r), "--quiet", "--force"]);
-    run.fails(2, "phasemp made none before it marked them with phasemp.json");
+    run.fails(2, "a phasemp release that writes no phasemp.json leaves its runs without one");
     assert!(r.join("summary.json").is_file());
 }
 
