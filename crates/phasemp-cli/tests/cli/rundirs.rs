@@ -49,8 +49,18 @@ fn long(t: &Tmp) -> PathBuf {
     t.config("long.toml", &demo, extra)
 }
 
-fn spawn(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_phasemp")).args(args).spawn().unwrap()
+/// A process of the binary, killed when dropped (a failing test leaves none behind).
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn(args: &[&str]) -> Running {
+    Running(Command::new(env!("CARGO_BIN_EXE_phasemp")).args(args).spawn().unwrap())
 }
 
 /// Waits until `path` exists.
@@ -299,7 +309,8 @@ fn a_live_run_is_refused_by_every_command_and_named() {
     let t = Tmp::new();
     let config = long(&t);
     let r = t.path("r");
-    let mut child = spawn(&["optimize", "--config", s(&config), "--out", s(&r), "--quiet"]);
+    let mut running = spawn(&["optimize", "--config", s(&config), "--out", s(&r), "--quiet"]);
+    let child = &mut running.0;
     let partial = t.path("r.partial");
     wait_for(&partial.join("checkpoint.json"));
     let in_progress = format!("a run is in progress in {} (pid {})", s(&partial), child.id());
