@@ -9,6 +9,7 @@
 //! - [`plant`]: what executes the trajectories and measures them;
 //! - [`task`]: what a run rewards;
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
+//! - [`rundir`]: the directories phasemp makes: markers, locks, removal;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
 //! - [`atomic`]: files and directories that appear whole or not at all.
@@ -31,6 +32,7 @@ pub mod experiment;
 pub mod mcap_io;
 pub mod plant;
 pub mod run;
+pub mod rundir;
 pub mod summary;
 pub mod sweep;
 pub mod task;
