@@ -4,7 +4,10 @@
 //!   stopped 4 samples after the crossing, crossing and reward) from
 //!   `experiments/v_b_double.toml`; physics alone is benched in biorob-sim;
 //! - the whole Sec. V-A multi-phase optimization (100 x 50 ideal rollouts)
-//!   on one thread from `experiments/v_a_multi_phase.toml`, without files.
+//!   on one thread from `experiments/v_a_multi_phase.toml`, without files;
+//! - writing the shipped recording's MCAP (`data/original_trajectory.mcap`:
+//!   5959 samples of link angles on `/joint_states`, motor angles and
+//!   torques on `/motor_states`) to a file, atomically, not fsynced.
 //!
 //! `cargo bench -p phasemp-experiment --bench experiment`
 
@@ -12,7 +15,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use phasemp_core::driver::Executor;
 use phasemp_core::prelude::*;
 use phasemp_experiment::config::LoadedConfig;
+use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::experiment::Setup;
+use phasemp_experiment::mcap_io::{self, JointState, Topic};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -47,5 +52,29 @@ fn sec_va_optimization(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, arm_rollout, sec_va_optimization);
+fn mcap_write(c: &mut Criterion) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/original_trajectory.mcap");
+    let [link, motor] = ["/joint_states", "/motor_states"].map(|t| mcap_io::read(&data, t).expect("shipped"));
+    let bytes = std::fs::read(&data).unwrap();
+    let torques: Vec<f64> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/motor_states")
+        .flat_map(|m| JointState::decode(&m.data).unwrap().effort)
+        .collect();
+    let torque = nalgebra::DMatrix::from_row_slice(motor.len(), motor.names.len(), &torques);
+    let topics = [
+        Topic { name: "/joint_states", trajectory: &link, effort: None },
+        Topic { name: "/motor_states", trajectory: &motor, effort: Some(&torque) },
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("original_trajectory.mcap");
+    let mut g = c.benchmark_group("mcap write");
+    g.bench_function("original_trajectory.mcap", |b| {
+        b.iter(|| mcap_io::write_topics_and_points(&path, &topics, &[], Durability::Unsynced).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, arm_rollout, sec_va_optimization, mcap_write);
 criterion_main!(benches);
