@@ -512,7 +512,7 @@ fn draw_velocities(run: &RunResults, path: &Path, durability: Durability) -> Res
 
 /// A small CSV table: header and rows of text fields.
 fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
-    let text = std::fs::read_to_string(path)
+    let text = phasemp_experiment::input::read_text(path)
         .map_err(|e| phasemp_experiment::atomic::IoError::new(path, "cannot read", e))?;
     let mut lines = text.lines().filter(|l| !l.is_empty());
     let header = lines

@@ -27,13 +27,17 @@ pub const JOINT_NAMES: [&str; NJ] = ["joint1", "joint2", "joint3", "joint4"];
 /// Loads the arm model file (MJCF); the error names the file and, for a
 /// malformed file, the element or field.
 pub fn load_model(path: &Path) -> Result<ArmModel, Error> {
-    ArmModel::from_file(path).map_err(sim("loading the arm model"))
+    let xml = crate::input::read_text(path)
+        .map_err(|source| biorob_sim::SimError::Io { path: path.to_path_buf(), source })
+        .map_err(sim("loading the arm model"))?;
+    ArmModel::from_str_at(&xml, path).map_err(sim("loading the arm model"))
 }
 
 /// A fingerprint of a file's bytes (FNV-1a), so a resumed run can tell that
 /// its arm model changed.
 pub fn file_digest(path: &Path) -> Result<String, Error> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the arm model file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::TEXT_LIMIT)
+        .map_err(|e| IoError::new(path, "cannot read the arm model file", e))?;
     Ok(digest(&bytes))
 }
 
@@ -124,7 +128,7 @@ pub struct DemoWritten {
 /// Reads a demonstration config (TOML with the fields of
 /// [`biorob_sim::DemoConfig`]; every field optional).
 pub fn read_demo_config(path: &Path) -> Result<DemoConfig, ConfigError> {
-    let source = std::fs::read_to_string(path).map_err(|e| ConfigError {
+    let source = crate::input::read_text(path).map_err(|e| ConfigError {
         file: path.to_path_buf(),
         place: None,
         message: format!("cannot read the demonstration config: {e}"),

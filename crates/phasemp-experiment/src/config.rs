@@ -594,7 +594,7 @@ pub struct LoadedConfig {
 impl LoadedConfig {
     /// Reads, parses and checks `file`.
     pub fn read(file: &Path) -> Result<Self, ConfigError> {
-        let source = std::fs::read_to_string(file).map_err(|e| ConfigError {
+        let source = crate::input::read_text(file).map_err(|e| ConfigError {
             file: file.to_path_buf(),
             place: None,
             message: format!("cannot read the config file: {e}"),

@@ -10,7 +10,7 @@ use std::path::Path;
 /// Reads a CSV trajectory. Empty lines are skipped; every other row must
 /// have one finite number per header field, with strictly increasing times.
 pub fn read(path: &Path) -> Result<Trajectory, TrajectoryError> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         csv_error(path, line_of(e.as_bytes(), e.utf8_error().valid_up_to()), None, "not UTF-8 text".into())
     })?;

@@ -865,7 +865,7 @@ impl Checkpoint {
     /// line the checkpoint does not cover yet (appended before a kill).
     pub fn recover(dir: &Path) -> Result<Self, Error> {
         let path = dir.join(CHECKPOINT);
-        let text = std::fs::read_to_string(&path)
+        let text = crate::input::read_text(&path)
             .map_err(|e| IoError::new(&path, "cannot read the checkpoint", e))?;
         #[derive(Deserialize)]
         struct Format {
@@ -974,7 +974,7 @@ impl Checkpoint {
 /// and the byte length they take.
 fn read_records(dir: &Path, n: usize, digest: &str) -> Result<(Vec<Record>, u64), Error> {
     let file = dir.join(RECORDS);
-    let text = std::fs::read_to_string(&file)
+    let text = crate::input::read_text(&file)
         .map_err(|e| IoError::new(&file, "cannot read the run's records", e))?;
     let mut records = Vec::with_capacity(n);
     let mut covered = 0usize;

@@ -9,7 +9,8 @@
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
-//! - [`atomic`]: files and directories that appear whole or not at all.
+//! - [`atomic`]: files and directories that appear whole or not at all;
+//! - [`input`]: the files a user names, read only if regular and of a bounded size.
 //!
 //! Figures are drawn by the front end that has a plotting library (the
 //! command does, through [`run::RunOptions::figures`]); this crate writes
@@ -26,6 +27,7 @@ pub mod config;
 pub mod csv_io;
 pub mod error;
 pub mod experiment;
+pub mod input;
 pub mod mcap_io;
 pub mod plant;
 pub mod run;

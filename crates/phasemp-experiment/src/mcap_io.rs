@@ -273,7 +273,7 @@ impl JointState {
 /// time; two at the same log time are an error, as a CSV row that does not
 /// advance in time is.
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(bad("not an MCAP file (it does not start with the MCAP magic bytes)".into()));

@@ -324,7 +324,7 @@ impl RunLock {
     /// An error if a live process holds the lock of `work`.
     fn refuse_live(work: &Path) -> Result<(), Error> {
         let path = work.join(LOCK);
-        let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
+        let Ok(text) = crate::input::read_text(&path) else { return Ok(()) };
         match text.trim().parse::<u32>() {
             Ok(pid) if process_lives(pid) => Err(Error::Usage(format!(
                 "a run is in progress in {} (pid {pid}); wait for it, or stop it first",

@@ -637,7 +637,7 @@ fn finite(v: &[f64]) -> Vec<Option<f64>> {
 /// Reads a run directory's summary.
 pub fn read(dir: &std::path::Path) -> Result<Summary, Error> {
     let path = dir.join(crate::run::files::SUMMARY);
-    let text = std::fs::read_to_string(&path)
+    let text = crate::input::read_text(&path)
         .map_err(|e| crate::atomic::IoError::new(&path, "cannot read the run summary", e))?;
     serde_json::from_str(&text).map_err(|e| Error::run_file(&path, format!("not a run summary: {e}")))
 }

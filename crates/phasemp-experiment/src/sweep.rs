@@ -92,11 +92,11 @@ impl Sweep {
     /// Reads and checks the sweep file `file`.
     pub fn read(file: &Path) -> Result<Self, Error> {
         let fail = |message: String| SweepError::File { file: file.to_path_buf(), message };
-        let text = std::fs::read_to_string(file)
+        let text = crate::input::read_text(file)
             .map_err(|e| atomic::IoError::new(file, "cannot read the sweep file", e))?;
         let raw: SweepToml = toml::from_str(&text).map_err(|e| fail(e.message().trim_end().to_string()))?;
         let base = atomic::parent_dir(file).join(&raw.base);
-        let base_text = std::fs::read_to_string(&base)
+        let base_text = crate::input::read_text(&base)
             .map_err(|e| atomic::IoError::new(&base, "cannot read the sweep's base config", e))?;
         let base_table: toml::Table = toml::from_str(&base_text)
             .map_err(|e| fail(format!("base config {}: {}", base.display(), e.message().trim_end())))?;
@@ -380,7 +380,7 @@ fn figures_of(out: &Path, name: &str, failed: Option<&str>) -> Vec<String> {
     }
     let dir = out.join(name);
     let Ok(s) = summary::read(&dir) else { return blank("not run", "") };
-    let times: serde_json::Value = std::fs::read_to_string(out.join(TIMES).join(format!("{name}.json")))
+    let times: serde_json::Value = crate::input::read_text(out.join(TIMES).join(format!("{name}.json")))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();

@@ -20,10 +20,10 @@ impl Arm {
     #[pyo3(signature = (model_path = None))]
     fn new(model_path: Option<PathBuf>) -> PyResult<Self> {
         let model = match model_path {
-            Some(path) => ArmModel::from_file(&path),
-            None => ArmModel::load_default(),
+            Some(path) => phasemp_experiment::arm::load_model(&path).map_err(error)?,
+            None => ArmModel::load_default().map_err(error)?,
         };
-        Ok(Self { model: model.map_err(error)? })
+        Ok(Self { model })
     }
 
     /// Tracks a desired trajectory (T, 4) of link angles given at `rate` Hz,

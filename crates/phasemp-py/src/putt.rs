@@ -36,10 +36,9 @@ impl Putt {
         model_path: Option<PathBuf>,
     ) -> PyResult<Self> {
         let model = match model_path {
-            Some(path) => ArmModel::from_file(&path),
-            None => ArmModel::load_default(),
-        }
-        .map_err(error)?;
+            Some(path) => phasemp_experiment::arm::load_model(&path).map_err(error)?,
+            None => ArmModel::load_default().map_err(error)?,
+        };
         if !(1..=NJ).contains(&joint) {
             return Err(PhasempError::new_err(format!("joint: is {joint}, expected 1 to {NJ}")));
         }
