@@ -14,8 +14,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use phasemp_core::driver::Executor;
 use phasemp_core::prelude::*;
-use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::atomic::Durability;
+use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::experiment::Setup;
 use phasemp_experiment::mcap_io::{self, JointState, Topic};
 use std::hint::black_box;

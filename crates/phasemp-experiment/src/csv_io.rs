@@ -10,7 +10,8 @@ use std::path::Path;
 /// Reads a CSV trajectory. Empty lines are skipped; every other row must
 /// have one finite number per header field, with strictly increasing times.
 pub fn read(path: &Path) -> Result<Trajectory, TrajectoryError> {
-    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT)
+        .map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         csv_error(path, line_of(e.as_bytes(), e.utf8_error().valid_up_to()), None, "not UTF-8 text".into())
     })?;
@@ -120,6 +121,41 @@ fn csv_error(path: &Path, line: usize, column: Option<usize>, message: String) -
 
 fn line_of(bytes: &[u8], offset: usize) -> usize {
     1 + bytes[..offset].iter().filter(|b| **b == b'\n').count()
+}
+
+/// What a CSV trajectory must be for [`read`] to give it back: joint
+/// names that the header holds as they are, finite times in increasing
+/// order, finite positions. A name with a comma, a double quote or a line
+/// break would need RFC 4180 quoting, and one with surrounding white space
+/// would be trimmed; such names are refused rather than quoted, so that
+/// every line of the file stays plain comma-separated fields (ROS joint
+/// names are identifiers; MCAP keeps any name).
+pub(crate) fn check_writable(trajectory: &Trajectory, path: &Path) -> Result<(), TrajectoryError> {
+    let bad = |message: String| TrajectoryError::Samples { path: path.to_path_buf(), message };
+    for (i, name) in trajectory.names.iter().enumerate() {
+        let special = name.chars().find(|c| matches!(c, ',' | '"' | '\n' | '\r'));
+        if special.is_some() || name.trim() != name {
+            let what = special.map_or("surrounding white space".to_string(), |c| format!("{c:?}"));
+            return Err(TrajectoryError::JointNames {
+                path: path.to_path_buf(),
+                message: format!(
+                    "joint {} is named {name:?}, which holds {what}: the header of a CSV trajectory \
+                     (a run writes them) cannot hold that name; rename the joint (MCAP keeps any name)",
+                    i + 1
+                ),
+            });
+        }
+    }
+    let times = &trajectory.times;
+    if let Some(i) = (0..times.len()).find(|&i| !times[i].is_finite() || (i > 0 && times[i] <= times[i - 1]))
+    {
+        return Err(bad(format!(
+            "sample {} is at {} s; a CSV trajectory's times must be finite and increasing",
+            i + 1,
+            times[i]
+        )));
+    }
+    crate::trajectory::check_positions(trajectory).map_err(bad)
 }
 
 /// Writes `trajectory` as CSV, atomically, with `durability`. Numbers are

@@ -50,6 +50,7 @@ impl Demonstration {
         let path = loaded.resolve(&d.path);
         let file = trajectory::read(&path, &d.topic)?;
         let mut recording = file.select(&d.joints, &path)?;
+        crate::csv_io::check_writable(&recording, &path)?;
         let rate = recording.rate(&path)?;
         let start = recording.times[0];
         recording.times.iter_mut().for_each(|t| *t -= start);

@@ -7,10 +7,8 @@ use crate::atomic::{self, Durability, IoError};
 use crate::trajectory::{Trajectory, TrajectoryError};
 use nalgebra::DMatrix;
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
+use std::io::{Seek, Write};
 use std::path::Path;
-
-mod writer;
 
 /// Schema name of the messages.
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/JointState";
@@ -273,7 +271,8 @@ impl JointState {
 /// time; two at the same log time are an error, as a CSV row that does not
 /// advance in time is.
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
-    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT).map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT)
+        .map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(bad("not an MCAP file (it does not start with the MCAP magic bytes)".into()));
@@ -542,9 +541,51 @@ pub struct PointTopic<'a> {
     pub samples: &'a [[f64; 4]],
 }
 
+/// Sample times an MCAP file holds, in seconds: from 0 (log times are
+/// unsigned nanoseconds) to below 2^31 (the header stamp's seconds are an
+/// `int32`).
+pub const TIMES: std::ops::Range<f64> = 0.0..2_147_483_648.0;
+
+/// A sample time in [`TIMES`] as a log time, ns (0 for a time below).
+fn nanoseconds(t: f64) -> u64 {
+    // `as` saturates: a negative or NaN time gives 0, which `check_times`
+    // keeps out of the files.
+    (t * 1e9).round() as u64
+}
+
+/// Sample times a file can hold and read back: each in [`TIMES`], and no
+/// two at the same nanosecond (a reader orders messages by log time, and
+/// refuses two at one time).
+fn check_times(times: impl ExactSizeIterator<Item = f64>) -> Result<(), String> {
+    let mut stamps = Vec::with_capacity(times.len());
+    for (i, t) in times.enumerate() {
+        if !TIMES.contains(&t) {
+            return Err(format!(
+                "sample {} is at {t} s; an MCAP file holds times from 0 to below 2^31 s \
+                 (unsigned nanosecond log times, int32 header seconds)",
+                i + 1
+            ));
+        }
+        stamps.push((nanoseconds(t), i));
+    }
+    if !stamps.is_sorted() {
+        stamps.sort_unstable();
+    }
+    if let Some(w) = stamps.windows(2).find(|w| w[0].0 == w[1].0) {
+        let (a, b) = (w[0].1.min(w[1].1), w[0].1.max(w[1].1));
+        return Err(format!(
+            "samples {} and {} are both at {} ns; sample times must differ by at least 1 ns",
+            a + 1,
+            b + 1,
+            w[0].0
+        ));
+    }
+    Ok(())
+}
+
 /// The CDR serialization of a `PointStamped` at `t` seconds.
 pub fn encode_point(t: f64, frame_id: &str, p: [f64; 3]) -> Vec<u8> {
-    let ns = (t * 1e9).round().max(0.0) as u64;
+    let ns = nanoseconds(t);
     let mut w = cdr::Writer::new();
     w.i32((ns / 1_000_000_000) as i32);
     w.u32((ns % 1_000_000_000) as u32);
@@ -568,33 +609,75 @@ pub fn write_topics_and_points(
     points: &[PointTopic],
     durability: Durability,
 ) -> Result<(), TrajectoryError> {
+    let bad = |message: String| TrajectoryError::Samples { path: path.to_path_buf(), message };
+    let names = topics.iter().map(|t| t.name).chain(points.iter().map(|p| p.name));
+    for (k, name) in names.clone().enumerate() {
+        if names.clone().take(k).any(|n| n == name) {
+            return Err(bad(format!("topic {name} is given twice; a file holds each topic once")));
+        }
+    }
     for t in topics {
         crate::trajectory::check_names(&t.trajectory.names, path)?;
         if let Some(e) = t.effort
             && e.shape() != t.trajectory.positions.shape()
         {
-            return Err(TrajectoryError::Samples {
-                path: path.to_path_buf(),
-                message: format!("topic {}: efforts do not match the positions in shape", t.name),
-            });
+            return Err(bad(format!("topic {}: efforts do not match the positions in shape", t.name)));
         }
+        crate::trajectory::check_positions(t.trajectory)
+            .map_err(|m| bad(format!("topic {}: {m}", t.name)))?;
+        check_times(t.trajectory.times.iter().copied()).map_err(|m| bad(format!("topic {}: {m}", t.name)))?;
+    }
+    for p in points {
+        check_times(p.samples.iter().map(|s| s[0])).map_err(|m| bad(format!("topic {}: {m}", p.name)))?;
     }
     atomic::write_file_with(path, durability, |w| write_to(w, topics, points))?;
     Ok(())
 }
 
-fn write_to<W: Write>(w: W, topics: &[Topic], points: &[PointTopic]) -> std::io::Result<()> {
-    let mut writer = writer::Writer::new(w, "ros2")?;
+/// The writer's header: the profile of ROS 2 files, and this library as
+/// the writer, so that the bytes depend on nothing but the messages.
+const PROFILE: &str = "ros2";
+const LIBRARY: &str = concat!("phasemp ", env!("CARGO_PKG_VERSION"));
+
+/// zstd level of the chunks: the fastest positive level (the files are
+/// mostly float samples, which compress to ~41 % at any level).
+const ZSTD_LEVEL: u32 = 1;
+
+/// How the mcap crate writes phasemp's files: chunks of about 1 MiB of
+/// records, zstd, indexed, with statistics and summary offsets; zstd on the
+/// calling thread, because its multi-threaded frames differ from the
+/// single-threaded ones and the crate's default thread count is the
+/// machine's core count, which would make the bytes depend on the machine.
+fn write_options() -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .profile(PROFILE)
+        .library(LIBRARY)
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(ZSTD_LEVEL)
+        .compression_threads(0)
+        .chunk_size(Some(mcap::WriteOptions::DEFAULT_CHUNK_SIZE))
+}
+
+fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> std::io::Result<()> {
+    write_records(w, topics, points).map_err(|e| match e {
+        mcap::McapError::Io(e) => e,
+        e => std::io::Error::other(e),
+    })
+}
+
+fn write_records<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> mcap::McapResult<()> {
+    let mut writer = mcap::Writer::with_options(w, write_options())?;
+    let no_metadata = BTreeMap::new();
     let schema = writer.add_schema(SCHEMA_NAME, "ros2msg", SCHEMA_TEXT.as_bytes())?;
     let mut channels = Vec::with_capacity(topics.len());
     for t in topics {
-        channels.push(writer.add_channel(schema, t.name, "cdr")?);
+        channels.push(writer.add_channel(schema, t.name, "cdr", &no_metadata)?);
     }
     let mut point_channels = Vec::with_capacity(points.len());
     if !points.is_empty() {
         let schema = writer.add_schema(POINT_SCHEMA_NAME, "ros2msg", POINT_SCHEMA_TEXT.as_bytes())?;
         for p in points {
-            point_channels.push(writer.add_channel(schema, p.name, "cdr")?);
+            point_channels.push(writer.add_channel(schema, p.name, "cdr", &no_metadata)?);
         }
     }
     let velocities: Vec<DMatrix<f64>> = topics.iter().map(|t| t.trajectory.velocities()).collect();
@@ -605,23 +688,29 @@ fn write_to<W: Write>(w: W, topics: &[Topic], points: &[PointTopic]) -> std::io:
     let mut message = Vec::new();
     let longest = longest.unwrap_or(0);
     let no_effort = DMatrix::<f64>::zeros(longest, 0);
+    let header = |channel_id, i: usize, ns| mcap::records::MessageHeader {
+        channel_id,
+        sequence: i as u32,
+        log_time: ns,
+        publish_time: ns,
+    };
     for i in 0..longest {
         for ((topic, &channel), velocity) in topics.iter().zip(&channels).zip(&velocities) {
             let trajectory = topic.trajectory;
             let Some(&t) = trajectory.times.get(i) else { continue };
-            let ns = (t * 1e9).round().max(0.0) as u64;
+            let ns = nanoseconds(t);
             let stamp = ((ns / 1_000_000_000) as i32, (ns % 1_000_000_000) as u32);
             let effort = topic.effort.unwrap_or(&no_effort).row(i);
             let (position, velocity) = (trajectory.positions.row(i), velocity.row(i));
             let (position, velocity, effort) =
                 (position.iter().copied(), velocity.iter().copied(), effort.iter().copied());
             message = encode_joint_state(message, stamp, "", &trajectory.names, position, velocity, effort);
-            writer.write(channel, i as u32, ns, &message)?;
+            writer.write_to_known_channel(&header(channel, i, ns), &message)?;
         }
         for (p, &channel) in points.iter().zip(&point_channels) {
             let Some(&[t, x, y, z]) = p.samples.get(i) else { continue };
-            let ns = (t * 1e9).round().max(0.0) as u64;
-            writer.write(channel, i as u32, ns, &encode_point(t, p.frame_id, [x, y, z]))?;
+            let data = encode_point(t, p.frame_id, [x, y, z]);
+            writer.write_to_known_channel(&header(channel, i, nanoseconds(t)), &data)?;
         }
     }
     writer.finish()?;
@@ -726,8 +815,11 @@ mod tests {
         assert_eq!(back.times.len(), 3);
         assert!((back.times[1] - 0.1).abs() < 1e-9 && (back.times[2] - 0.2).abs() < 1e-9);
         assert_eq!(back.positions.as_slice(), &[1.0, 3.0, 2.0], "each position keeps its time");
+        // Such a file is not written (see below), but another writer's may
+        // be read: written here past the checks.
         let repeated = Trajectory { names, times: vec![0.0, 0.1, 0.1], positions: q };
-        write_with(&path, "/joint_states", &repeated, Durability::Synced).unwrap();
+        let topic = Topic { name: "/joint_states", trajectory: &repeated, effort: None };
+        write_to(std::fs::File::create(&path).unwrap(), &[topic], &[]).unwrap();
         let e = read(&path, "/joint_states").unwrap_err().to_string();
         assert!(
             e.contains("messages 2 and 3 (in log-time order) have the same log time, 100000000 ns"),
@@ -750,5 +842,130 @@ mod tests {
         for (a, b) in back.times.iter().zip(&t.times) {
             assert!((a - b).abs() < 1e-9);
         }
+    }
+
+    /// A trajectory of `times` (one joint).
+    fn at(times: &[f64]) -> Trajectory {
+        let positions = DMatrix::from_fn(times.len(), 1, |i, _| i as f64);
+        Trajectory { names: vec!["a".into()], times: times.to_vec(), positions }
+    }
+
+    /// What a file cannot hold is refused naming the sample and its time,
+    /// and nothing is written: the reader would refuse it, or the time
+    /// would change on the way.
+    #[test]
+    fn times_a_file_cannot_hold_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        for (times, says) in [
+            (&[0.0, -0.1][..], "sample 2 is at -0.1 s; an MCAP file holds times from 0 to below 2^31 s"),
+            (&[f64::NAN, 1.0], "sample 1 is at NaN s"),
+            (&[0.0, f64::INFINITY], "sample 2 is at inf s"),
+            (&[0.0, 2_147_483_648.0], "sample 2 is at 2147483648 s"),
+            (&[0.0, 2e10], "sample 2 is at 20000000000 s"),
+            (&[0.2, 0.1, 0.2 + 4e-10], "samples 1 and 3 are both at 200000000 ns"),
+        ] {
+            let e = write_with(&path, "/j", &at(times), Durability::Synced).unwrap_err().to_string();
+            assert!(e.contains(&format!("t.mcap: topic /j: {says}")), "{times:?}: {e}");
+            assert!(!path.exists(), "{times:?}");
+        }
+        let ball =
+            PointTopic { name: "/ball", frame_id: "world", samples: &[[0.0, 1.0, 2.0, 3.0], [-1.0; 4]] };
+        let joints = Topic { name: "/j", trajectory: &at(&[0.0, 1.0]), effort: None };
+        let e = write_topics_and_points(&path, &[joints], &[ball], Durability::Synced).unwrap_err();
+        assert!(e.to_string().contains("topic /ball: sample 2 is at -1 s"), "{e}");
+        // The last time a file holds reads back to the nanosecond.
+        let last = 2_147_483_647.999_999;
+        write_with(&path, "/j", &at(&[0.0, last]), Durability::Synced).unwrap();
+        let back = read(&path, "/j").unwrap();
+        assert_eq!((back.times[1] * 1e9).round(), (last * 1e9).round());
+    }
+
+    #[test]
+    fn a_topic_given_twice_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        let t = at(&[0.0, 1.0]);
+        let topic = Topic { name: "/j", trajectory: &t, effort: None };
+        let e = write_topics(&path, &[topic, topic]).unwrap_err().to_string();
+        assert!(e.ends_with("t.mcap: topic /j is given twice; a file holds each topic once"), "{e}");
+        let ball = PointTopic { name: "/j", frame_id: "world", samples: &[[0.0; 4]] };
+        let e = write_topics_and_points(&path, &[topic], &[ball], Durability::Synced).unwrap_err();
+        assert!(e.to_string().contains("topic /j is given twice"), "{e}");
+        assert!(!path.exists());
+        let mut nan = at(&[0.0, 1.0]);
+        nan.positions[(1, 0)] = f64::NAN;
+        let e = write_with(&path, "/j", &nan, Durability::Synced).unwrap_err().to_string();
+        assert!(e.contains("topic /j: sample 2: position of a is NaN; positions must be finite"), "{e}");
+    }
+
+    /// The files are chunked, zstd-compressed and indexed, with a header
+    /// naming the ROS 2 profile and this library, and nothing that depends
+    /// on when or where they were written.
+    #[test]
+    fn files_are_chunked_compressed_and_indexed() {
+        let n = 6000;
+        let q = DMatrix::from_fn(n, 4, |i, j| (i as f64 * 1e-3 * (j + 1) as f64).sin());
+        let t = Trajectory::at_rate((1..=4).map(|j| format!("j{j}")).collect(), q.clone(), 480.0);
+        let effort = q.map(|x| 2.0 * x);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        let topics = [
+            Topic { name: "/joint_states", trajectory: &t, effort: None },
+            Topic { name: "/motor_states", trajectory: &t, effort: Some(&effort) },
+        ];
+        write_topics(&path, &topics).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut header = None;
+        let mut metadata = 0;
+        for_each_record(&bytes, |r| {
+            match r {
+                mcap::records::Record::Header(h) => header = Some((h.profile, h.library)),
+                mcap::records::Record::Metadata(_) | mcap::records::Record::Attachment { .. } => {
+                    metadata += 1
+                }
+                _ => {}
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(header, Some(("ros2".into(), concat!("phasemp ", env!("CARGO_PKG_VERSION")).into())));
+        assert_eq!(metadata, 0);
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        let stats = summary.stats.as_ref().unwrap();
+        assert_eq!((stats.message_count, stats.channel_count, stats.schema_count), (2 * n as u64, 2, 1));
+        assert_eq!(
+            (stats.message_start_time, stats.message_end_time),
+            (0, ((n - 1) as f64 / 480.0 * 1e9).round() as u64)
+        );
+        // 2 x 6000 messages of about 300 bytes: several chunks of about 1 MiB.
+        assert!(summary.chunk_indexes.len() >= 3, "{} chunks", summary.chunk_indexes.len());
+        for chunk in &summary.chunk_indexes {
+            assert_eq!(chunk.compression, "zstd");
+            assert!(chunk.uncompressed_size <= (1 << 20) + 1000, "{}", chunk.uncompressed_size);
+            assert!(chunk.compressed_size < chunk.uncompressed_size / 2, "{chunk:?}");
+            let indexes = summary.read_message_indexes(&bytes, chunk).unwrap();
+            assert_eq!(indexes.len(), 2, "both channels indexed in every chunk");
+        }
+        let indexed: usize = summary
+            .chunk_indexes
+            .iter()
+            .map(|c| summary.read_message_indexes(&bytes, c).unwrap().values().map(Vec::len).sum::<usize>())
+            .sum();
+        assert_eq!(indexed, 2 * n);
+        // Every message and its effort read back through the mcap crate.
+        let mut motor = 0;
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let state = JointState::decode(&m.data).unwrap();
+            let i = m.sequence as usize;
+            assert_eq!(m.log_time, (t.times[i] * 1e9).round() as u64);
+            assert_eq!(state.position, q.row(i).iter().copied().collect::<Vec<_>>());
+            if m.channel.topic == "/motor_states" {
+                assert_eq!(state.effort, effort.row(i).iter().copied().collect::<Vec<_>>());
+                motor += 1;
+            }
+        }
+        assert_eq!(motor, n);
     }
 }

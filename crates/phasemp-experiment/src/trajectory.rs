@@ -98,6 +98,23 @@ pub fn check_names(names: &[String], path: &Path) -> Result<(), TrajectoryError>
     Ok(())
 }
 
+/// Positions must be finite: both readers refuse a NaN or infinite angle.
+pub(crate) fn check_positions(trajectory: &Trajectory) -> Result<(), String> {
+    let q = &trajectory.positions;
+    match (0..q.nrows())
+        .flat_map(|i| (0..q.ncols()).map(move |j| (i, j)))
+        .find(|&(i, j)| !q[(i, j)].is_finite())
+    {
+        Some((i, j)) => Err(format!(
+            "sample {}: position of {} is {}; positions must be finite",
+            i + 1,
+            trajectory.names[j],
+            q[(i, j)]
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
@@ -146,7 +163,10 @@ pub fn write_with(
     check_names(&trajectory.names, path)?;
     match Format::of(path)? {
         Format::Mcap => crate::mcap_io::write_with(path, topic, trajectory, durability),
-        Format::Csv => Ok(crate::csv_io::write(path, trajectory, durability)?),
+        Format::Csv => {
+            crate::csv_io::check_writable(trajectory, path)?;
+            Ok(crate::csv_io::write(path, trajectory, durability)?)
+        }
     }
 }
 
