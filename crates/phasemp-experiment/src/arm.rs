@@ -83,6 +83,17 @@ pub fn write_executed(path: &Path, topic: &str, names: &[String], executed: &Exe
     Ok(())
 }
 
+/// The link angles' topic in an executed trajectory's MCAP: any but
+/// [`MOTOR_TOPIC`], which carries the motor angles in the same file.
+fn check_link_topic(topic: &str) -> Result<(), Error> {
+    if topic == MOTOR_TOPIC {
+        return Err(Error::Usage(format!(
+            "--topic {MOTOR_TOPIC}: that topic carries the executed motor angles; choose another"
+        )));
+    }
+    Ok(())
+}
+
 /// A trajectory as the arm's desired trajectory: exactly [`NJ`] joints at
 /// the file's rate.
 pub fn desired_from(t: &Trajectory, path: &Path) -> Result<DesiredTrajectory, Error> {
@@ -152,6 +163,7 @@ pub fn demo(
     settings: Option<&Path>,
     topic: &str,
 ) -> Result<DemoWritten, Error> {
+    check_link_topic(topic)?;
     let desired = biorob_sim::demonstration(cfg).map_err(|e| {
         let source = settings.map_or("the demonstration settings".into(), |p| p.display().to_string());
         Error::Usage(format!("{source}: not a usable demonstration: {e}"))
@@ -204,11 +216,7 @@ pub fn simulate(
     out: &Path,
 ) -> Result<Executed, Error> {
     Format::of(out)?;
-    if topic == MOTOR_TOPIC {
-        return Err(Error::Usage(format!(
-            "--topic {MOTOR_TOPIC}: that topic carries the executed motor angles; choose another"
-        )));
-    }
+    check_link_topic(topic)?;
     let t = trajectory::read(input, topic)?.select(joints, input)?;
     let desired = desired_from(&t, input)?;
     let model = load_model(model_path)?;
