@@ -16,8 +16,8 @@ use std::path::Path;
 /// Largest text file read: configs, sweep files, arm models, a run's JSON,
 /// JSON lines and CSV tables. They are parsed whole, into several times
 /// their size in memory; the largest phasemp writes, a run's
-/// `records.jsonl`, takes about 25 bytes a rollout, so this holds the
-/// records of ten million rollouts.
+/// `records.jsonl`, takes 0.2-2 kB an iteration in the shipped experiments,
+/// so this holds over 100000 iterations.
 pub const TEXT_LIMIT: u64 = 256 << 20;
 
 /// Largest trajectory file read (MCAP, CSV): read whole into memory, and a

@@ -75,3 +75,30 @@ def test_unreadable_files_raise(tmp_path):
     with pytest.raises(pm.PhasempError, match="topic"):
         pm.save_trajectory(str(tmp_path / "x.mcap"), t, q, NAMES)
         pm.load_trajectory(str(tmp_path / "x.mcap"), topic="/nothing")
+
+
+@pytest.mark.parametrize("ext", ["mcap", "csv"])
+def test_a_fifo_is_refused_at_once(tmp_path, ext):
+    """A FIFO blocks its reader until a writer comes: load_trajectory refuses
+    it, naming it. In a child process killed after a timeout, so that a
+    regression fails instead of hanging the suite."""
+    import os
+    import subprocess
+    import sys
+
+    fifo = tmp_path / f"demo.{ext}"
+    os.mkfifo(fifo)
+    code = "import sys, phasemp_rs as pm; pm.load_trajectory(sys.argv[1])"
+    child = subprocess.run(
+        [sys.executable, "-c", code, str(fifo)], capture_output=True, text=True, timeout=60
+    )
+    assert child.returncode != 0
+    assert "PhasempError" in child.stderr, child.stderr
+    assert f"{fifo}: cannot read the trajectory file: a FIFO (named pipe), not a regular file" in child.stderr
+
+
+def test_a_directory_is_refused(tmp_path):
+    path = tmp_path / "demo.csv"
+    path.mkdir()
+    with pytest.raises(pm.PhasempError, match="a directory, not a regular file"):
+        pm.load_trajectory(str(path))

@@ -318,3 +318,142 @@ fn a_velocity_list_or_shape_joint_that_does_not_fit_the_demonstration() {
     let (t, config) = with_config("[optimizer]\nmode = \"multi_phase_shape\"\n[shape]\njoints = [5]\n");
     optimize_fails(&t, &config, 2, &["e.toml:7:10: shape.joints: expected joint numbers from 1 to 4"]);
 }
+
+/// Long enough for any of these runs to fail on its own; a FIFO read that
+/// blocks is killed after it.
+const BLOCKED: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// Runs `optimize` on `config` within [`BLOCKED`], as [`optimize_fails`].
+fn optimize_fails_within(t: &Tmp, config: &Path, code: i32, text: &str) {
+    let out = t.path("run");
+    let run = phasemp_within(&["optimize", "--config", s(config), "--out", s(&out)], BLOCKED);
+    run.fails(code, text);
+    assert_eq!(run.stderr.lines().count(), 1, "one message: {}", run.stderr);
+    assert!(!out.exists() && !t.path("run.partial").exists(), "a run directory was left");
+}
+
+/// A FIFO as the demonstration or the config would block the read until a
+/// writer comes: it is refused at once, named.
+#[test]
+fn a_fifo_as_demonstration_or_config_is_refused() {
+    let t = Tmp::new();
+    for name in ["demo.mcap", "demo.csv"] {
+        let demo = fifo(&t, name);
+        let config = t.config("e.toml", &demo, "");
+        let says =
+            format!("{}: cannot read the trajectory file: a FIFO (named pipe), not a regular file", s(&demo));
+        optimize_fails_within(&t, &config, 1, &says);
+    }
+    let config = fifo(&t, "fifo.toml");
+    let says =
+        format!("{}: cannot read the config file: a FIFO (named pipe), not a regular file", s(&config));
+    optimize_fails_within(&t, &config, 2, &says);
+    let run = phasemp_within(&["check", "--config", s(&config)], BLOCKED);
+    run.fails(2, &says);
+    let demo_config = fifo(&t, "demo.toml");
+    let out = t.path("demo");
+    let run = phasemp_within(&["demo", "--config", s(&demo_config), "--out", s(&out)], BLOCKED);
+    run.fails(2, "demo.toml: cannot read the demonstration config: a FIFO (named pipe), not a regular file");
+    assert!(!out.exists());
+}
+
+/// `/dev/zero` never ends: as a config or a model file it is refused as the
+/// device it is, not read until memory runs out.
+#[test]
+fn a_device_as_config_or_model_is_refused() {
+    let t = Tmp::new();
+    let zero = Path::new("/dev/zero");
+    optimize_fails_within(
+        &t,
+        zero,
+        2,
+        "/dev/zero: cannot read the config file: a character device, not a regular file",
+    );
+    let (t, config) = with_config("[rollout]\nkind = \"arm\"\nmodel = \"/dev/zero\"\n");
+    optimize_fails_within(
+        &t,
+        &config,
+        1,
+        "cannot read model file /dev/zero: a character device, not a regular file",
+    );
+    let out = t.path("demo");
+    let run = phasemp_within(&["demo", "--model", "/dev/zero", "--out", s(&out)], BLOCKED);
+    run.fails(1, "cannot read model file /dev/zero: a character device, not a regular file");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_directory_as_demonstration_is_refused() {
+    let t = Tmp::new();
+    let demo = t.path("putt.csv");
+    std::fs::create_dir(&demo).unwrap();
+    let config = t.config("e.toml", &demo, "");
+    let says = format!("{}: cannot read the trajectory file: a directory, not a regular file", s(&demo));
+    optimize_fails_within(&t, &config, 1, &says);
+    let run = phasemp_within(&["convert", s(&demo), s(&t.path("out.mcap"))], BLOCKED);
+    run.fails(1, &says);
+}
+
+/// `demo` writes the motor angles on /motor_states: the link angles' topic
+/// must be another, or the file would not read back. Nothing is written.
+#[test]
+fn demo_refuses_the_motor_topic_for_the_link_angles() {
+    let t = Tmp::new();
+    let out = t.path("data");
+    let run = phasemp_within(&["demo", "--out", s(&out), "--topic", "/motor_states"], BLOCKED);
+    run.fails(2, "--topic /motor_states: that topic carries the executed motor angles; choose another");
+    assert!(!out.exists());
+}
+
+/// MCAP log times are unsigned nanoseconds: a negative (or non-finite, or
+/// too late) sample time is refused naming the sample, and no file is
+/// written, where a CSV, which holds any finite time, reads it.
+#[test]
+fn times_an_mcap_cannot_hold_are_refused_on_write() {
+    let t = Tmp::new();
+    for (csv, says) in [
+        (
+            "time,j1\n-0.5,0\n0,1\n0.5,2\n",
+            "topic /joint_states: sample 1 is at -0.5 s; an MCAP file holds times from 0 to below 2^31 s",
+        ),
+        ("time,j1\n0,0\n3e9,1\n", "topic /joint_states: sample 2 is at 3000000000 s"),
+        ("time,j1\n0,0\n1e-10,1\n", "topic /joint_states: samples 1 and 2 are both at 0 ns"),
+    ] {
+        let input = t.file("in.csv", csv);
+        let out = t.path("out.mcap");
+        let run = phasemp_within(&["convert", s(&input), s(&out)], BLOCKED);
+        run.fails(1, &format!("{}: {says}", s(&out)));
+        assert!(!out.exists(), "{csv:?} was written");
+    }
+}
+
+/// A joint name a CSV header cannot hold as it is (a comma, a double
+/// quote, a line break, surrounding white space) is refused on writing a
+/// CSV, and a run from such a demonstration (which writes CSV files) stops
+/// before its first rollout; MCAP keeps any name.
+#[test]
+fn joint_names_a_csv_cannot_hold_are_refused() {
+    use phasemp_experiment::trajectory::{Trajectory, write};
+    let t = Tmp::new();
+    for (name, holds) in
+        [("a,b", "','"), ("say \"a\"", "'\"'"), ("a\nb", "'\\n'"), (" a", "surrounding white space")]
+    {
+        let names = vec!["j1".to_string(), name.to_string()];
+        let q = putt().columns(0, 2).into_owned();
+        let mcap = t.path("names.mcap");
+        write(&mcap, "/joint_states", &Trajectory::at_rate(names, q, RATE)).unwrap();
+        let back = phasemp_experiment::trajectory::read(&mcap, "/joint_states").unwrap();
+        assert_eq!(back.names[1], name, "MCAP keeps the name");
+        let csv = t.path("names.csv");
+        let run = phasemp_within(&["convert", s(&mcap), s(&csv)], BLOCKED);
+        let says = format!(
+            "{}: joint 2 is named {name:?}, which holds {holds}: the header of a CSV trajectory",
+            s(&csv)
+        );
+        run.fails(1, &says);
+        assert!(!csv.exists());
+        let config = t.config("e.toml", &mcap, "");
+        let says = format!("{}: joint 2 is named {name:?}, which holds {holds}", s(&mcap));
+        optimize_fails_within(&t, &config, 1, &says);
+    }
+}
