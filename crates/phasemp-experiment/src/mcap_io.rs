@@ -644,10 +644,10 @@ const LIBRARY: &str = concat!("phasemp ", env!("CARGO_PKG_VERSION"));
 const ZSTD_LEVEL: u32 = 1;
 
 /// How the mcap crate writes phasemp's files: chunks of about 1 MiB of
-/// records, zstd, indexed, with statistics and summary offsets; zstd on the
-/// calling thread, because its multi-threaded frames differ from the
-/// single-threaded ones and the crate's default thread count is the
-/// machine's core count, which would make the bytes depend on the machine.
+/// records, zstd, indexed, with statistics and summary offsets; zstd in its
+/// single-threaded mode on the calling thread, not with the crate's default
+/// of a worker per physical core, so that the chunks do not depend on the
+/// machine's core count.
 fn write_options() -> mcap::WriteOptions {
     mcap::WriteOptions::new()
         .profile(PROFILE)
