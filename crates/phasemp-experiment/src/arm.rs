@@ -27,13 +27,17 @@ pub const JOINT_NAMES: [&str; NJ] = ["joint1", "joint2", "joint3", "joint4"];
 /// Loads the arm model file (MJCF); the error names the file and, for a
 /// malformed file, the element or field.
 pub fn load_model(path: &Path) -> Result<ArmModel, Error> {
-    ArmModel::from_file(path).map_err(sim("loading the arm model"))
+    let xml = crate::input::read_text(path)
+        .map_err(|source| biorob_sim::SimError::Io { path: path.to_path_buf(), source })
+        .map_err(sim("loading the arm model"))?;
+    ArmModel::from_str_at(&xml, path).map_err(sim("loading the arm model"))
 }
 
 /// A fingerprint of a file's bytes (FNV-1a), so a resumed run can tell that
 /// its arm model changed.
 pub fn file_digest(path: &Path) -> Result<String, Error> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the arm model file", e))?;
+    let bytes = crate::input::read_regular(path, crate::input::TEXT_LIMIT)
+        .map_err(|e| IoError::new(path, "cannot read the arm model file", e))?;
     Ok(digest(&bytes))
 }
 
@@ -75,6 +79,17 @@ pub fn write_executed(path: &Path, topic: &str, names: &[String], executed: &Exe
                 Topic { name: MOTOR_TOPIC, trajectory: &motor, effort: Some(&torque) },
             ],
         )?,
+    }
+    Ok(())
+}
+
+/// The link angles' topic in an executed trajectory's MCAP: any but
+/// [`MOTOR_TOPIC`], which carries the motor angles in the same file.
+fn check_link_topic(topic: &str) -> Result<(), Error> {
+    if topic == MOTOR_TOPIC {
+        return Err(Error::Usage(format!(
+            "--topic {MOTOR_TOPIC}: that topic carries the executed motor angles; choose another"
+        )));
     }
     Ok(())
 }
@@ -124,7 +139,7 @@ pub struct DemoWritten {
 /// Reads a demonstration config (TOML with the fields of
 /// [`biorob_sim::DemoConfig`]; every field optional).
 pub fn read_demo_config(path: &Path) -> Result<DemoConfig, ConfigError> {
-    let source = std::fs::read_to_string(path).map_err(|e| ConfigError {
+    let source = crate::input::read_text(path).map_err(|e| ConfigError {
         file: path.to_path_buf(),
         place: None,
         message: format!("cannot read the demonstration config: {e}"),
@@ -148,6 +163,7 @@ pub fn demo(
     settings: Option<&Path>,
     topic: &str,
 ) -> Result<DemoWritten, Error> {
+    check_link_topic(topic)?;
     let desired = biorob_sim::demonstration(cfg).map_err(|e| {
         let source = settings.map_or("the demonstration settings".into(), |p| p.display().to_string());
         Error::Usage(format!("{source}: not a usable demonstration: {e}"))
@@ -200,11 +216,7 @@ pub fn simulate(
     out: &Path,
 ) -> Result<Executed, Error> {
     Format::of(out)?;
-    if topic == MOTOR_TOPIC {
-        return Err(Error::Usage(format!(
-            "--topic {MOTOR_TOPIC}: that topic carries the executed motor angles; choose another"
-        )));
-    }
+    check_link_topic(topic)?;
     let t = trajectory::read(input, topic)?.select(joints, input)?;
     let desired = desired_from(&t, input)?;
     let model = load_model(model_path)?;

@@ -50,6 +50,7 @@ impl Demonstration {
         let path = loaded.resolve(&d.path);
         let file = trajectory::read(&path, &d.topic)?;
         let mut recording = file.select(&d.joints, &path)?;
+        crate::csv_io::check_writable(&recording, &path)?;
         let rate = recording.rate(&path)?;
         let start = recording.times[0];
         recording.times.iter_mut().for_each(|t| *t -= start);
@@ -904,7 +905,7 @@ impl Checkpoint {
     /// edited or replaced) is refused.
     pub fn recover(dir: &Path) -> Result<Self, Error> {
         let path = dir.join(CHECKPOINT);
-        let text = std::fs::read_to_string(&path)
+        let text = crate::input::read_text(&path)
             .map_err(|e| IoError::new(&path, "cannot read the checkpoint", e))?;
         crate::rundir::verify_checkpoint(dir, &path, text.as_bytes())?;
         #[derive(Deserialize)]
@@ -1016,7 +1017,7 @@ impl Checkpoint {
 /// and the byte length they take.
 fn read_records(dir: &Path, n: usize, digest: &str) -> Result<(Vec<Record>, u64), Error> {
     let file = dir.join(RECORDS);
-    let text = std::fs::read_to_string(&file)
+    let text = crate::input::read_text(&file)
         .map_err(|e| IoError::new(&file, "cannot read the run's records", e))?;
     let mut records = Vec::with_capacity(n);
     let mut covered = 0usize;

@@ -97,7 +97,7 @@ impl Marker {
     /// The marker of `dir`, `None` when it has none.
     pub fn read(dir: &Path) -> Result<Option<Self>, Error> {
         let path = dir.join(MARKER);
-        match fs::read_to_string(&path) {
+        match crate::input::read_text(&path) {
             Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| {
                 Error::run_file(
                     &path,
@@ -300,7 +300,7 @@ impl Holder {
 
 /// The pid a lock file names.
 fn named_pid(path: &Path) -> Option<u32> {
-    fs::read_to_string(path).ok()?.trim().parse().ok()
+    crate::input::read_text(path).ok()?.trim().parse().ok()
 }
 
 /// A lock held by this process: removed, and released, when dropped.
