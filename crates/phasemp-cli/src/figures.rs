@@ -219,7 +219,7 @@ struct RunData {
     summary: Summary,
     original: Trajectory,
     optimized: Trajectory,
-    /// Arm runs: the optimized trajectory as the arm executed it.
+    /// Executing plants: the optimized trajectory as the plant executed it.
     executed: Option<Trajectory>,
 }
 
@@ -324,7 +324,7 @@ fn draw_trajectories(run: &RunResults, path: &Path, durability: Durability) -> R
         ));
         if let Some(ex) = &run.executed {
             p.lines.push(line(
-                "optimized, executed by the arm",
+                "optimized, as executed",
                 EXECUTED,
                 &ex.times,
                 ex.positions.column(d).iter().copied(),
@@ -366,7 +366,7 @@ fn draw_velocities(run: &RunResults, path: &Path, durability: Durability) -> Res
         let label = if run.executed.is_some() { "optimized (desired)" } else { "optimized" };
         p.lines.push(line(label, OPTIMIZED, &tp, vp.column(d).iter().copied()));
         if let Some((te, ve)) = &executed {
-            p.lines.push(line("optimized, executed by the arm", EXECUTED, te, ve.column(d).iter().copied()));
+            p.lines.push(line("optimized, as executed", EXECUTED, te, ve.column(d).iter().copied()));
         }
         for (target, crossings) in targets.iter().zip(&crossings) {
             for (c, color, label) in
@@ -485,7 +485,7 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
         let color = PALETTE[k % PALETTE.len()];
         let label = match &run.executed {
             Some(_) => {
-                format!("{} {}x, executed by the arm", run.summary.mode.as_str(), run.summary.target.ratio)
+                format!("{} {}x, as executed", run.summary.mode.as_str(), run.summary.target.ratio)
             }
             None => run.summary.mode.as_str().to_string(),
         };

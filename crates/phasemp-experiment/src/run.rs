@@ -59,14 +59,14 @@ pub struct RunResults<'a> {
     pub original: &'a Trajectory,
     /// `optimized.*`: the optimized trajectory at the recording's rate.
     pub optimized: &'a Trajectory,
-    /// Arm runs: `executed_optimized.*`, the optimized trajectory as the
-    /// arm executed it.
+    /// Executing plants: `executed_optimized.*`, the optimized trajectory
+    /// as the plant executed it.
     pub executed: Option<&'a Trajectory>,
 }
 
 impl<'a> RunResults<'a> {
     /// The trajectory the run's result is measured on: the executed one
-    /// for arm runs, else the optimized one.
+    /// for executing plants, else the optimized one.
     pub fn result(&self) -> &'a Trajectory {
         self.executed.unwrap_or(self.optimized)
     }

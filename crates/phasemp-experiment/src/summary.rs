@@ -6,11 +6,12 @@
 //!   demonstration's); `original` is the primitive's reproduction of the
 //!   demonstration (the optimizer's starting point `mu_0`), `optimized` the
 //!   trajectory of the final policy mean;
-//! - arm rollouts: on executed trajectories at their own rate (480 Hz);
-//!   `original` is the recording (the executed original trajectory, on
-//!   which the target is measured), `optimized` the final policy mean
-//!   executed by the arm (`executed_optimized.csv`), and `executed_initial`
-//!   `mu_0` executed by the arm (`executed_initial.csv`).
+//! - executing plants (a simulator, a robot): on executed trajectories at
+//!   their own rate; `original` is the
+//!   recording (the executed original trajectory, on which the target is
+//!   measured), `optimized` the final policy mean as the plant executed it
+//!   (`executed_optimized.csv`), and `executed_initial` `mu_0` as it
+//!   executed it (`executed_initial.csv`).
 //!
 //! Ratios are optimized over original (`null` where the original is 0).
 
@@ -63,7 +64,7 @@ pub struct Summary {
     /// Which trajectories `original` and `optimized` are, and their steps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured_on: Option<MeasuredOn>,
-    /// Arm runs: metrics and reward of `mu_0` executed by the arm (path
+    /// Executing plants: metrics and reward of `mu_0` as executed (path
     /// deviation to `original`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub executed_initial: Option<Metrics>,
@@ -92,7 +93,7 @@ pub struct Initialization {
     /// CMA-ES: the initial step size `sigma_0` that scales `variance`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_size: Option<f64>,
-    /// Reward of `mu_0` with the run's rollouts (ideal or on the arm).
+    /// Reward of `mu_0` with the run's rollouts.
     pub reward: f64,
     /// `convex`: the plan for ideal tracking the warm start began from.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -193,7 +193,7 @@ fn arm_optimize_writes_executed_trajectories_and_resumes_bit_identically() {
     assert_eq!(f64s(&summary["executed_initial"]["crossing_velocity"]), c0.velocity.as_slice());
     assert!(summary["arm_flags"]["tracked"].as_u64().unwrap() >= 10);
     let figure = fs::read_to_string(whole.join("trajectories.svg")).unwrap();
-    assert!(figure.contains("optimized, executed by the arm"), "the figure lacks the executed optimum");
+    assert!(figure.contains("optimized, as executed"), "the figure lacks the executed optimum");
     let history = fs::read_to_string(whole.join("history.csv")).unwrap();
     assert!(history.lines().next().unwrap().contains(",arm_flagged,"), "{history}");
     assert_eq!(history.lines().count(), 3);
