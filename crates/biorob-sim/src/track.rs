@@ -1,5 +1,6 @@
 //! Tracking a desired joint trajectory with the simulated arm.
 
+use phasemp_core::limits;
 use serde::{Deserialize, Serialize};
 
 use crate::arm::{Arm, ArmState, SolverSettings};
@@ -294,6 +295,29 @@ pub(crate) fn track_in_scene(
     Ok(run.out)
 }
 
+/// Values an executed sample holds: its time, the link and motor angles,
+/// the torques and the desired angles of every joint, and the work so far.
+const VALUES_PER_SAMPLE: usize = 2 + 4 * NJ;
+
+/// The sensor samples of a rollout that ends at `t_end` s, if the
+/// executed trajectory they make fits [`limits::MAX_VALUES`]: a slow rate
+/// or a long trajectory is an error naming them, not an allocation that
+/// fails (aborting the process) or a rollout that never ends.
+fn sensor_samples(desired: &DesiredTrajectory, t_end: f64, rate: f64) -> Result<usize, SimError> {
+    // `as` saturates: an infinite or huge count becomes usize::MAX, refused below.
+    let n = ((t_end * rate + 1e-9).floor() as usize).saturating_add(1);
+    let sizes = [("sensor samples", n), ("values per sample", VALUES_PER_SAMPLE)];
+    limits::check("the executed trajectory", &sizes).map_err(|e| {
+        SimError::InvalidInput(format!(
+            "a desired trajectory of {} samples at rate {} Hz lasts {} s: {e}",
+            desired.positions().len(),
+            desired.rate_hz(),
+            desired.duration()
+        ))
+    })?;
+    Ok(n)
+}
+
 struct Rollout<'a> {
     model: &'a ArmModel,
     desired: &'a DesiredTrajectory,
@@ -317,7 +341,7 @@ impl<'a> Rollout<'a> {
         let c = &model.controller;
         let steps_per_tick = (1.0 / (c.ctrl_rate_hz * model.timestep)).round() as u64;
         let t_end = desired.duration() + opts.extra_time;
-        let n_samples = (t_end * c.sensor_rate_hz + 1e-9).floor() as usize + 1;
+        let n_samples = sensor_samples(desired, t_end, c.sensor_rate_hz)?;
         let mut arm = Arm::new(model, &opts.solver)?;
         let ctrl = Controller::new(model, opts.compensation);
         arm.set_state(&initial_state(model, &ctrl, desired, &opts.initial))?;

@@ -7,6 +7,7 @@
 //! also what keeps the row finite far from every center), the ratio between
 //! neighbouring Gaussians changes by the constant factor `exp(-s^2/h)`.
 
+use crate::limits::{self, LimitError};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
@@ -44,6 +45,9 @@ pub enum BasisError {
     /// The phase-rate variance factor was zero, negative or not finite.
     #[error("phase-rate variance factor k_phi must be finite and > 0, got {0}")]
     BadVarianceFactor(f64),
+    /// The basis would be evaluated at more points than [`limits`] allows.
+    #[error(transparent)]
+    TooLarge(#[from] LimitError),
 }
 
 /// Normalized Gaussian basis with `count` equally spaced centers
@@ -116,10 +120,14 @@ impl GaussianBasis {
 
     /// The phase-rate basis of docs/method.md §2.4 for a movement of `t_steps` samples:
     /// `m` centers `(k-1) T/(m-1)` over `[0, T]`, variance `k_phi * T`.
+    ///
+    /// It is there to be evaluated at every step, a matrix of `T x m`
+    /// values at most, so a `T x m` beyond [`limits::MAX_VALUES`] is an error.
     pub fn phase_rate(t_steps: usize, m: usize, k_phi: f64) -> Result<Self, BasisError> {
         if t_steps < 2 {
             return Err(BasisError::TooFewSteps(t_steps));
         }
+        limits::check("the phase-rate basis", &[("T", t_steps), ("m", m)])?;
         if !(k_phi.is_finite() && k_phi > 0.0) {
             return Err(BasisError::BadVarianceFactor(k_phi));
         }
@@ -217,6 +225,8 @@ impl GaussianBasis {
     /// The basis matrix: row `i` is `psi(points[i])`.
     pub fn matrix(&self, points: &[f64]) -> Result<DMatrix<f64>, BasisError> {
         check_points(points)?;
+        // One row more for the row buffer, so that no points still counts it.
+        limits::check("a basis matrix", &[("points + 1", points.len() + 1), ("functions", self.count)])?;
         let mut m = DMatrix::zeros(points.len(), self.count);
         let mut row = vec![0.0; self.count];
         for (i, &x) in points.iter().enumerate() {
@@ -243,6 +253,7 @@ fn check_points(points: &[f64]) -> Result<(), BasisError> {
 
 /// The shape basis matrix `Psi` of eq. (2): `len(z) x n`, evaluated at phases `z`.
 pub fn shape_basis(z: &[f64], n: usize, variance: f64) -> Result<DMatrix<f64>, BasisError> {
+    limits::check("the shape basis matrix", &[("len(z) + 1", z.len() + 1), ("n", n)])?;
     GaussianBasis::shape(n, variance)?.matrix(z)
 }
 

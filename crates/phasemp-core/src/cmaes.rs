@@ -488,13 +488,11 @@ impl Cmaes {
     }
 
     fn stats(&self, rewards: &[f64], policy_mean_reward: Option<f64>, updated: bool) -> IterationStats {
-        let n = rewards.len() as f64;
-        let mean = rewards.iter().sum::<f64>() / n;
-        let var = rewards.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n;
+        let (mean, std) = crate::rwr::mean_and_std(rewards);
         IterationStats {
             iteration: self.iteration,
             mean_reward: mean,
-            std_reward: var.sqrt(),
+            std_reward: std,
             max_reward: rewards.iter().copied().fold(0.0, f64::max),
             zero_rewards: rewards.iter().filter(|r| **r == 0.0).count(),
             policy_mean_reward,
@@ -610,6 +608,7 @@ fn check_shape(p: usize, samples: usize) -> Result<(), CmaesError> {
     if samples < 2 {
         return Err(CmaesError::TooFewSamples(samples));
     }
+    crate::rwr::check_size(p, samples).map_err(RwrError::from)?;
     Ok(())
 }
 

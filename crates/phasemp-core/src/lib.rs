@@ -38,6 +38,7 @@ pub mod basis;
 pub mod cmaes;
 pub mod crossing;
 pub mod driver;
+pub mod limits;
 pub mod metrics;
 mod nearest;
 pub mod optimizer;

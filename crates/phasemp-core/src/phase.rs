@@ -2,6 +2,7 @@
 //! (single-parameter) phase (docs/method.md §2.4).
 
 use crate::basis::{BasisError, GaussianBasis, PHASE_RANGE, phase_rate_basis};
+use crate::limits;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -77,6 +78,7 @@ pub fn uniform_phase(t_steps: usize) -> Result<Vec<f64>, PhaseError> {
     if t_steps < 2 {
         return Err(BasisError::TooFewSteps(t_steps).into());
     }
+    limits::check("the uniform phase", &[("T", t_steps)]).map_err(BasisError::from)?;
     let last = (t_steps - 1) as f64;
     let mut z: Vec<f64> = (0..t_steps).map(|i| PHASE_RANGE * i as f64 / last).collect();
     z[t_steps - 1] = PHASE_RANGE;

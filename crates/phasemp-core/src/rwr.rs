@@ -14,6 +14,7 @@
 //! assert!((rwr.mean()[0] - 3.0).abs() < 0.1);
 //! ```
 
+use crate::limits::{self, LimitError};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -80,6 +81,10 @@ pub enum RwrError {
         /// Largest jitter tried.
         jitter: f64,
     },
+    /// So many parameters or samples that the covariance or an
+    /// iteration's samples would exceed [`limits::MAX_VALUES`].
+    #[error(transparent)]
+    TooLarge(#[from] LimitError),
 }
 
 /// Box bounds and integrality of each parameter; the projection of docs/method.md §2.7.
@@ -172,6 +177,7 @@ impl RwrSettings {
         if self.samples == 0 {
             return Err(RwrError::NoSamples);
         }
+        check_size(p, self.samples)?;
         check_len("variance", self.variance.len(), p)?;
         check_all_finite("mean", &self.mean)?;
         for (i, &v) in self.variance.iter().enumerate() {
@@ -292,6 +298,7 @@ impl TryFrom<RwrState> for Rwr {
         if s.samples == 0 {
             return Err(RwrError::NoSamples);
         }
+        check_size(p, s.samples)?;
         check_len("covariance rows", s.cov.nrows(), p)?;
         check_len("covariance columns", s.cov.ncols(), p)?;
         s.bounds.check(p)?;
@@ -370,10 +377,10 @@ impl Rwr {
         }
         check_rewards(rewards, mean_reward)?;
         let samples = self.pending.take().expect("checked above");
-        let total: f64 = rewards.iter().sum();
+        let (weighed, total) = weighed(rewards);
         let updated = total > 0.0;
         if updated {
-            self.update(&samples, rewards, total);
+            self.update(&samples, &weighed, total);
         }
         self.record_best(&samples, rewards);
         let stats = self.stats(rewards, mean_reward, updated);
@@ -413,13 +420,11 @@ impl Rwr {
     }
 
     fn stats(&self, rewards: &[f64], policy_mean_reward: Option<f64>, updated: bool) -> IterationStats {
-        let n = rewards.len() as f64;
-        let mean = rewards.iter().sum::<f64>() / n;
-        let var = rewards.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n;
+        let (mean, std) = mean_and_std(rewards);
         IterationStats {
             iteration: self.iteration,
             mean_reward: mean,
-            std_reward: var.sqrt(),
+            std_reward: std,
             max_reward: rewards.iter().copied().fold(0.0, f64::max),
             zero_rewards: rewards.iter().filter(|r| **r == 0.0).count(),
             policy_mean_reward,
@@ -543,6 +548,53 @@ impl Serialize for Lean<'_> {
         }
         .serialize(s)
     }
+}
+
+/// The rewards as eqs. (10)-(11) weigh them, and their sum. The update
+/// depends only on the weights `R_i / sum_j R_j`, not on the rewards'
+/// scale, so finite rewards whose sum overflows (near `f64::MAX`) are
+/// scaled by `2^-k`, `2^k >= S`: exact for every reward that matters (a
+/// power of two scales without rounding), it keeps the sum finite and
+/// gives the weights the unbounded arithmetic would. Other rewards are
+/// used as they are.
+fn weighed(rewards: &[f64]) -> (std::borrow::Cow<'_, [f64]>, f64) {
+    let total: f64 = rewards.iter().sum();
+    if total.is_finite() {
+        return (rewards.into(), total);
+    }
+    let scale = 0.5f64.powi(rewards.len().next_power_of_two().trailing_zeros() as i32);
+    let scaled: Vec<f64> = rewards.iter().map(|r| r * scale).collect();
+    let total = scaled.iter().sum();
+    (scaled.into(), total)
+}
+
+/// Mean and population standard deviation of the rewards, finite for any
+/// finite rewards: when the sum or the squares overflow, computed on the
+/// rewards divided by the largest and scaled back.
+pub(crate) fn mean_and_std(rewards: &[f64]) -> (f64, f64) {
+    let (mean, std) = moments(rewards, 1.0);
+    if mean.is_finite() && std.is_finite() {
+        return (mean, std);
+    }
+    let largest = rewards.iter().copied().fold(0.0, f64::max);
+    let (mean, std) = moments(rewards, largest);
+    (mean * largest, std * largest)
+}
+
+/// Mean and population standard deviation of `rewards / unit`.
+fn moments(rewards: &[f64], unit: f64) -> (f64, f64) {
+    let n = rewards.len() as f64;
+    let mean = rewards.iter().map(|r| r / unit).sum::<f64>() / n;
+    let var = rewards.iter().map(|r| (r / unit - mean) * (r / unit - mean)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// Checks that the covariance (`P x P`) and an iteration's samples
+/// (`S x P`) stay within [`limits::MAX_VALUES`].
+pub(crate) fn check_size(p: usize, samples: usize) -> Result<(), LimitError> {
+    limits::check("the covariance", &[("parameters", p), ("parameters", p)])?;
+    limits::check("an iteration's samples", &[("samples", samples), ("parameters", p)])?;
+    Ok(())
 }
 
 fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrError> {

@@ -277,6 +277,9 @@ pub enum CaseOutcome {
 /// complete, a resume if it was interrupted, else a new run; its timing goes
 /// to `out/times/<name>.json`.
 pub fn run_case(config: &Path, out: &Path, name: &str, options: &RunOptions, alone: bool) -> CaseOutcome {
+    if let Err(e) = check_case_name(name) {
+        return CaseOutcome::Failed(e.to_string());
+    }
     let dir = out.join(name);
     if dir.join(files::SUMMARY).is_file() {
         return CaseOutcome::Skipped;
@@ -307,6 +310,18 @@ pub fn run_case(config: &Path, out: &Path, name: &str, options: &RunOptions, alo
             CaseOutcome::Failed("the run stopped before its last iteration".into())
         }
         Err(e) => CaseOutcome::Failed(crate::error::chain(&e)),
+    }
+}
+
+/// Checks that `name` is one plain path component (no separator, not `.`
+/// or `..`, not empty), so that a case's directory is inside the sweep's.
+pub fn check_case_name(name: &str) -> Result<(), Error> {
+    let mut parts = Path::new(name).components();
+    match (parts.next(), parts.next()) {
+        (Some(std::path::Component::Normal(part)), None) if part == name => Ok(()),
+        _ => Err(Error::Usage(format!(
+            "case name {name:?}: expected one plain path component (no '/', not '.' or '..')"
+        ))),
     }
 }
 

@@ -270,6 +270,14 @@ fn ideal_rewards<'py>(
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let rollout = rollout(mode.get(), &Targets { target, joint, position, crossing, targets }, beta)?;
     let thetas = matrix(thetas, "thetas")?;
+    let p = mode.get().inner.dim();
+    if thetas.ncols() != p {
+        return Err(crate::PhasempError::new_err(format!(
+            "thetas: expected shape (S, {p}), one row of the mode's {p} parameters a sample, got ({}, {})",
+            thetas.nrows(),
+            thetas.ncols()
+        )));
+    }
     let rows: Vec<Vec<f64>> = thetas.row_iter().map(|r| r.iter().copied().collect()).collect();
     let outcomes = py.detach(|| phasemp_core::driver::evaluate_all(&rollout, &rows));
     Ok(to_array1(py, outcomes.iter().map(|o| o.reward).collect()))

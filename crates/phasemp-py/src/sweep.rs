@@ -28,7 +28,8 @@ fn sweep_cases(py: Python<'_>, config: PathBuf, out: PathBuf) -> PyResult<Vec<(S
 /// Runs one case (its config file) into `out/<name>`: nothing if complete,
 /// a resume if interrupted, else a new run. Returns a dict: status
 /// ("skipped", "ran" or "failed"), wall_s, cpu_s (this process's CPU time,
-/// meaningful when it ran one case at a time), error.
+/// meaningful when it ran one case at a time), error. A name that is not
+/// one plain path component raises PhasempError.
 #[pyfunction]
 #[pyo3(signature = (config, out, name, threads = None))]
 fn sweep_run_case<'py>(
@@ -38,6 +39,7 @@ fn sweep_run_case<'py>(
     name: String,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    sweep::check_case_name(&name).map_err(error_with_causes)?;
     let options = RunOptions { threads, ..Default::default() };
     let outcome = py.detach(|| sweep::run_case(&config, &out, &name, &options, true));
     let d = PyDict::new(py);

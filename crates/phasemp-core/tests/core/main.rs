@@ -8,6 +8,7 @@ mod cmaes;
 mod crossing;
 mod experiment;
 mod fit;
+mod limits;
 mod metrics;
 mod params;
 mod phase;

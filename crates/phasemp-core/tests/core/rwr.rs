@@ -519,3 +519,32 @@ fn a_bound_is_a_number_inf_or_minus_inf() {
         assert!(matches!(&e, Err(RwrError::State(m)) if m.contains(bad)), "{bad}: {e:?}");
     }
 }
+
+#[test]
+fn rewards_whose_sum_overflows_weigh_the_samples_by_their_ratios() {
+    // Eqs. (10)-(11) weigh sample i by R_i / sum_j R_j, which no common
+    // factor changes: rewards scaled by 2^1023, finite but summing past
+    // f64::MAX, must give the update of the unscaled ones (bit for bit,
+    // since a power of two scales without rounding) and finite statistics.
+    let rewards = [1.0, 0.5, 0.25, 1.0, 0.75];
+    let huge: Vec<f64> = rewards.iter().map(|r| r * 2f64.powi(1023)).collect();
+    assert!(huge.iter().all(|r| r.is_finite()) && huge.iter().sum::<f64>().is_infinite());
+    let (mut big, mut small) =
+        (rwr(vec![1.0, -2.0], vec![4.0, 1.0], 5, 3), rwr(vec![1.0, -2.0], vec![4.0, 1.0], 5, 3));
+    let samples = big.ask().unwrap();
+    small.ask().unwrap();
+    let stats = big.tell(&huge, None).unwrap();
+    small.tell(&rewards, None).unwrap();
+    assert_eq!(big.mean(), small.mean());
+    assert_eq!(big.cov(), small.cov());
+    let rows: Vec<Vec<f64>> = samples.row_iter().map(|r| r.iter().copied().collect()).collect();
+    let (mean, cov) = closed_form_update(&rows, &rewards, &[1.0, -2.0], 0.0);
+    assert_policy(&big, &mean, &cov, 1e-12);
+    let n = rewards.len() as f64;
+    let plain_mean = rewards.iter().sum::<f64>() / n;
+    let plain_std = (rewards.iter().map(|r| (r - plain_mean).powi(2)).sum::<f64>() / n).sqrt();
+    let scale = 2f64.powi(1023);
+    assert!((stats.mean_reward / scale - plain_mean).abs() < 1e-15, "{}", stats.mean_reward);
+    assert!((stats.std_reward / scale - plain_std).abs() < 1e-15, "{}", stats.std_reward);
+    assert!(Rwr::from_json(&big.to_json()).is_ok(), "the statistics are a valid state");
+}
