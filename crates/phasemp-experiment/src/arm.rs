@@ -11,6 +11,7 @@
 
 use crate::atomic::IoError;
 use crate::config::ConfigError;
+use crate::digest;
 use crate::error::{Error, sim};
 use crate::mcap_io::{self, Topic};
 use crate::trajectory::{self, Format, Trajectory};
@@ -30,20 +31,10 @@ pub fn load_model(path: &Path) -> Result<ArmModel, Error> {
     ArmModel::from_file(path).map_err(sim("loading the arm model"))
 }
 
-/// A fingerprint of a file's bytes (FNV-1a), so a resumed run can tell that
-/// its arm model changed.
+/// A fingerprint of a file's bytes ([`crate::digest`]), so a resumed run
+/// can tell that its arm model changed.
 pub fn file_digest(path: &Path) -> Result<String, Error> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, "cannot read the arm model file", e))?;
-    Ok(digest(&bytes))
-}
-
-/// FNV-1a of `bytes`, as 16 hex digits.
-pub fn digest(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    Ok(digest::file_digest(path).map_err(|e| IoError::new(path, "cannot read the arm model file", e))?)
 }
 
 /// The link angles, motor angles and motor torques of an executed
@@ -230,11 +221,5 @@ mod tests {
         let c = read_demo_config(&path).unwrap();
         assert_eq!((c.seed, c.samples), (3, 1200));
         assert_eq!(c.rate_hz, DemoConfig::default().rate_hz);
-    }
-
-    #[test]
-    fn digest_tells_files_apart() {
-        assert_ne!(digest(b"a"), digest(b"b"));
-        assert_eq!(digest(b""), "cbf29ce484222325");
     }
 }

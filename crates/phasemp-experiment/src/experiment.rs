@@ -6,6 +6,7 @@
 
 use crate::atomic::{self, Durability, IoError};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
+use crate::digest::{self, Fnv, continue_digest};
 use crate::error::{Error, core};
 use crate::plant::{Plant, PlantContext, Plants};
 use crate::trajectory::{self, Trajectory};
@@ -73,20 +74,15 @@ impl Demonstration {
     /// A fingerprint of the recording, so a resumed run can tell that its
     /// demonstration changed.
     pub fn digest(&self) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |bytes: &[u8]| {
-            for b in bytes {
-                h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
-            }
-        };
+        let mut h = Fnv::new();
         for n in &self.recording.names {
-            eat(n.as_bytes());
-            eat(&[0]);
+            h.eat(n.as_bytes());
+            h.eat(&[0]);
         }
         for v in self.recording.times.iter().chain(self.recording.positions.iter()) {
-            eat(&v.to_bits().to_le_bytes());
+            h.eat(&v.to_bits().to_le_bytes());
         }
-        format!("{h:016x}")
+        h.hex()
     }
 }
 
@@ -858,7 +854,7 @@ pub const FORMAT: u32 = 3;
 impl Checkpoint {
     /// The digest of no records.
     pub fn no_records() -> String {
-        crate::arm::digest(b"")
+        digest::digest(b"")
     }
 
     /// Reads the checkpoint in `dir` and its records, dropping a record
@@ -997,15 +993,6 @@ fn read_records(dir: &Path, n: usize, digest: &str) -> Result<(Vec<Record>, u64)
         return Err(Error::run_file(&file, message));
     }
     Ok((records, covered as u64))
-}
-
-/// FNV-1a continued from the state `hex` over `bytes`, as 16 hex digits.
-fn continue_digest(hex: &str, bytes: &[u8]) -> String {
-    let mut h = u64::from_str_radix(hex, 16).unwrap_or(0xcbf2_9ce4_8422_2325);
-    for b in bytes {
-        h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
 }
 
 #[cfg(test)]

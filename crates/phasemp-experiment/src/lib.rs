@@ -9,7 +9,8 @@
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
-//! - [`atomic`]: files and directories that appear whole or not at all.
+//! - [`atomic`]: files and directories that appear whole or not at all;
+//! - [`digest`]: fingerprints of recordings, model files and run records.
 //!
 //! Figures are drawn by the front end that has a plotting library (the
 //! command does, through [`run::RunOptions::figures`]); this crate writes
@@ -24,6 +25,7 @@ pub mod arm;
 pub mod atomic;
 pub mod config;
 pub mod csv_io;
+pub mod digest;
 pub mod error;
 pub mod experiment;
 pub mod mcap_io;

@@ -11,6 +11,7 @@
 //! `PHASEMP_BLESS=1 cargo test -p phasemp-cli --test cli golden`.
 
 use crate::helpers::*;
+use phasemp_experiment::digest::digest;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -85,15 +86,6 @@ fn normalized_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             (name, bytes)
         })
         .collect()
-}
-
-/// FNV-1a of `bytes`, as 16 hex digits.
-fn digest(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
 }
 
 /// `name digest bytes`, one file a line.
