@@ -4,11 +4,12 @@
 //! Strategy: A Tutorial* (2016): positive recombination weights over the
 //! best half of the population, cumulative step-size adaptation, and the
 //! rank-one and rank-`mu` covariance updates. It maximizes the reward: the
-//! samples are ranked by reward, highest first. Sampling, projection onto
-//! the bounds, the best sample, the statistics and the serialized state
-//! (random generator included) work as in [`crate::rwr`], so the driver,
-//! a run's checkpoint and Python take either through
-//! [`crate::optimizer::Optimizer`].
+//! samples are ranked by reward, highest first. Sampling from the
+//! generator held in the state, projection onto the bounds, the pending
+//! samples, the best sample, the statistics and the checks of settings and
+//! saved states are RWR's, shared with [`crate::rwr`]; the update, the step
+//! size and the paths are this module's, so the driver, a run's checkpoint
+//! and Python take either through [`crate::optimizer::Optimizer`].
 //!
 //! Written here rather than taken from the `cmaes` crate: that crate runs
 //! the objective itself (`CMAES::run`, `next`) instead of handing out the
@@ -32,45 +33,20 @@
 //! ```
 
 use crate::rwr::{Best, Bounds, IterationStats, RwrError};
+use crate::search::{Search, Told, Variances, bad, check_all_finite, check_len};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Errors from configuring or driving CMA-ES.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CmaesError {
-    /// Settings with mismatched lengths.
-    #[error("{what} has {got} entries, expected {expected} (one per parameter)")]
-    Length {
-        /// Which setting.
-        what: &'static str,
-        /// Entries given.
-        got: usize,
-        /// Parameters.
-        expected: usize,
-    },
-    /// No parameters.
-    #[error("the parameter vector is empty")]
-    NoParameters,
     /// Fewer than two samples per iteration (the best half must hold one).
     #[error("samples per iteration must be at least 2 for CMA-ES, got {0}")]
     TooFewSamples(usize),
-    /// A setting value out of range.
-    #[error("{what}[{index}] is {value}, expected {expected}")]
-    BadValue {
-        /// Which setting.
-        what: &'static str,
-        /// 0-based entry.
-        index: usize,
-        /// The value.
-        value: f64,
-        /// What was expected.
-        expected: &'static str,
-    },
-    /// Bad bounds, or a reward or call out of turn: the same rules as RWR's.
+    /// Settings, a saved state, bounds, or a reward or call out of turn
+    /// that break the rules RWR's do.
     #[error(transparent)]
     Rwr(#[from] RwrError),
     /// A saved state could not be read.
@@ -118,36 +94,18 @@ impl CmaesSettings {
 
     /// Validates the settings and starts the optimizer.
     pub fn check(self) -> Result<Cmaes, CmaesError> {
+        check_samples(self.samples)?;
+        check_sigma(self.sigma)?;
         let p = self.mean.len();
-        check_shape(p, self.samples)?;
-        check_len("variance", self.variance.len(), p)?;
-        check_all_finite("mean", &self.mean)?;
-        for (i, &v) in self.variance.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad("variance", i, v, "a finite number > 0"));
-            }
-        }
-        if !(self.sigma.is_finite() && self.sigma > 0.0) {
-            return Err(bad("sigma", 0, self.sigma, "a finite number > 0"));
-        }
-        let bounds = self.bounds.clone().unwrap_or_else(|| Bounds::unbounded(p));
-        bounds.check(p)?;
-        Ok(Cmaes {
-            mean: DVector::from_vec(self.mean),
-            sigma: self.sigma,
-            cov: DMatrix::from_diagonal(&DVector::from_vec(self.variance)),
-            path_sigma: DVector::zeros(p),
-            path_c: DVector::zeros(p),
-            samples: self.samples,
-            seed: self.seed,
-            bounds,
-            rng: ChaCha8Rng::seed_from_u64(self.seed),
-            iteration: 0,
-            pending: None,
-            pending_floor: 0.0,
-            history: Vec::new(),
-            best: None,
-        })
+        let search = Search::start(
+            self.mean,
+            self.variance,
+            self.samples,
+            self.seed,
+            self.bounds,
+            Variances::Positive,
+        )?;
+        Ok(Cmaes { search, sigma: self.sigma, path_sigma: DVector::zeros(p), path_c: DVector::zeros(p) })
     }
 }
 
@@ -205,20 +163,10 @@ impl Parameters {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(try_from = "CmaesState")]
 pub struct Cmaes {
-    mean: DVector<f64>,
+    search: Search,
     sigma: f64,
-    cov: DMatrix<f64>,
     path_sigma: DVector<f64>,
     path_c: DVector<f64>,
-    samples: usize,
-    seed: u64,
-    bounds: Bounds,
-    rng: ChaCha8Rng,
-    iteration: usize,
-    pending: Option<DMatrix<f64>>,
-    pending_floor: f64,
-    history: Vec<IterationStats>,
-    best: Option<Best>,
 }
 
 /// The serialized form of [`Cmaes`], before its checks.
@@ -245,48 +193,28 @@ impl TryFrom<CmaesState> for Cmaes {
     type Error = CmaesError;
 
     fn try_from(s: CmaesState) -> Result<Self, CmaesError> {
-        let p = s.mean.len();
-        check_shape(p, s.samples)?;
-        check_len("covariance rows", s.cov.nrows(), p)?;
-        check_len("covariance columns", s.cov.ncols(), p)?;
-        check_len("step-size path", s.path_sigma.len(), p)?;
-        check_len("covariance path", s.path_c.len(), p)?;
-        s.bounds.check(p)?;
-        for (what, values) in [
-            ("mean", s.mean.as_slice()),
-            ("covariance", s.cov.as_slice()),
-            ("step-size path", s.path_sigma.as_slice()),
-            ("covariance path", s.path_c.as_slice()),
-        ] {
-            check_all_finite(what, values)?;
-        }
-        if !(s.sigma.is_finite() && s.sigma > 0.0) {
-            return Err(bad("sigma", 0, s.sigma, "a finite number > 0"));
-        }
-        if let Some(pending) = &s.pending {
-            check_len("pending sample rows", pending.nrows(), s.samples)?;
-            check_len("pending sample columns", pending.ncols(), p)?;
-            check_all_finite("pending samples", pending.as_slice())?;
-        }
-        if let Some(best) = &s.best {
-            check_len("best theta", best.theta.len(), p)?;
-        }
-        Ok(Self {
+        check_samples(s.samples)?;
+        let search = Search {
             mean: s.mean,
-            sigma: s.sigma,
             cov: s.cov,
-            path_sigma: s.path_sigma,
-            path_c: s.path_c,
             samples: s.samples,
             seed: s.seed,
             bounds: s.bounds,
             rng: s.rng,
             iteration: s.iteration,
             pending: s.pending,
-            pending_floor: s.pending_floor,
+            pending_jitter: s.pending_floor,
             history: s.history,
             best: s.best,
-        })
+        }
+        .checked()?;
+        let p = search.mean.len();
+        check_len("step-size path", s.path_sigma.len(), p)?;
+        check_len("covariance path", s.path_c.len(), p)?;
+        check_all_finite("step-size path", s.path_sigma.as_slice())?;
+        check_all_finite("covariance path", s.path_c.as_slice())?;
+        check_sigma(s.sigma)?;
+        Ok(Self { search, sigma: s.sigma, path_sigma: s.path_sigma, path_c: s.path_c })
     }
 }
 
@@ -311,28 +239,29 @@ struct StateRef<'a> {
 
 impl Cmaes {
     fn state_ref<'a>(&'a self, history: &'a [IterationStats]) -> StateRef<'a> {
+        let s = &self.search;
         StateRef {
-            mean: &self.mean,
+            mean: &s.mean,
             sigma: self.sigma,
-            cov: &self.cov,
+            cov: &s.cov,
             path_sigma: &self.path_sigma,
             path_c: &self.path_c,
-            samples: self.samples,
-            seed: self.seed,
-            bounds: &self.bounds,
-            rng: &self.rng,
-            iteration: self.iteration,
-            pending: &self.pending,
-            pending_floor: self.pending_floor,
+            samples: s.samples,
+            seed: s.seed,
+            bounds: &s.bounds,
+            rng: &s.rng,
+            iteration: s.iteration,
+            pending: &s.pending,
+            pending_floor: s.pending_jitter,
             history,
-            best: &self.best,
+            best: &s.best,
         }
     }
 }
 
 impl Serialize for Cmaes {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.state_ref(&self.history).serialize(s)
+        self.state_ref(&self.search.history).serialize(s)
     }
 }
 
@@ -391,23 +320,15 @@ impl Cmaes {
     ///
     /// Asking again before `tell` returns the same samples.
     pub fn ask(&mut self) -> Result<DMatrix<f64>, CmaesError> {
-        if let Some(pending) = &self.pending {
+        if let Some(pending) = &self.search.pending {
             return Ok(pending.clone());
         }
-        let eigen = Eigen::of(&self.cov)?;
-        let p = self.mean.len();
-        let mut samples = DMatrix::zeros(self.samples, p);
-        let mut z = DVector::zeros(p);
-        for k in 0..self.samples {
-            z.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut self.rng));
-            let x = &self.mean + eigen.colour(&z) * self.sigma;
-            let mut theta: Vec<f64> = x.iter().copied().collect();
-            self.bounds.project(&mut theta);
-            samples.row_mut(k).copy_from_slice(&theta);
-        }
-        self.pending = Some(samples.clone());
-        self.pending_floor = eigen.floor;
-        Ok(samples)
+        let eigen = Eigen::of(&self.search.cov)?;
+        let sigma = self.sigma;
+        Ok(self.search.draw(eigen.floor, |mean, z, theta| {
+            let x = mean + eigen.colour(z) * sigma;
+            theta.copy_from_slice(x.as_slice());
+        }))
     }
 
     /// Updates mean, paths, covariance and step size from the rewards of the
@@ -418,33 +339,27 @@ impl Cmaes {
     /// same samples stay pending. If all rewards are 0 nothing can be
     /// ranked and the state is left unchanged (`updated: false`), as RWR does.
     pub fn tell(&mut self, rewards: &[f64], mean_reward: Option<f64>) -> Result<IterationStats, CmaesError> {
-        let samples = self.pending.as_ref().ok_or(RwrError::NotAsked)?;
-        if rewards.len() != samples.nrows() {
-            return Err(RwrError::RewardCount { got: rewards.len(), expected: samples.nrows() }.into());
-        }
-        check_rewards(rewards, mean_reward)?;
-        let eigen = Eigen::of(&self.cov)?;
-        let samples = self.pending.take().expect("checked above");
+        self.search.check_told(rewards, mean_reward)?;
+        let eigen = Eigen::of(&self.search.cov)?;
+        let samples = self.search.take_pending();
         let updated = rewards.iter().any(|r| *r > 0.0);
         if updated {
             self.update(&samples, rewards, &eigen);
         }
-        self.record_best(&samples, rewards);
-        let stats = self.stats(rewards, mean_reward, updated);
-        self.history.push(stats.clone());
-        self.iteration += 1;
-        Ok(stats)
+        let best = ranking(rewards)[0];
+        let told = Told { mean_reward, updated, step_size: Some(self.sigma) };
+        Ok(self.search.finish(&samples, rewards, best, told))
     }
 
     /// One generation of the tutorial's update, with the projected samples'
     /// steps `y_i = (theta_i:lambda - m) / sigma` of the best `mu`.
     fn update(&mut self, samples: &DMatrix<f64>, rewards: &[f64], eigen: &Eigen) {
-        let n = self.mean.len();
-        let par = Parameters::new(n, self.samples);
+        let n = self.search.mean.len();
+        let par = Parameters::new(n, self.search.samples);
         let steps: Vec<DVector<f64>> = ranking(rewards)
             .into_iter()
             .take(par.mu)
-            .map(|i| (samples.row(i).transpose() - &self.mean) / self.sigma)
+            .map(|i| (samples.row(i).transpose() - &self.search.mean) / self.sigma)
             .collect();
         let mut step = DVector::zeros(n);
         for (w, y) in par.weights.iter().zip(&steps) {
@@ -452,7 +367,7 @@ impl Cmaes {
         }
         // c_m = 1: the new mean is the weighted mean of feasible samples,
         // so it stays inside the (convex) box.
-        self.mean += &step * self.sigma;
+        self.search.mean += &step * self.sigma;
         let cs = par.c_sigma;
         self.path_sigma =
             &self.path_sigma * (1.0 - cs) + eigen.whiten(&step) * (cs * (2.0 - cs) * par.mu_eff).sqrt();
@@ -460,12 +375,12 @@ impl Cmaes {
         let cc = par.c_c;
         self.path_c = &self.path_c * (1.0 - cc) + &step * (h_sigma * (cc * (2.0 - cc) * par.mu_eff).sqrt());
         let delta = (1.0 - h_sigma) * cc * (2.0 - cc);
-        let mut cov = &self.cov * (1.0 + par.c_1 * delta - par.c_1 - par.c_mu);
+        let mut cov = &self.search.cov * (1.0 + par.c_1 * delta - par.c_1 - par.c_mu);
         cov.ger(par.c_1, &self.path_c, &self.path_c, 1.0);
         for (w, y) in par.weights.iter().zip(&steps) {
             cov.ger(par.c_mu * w, y, y, 1.0);
         }
-        self.cov = (&cov + cov.transpose()) * 0.5;
+        self.search.cov = (&cov + cov.transpose()) * 0.5;
         self.sigma *= ((cs / par.d_sigma) * (self.path_sigma.norm() / par.chi_n - 1.0)).exp();
     }
 
@@ -473,46 +388,20 @@ impl Cmaes {
     /// tutorial's `h_sigma`), else 0: stalls the rank-one path while the
     /// step size grows fast.
     fn h_sigma(&self, par: &Parameters) -> f64 {
-        let n = self.mean.len() as f64;
-        let age = 2.0 * (self.iteration as f64 + 1.0);
+        let n = self.search.mean.len() as f64;
+        let age = 2.0 * (self.search.iteration as f64 + 1.0);
         let norm = self.path_sigma.norm() / (1.0 - (1.0 - par.c_sigma).powf(age)).sqrt();
         if norm < (1.4 + 2.0 / (n + 1.0)) * par.chi_n { 1.0 } else { 0.0 }
     }
 
-    fn record_best(&mut self, samples: &DMatrix<f64>, rewards: &[f64]) {
-        let i = ranking(rewards)[0];
-        if self.best.as_ref().is_none_or(|b| rewards[i] > b.reward) {
-            let theta = samples.row(i).iter().copied().collect();
-            self.best = Some(Best { theta, reward: rewards[i], iteration: self.iteration });
-        }
-    }
-
-    fn stats(&self, rewards: &[f64], policy_mean_reward: Option<f64>, updated: bool) -> IterationStats {
-        let (mean, std) = crate::rwr::mean_and_std(rewards);
-        IterationStats {
-            iteration: self.iteration,
-            mean_reward: mean,
-            std_reward: std,
-            max_reward: rewards.iter().copied().fold(0.0, f64::max),
-            zero_rewards: rewards.iter().filter(|r| **r == 0.0).count(),
-            policy_mean_reward,
-            updated,
-            jitter: self.pending_floor,
-            best_reward: self.best.as_ref().map_or(0.0, |b| b.reward),
-            step_size: Some(self.sigma),
-        }
-    }
-
     /// The mean `m`.
     pub fn mean(&self) -> &DVector<f64> {
-        &self.mean
+        &self.search.mean
     }
 
     /// The mean projected onto the feasible set (what evaluating `m` means).
     pub fn projected_mean(&self) -> Vec<f64> {
-        let mut theta: Vec<f64> = self.mean.iter().copied().collect();
-        self.bounds.project(&mut theta);
-        theta
+        self.search.projected_mean()
     }
 
     /// The step size `sigma`.
@@ -522,7 +411,7 @@ impl Cmaes {
 
     /// The covariance matrix `C` (the samples' covariance is `sigma^2 C`).
     pub fn cov(&self) -> &DMatrix<f64> {
-        &self.cov
+        &self.search.cov
     }
 
     /// The evolution paths `(p_sigma, p_c)`.
@@ -532,44 +421,43 @@ impl Cmaes {
 
     /// Completed iterations.
     pub fn iteration(&self) -> usize {
-        self.iteration
+        self.search.iteration
     }
 
     /// Samples per iteration, `lambda`.
     pub fn samples(&self) -> usize {
-        self.samples
+        self.search.samples
     }
 
     /// The seed the generator started from.
     pub fn seed(&self) -> u64 {
-        self.seed
+        self.search.seed
     }
 
     /// The feasible set.
     pub fn bounds(&self) -> &Bounds {
-        &self.bounds
+        &self.search.bounds
     }
 
     /// Samples asked and not yet told, if any.
     pub fn pending(&self) -> Option<&DMatrix<f64>> {
-        self.pending.as_ref()
+        self.search.pending.as_ref()
     }
 
     /// Statistics of every completed iteration.
     pub fn history(&self) -> &[IterationStats] {
-        &self.history
+        &self.search.history
     }
 
     /// The best sample so far.
     pub fn best(&self) -> Option<&Best> {
-        self.best.as_ref()
+        self.search.best.as_ref()
     }
 
     /// This optimizer with `history` as its per-iteration statistics, one a
     /// completed iteration (read back from a [`Lean`] state).
     pub fn with_history(mut self, history: Vec<IterationStats>) -> Result<Self, CmaesError> {
-        check_len("history", history.len(), self.iteration)?;
-        self.history = history;
+        self.search.set_history(history)?;
         Ok(self)
     }
 
@@ -593,36 +481,11 @@ fn ranking(rewards: &[f64]) -> Vec<usize> {
     order
 }
 
-fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrError> {
-    let all = rewards.iter().copied().chain(mean_reward);
-    match all.enumerate().find(|(_, r)| !(r.is_finite() && *r >= 0.0)) {
-        Some((index, value)) => Err(RwrError::BadReward { index, value }),
-        None => Ok(()),
-    }
+/// At least two samples, so that the best half holds one.
+fn check_samples(samples: usize) -> Result<(), CmaesError> {
+    if samples < 2 { Err(CmaesError::TooFewSamples(samples)) } else { Ok(()) }
 }
 
-fn check_shape(p: usize, samples: usize) -> Result<(), CmaesError> {
-    if p == 0 {
-        return Err(CmaesError::NoParameters);
-    }
-    if samples < 2 {
-        return Err(CmaesError::TooFewSamples(samples));
-    }
-    crate::rwr::check_size(p, samples).map_err(RwrError::from)?;
-    Ok(())
-}
-
-fn check_all_finite(what: &'static str, values: &[f64]) -> Result<(), CmaesError> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(bad(what, index, values[index], "a finite number")),
-        None => Ok(()),
-    }
-}
-
-fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), CmaesError> {
-    if got == expected { Ok(()) } else { Err(CmaesError::Length { what, got, expected }) }
-}
-
-fn bad(what: &'static str, index: usize, value: f64, expected: &'static str) -> CmaesError {
-    CmaesError::BadValue { what, index, value, expected }
+fn check_sigma(sigma: f64) -> Result<(), RwrError> {
+    if sigma.is_finite() && sigma > 0.0 { Ok(()) } else { Err(bad("sigma", 0, sigma, "a finite number > 0")) }
 }

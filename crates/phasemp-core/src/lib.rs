@@ -51,6 +51,7 @@ pub mod reward;
 pub mod rollout;
 pub mod rwr;
 mod screen;
+mod search;
 pub mod spline;
 pub mod warm;
 

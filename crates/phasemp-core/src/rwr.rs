@@ -14,11 +14,10 @@
 //! assert!((rwr.mean()[0] - 3.0).abs() < 0.1);
 //! ```
 
-use crate::limits::{self, LimitError};
+use crate::limits::LimitError;
+use crate::search::{Search, Told, Variances, bad, check_len};
 use nalgebra::{DMatrix, DVector};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -170,40 +169,18 @@ impl RwrSettings {
 
     /// Validates the settings and starts the optimizer.
     pub fn check(self) -> Result<Rwr, RwrError> {
-        let p = self.mean.len();
-        if p == 0 {
-            return Err(RwrError::NoParameters);
-        }
-        if self.samples == 0 {
-            return Err(RwrError::NoSamples);
-        }
-        check_size(p, self.samples)?;
-        check_len("variance", self.variance.len(), p)?;
-        check_all_finite("mean", &self.mean)?;
-        for (i, &v) in self.variance.iter().enumerate() {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad("variance", i, v, "a finite number >= 0"));
-            }
-        }
         if !(self.min_variance.is_finite() && self.min_variance >= 0.0) {
             return Err(bad("min_variance", 0, self.min_variance, "a finite number >= 0"));
         }
-        let bounds = self.bounds.clone().unwrap_or_else(|| Bounds::unbounded(p));
-        bounds.check(p)?;
-        Ok(Rwr {
-            mean: DVector::from_vec(self.mean),
-            cov: DMatrix::from_diagonal(&DVector::from_vec(self.variance)),
-            samples: self.samples,
-            seed: self.seed,
-            bounds,
-            min_variance: self.min_variance,
-            rng: ChaCha8Rng::seed_from_u64(self.seed),
-            iteration: 0,
-            pending: None,
-            pending_jitter: 0.0,
-            history: Vec::new(),
-            best: None,
-        })
+        let search = Search::start(
+            self.mean,
+            self.variance,
+            self.samples,
+            self.seed,
+            self.bounds,
+            Variances::NonNegative,
+        )?;
+        Ok(Rwr { search, min_variance: self.min_variance })
     }
 }
 
@@ -252,21 +229,11 @@ pub struct Best {
 /// its `float_roundtrip` feature, or floats may come back 1 ulp off).
 /// A saved state is checked when it is read back (dimensions, finiteness),
 /// so a corrupt or hand-edited checkpoint gives an error, not a panic later.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(try_from = "RwrState")]
 pub struct Rwr {
-    mean: DVector<f64>,
-    cov: DMatrix<f64>,
-    samples: usize,
-    seed: u64,
-    bounds: Bounds,
+    search: Search,
     min_variance: f64,
-    rng: ChaCha8Rng,
-    iteration: usize,
-    pending: Option<DMatrix<f64>>,
-    pending_jitter: f64,
-    history: Vec<IterationStats>,
-    best: Option<Best>,
 }
 
 /// The serialized form of [`Rwr`], before its checks.
@@ -291,48 +258,63 @@ impl TryFrom<RwrState> for Rwr {
     type Error = RwrError;
 
     fn try_from(s: RwrState) -> Result<Self, RwrError> {
-        let p = s.mean.len();
-        if p == 0 {
-            return Err(RwrError::NoParameters);
-        }
-        if s.samples == 0 {
-            return Err(RwrError::NoSamples);
-        }
-        check_size(p, s.samples)?;
-        check_len("covariance rows", s.cov.nrows(), p)?;
-        check_len("covariance columns", s.cov.ncols(), p)?;
-        s.bounds.check(p)?;
-        check_all_finite("mean", s.mean.as_slice())?;
-        check_all_finite("covariance", s.cov.as_slice())?;
-        if let Some(pending) = &s.pending {
-            check_len("pending sample rows", pending.nrows(), s.samples)?;
-            check_len("pending sample columns", pending.ncols(), p)?;
-            check_all_finite("pending samples", pending.as_slice())?;
-        }
-        if let Some(best) = &s.best {
-            check_len("best theta", best.theta.len(), p)?;
-        }
-        Ok(Self {
+        let search = Search {
             mean: s.mean,
             cov: s.cov,
             samples: s.samples,
             seed: s.seed,
             bounds: s.bounds,
-            min_variance: s.min_variance,
             rng: s.rng,
             iteration: s.iteration,
             pending: s.pending,
             pending_jitter: s.pending_jitter,
             history: s.history,
             best: s.best,
-        })
+        };
+        Ok(Self { search: search.checked()?, min_variance: s.min_variance })
     }
 }
 
-fn check_all_finite(what: &'static str, values: &[f64]) -> Result<(), RwrError> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(bad(what, index, values[index], "a finite number")),
-        None => Ok(()),
+/// The serialized state, its history given separately (empty for [`Lean`]).
+#[derive(Serialize)]
+struct StateRef<'a> {
+    mean: &'a DVector<f64>,
+    cov: &'a DMatrix<f64>,
+    samples: usize,
+    seed: u64,
+    bounds: &'a Bounds,
+    min_variance: f64,
+    rng: &'a ChaCha8Rng,
+    iteration: usize,
+    pending: &'a Option<DMatrix<f64>>,
+    pending_jitter: f64,
+    history: &'a [IterationStats],
+    best: &'a Option<Best>,
+}
+
+impl Rwr {
+    fn state_ref<'a>(&'a self, history: &'a [IterationStats]) -> StateRef<'a> {
+        let s = &self.search;
+        StateRef {
+            mean: &s.mean,
+            cov: &s.cov,
+            samples: s.samples,
+            seed: s.seed,
+            bounds: &s.bounds,
+            min_variance: self.min_variance,
+            rng: &s.rng,
+            iteration: s.iteration,
+            pending: &s.pending,
+            pending_jitter: s.pending_jitter,
+            history,
+            best: &s.best,
+        }
+    }
+}
+
+impl Serialize for Rwr {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.state_ref(&self.search.history).serialize(s)
     }
 }
 
@@ -342,25 +324,16 @@ impl Rwr {
     /// Asking again before `tell` returns the same samples, so a process that
     /// stopped between the two can resume without drawing new ones.
     pub fn ask(&mut self) -> Result<DMatrix<f64>, RwrError> {
-        if let Some(pending) = &self.pending {
+        if let Some(pending) = &self.search.pending {
             return Ok(pending.clone());
         }
-        let (factor, jitter) = cholesky_with_jitter(&self.cov)?;
-        let p = self.mean.len();
-        let mut samples = DMatrix::zeros(self.samples, p);
-        let (mut eps, mut step) = (DVector::zeros(p), DVector::zeros(p));
-        let mut theta = vec![0.0; p];
-        for i in 0..self.samples {
-            eps.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut self.rng));
+        let (factor, jitter) = cholesky_with_jitter(&self.search.cov)?;
+        let mut step = DVector::zeros(self.search.mean.len());
+        Ok(self.search.draw(jitter, |mean, eps, theta| {
             // `mean + L eps`, computed as the operators compute it, into buffers.
-            step.gemv(1.0, &factor, &eps, 0.0);
-            theta.iter_mut().zip(self.mean.iter().zip(&step)).for_each(|(t, (m, s))| *t = m + s);
-            self.bounds.project(&mut theta);
-            samples.row_mut(i).copy_from_slice(&theta);
-        }
-        self.pending = Some(samples.clone());
-        self.pending_jitter = jitter;
-        Ok(samples)
+            step.gemv(1.0, &factor, eps, 0.0);
+            theta.iter_mut().zip(mean.iter().zip(&step)).for_each(|(t, (m, s))| *t = m + s);
+        }))
     }
 
     /// Updates the policy with the rewards of the pending samples and
@@ -371,120 +344,85 @@ impl Rwr {
     /// same samples stay pending. If all rewards are 0 the policy is left
     /// unchanged (reported as `updated: false`).
     pub fn tell(&mut self, rewards: &[f64], mean_reward: Option<f64>) -> Result<IterationStats, RwrError> {
-        let samples = self.pending.as_ref().ok_or(RwrError::NotAsked)?;
-        if rewards.len() != samples.nrows() {
-            return Err(RwrError::RewardCount { got: rewards.len(), expected: samples.nrows() });
-        }
-        check_rewards(rewards, mean_reward)?;
-        let samples = self.pending.take().expect("checked above");
+        self.search.check_told(rewards, mean_reward)?;
+        let samples = self.search.take_pending();
         let (weighed, total) = weighed(rewards);
         let updated = total > 0.0;
         if updated {
             self.update(&samples, &weighed, total);
         }
-        self.record_best(&samples, rewards);
-        let stats = self.stats(rewards, mean_reward, updated);
-        self.history.push(stats.clone());
-        self.iteration += 1;
-        Ok(stats)
+        let best = first_largest(rewards);
+        Ok(self.search.finish(&samples, rewards, best, Told { mean_reward, updated, step_size: None }))
     }
 
     /// Eqs. (10) and (11), the covariance around the previous mean.
     fn update(&mut self, samples: &DMatrix<f64>, rewards: &[f64], total: f64) {
-        let p = self.mean.len();
+        let s = &mut self.search;
+        let p = s.mean.len();
         let mut mean = DVector::zeros(p);
         let mut cov = DMatrix::zeros(p, p);
         for (i, &r) in rewards.iter().enumerate() {
             let theta = samples.row(i).transpose();
             mean.axpy(r / total, &theta, 1.0);
-            let diff = theta - &self.mean;
+            let diff = theta - &s.mean;
             cov.ger(r / total, &diff, &diff, 1.0);
         }
         cov = (&cov + cov.transpose()) * 0.5;
         for i in 0..p {
             cov[(i, i)] += self.min_variance;
         }
-        self.mean = mean;
-        self.cov = cov;
-    }
-
-    fn record_best(&mut self, samples: &DMatrix<f64>, rewards: &[f64]) {
-        let (i, &r) = rewards
-            .iter()
-            .enumerate()
-            .fold((0, &rewards[0]), |acc, cur| if cur.1 > acc.1 { cur } else { acc });
-        if self.best.as_ref().is_none_or(|b| r > b.reward) {
-            let theta = samples.row(i).iter().copied().collect();
-            self.best = Some(Best { theta, reward: r, iteration: self.iteration });
-        }
-    }
-
-    fn stats(&self, rewards: &[f64], policy_mean_reward: Option<f64>, updated: bool) -> IterationStats {
-        let (mean, std) = mean_and_std(rewards);
-        IterationStats {
-            iteration: self.iteration,
-            mean_reward: mean,
-            std_reward: std,
-            max_reward: rewards.iter().copied().fold(0.0, f64::max),
-            zero_rewards: rewards.iter().filter(|r| **r == 0.0).count(),
-            policy_mean_reward,
-            updated,
-            jitter: self.pending_jitter,
-            best_reward: self.best.as_ref().map_or(0.0, |b| b.reward),
-            step_size: None,
-        }
+        s.mean = mean;
+        s.cov = cov;
     }
 
     /// The policy mean `mu`.
     pub fn mean(&self) -> &DVector<f64> {
-        &self.mean
+        &self.search.mean
     }
 
     /// The policy mean projected onto the feasible set (what evaluating `mu` means).
     pub fn projected_mean(&self) -> Vec<f64> {
-        let mut theta: Vec<f64> = self.mean.iter().copied().collect();
-        self.bounds.project(&mut theta);
-        theta
+        self.search.projected_mean()
     }
 
     /// The policy covariance `Sigma`.
     pub fn cov(&self) -> &DMatrix<f64> {
-        &self.cov
+        &self.search.cov
     }
 
     /// Completed iterations.
     pub fn iteration(&self) -> usize {
-        self.iteration
+        self.search.iteration
     }
 
     /// Samples per iteration.
     pub fn samples(&self) -> usize {
-        self.samples
+        self.search.samples
     }
 
     /// The seed the generator started from.
     pub fn seed(&self) -> u64 {
-        self.seed
+        self.search.seed
     }
 
     /// The feasible set.
     pub fn bounds(&self) -> &Bounds {
-        &self.bounds
+        &self.search.bounds
     }
 
     /// Samples asked and not yet told, if any.
     pub fn pending(&self) -> Option<&DMatrix<f64>> {
-        self.pending.as_ref()
+        self.search.pending.as_ref()
     }
 
     /// Statistics of every completed iteration.
     pub fn history(&self) -> &[IterationStats] {
-        &self.history
+        &self.search.history
     }
 
     /// The best sample so far.
     pub fn best(&self) -> Option<&Best> {
-        self.best.as_ref()
+        self.search.best.as_ref()
     }
 
     /// The whole state as JSON, for a checkpoint. Every number round-trips
@@ -497,8 +435,7 @@ impl Rwr {
     /// completed iteration: for a caller that keeps them itself and saves
     /// the rest with [`Lean`] (whose size does not grow with the iterations).
     pub fn with_history(mut self, history: Vec<IterationStats>) -> Result<Self, RwrError> {
-        check_len("history", history.len(), self.iteration)?;
-        self.history = history;
+        self.search.set_history(history)?;
         Ok(self)
     }
 
@@ -516,38 +453,14 @@ pub struct Lean<'a>(pub &'a Rwr);
 
 impl Serialize for Lean<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        #[derive(Serialize)]
-        struct State<'a> {
-            mean: &'a DVector<f64>,
-            cov: &'a DMatrix<f64>,
-            samples: usize,
-            seed: u64,
-            bounds: &'a Bounds,
-            min_variance: f64,
-            rng: &'a ChaCha8Rng,
-            iteration: usize,
-            pending: &'a Option<DMatrix<f64>>,
-            pending_jitter: f64,
-            history: [IterationStats; 0],
-            best: &'a Option<Best>,
-        }
-        let r = self.0;
-        State {
-            mean: &r.mean,
-            cov: &r.cov,
-            samples: r.samples,
-            seed: r.seed,
-            bounds: &r.bounds,
-            min_variance: r.min_variance,
-            rng: &r.rng,
-            iteration: r.iteration,
-            pending: &r.pending,
-            pending_jitter: r.pending_jitter,
-            history: [],
-            best: &r.best,
-        }
-        .serialize(s)
+        self.0.state_ref(&[]).serialize(s)
     }
+}
+
+/// The first of the largest rewards: the iteration's best sample.
+fn first_largest(rewards: &[f64]) -> usize {
+    let first = (0, &rewards[0]);
+    rewards.iter().enumerate().fold(first, |acc, cur| if cur.1 > acc.1 { cur } else { acc }).0
 }
 
 /// The rewards as eqs. (10)-(11) weigh them, and their sum. The update
@@ -566,43 +479,6 @@ fn weighed(rewards: &[f64]) -> (std::borrow::Cow<'_, [f64]>, f64) {
     let scaled: Vec<f64> = rewards.iter().map(|r| r * scale).collect();
     let total = scaled.iter().sum();
     (scaled.into(), total)
-}
-
-/// Mean and population standard deviation of the rewards, finite for any
-/// finite rewards: when the sum or the squares overflow, computed on the
-/// rewards divided by the largest and scaled back.
-pub(crate) fn mean_and_std(rewards: &[f64]) -> (f64, f64) {
-    let (mean, std) = moments(rewards, 1.0);
-    if mean.is_finite() && std.is_finite() {
-        return (mean, std);
-    }
-    let largest = rewards.iter().copied().fold(0.0, f64::max);
-    let (mean, std) = moments(rewards, largest);
-    (mean * largest, std * largest)
-}
-
-/// Mean and population standard deviation of `rewards / unit`.
-fn moments(rewards: &[f64], unit: f64) -> (f64, f64) {
-    let n = rewards.len() as f64;
-    let mean = rewards.iter().map(|r| r / unit).sum::<f64>() / n;
-    let var = rewards.iter().map(|r| (r / unit - mean) * (r / unit - mean)).sum::<f64>() / n;
-    (mean, var.sqrt())
-}
-
-/// Checks that the covariance (`P x P`) and an iteration's samples
-/// (`S x P`) stay within [`limits::MAX_VALUES`].
-pub(crate) fn check_size(p: usize, samples: usize) -> Result<(), LimitError> {
-    limits::check("the covariance", &[("parameters", p), ("parameters", p)])?;
-    limits::check("an iteration's samples", &[("samples", samples), ("parameters", p)])?;
-    Ok(())
-}
-
-fn check_rewards(rewards: &[f64], mean_reward: Option<f64>) -> Result<(), RwrError> {
-    let all = rewards.iter().copied().chain(mean_reward);
-    match all.enumerate().find(|(_, r)| !(r.is_finite() && *r >= 0.0)) {
-        Some((index, value)) => Err(RwrError::BadReward { index, value }),
-        None => Ok(()),
-    }
 }
 
 /// Lower Cholesky factor of `cov`, adding `jitter * I` (from 1e-12 of the
@@ -624,14 +500,6 @@ fn cholesky_with_jitter(cov: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RwrEr
         jitter *= 10.0;
     }
     Err(RwrError::Covariance { jitter: tried })
-}
-
-fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), RwrError> {
-    if got == expected { Ok(()) } else { Err(RwrError::Length { what, got, expected }) }
-}
-
-fn bad(what: &'static str, index: usize, value: f64, expected: &'static str) -> RwrError {
-    RwrError::BadValue { what, index, value, expected }
 }
 
 /// JSON has no infinities: an unbounded entry is written as the string
