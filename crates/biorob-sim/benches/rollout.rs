@@ -8,25 +8,23 @@
 //!   putt (12,413 physics steps, controller at 1 kHz, sensors at 480 Hz),
 //!   and `track/stop_after_crossing`, stopped shortly after joint 1's
 //!   crossing of 0.1 rad;
-//! - `vb/rollout_mu0`: one whole early-stopped Sec. V-B rollout
-//!   ([`ArmRollout::run`]: the multi-phase trajectory at `mu_0`,
-//!   decompression, tracking until 4 samples after the crossing, crossing
-//!   and reward), the unit of work of `experiments/v_b_double.toml`;
 //! - the putting task: one putt of the default movement towards a hole
 //!   1.5 m away, until the ball stops (what a putt rollout without an
 //!   energy term costs), and with the whole movement.
+//!
+//! A whole Sec. V-B rollout (the multi-phase trajectory, decompression,
+//! tracking stopped after the crossing, reward) is benched where the
+//! pipeline builds it from the shipped config: `arm_rollout` in
+//! `cargo bench -p phasemp-experiment --bench experiment`.
 
 use std::hint::black_box;
-use std::sync::Arc;
 
 use biorob_sim::golf::{GreenSettings, Putt, track_putt};
 use biorob_sim::{
-    Arm, ArmModel, ArmRollout, ArmRolloutSettings, ArmState, DemoConfig, MotorDrive, NJ, SolverSettings,
-    StopCondition, TrackOptions, demonstration, equilibrium_motor_angles, link_matrix, original_trajectory,
-    track,
+    Arm, ArmModel, ArmState, DemoConfig, MotorDrive, NJ, SolverSettings, StopCondition, TrackOptions,
+    demonstration, equilibrium_motor_angles, track,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
-use phasemp_core::prelude::*;
 
 /// The default putt's address pose, rad.
 const ADDRESS: [f64; NJ] = [0.0, 0.5, 0.6, 0.3];
@@ -113,29 +111,5 @@ fn tracking(c: &mut Criterion) {
     g.finish();
 }
 
-/// The Sec. V-B rollout of `experiments/v_b_double.toml` (multi-phase
-/// mode, `N = 20`, `M = 9`, 500 samples, joint 1 through 0.1 rad at twice
-/// its original velocity), built by hand.
-fn sec_vb_rollout(model: Arc<ArmModel>) -> ArmRollout<MultiPhase> {
-    let original = original_trajectory(&model, &DemoConfig::default()).expect("original");
-    let link = link_matrix(&original);
-    let sampled = compress(&link, original.rate_hz, 500).expect("compress");
-    let primitive = Primitive::fit(&sampled.positions, &FitSettings::default()).expect("fit").primitive;
-    let demo = FittedDemo::new(primitive, sampled.dt, 500).expect("demo");
-    let param = MultiPhaseSettings::default().check(&demo).expect("mode");
-    let target = Target::velocity_ratio(&link, 1.0 / original.rate_hz, 0, 0.1, 2.0).expect("target");
-    ArmRollout::new(param, model, target, ArmRolloutSettings::default()).expect("rollout")
-}
-
-fn sec_vb(c: &mut Criterion) {
-    let model = Arc::new(ArmModel::load_default().expect("model"));
-    let rollout = sec_vb_rollout(model);
-    let mu0 = rollout.param().initial_mean();
-    let mut g = c.benchmark_group("vb");
-    g.sample_size(10);
-    g.bench_function("rollout_mu0", |b| b.iter(|| rollout.run(black_box(&mu0)).unwrap()));
-    g.finish();
-}
-
-criterion_group!(benches, physics, tracking, sec_vb);
+criterion_group!(benches, physics, tracking);
 criterion_main!(benches);

@@ -1,8 +1,10 @@
 //! Benchmarks of the pipeline on the shipped experiments, built as the
 //! command builds them (`Setup::new`):
-//! - one Sec. V-B arm rollout of `mu_0` (trajectory, decompression, tracking
-//!   stopped 4 samples after the crossing, crossing and reward) from
-//!   `experiments/v_b_double.toml`; physics alone is benched in biorob-sim;
+//! - `arm_rollout`: one early-stopped Sec. V-B arm rollout of `mu_0`
+//!   (trajectory, decompression, tracking stopped 4 samples after the
+//!   crossing, crossing and reward) from `experiments/v_b_double.toml`, the
+//!   unit of work of a Sec. V-B run; physics and tracking alone are benched
+//!   in biorob-sim (`cargo bench -p biorob-sim --bench rollout`);
 //! - the whole Sec. V-A multi-phase optimization (100 x 50 ideal rollouts)
 //!   on one thread from `experiments/v_a_multi_phase.toml`, without files.
 //!
