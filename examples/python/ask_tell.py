@@ -39,7 +39,7 @@ def execute(trajectory_at_robot_rate):
     return trajectory_at_robot_rate
 
 
-def main(state_path="ask_tell_state.json", iterations=20, samples=30):
+def main(state_path="ask_tell_state.json", iterations=pm.SEC_V_B.iterations, samples=pm.SEC_V_B.samples):
     recording = demonstration()  # what the robot executed when it was taught
     dt, compressed = pm.compress(recording, RATE, 500)
     mode = pm.MultiPhase(pm.fit(compressed), dt=dt)
@@ -53,7 +53,7 @@ def main(state_path="ask_tell_state.json", iterations=20, samples=30):
         print(f"resuming at iteration {rwr.iteration}")
     else:
         lower, upper, integer = mode.bounds()
-        variance = [10.0] * 8 + [50000.0, 0.25]  # the paper's Sec. V-B exploration
+        variance = pm.SEC_V_B.variance(9)  # the paper's Sec. V-B exploration
         rwr = pm.Rwr(mode.initial_mean(), variance, samples, 1, lower, upper, integer)
 
     def rollout(theta):

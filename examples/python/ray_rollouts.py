@@ -45,7 +45,8 @@ class Rollouts:
 
 def optimize(evaluate_batch, mode, iterations, samples, state_path):
     lower, upper, integer = mode.bounds()
-    rwr = pm.Rwr(mode.initial_mean(), [10.0] * 8 + [50000.0, 0.25], samples, 1, lower, upper, integer)
+    variance = pm.SEC_V_B.variance(9)  # the paper's Sec. V-B exploration
+    rwr = pm.Rwr(mode.initial_mean(), variance, samples, 1, lower, upper, integer)
     while rwr.iteration < iterations:
         stats = rwr.tell(evaluate_batch(rwr.ask()))
         with open(state_path + ".tmp", "w") as f:  # a checkpoint every iteration

@@ -17,6 +17,7 @@ mod modes;
 mod optimizer;
 mod plan;
 mod plant;
+mod presets;
 mod putt;
 mod sweep;
 mod warm;
@@ -52,6 +53,7 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     modes::register(m)?;
     optimizer::register(m)?;
     plan::register(m)?;
+    presets::register(m)?;
     warm::register(m)?;
     putt::register(m)?;
     sweep::register(m)?;

@@ -201,7 +201,27 @@ def ideal_rewards(
 ) -> Array:
     """Rewards of every row of thetas, in parallel without the GIL; targets as ideal_reward."""
 
-class Rwr:
+class Optimizer:
+    """What Rwr and Cmaes share (their base class): ask/tell, the mean, the samples' covariance, the state."""
+
+    def ask(self) -> Array:
+        """Projected samples of this iteration, (samples, P); the same until tell()."""
+    def tell(self, rewards: ArrayLike, mean_reward: Optional[float] = None) -> dict[str, Union[int, float, bool, None]]:
+        """Update with one reward (finite, >= 0, higher is better) per sample; returns the
+        iteration's statistics (step_size: CMA-ES's new sigma)."""
+    @property
+    def mean(self) -> Array: ...
+    @property
+    def cov(self) -> Array:
+        """The samples' covariance: RWR's Sigma, CMA-ES's sigma^2 C."""
+    @property
+    def iteration(self) -> int: ...
+    @property
+    def best(self) -> Optional[Tuple[Array, float, int]]: ...
+    def projected_mean(self) -> Array: ...
+    def state(self) -> str: ...
+
+class Rwr(Optimizer):
     """Reward-weighted regression with ask/tell; state() / from_state() resume bit-identically."""
 
     def __init__(
@@ -215,24 +235,10 @@ class Rwr:
         integer: Optional[Sequence[bool]] = None,
         min_variance: float = 0.0,
     ) -> None: ...
-    def ask(self) -> Array:
-        """Projected samples of this iteration, (samples, P); the same until tell()."""
-    def tell(self, rewards: ArrayLike, mean_reward: Optional[float] = None) -> dict[str, Union[int, float, bool, None]]:
-        """Update with one reward (finite, >= 0) per sample; returns the iteration's statistics."""
-    @property
-    def mean(self) -> Array: ...
-    @property
-    def cov(self) -> Array: ...
-    @property
-    def iteration(self) -> int: ...
-    @property
-    def best(self) -> Optional[Tuple[Array, float, int]]: ...
-    def projected_mean(self) -> Array: ...
-    def state(self) -> str: ...
     @staticmethod
     def from_state(state: str) -> "Rwr": ...
 
-class Cmaes:
+class Cmaes(Optimizer):
     """CMA-ES over N(mean, sigma^2 C), ranked by reward, with the ask/tell, bounds and state of Rwr.
 
     cov_diag is the diagonal of the initial C, sigma the initial step size: the first samples
@@ -250,15 +256,6 @@ class Cmaes:
         integer: Optional[Sequence[bool]] = None,
         sigma: float = 1.0,
     ) -> None: ...
-    def ask(self) -> Array:
-        """Projected samples of this iteration, (samples, P); the same until tell()."""
-    def tell(self, rewards: ArrayLike, mean_reward: Optional[float] = None) -> dict[str, Union[int, float, bool, None]]:
-        """Update with one reward (finite, >= 0, higher is better) per sample; statistics with step_size."""
-    @property
-    def mean(self) -> Array: ...
-    @property
-    def cov(self) -> Array:
-        """The samples' covariance sigma^2 C."""
     @property
     def cov_matrix(self) -> Array:
         """The covariance matrix C."""
@@ -267,14 +264,30 @@ class Cmaes:
     @property
     def paths(self) -> Tuple[Array, Array]:
         """The evolution paths (p_sigma, p_c)."""
-    @property
-    def iteration(self) -> int: ...
-    @property
-    def best(self) -> Optional[Tuple[Array, float, int]]: ...
-    def projected_mean(self) -> Array: ...
-    def state(self) -> str: ...
     @staticmethod
     def from_state(state: str) -> "Cmaes": ...
+
+class Preset:
+    """One experiment of the paper: the multi-phase mode's initial variances and the budget."""
+
+    @property
+    def alpha_variance(self) -> float: ...
+    @property
+    def t_variance(self) -> float:
+        """Initial variance of T, in steps^2."""
+    @property
+    def lambda_variance(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def samples(self) -> int: ...
+    def variance(self, m: int = 9) -> Array:
+        """The initial covariance diagonal [alpha_2..alpha_m, T, lambda]."""
+
+SEC_V_A: Preset
+"""Sec. V-A, ideal tracking: variances 10 (alpha), 1000 (T), 0.1 (lambda); 100 x 50."""
+SEC_V_B: Preset
+"""Sec. V-B, on the arm: variances 10 (alpha), 50000 (T), 0.25 (lambda); 20 x 30."""
 
 def load_trajectory(path: str, topic: str = "/joint_states") -> Tuple[Array, Array, list[str]]:
     """Read a .mcap (sensor_msgs/msg/JointState on `topic`) or .csv trajectory: (times, positions, names)."""
