@@ -24,16 +24,28 @@ use thiserror::Error;
 /// 30 samples of 37 parameters) hold under 10^5.
 pub const MAX_VALUES: usize = 1 << 28;
 
-/// A request for more values than [`MAX_VALUES`].
+/// A request for more values than [`MAX_VALUES`] (boxed, so that the
+/// error enums that carry it stay small; its fields read through it).
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error("{what}: {}, {}, more than the limit of {MAX_VALUES} values (2 GiB)", named(.sizes), counted(.values))]
-pub struct LimitError {
+#[error("{}: {}, {}, more than the limit of {MAX_VALUES} values (2 GiB)", .0.what, named(&.0.sizes), counted(&.0.values))]
+pub struct LimitError(Box<Request>);
+
+/// What a [`LimitError`] refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Request {
     /// What would have been allocated.
     pub what: String,
     /// The sizes it was asked for by, each with its name as the caller knows it.
     pub sizes: Vec<(String, usize)>,
     /// Their product, the values asked for; `None` when it overflows `usize`.
     pub values: Option<usize>,
+}
+
+impl std::ops::Deref for LimitError {
+    type Target = Request;
+    fn deref(&self) -> &Request {
+        &self.0
+    }
 }
 
 fn named(sizes: &[(String, usize)]) -> String {
@@ -54,10 +66,10 @@ pub fn check(what: &str, sizes: &[(&str, usize)]) -> Result<usize, LimitError> {
     let values = sizes.iter().try_fold(1usize, |product, (_, n)| product.checked_mul(*n));
     match values {
         Some(v) if v <= MAX_VALUES => Ok(v),
-        _ => Err(LimitError {
+        _ => Err(LimitError(Box::new(Request {
             what: what.to_string(),
             sizes: sizes.iter().map(|(name, n)| (name.to_string(), *n)).collect(),
             values,
-        }),
+        }))),
     }
 }
