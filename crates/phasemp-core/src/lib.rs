@@ -38,6 +38,7 @@ pub mod basis;
 pub mod cmaes;
 pub mod crossing;
 pub mod driver;
+pub mod limits;
 pub mod metrics;
 mod nearest;
 pub mod optimizer;
@@ -50,6 +51,7 @@ pub mod reward;
 pub mod rollout;
 pub mod rwr;
 mod screen;
+mod search;
 pub mod spline;
 pub mod warm;
 

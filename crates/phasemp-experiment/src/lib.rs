@@ -13,7 +13,8 @@
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
 //! - [`summary`]: what a run measured;
 //! - [`atomic`]: files and directories that appear whole or not at all;
-//! - [`input`]: the files a user names, read only if regular and of a bounded size.
+//! - [`input`]: the files a user names, read only if regular and of a bounded size;
+//! - [`digest`]: fingerprints of recordings, model files and run records.
 //!
 //! Figures are drawn by the front end that has a plotting library (the
 //! command does, through [`run::RunOptions::figures`]); this crate writes
@@ -28,6 +29,7 @@ pub mod arm;
 pub mod atomic;
 pub mod config;
 pub mod csv_io;
+pub mod digest;
 pub mod error;
 pub mod experiment;
 pub mod input;

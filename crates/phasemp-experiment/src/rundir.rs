@@ -81,7 +81,7 @@ pub struct Marker {
 impl Marker {
     /// The marker of `maker` for a directory made from `inputs`.
     pub fn new(maker: Maker, inputs: &[&[u8]]) -> Self {
-        let mut id = crate::arm::digest(maker.command().as_bytes());
+        let mut id = crate::digest::digest(maker.command().as_bytes());
         for input in inputs {
             id = continue_digest(&id, &[0]);
             id = continue_digest(&id, input);
@@ -582,7 +582,7 @@ pub fn open(dir: &Path, marker: &Marker, lock: Option<&str>) -> Result<Option<Lo
 
 /// The digest a run's marker records for a checkpoint file of `bytes`.
 fn checkpoint_digest(bytes: &[u8]) -> String {
-    crate::arm::digest(bytes)
+    crate::digest::digest(bytes)
 }
 
 /// Records in the marker of the run directory `work` that the checkpoint
