@@ -165,3 +165,17 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
         phasemp(&["check", "--config", s(&config)]).fails(2, says);
     }
 }
+
+#[test]
+fn a_plant_without_settings_refuses_every_rollout_option() {
+    let t = Tmp::new();
+    for (kind, model) in [("ideal", ""), ("arm", "\nmodel = \"../data/biorob.xml\"")] {
+        let config = shipped_putt(&t, &format!("{kind}_options.toml"), |text| {
+            let start = text.find("[rollout]").unwrap();
+            let head = text[..start].replace("kind = \"putt\"\nbeta_distance = 2.0", "kind = \"velocity\"");
+            format!("{head}[rollout]\nkind = \"{kind}\"{model}\n\n[rollout.options]\nhole_distance = 1.5\n")
+        });
+        phasemp(&["check", "--config", s(&config)])
+            .fails(2, "rollout.options.hole_distance: unknown field `hole_distance`");
+    }
+}

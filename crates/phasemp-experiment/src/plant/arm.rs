@@ -33,6 +33,7 @@ pub(super) struct ArmParts {
 /// `../data/biorob.xml` next to the config), the demonstration's rate as
 /// the robot rate; the demonstration must have the arm's joints.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    context.no_options()?;
     Ok(Box::new(Arm { parts: ArmParts::build(context)? }))
 }
 

@@ -16,6 +16,7 @@ pub struct Ideal {
 
 /// Builds the `ideal` plant.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    context.no_options()?;
     let param = context.param.clone();
     for target in context.targets {
         target.check(param.joints()).map_err(core("building the rollouts"))?;

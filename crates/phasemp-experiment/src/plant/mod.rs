@@ -144,6 +144,18 @@ impl PlantContext<'_> {
     }
 }
 
+impl PlantContext<'_> {
+    /// An error naming the first key of `[rollout.options]`, for a plant
+    /// that has no settings of its own.
+    pub fn no_options(&self) -> Result<(), ConfigError> {
+        /// No settings: every key is unknown.
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct NoOptions {}
+        self.options::<NoOptions>().map(|_| ())
+    }
+}
+
 /// Builds a plant of one kind.
 pub type BuildPlant = fn(&PlantContext) -> Result<Box<dyn Plant>, Error>;
 
