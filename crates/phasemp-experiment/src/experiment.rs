@@ -419,7 +419,7 @@ impl Setup {
 /// A run's rollouts: `theta` executed by the plant, rewarded by the task.
 impl Evaluator for Setup {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
-        self.task.score(&self.plant.rollout(theta))
+        self.task.score(self.plant.rollout(theta))
     }
 }
 
@@ -433,7 +433,7 @@ impl Setup {
     /// errors name it `what`.
     pub fn execute(&self, theta: &[f64], what: &str) -> Result<Scored, Error> {
         let execution = self.plant.execute(theta, what)?;
-        let outcome = self.task.score(&execution.measured);
+        let outcome = self.task.score(execution.measured.clone());
         Ok(Scored { execution, outcome })
     }
 }

@@ -145,7 +145,11 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
         ("hole_distance = 1.5", "hole_distance = 9.0", "lies beyond the green (8 m long, 4 m wide)"),
         ("stimpmeter = 3.05", "stimpmeter = -3.05", "rollout.options.stimpmeter: is -3.05"),
         ("stimpmeter = 3.05", "stimp = 3.05", "rollout.options.stimp: unknown field `stimp`"),
-        ("kind = \"putt\"\nmodel", "kind = \"arm\"\nmodel", "reward.kind: is \"putt\", which needs the ball"),
+        (
+            "kind = \"putt\"\nmodel = \"../data/biorob.xml\"\n\n[rollout.options]\nhole_distance = 1.5\nstimpmeter = 3.05",
+            "kind = \"arm\"\nmodel = \"../data/biorob.xml\"",
+            "reward.kind: is \"putt\", which needs the ball's roll on a green (signal \"ball\"); rollout.kind = \"arm\" reports motor_energy",
+        ),
         (
             "kind = \"putt\"\nbeta_distance = 2.0",
             "energy_weight = 1.0",
@@ -157,7 +161,8 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
             assert!(text.contains(from), "{from}");
             let text = text.replace(from, to);
             if says.contains("ideal") {
-                text.replace("kind = \"putt\"\nmodel", "kind = \"ideal\"\nmodel")
+                let rollout = "kind = \"putt\"\nmodel = \"../data/biorob.xml\"\n\n[rollout.options]\nhole_distance = 1.5\nstimpmeter = 3.05";
+                text.replace(rollout, "kind = \"ideal\"")
             } else {
                 text
             }

@@ -45,10 +45,11 @@ impl Energy {
 }
 
 impl Task for Energy {
-    fn score(&self, measured: &Measured) -> Outcome {
+    fn score(&self, measured: Measured) -> Outcome {
+        let factor = measured.signals.get::<MotorEnergy>().map(|e| self.factor(e));
         let mut outcome = self.task.score(measured);
-        if let Some(energy) = measured.signals.get::<MotorEnergy>() {
-            outcome.reward *= self.factor(energy);
+        if let Some(factor) = factor {
+            outcome.reward *= factor;
         }
         outcome
     }

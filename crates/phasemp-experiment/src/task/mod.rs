@@ -22,8 +22,9 @@ use phasemp_core::prelude::*;
 /// What turns a rollout's measurements into its reward.
 pub trait Task: Send + Sync {
     /// The outcome (reward, status, crossings) of a rollout that measured
-    /// `measured`; a failed measurement scores 0.
-    fn score(&self, measured: &Measured) -> Outcome;
+    /// `measured` (taken whole: the crossings move into the outcome); a
+    /// failed measurement scores 0.
+    fn score(&self, measured: Measured) -> Outcome;
 
     /// What the task adds to a run's outputs.
     fn extension(&self) -> Option<&dyn Extension> {

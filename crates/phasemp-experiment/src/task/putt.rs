@@ -27,13 +27,15 @@ impl Putt {
 }
 
 impl Task for Putt {
-    fn score(&self, measured: &Measured) -> Outcome {
+    fn score(&self, measured: Measured) -> Outcome {
+        let measured_crossings = measured.crossings.is_ok();
+        let ball = measured.signals.get::<PuttResult>().map(|b| b.reward(self.beta_distance));
         let mut outcome = self.velocity.score(measured);
-        if measured.crossings.is_err() || outcome.status == Status::NonFinite {
+        if !measured_crossings || outcome.status == Status::NonFinite {
             return outcome;
         }
-        match measured.signals.get::<PuttResult>() {
-            Some(ball) => outcome.reward = ball.reward(self.beta_distance),
+        match ball {
+            Some(reward) => outcome.reward = reward,
             None => return Outcome::failed("the plant reported no ball"),
         }
         outcome

@@ -20,9 +20,9 @@ impl Velocity {
 }
 
 impl Task for Velocity {
-    fn score(&self, measured: &Measured) -> Outcome {
-        match &measured.crossings {
-            Ok(crossings) => Outcome::from_crossings(crossings.clone(), &self.targets, self.beta),
+    fn score(&self, measured: Measured) -> Outcome {
+        match measured.crossings {
+            Ok(crossings) => Outcome::from_crossings(crossings, &self.targets, self.beta),
             Err(failure) => failure.outcome(),
         }
     }
