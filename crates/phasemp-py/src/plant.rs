@@ -1,7 +1,8 @@
 //! A Python callable as a run's plant: `run_experiment(..., plants={"sim":
 //! execute})` with `rollout.kind = "sim"` in the config. The callable gets
 //! the desired trajectory and returns what the robot or simulator executed;
-//! the crossing and the reward are measured on that, as on the arm.
+//! the crossing of every target is measured on that, and the run's task
+//! rewards it (several targets and later crossings included).
 
 use crate::convert::{matrix, to_array2};
 use nalgebra::DMatrix;
