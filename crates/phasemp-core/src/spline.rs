@@ -2,6 +2,7 @@
 //! compress a demonstration to `T0` samples, decompress an optimized
 //! primitive to the robot's rate.
 
+use crate::limits::{self, LimitError};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
@@ -61,6 +62,9 @@ pub enum SplineError {
         /// What was given.
         value: f64,
     },
+    /// The samples asked for would hold more values than [`limits`] allows.
+    #[error(transparent)]
+    TooLarge(#[from] LimitError),
 }
 
 /// A natural cubic spline (zero second derivative at both ends) through
@@ -215,10 +219,6 @@ fn second_derivatives(x: &[f64], y: &DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
-/// The most samples `compress` and `decompress` produce: a guard against
-/// a rate or length that would exhaust memory.
-pub const MAX_SAMPLES: usize = 100_000_000;
-
 /// A trajectory sampled at a fixed step: `positions` is `T x D`, sample `t`
 /// (0-based) at time `t * dt`.
 #[derive(Debug, Clone, PartialEq)]
@@ -231,12 +231,14 @@ pub struct Sampled {
 
 /// Compresses a recording of `n` samples at `rate` Hz to `t0` samples equally
 /// spaced from its first to its last sample (docs/method.md §2.6):
-/// `dt = (n-1)/rate / (t0-1)`.
+/// `dt = (n-1)/rate / (t0-1)`. The `t0` samples of every joint are counted
+/// against [`limits::MAX_VALUES`] before they are allocated.
 pub fn compress(recording: &DMatrix<f64>, rate: f64, t0: usize) -> Result<Sampled, SplineError> {
     check_rate(rate)?;
-    if !(2..=MAX_SAMPLES).contains(&t0) {
-        return Err(SplineError::BadArgument { what: "T0", expected: "from 2 to 10^8", value: t0 as f64 });
+    if t0 < 2 {
+        return Err(SplineError::BadArgument { what: "T0", expected: "at least 2", value: t0 as f64 });
     }
+    limits::check("the compressed trajectory", &[("T0", t0), ("joints", recording.ncols())])?;
     let n = recording.nrows();
     let times: Vec<f64> = (0..n).map(|i| i as f64 / rate).collect();
     let spline = NaturalCubicSpline::new(&times, recording)?;
@@ -248,7 +250,9 @@ pub fn compress(recording: &DMatrix<f64>, rate: f64, t0: usize) -> Result<Sample
 
 /// Decompresses a primitive's `T` samples at step `dt` to `rate` Hz: the
 /// spline through them at times `(t-1) dt`, evaluated at `k / rate` for every
-/// such time in `[0, (T-1) dt]` (docs/method.md §2.6).
+/// such time in `[0, (T-1) dt]` (docs/method.md §2.6). Those samples of
+/// every joint are counted against [`limits::MAX_VALUES`] before they are
+/// allocated.
 pub fn decompress(samples: &Sampled, rate: f64) -> Result<DMatrix<f64>, SplineError> {
     check_rate(rate)?;
     let dt = samples.dt;
@@ -260,15 +264,13 @@ pub fn decompress(samples: &Sampled, rate: f64) -> Result<DMatrix<f64>, SplineEr
     let spline = NaturalCubicSpline::new(&knots, &samples.positions)?;
     let duration = knots[t - 1];
     // A relative slack so that an exact multiple of 1/rate is not lost to rounding.
-    let count = (duration * rate * (1.0 + 1e-12)).floor() + 1.0;
-    if count > MAX_SAMPLES as f64 {
-        return Err(SplineError::BadArgument {
-            what: "decompressed samples",
-            expected: "at most 10^8",
-            value: count,
-        });
-    }
-    let count = count as usize;
+    // `as` saturates: a count beyond usize is usize::MAX, which the limit refuses.
+    let count = ((duration * rate * (1.0 + 1e-12)).floor() + 1.0) as usize;
+    // The sample times and the spline's evaluation: one value per sample and joint, and the times.
+    limits::check(
+        "the decompressed trajectory",
+        &[("samples", count), ("joints + 1", samples.positions.ncols() + 1)],
+    )?;
     let times: Vec<f64> = (0..count).map(|k| (k as f64 / rate).min(duration)).collect();
     spline.eval(&times)
 }

@@ -174,3 +174,28 @@ fn bad_arguments_are_named_in_the_error() {
         assert!(matches!(e, Err(SplineError::BadArgument { what: "dt", .. })), "dt {dt}: {e:?}");
     }
 }
+
+/// The samples `compress` and `decompress` would make are counted with
+/// every joint against the core's limit before they are allocated: a
+/// request over it is `TooLarge`, naming its sizes, whatever count of
+/// samples alone it asks for.
+#[test]
+fn compress_and_decompress_are_bounded_by_the_core_limit() {
+    use phasemp_core::limits::MAX_VALUES;
+    let y = DMatrix::from_element(3, 4, 1.0);
+    // Just over the limit for 4 joints (and their times), far under 10^8 samples.
+    let samples = MAX_VALUES / 5 + 1;
+    let dt = (samples - 1) as f64 / 480.0 / 2.0;
+    let e = decompress(&Sampled { dt, positions: y.clone() }, 480.0).unwrap_err();
+    let SplineError::TooLarge(limit) = &e else { panic!("{e:?}") };
+    assert_eq!(limit.sizes, vec![("samples".to_string(), samples), ("joints + 1".to_string(), 5)]);
+    assert!(e.to_string().contains("the decompressed trajectory"), "{e}");
+    let e = compress(&y, 480.0, MAX_VALUES / 4 + 1).unwrap_err();
+    let SplineError::TooLarge(limit) = &e else { panic!("{e:?}") };
+    assert_eq!(limit.sizes[1], ("joints".to_string(), 4));
+    // A rate that would overflow the count is refused the same way.
+    let e = decompress(&Sampled { dt: 1.0, positions: y.clone() }, 1e300).unwrap_err();
+    assert!(matches!(e, SplineError::TooLarge(ref l) if l.values.is_none()), "{e:?}");
+    // Within the limit it decompresses: 4 joints over 1 s at 480 Hz.
+    assert_eq!(decompress(&Sampled { dt: 0.5, positions: y }, 480.0).unwrap().shape(), (481, 4));
+}
