@@ -70,6 +70,15 @@ impl Default for DemoConfig {
 /// checked before anything is allocated.
 pub const MAX_DEMO_SAMPLES: usize = 1_000_000;
 
+/// Highest `rate_hz`: the tremor's filter starts [`TREMOR_BURN_IN`] s early,
+/// at the rate of the samples, so this bounds those samples to
+/// [`MAX_DEMO_SAMPLES`] too.
+pub const MAX_DEMO_RATE_HZ: f64 = MAX_DEMO_SAMPLES as f64 / TREMOR_BURN_IN;
+
+/// Seconds of tremor generated and dropped before the first sample, so that
+/// the low-pass filter has settled.
+const TREMOR_BURN_IN: f64 = 2.0;
+
 impl DemoConfig {
     fn validate(&self) -> Result<(), SimError> {
         let bad = |m: &str| Err(SimError::InvalidInput(format!("demo config: {m}")));
@@ -78,6 +87,12 @@ impl DemoConfig {
             return bad(&format!(
                 "rate_hz must be positive and samples from 2 to {MAX_DEMO_SAMPLES}, got {}",
                 self.samples
+            ));
+        }
+        if self.rate_hz > MAX_DEMO_RATE_HZ {
+            return bad(&format!(
+                "rate_hz is {}, expected at most {MAX_DEMO_RATE_HZ} Hz (the tremor's {TREMOR_BURN_IN} s of burn-in are generated at that rate)",
+                self.rate_hz
             ));
         }
         let k = &self.joint1_keyframes;
@@ -143,7 +158,7 @@ fn min_jerk_path(keys: &[[f64; 2]], t: f64) -> f64 {
 /// Smoothed tremor per sample and joint.
 fn tremor(cfg: &DemoConfig) -> Vec<Joints> {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let burn_in = (2.0 * cfg.rate_hz) as usize;
+    let burn_in = (TREMOR_BURN_IN * cfg.rate_hz) as usize;
     let n = cfg.samples + burn_in;
     let mut cols: Vec<Vec<f64>> = Vec::with_capacity(NJ);
     for _ in 0..NJ {

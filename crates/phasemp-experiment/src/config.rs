@@ -560,11 +560,24 @@ pub struct OutputConfig {
     pub topic: String,
     /// Draw the SVG figures. Default true.
     pub figures: bool,
+    /// Most bytes the settings may make a run hold at once (`crate::bounds`).
+    /// Default 4 GiB. Not written to a run's config at its default.
+    #[serde(skip_serializing_if = "is_default_memory_limit")]
+    pub memory_limit: u64,
+}
+
+fn is_default_memory_limit(x: &u64) -> bool {
+    *x == crate::bounds::DEFAULT_MEMORY_LIMIT
 }
 
 impl Default for OutputConfig {
     fn default() -> Self {
-        Self { dir: None, topic: crate::trajectory::DEFAULT_TOPIC.into(), figures: true }
+        Self {
+            dir: None,
+            topic: crate::trajectory::DEFAULT_TOPIC.into(),
+            figures: true,
+            memory_limit: crate::bounds::DEFAULT_MEMORY_LIMIT,
+        }
     }
 }
 
@@ -736,7 +749,8 @@ impl LoadedConfig {
             !c.output.topic.is_empty(),
             "output.topic",
             "expected a topic name such as \"/joint_states\"",
-        )
+        )?;
+        crate::bounds::check(self)
     }
 
     fn check_targets(&self) -> Result<(), ConfigError> {
@@ -1260,7 +1274,7 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 21] = [
+    const OPTIONAL: [&str; 22] = [
         "shape.joints",
         "target.crossing",
         "shape.functions",
@@ -1279,6 +1293,7 @@ mod tests {
         "rollout.model",
         "rollout.options",
         "output.dir",
+        "output.memory_limit",
         "plan.speed_limits",
         "plan.accel_limits",
         "warm_start.max_variance",
@@ -1412,6 +1427,7 @@ mod tests {
         ("reward", "kind", "\"distance\"", "unknown variant"),
         ("rollout", "kind", "\"\"", "expected a plant kind"),
         ("output", "topic", "\"\"", "expected a topic name"),
+        ("output", "memory_limit", "0", "is 0, expected a number of bytes > 0"),
     ];
 
     #[test]

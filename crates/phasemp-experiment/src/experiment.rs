@@ -266,7 +266,9 @@ impl Setup {
             },
             || warm.iter().for_each(|w| w.cache.warm(w.steps(), &read)),
         );
-        Self::build(loaded, demo?, plants, warm.map(|w| w.cache))
+        let demo = demo?;
+        crate::bounds::check_run(&loaded, &demo)?;
+        Self::build(loaded, demo, plants, warm.map(|w| w.cache))
     }
 
     fn build(

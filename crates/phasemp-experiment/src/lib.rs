@@ -4,6 +4,7 @@
 //! Python package: an experiment from its config to its run directory.
 //!
 //! - [`config`]: experiment configs (TOML) with located errors;
+//! - [`bounds`]: what a config's settings make a run allocate and compute, bounded;
 //! - [`trajectory`], [`mcap_io`], [`csv_io`]: trajectory files;
 //! - [`experiment`]: demonstration, fit, target, parameter mode, plant, task;
 //! - [`plant`]: what executes the trajectories and measures them;
@@ -27,6 +28,7 @@
 
 pub mod arm;
 pub mod atomic;
+pub mod bounds;
 pub mod config;
 pub mod csv_io;
 pub mod digest;

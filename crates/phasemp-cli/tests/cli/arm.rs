@@ -87,6 +87,11 @@ fn demo_and_simulate_bad_input() {
     phasemp(&["demo", "--out", s(&out), "--model", s(&model_file()), "--config", s(&settings)])
         .fails(2, "samples from 2 to 1000000, got 1000000000");
     assert!(!out.exists());
+    // So is a rate whose tremor burn-in (2 s at that rate) would be huge.
+    let settings = t.file("d.toml", "rate_hz = 1e12\n");
+    phasemp(&["demo", "--out", s(&out), "--model", s(&model_file()), "--config", s(&settings)])
+        .fails(2, "rate_hz is 1000000000000, expected at most 500000 Hz");
+    assert!(!out.exists());
     let putt = t.csv_demo();
     let target = t.path("x.mcap");
     let run = phasemp(&[

@@ -756,6 +756,7 @@ fn check_rejects_what_optimize_rejects() {
 
 mod arm;
 mod bad_input;
+mod bounds;
 mod cmaes;
 mod config_space;
 mod golden;

@@ -34,11 +34,13 @@ pub(super) struct ArmParts {
 /// the robot rate; the demonstration must have the arm's joints.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     context.no_options()?;
-    Ok(Box::new(Arm { parts: ArmParts::build(context)? }))
+    Ok(Box::new(Arm { parts: ArmParts::build(context, None)? }))
 }
 
 impl ArmParts {
-    pub fn build(context: &PlantContext) -> Result<Self, Error> {
+    /// The arm's parts for `context`; `extra` is a time the rollouts run
+    /// after the movement (its key and seconds: the putt's rolling time).
+    pub fn build(context: &PlantContext, extra: Option<(&str, f64)>) -> Result<Self, Error> {
         let (loaded, demo) = (context.loaded, context.demo);
         let c = &loaded.config;
         if c.output.topic == MOTOR_TOPIC {
@@ -64,6 +66,7 @@ impl ArmParts {
         }
         let path = loaded.model_path();
         let arm_model = Arc::new(load_model(&path)?);
+        crate::bounds::check_arm(loaded, demo, arm_model.controller.sensor_rate_hz, extra)?;
         let model = ModelFile { digest: file_digest(&path)?, path };
         let early_stop = if context.whole { None } else { ArmRolloutSettings::default().early_stop };
         let settings = ArmRolloutSettings::default().with_desired_rate(demo.rate).with_early_stop(early_stop);

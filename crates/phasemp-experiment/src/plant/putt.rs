@@ -40,7 +40,7 @@ impl Signal for PuttResult {
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     let loaded = context.loaded;
     let green: GreenSettings = context.options()?;
-    let parts = ArmParts::build(context)?;
+    let parts = ArmParts::build(context, Some(("rollout.options.max_roll_time", green.max_roll_time)))?;
     let model = parts.rollout.model().clone();
     if let Some(golf) = model.golf()
         && let Err((field, message)) = green.problem(golf.ball.hole_diameter / 2.0)
