@@ -641,6 +641,13 @@ impl Chain {
                 return Err(SimError::model(path, format!("body {name}: <inertial> mass must be >= 0")));
             }
             let (link, pose) = self.attachment(model, id);
+            // A moving body without mass has no dynamics (MuJoCo refuses it too).
+            if link.is_some() && inertial.mass == 0.0 {
+                let name = entry.body.name.as_deref().unwrap_or("?");
+                let message =
+                    format!("body {name}: <inertial> mass is 0, expected > 0 for a body that moves");
+                return Err(SimError::model(path, message));
+            }
             let frame = pose * pose_from(&inertial.pose);
             let inertia = frame.rotation.to_rotation_matrix().into_inner()
                 * inertia_matrix(&inertial.inertia)

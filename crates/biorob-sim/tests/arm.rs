@@ -240,6 +240,32 @@ fn bad_model_files_give_errors_naming_file_and_field() {
     }
 }
 
+/// A body that moves with the arm and has no mass (a link, the putter, a
+/// rotor) is refused, naming the file and the body: it would have no
+/// dynamics, and the rollouts would run on a model that is not the arm.
+#[test]
+fn a_moving_body_without_mass_is_refused_naming_it() {
+    let path = biorob_sim::default_model_path();
+    let xml = std::fs::read_to_string(&path).unwrap();
+    for (mass, body) in
+        [("0.35\"", "link3"), ("0.25\" diaginertia=\"0.00005", "link4"), ("0.05\"", "putter_shaft")]
+    {
+        let zero = mass.replacen(mass.split('"').next().unwrap(), "0", 1);
+        let massless = xml.replacen(&format!("mass=\"{mass}"), &format!("mass=\"{zero}"), 1);
+        assert_ne!(massless, xml, "{mass}");
+        let err = ArmModel::from_str_at(&massless, std::path::Path::new("/tmp/arm.xml")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("/tmp/arm.xml") && msg.contains(&format!("body {body}: <inertial> mass is 0")),
+            "{msg}"
+        );
+    }
+    // The first rotor's mass (1e-4 kg), and so every rotor's, counts too.
+    let massless = xml.replacen("mass=\"1e-4\"", "mass=\"0\"", 1);
+    let msg = ArmModel::from_str_at(&massless, std::path::Path::new("/tmp/arm.xml")).unwrap_err().to_string();
+    assert!(msg.contains("<inertial> mass is 0"), "{msg}");
+}
+
 #[test]
 fn bad_tracking_input_is_an_error_not_a_panic() {
     let m = model();

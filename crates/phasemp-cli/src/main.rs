@@ -325,7 +325,14 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     if !args.quiet {
         report_finish(&finished, started.elapsed());
     }
-    Ok(())
+    match &finished {
+        Finished::Complete { dir, summary } if !summary.degenerate.is_empty() => anyhow::bail!(
+            "the run optimized nothing: {}; its directory {} is published so that you can look (summary.json lists this under \"degenerate\")",
+            summary.degenerate.join("; "),
+            dir.display()
+        ),
+        _ => Ok(()),
+    }
 }
 
 fn sweep(args: SweepArgs) -> anyhow::Result<()> {

@@ -17,8 +17,9 @@
 
 use crate::config::{Init, Method, Mode, Reference};
 use crate::error::{Error, core};
-use crate::experiment::{Checkpoint, Scored, Setup, WarmRecord};
+use crate::experiment::{Checkpoint, Record, Scored, Setup, WarmRecord};
 use crate::plant::Execution;
+use phasemp_core::driver::IterationReport;
 use phasemp_core::metrics::trajectory_metrics;
 use phasemp_core::prelude::*;
 use serde::de::{MapAccess, Visitor};
@@ -79,6 +80,48 @@ pub struct Summary {
     /// What the user should know about the run's setup.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Why the run's result means nothing ([`degenerate`]): its original
+    /// movement has no crossing, or every rollout failed. The command then
+    /// exits 1 with the run directory published.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub degenerate: Vec<String>,
+}
+
+/// Why a run's result means nothing, if it does: the original movement
+/// (`mu_0` executed by the plant) does not cross the first target's
+/// position, or no rollout of any iteration crossed it (every rollout
+/// failed, whatever its reason). Such a run is not an optimization of the
+/// target but a setting that leaves nothing to optimize (a shape basis
+/// too wide, a ridge too strong), which a reward of 0 would hide.
+pub fn degenerate(setup: &Setup, initial: &Outcome, records: &[Record]) -> Vec<String> {
+    let mut problems = Vec::new();
+    let first = setup.loaded.config.target.first();
+    let target = format!("joint {} through {} rad", setup.joint + 1, first.position);
+    if initial.crossing.is_none() {
+        problems.push(format!(
+            "the original movement (mu_0) executed by the plant does not pass {target} ({}): the optimizer had no crossing to start from",
+            status(&initial.status)
+        ));
+    }
+    let rollouts = records.len() * setup.loaded.config.optimizer.samples;
+    let count = |of: fn(&IterationReport) -> usize| records.iter().map(|r| of(&r.report)).sum::<usize>();
+    let (none, non_finite, failed) = (count(|r| r.no_crossing), count(|r| r.non_finite), count(|r| r.failed));
+    if rollouts > 0 && none + non_finite + failed >= rollouts {
+        problems.push(format!(
+            "every one of the {rollouts} rollouts failed to pass {target} ({none} without a crossing, {non_finite} not finite, {failed} failed): every reward was 0"
+        ));
+    }
+    problems
+}
+
+fn status(s: &phasemp_core::rollout::Status) -> String {
+    use phasemp_core::rollout::Status;
+    match s {
+        Status::Crossed => "it crossed".into(),
+        Status::NoCrossing => "no crossing".into(),
+        Status::NonFinite => "not finite".into(),
+        Status::Failed(why) => format!("failed: {why}"),
+    }
 }
 
 /// How a run was initialized.
@@ -423,6 +466,7 @@ pub fn build(
         initialization: Some(initialization(setup, checkpoint)),
         sections,
         warnings: setup.warnings.clone(),
+        degenerate: degenerate(setup, &executions.initial.outcome, &checkpoint.records),
     })
 }
 

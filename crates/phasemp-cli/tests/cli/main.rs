@@ -759,6 +759,7 @@ mod bad_input;
 mod bounds;
 mod cmaes;
 mod config_space;
+mod degenerate;
 mod golden;
 mod putt;
 mod rundirs;
