@@ -125,9 +125,20 @@ impl Sweep {
     /// `out` must be new, empty, or a directory a sweep made. A case that
     /// has run (complete or interrupted) with another config than the one
     /// it has now is an error naming each such case; nothing is written.
+    /// The cases' configs are written under the sweep's lock, so that a
+    /// sweep running in `out` is not changed under it (it is refused,
+    /// naming `out`).
     pub fn prepare(&self, out: &Path) -> Result<Vec<PathBuf>, Error> {
-        rundir::open(out, &self.marker()?, None)?;
-        self.write_cases(out)
+        Ok(self.start(out)?.1)
+    }
+
+    /// [`Sweep::prepare`], keeping the sweep's lock on `out`: until the
+    /// [`rundir::Lock`] is dropped, every other sweep of `out` (`phasemp
+    /// sweep`, or Python's) is refused, saying another sweep is running there.
+    pub fn start(&self, out: &Path) -> Result<(rundir::Lock, Vec<PathBuf>), Error> {
+        let lock = rundir::open(out, &self.marker()?, Some(LOCK))?
+            .ok_or_else(|| Error::Usage(format!("{}: the sweep's lock was not taken", out.display())))?;
+        Ok((lock, self.write_cases(out)?))
     }
 
     /// The marker of this sweep's directory.
@@ -522,8 +533,7 @@ pub fn run(
     progress: &(dyn Fn(&Case, &CaseOutcome) + Sync),
 ) -> Result<SweepReport, Error> {
     // One sweep at a time in `out`: the lock is held until the table is written.
-    let _lock = rundir::open(out, &sweep.marker()?, Some(LOCK))?;
-    let configs = sweep.write_cases(out)?;
+    let (_lock, configs) = sweep.start(out)?;
     let jobs = jobs.clamp(1, sweep.cases.len());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = options.threads.unwrap_or((cores / jobs).max(1));

@@ -25,6 +25,51 @@ fn sweep_cases(py: Python<'_>, config: PathBuf, out: PathBuf) -> PyResult<Vec<(S
     .map_err(|e: phasemp_experiment::error::Error| error_with_causes(e))
 }
 
+/// The lock of a sweep's directory, held from `sweep_start` until
+/// `release` (or the end of a `with` block): the lock `phasemp sweep` takes,
+/// so that two sweeps into one directory, from Python or the command,
+/// exclude each other.
+#[pyclass(module = "phasemp_rs._native")]
+struct SweepLock {
+    lock: Option<phasemp_experiment::rundir::Lock>,
+}
+
+#[pymethods]
+impl SweepLock {
+    /// Lets the next sweep of the directory start.
+    fn release(&mut self) {
+        self.lock = None;
+    }
+
+    fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    #[pyo3(signature = (*_args))]
+    fn __exit__(&mut self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
+        self.release();
+        false
+    }
+}
+
+/// As `sweep_cases`, holding the sweep's lock on `out`: returns the lock
+/// and the cases. Raises PhasempError, naming `out`, when another sweep
+/// runs there.
+#[pyfunction]
+fn sweep_start(
+    py: Python<'_>,
+    config: PathBuf,
+    out: PathBuf,
+) -> PyResult<(SweepLock, Vec<(String, PathBuf)>)> {
+    py.detach(|| {
+        let plan = Sweep::read(&config)?;
+        let (lock, paths) = plan.start(&out)?;
+        let cases = plan.cases.iter().map(|c| c.name.clone()).zip(paths).collect();
+        Ok((SweepLock { lock: Some(lock) }, cases))
+    })
+    .map_err(|e: phasemp_experiment::error::Error| error_with_causes(e))
+}
+
 /// Runs one case (its config file) into `out/<name>`: nothing if complete,
 /// a resume if interrupted, else a new run. Returns a dict: status
 /// ("skipped", "ran" or "failed"), wall_s, cpu_s (this process's CPU time,
@@ -77,7 +122,9 @@ fn sweep_collect(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<SweepLock>()?;
     m.add_function(wrap_pyfunction!(sweep_cases, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_start, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_run_case, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_collect, m)?)
 }

@@ -91,3 +91,27 @@ def test_an_unreachable_ray_cluster_is_an_error(tmp_path):
     assert cli.returncode == 1 and "cannot reach the Ray cluster at '127.0.0.1:1'" in cli.stderr, cli.stderr
     # The case configs are written (they were checked), but no case ran.
     assert not any(p.name.endswith(".partial") or (p / "summary.json").exists() for p in (tmp_path / "out").iterdir())
+
+
+def test_two_sweeps_into_one_directory_exclude_each_other(tmp_path):
+    """While a sweep holds its directory (the lock `phasemp sweep` takes),
+    another sweep of it, in this process or another, is refused, saying so
+    and running nothing; once the first is done, the next runs."""
+    from phasemp_rs import _native
+
+    sweep = write_sweep(tmp_path)
+    out = tmp_path / "one"
+    lock, cases = _native.sweep_start(str(sweep), str(out))
+    with lock:
+        with pytest.raises(pm.PhasempError, match=f"another sweep is running in {out}"):
+            pm.sweep(str(sweep), str(out))
+        other = subprocess.run(
+            [sys.executable, "-m", "phasemp_rs.sweep", str(sweep), "--out", str(out)],
+            capture_output=True,
+            text=True,
+        )
+        assert other.returncode != 0 and f"another sweep is running in {out}" in other.stderr, other.stderr
+        assert not (out / "sweep.csv").exists()
+        assert not any((out / name).exists() or (out / f"{name}.partial").exists() for name, _ in cases)
+    rows = table(pm.sweep(str(sweep), str(out)))
+    assert len(rows) == 4 and all(r["status"] == "complete" for r in rows)

@@ -85,21 +85,27 @@ def sweep(
     is. Complete cases are skipped and interrupted ones resumed; a failing
     case is reported in the table with its error while the others go on.
     Every case is checked before any runs: a bad key or value raises
-    ``PhasempError`` naming it, and nothing is written.
+    ``PhasempError`` naming it, and nothing is written. One sweep at a time
+    runs in ``out`` (this one or ``phasemp sweep``): another raises
+    ``PhasempError`` saying a sweep is running there.
     """
     config = os.fspath(config)
     if out is None:
         out = os.path.join("runs", pathlib.Path(config).stem)
     out = os.fspath(out)
-    cases = [(name, os.fspath(path)) for name, path in _native.sweep_cases(config, out)]
-    if address is None:
-        outcomes = _run_locally(cases, out, threads)
-    else:
-        outcomes = _run_on_ray(cases, out, address, threads)
-    failures: Dict[str, str] = {
-        name: o.get("error", "") for (name, _), o in zip(cases, outcomes) if o["status"] == "failed"
-    }
-    return pathlib.Path(_native.sweep_collect(config, out, failures))
+    # The sweep's lock on `out`, the one `phasemp sweep` takes, is held until
+    # the table is written: another sweep of `out` is refused meanwhile.
+    lock, cases = _native.sweep_start(config, out)
+    with lock:
+        cases = [(name, os.fspath(path)) for name, path in cases]
+        if address is None:
+            outcomes = _run_locally(cases, out, threads)
+        else:
+            outcomes = _run_on_ray(cases, out, address, threads)
+        failures: Dict[str, str] = {
+            name: o.get("error", "") for (name, _), o in zip(cases, outcomes) if o["status"] == "failed"
+        }
+        return pathlib.Path(_native.sweep_collect(config, out, failures))
 
 
 def main(argv: Optional[List[str]] = None) -> int:
