@@ -757,6 +757,7 @@ fn check_rejects_what_optimize_rejects() {
 mod arm;
 mod bad_input;
 mod bounds;
+mod check_then_optimize;
 mod cmaes;
 mod config_space;
 mod degenerate;
