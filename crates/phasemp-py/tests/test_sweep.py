@@ -4,6 +4,7 @@ instance give the same run directories and the same table."""
 import csv
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -115,3 +116,28 @@ def test_two_sweeps_into_one_directory_exclude_each_other(tmp_path):
         assert not any((out / name).exists() or (out / f"{name}.partial").exists() for name, _ in cases)
     rows = table(pm.sweep(str(sweep), str(out)))
     assert len(rows) == 4 and all(r["status"] == "complete" for r in rows)
+
+
+def test_a_running_sweep_holds_its_directory_until_its_table_is_written(tmp_path):
+    """`phasemp_rs.sweep` holds the lock while its cases run, not only while
+    it writes their configs: a sweep started meanwhile is refused."""
+    sweep = write_sweep(tmp_path)
+    base = tmp_path / "base.toml"
+    base.write_text(base.read_text().replace("iterations = 4", "iterations = 400"))
+    out = tmp_path / "busy"
+    first = subprocess.Popen(
+        [sys.executable, "-m", "phasemp_rs.sweep", str(sweep), "--out", str(out)],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        # The first case is running once its working directory appears.
+        while not any(p.name.endswith(".partial") for p in out.glob("*")) and first.poll() is None:
+            time.sleep(0.01)
+        assert first.poll() is None, "the first sweep ended before the second could start"
+        with pytest.raises(pm.PhasempError, match=f"another sweep is running in {out}"):
+            pm.sweep(str(sweep), str(out))
+    finally:
+        _, stderr = first.communicate(timeout=600)
+    assert first.returncode == 0, stderr
+    assert len(table(out / "sweep.csv")) == 4
