@@ -78,6 +78,13 @@ fn around<T: Clone + std::fmt::Debug + 'static>(shipped: T, extremes: Vec<T>) ->
     prop_oneof![3 => Just(shipped), 1 => prop::sample::select(extremes)].boxed()
 }
 
+/// The shipped value or one of `extremes`, as often: for the settings
+/// whose extremes only fail together (a long `T` range and a wide
+/// exploration of it).
+fn often<T: Clone + std::fmt::Debug + 'static>(shipped: T, extremes: Vec<T>) -> BoxedStrategy<T> {
+    prop_oneof![1 => Just(shipped), 1 => prop::sample::select(extremes)].boxed()
+}
+
 fn drawn() -> impl Strategy<Value = Drawn> {
     let sizes = (
         around("multi_phase", vec!["uniform_phase", "shape_only"]),
@@ -97,8 +104,8 @@ fn drawn() -> impl Strategy<Value = Drawn> {
     let values = (
         around(100.0, vec![1e-300, 1e-3, 1.0, 1e6, 1e300]),
         around(0.0, vec![1e-9, 1.0, 3e9, 1e300]),
-        around(1e-3, vec![1e-300, 0.5, 1.0, 2.0, 1e300]),
-        around(1e3, vec![0.0, 1.0, 1e14, 1e18, 1e300]),
+        often(1e-3, vec![1e-300, 1.0, 2.0, 1e300]),
+        often(1e3, vec![0.0, 1e14, 1e18, 1e300]),
         around(10.0, vec![0.0, 1e300]),
         around(0.1, vec![0.0, 1e300]),
     );
