@@ -52,7 +52,7 @@ class Experiment:
         self.arm = config["rollout"]["kind"] == "arm"
         opt, var, target = config["optimizer"], config["optimizer"]["variance"], config["target"]
         self.iterations, self.samples = opt["iterations"], opt["samples"]
-        self.beta = config["reward"]["beta"]
+        self.beta = config["task"]["beta"]
         self.joint, self.position = target["joint"] - 1, target["position"]
         _, recording, _ = pm.load_trajectory(str(ROOT / "data" / "original_trajectory.mcap"))
         self.dt, demo = pm.compress(recording, RATE, config["demonstration"]["resample"])

@@ -309,7 +309,7 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         force: args.force,
         stop_after: args.stop_after,
         figures: Some(figures::draw_run),
-        plants: Default::default(),
+        registry: Default::default(),
     };
     let mut progress = Progress::new(args.quiet);
     let started = std::time::Instant::now();

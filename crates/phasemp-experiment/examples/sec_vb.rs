@@ -163,7 +163,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             joint + 1,
             r.ratio,
             r.error,
-            r.reward(c.reward.beta),
+            r.reward(c.task.beta),
             w.flags.as_ref().map_or(0, |f| f.get("flagged"))
         );
     }

@@ -32,8 +32,8 @@ pub struct Config {
     /// (docs/method.md §2.5): one `[target]` table (the paper's) or several
     /// `[[target]]` tables.
     pub target: Targets,
-    /// The reward (eq. 7).
-    pub reward: RewardConfig,
+    /// What is rewarded: `[task]`.
+    pub task: TaskConfig,
     /// Reward-weighted regression (docs/method.md §2.7).
     pub optimizer: OptimizerConfig,
     /// How a `theta` is evaluated.
@@ -282,65 +282,70 @@ pub enum Reference {
     Reproduction,
 }
 
-/// `[reward]`: the paper's `R = exp(-beta ||v - v*||)` (`kind =
-/// "velocity"`), or the putt's `1` when holed, else `exp(-beta_distance d)`
-/// for the final ball-to-hole distance `d` (`kind = "putt"`); either times
-/// `exp(-energy_weight W / W_0)` for the motors' positive work `W` over the
-/// whole movement and `W_0` that of the original movement (docs/arm.md §5).
-/// Keys left at their defaults are not written to a run's `config.toml`.
+/// `[task]`: what a run rewards. `kind` names a registered task
+/// (`crate::registry`): the paper's velocity targets, `velocity`, R =
+/// exp(-beta ||v - v*||) (eq. 7), or `putt`, the ball's final distance to
+/// the hole (docs/arm.md §5); `[task.options]` holds the kind's own
+/// settings, which the task reads and checks. With `energy_weight > 0` the
+/// reward is multiplied by `exp(-energy_weight W / W_0)` for the motors'
+/// positive work `W` over the whole movement and `W_0` that of the original
+/// movement. Keys left at their defaults are not written to a run's
+/// `config.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct RewardConfig {
+pub struct TaskConfig {
     /// What is rewarded. Default `velocity`.
-    #[serde(skip_serializing_if = "RewardKind::is_velocity")]
-    pub kind: RewardKind,
-    /// `beta`. Default 10.
+    #[serde(skip_serializing_if = "is_velocity")]
+    pub kind: String,
+    /// `beta` of the velocity reward (eq. 7), which also scores the
+    /// original movement in `summary.json`. Default 10.
     pub beta: f64,
-    /// `beta_distance` of the putt reward, 1/m. Default 2.
-    #[serde(skip_serializing_if = "is_default_beta_distance")]
-    pub beta_distance: f64,
     /// Weight of the energy term. Default 0 (no energy term).
     #[serde(skip_serializing_if = "is_zero")]
     pub energy_weight: f64,
+    /// `[task.options]`: the kind's own settings; empty by default.
+    #[serde(skip_serializing_if = "toml::Table::is_empty")]
+    pub options: toml::Table,
 }
 
-/// What a run rewards.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RewardKind {
-    /// The crossing velocity against the target (the paper's).
-    #[default]
-    Velocity,
-    /// The ball's final distance to the hole (the `putt` plant).
-    Putt,
-}
+/// The task kind of the paper.
+pub const VELOCITY_TASK: &str = "velocity";
 
-impl RewardKind {
-    fn is_velocity(&self) -> bool {
-        *self == RewardKind::Velocity
-    }
-}
-
-/// Default `reward.beta_distance`, 1/m: a putt 0.35 m short earns 1/2.
-pub const DEFAULT_BETA_DISTANCE: f64 = 2.0;
-
-fn is_default_beta_distance(x: &f64) -> bool {
-    *x == DEFAULT_BETA_DISTANCE
+fn is_velocity(kind: &str) -> bool {
+    kind == VELOCITY_TASK
 }
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
-impl Default for RewardConfig {
+impl Default for TaskConfig {
     fn default() -> Self {
-        Self {
-            kind: RewardKind::Velocity,
-            beta: 10.0,
-            beta_distance: DEFAULT_BETA_DISTANCE,
-            energy_weight: 0.0,
-        }
+        Self { kind: VELOCITY_TASK.into(), beta: 10.0, energy_weight: 0.0, options: toml::Table::new() }
     }
+}
+
+/// Where each key of the `[reward]` table of earlier configs went.
+const MOVED_REWARD_KEYS: [(&str, &str); 4] = [
+    ("kind", "task.kind"),
+    ("beta", "task.beta"),
+    ("energy_weight", "task.energy_weight"),
+    ("beta_distance", "task.options.beta_distance"),
+];
+
+/// The error for a config that still has a `[reward]` table: the first
+/// key, with where it is now.
+fn moved_reward_table(source: &str) -> Option<(String, String)> {
+    let doc = toml::de::DeTable::parse(source).ok()?;
+    let (_, reward) = doc.get_ref().iter().find(|(k, _)| k.get_ref().as_ref() == "reward")?;
+    let first = match reward.get_ref() {
+        toml::de::DeValue::Table(t) => t.iter().next().map(|(k, _)| k.get_ref().to_string()),
+        _ => None,
+    };
+    let moved =
+        MOVED_REWARD_KEYS.iter().map(|(old, new)| format!("reward.{old} is {new}")).collect::<Vec<_>>();
+    let message = format!("the [reward] table is now [task] ({})", moved.join(", "));
+    Some((first.map_or("reward".into(), |k| format!("reward.{k}")), message))
 }
 
 /// What `theta` is.
@@ -568,6 +573,12 @@ impl Default for OutputConfig {
     }
 }
 
+/// The settings of a plant or task that has none: an options table with
+/// any key is an error naming it.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoOptions {}
+
 /// A config error: where and what.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}{}: {message}", file.display(), place.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
@@ -604,6 +615,10 @@ impl LoadedConfig {
 
     /// Parses and checks `source` as the text of `file`.
     pub fn parse(file: &Path, source: String) -> Result<Self, ConfigError> {
+        if let Some((key, message)) = moved_reward_table(&source) {
+            let unchecked = Self { config: Config::default(), file: file.to_path_buf(), source };
+            return Err(unchecked.error_at(&key, message));
+        }
         let config: Config = toml::from_str(&source).map_err(|e| {
             let offset = e.span().map(|s| s.start);
             let message = plain_types(e.message().trim_end());
@@ -632,6 +647,26 @@ impl LoadedConfig {
             place: self.place_of(key),
             message: format!("{key}: {}", message.into()),
         }
+    }
+
+    /// The options table at `key` (`rollout.options`, `task.options`) as
+    /// the settings `T` of the plant or task that reads it (unknown keys
+    /// rejected where `T` says so, missing ones from its `Default`); errors
+    /// name the key and its place in the config.
+    pub fn options_at<T: serde::de::DeserializeOwned>(
+        &self,
+        key: &str,
+        table: &toml::Table,
+    ) -> Result<T, ConfigError> {
+        toml::Value::Table(table.clone()).try_into().map_err(|e: toml::de::Error| {
+            let message = e.message().trim_end().to_string();
+            let at = message
+                .split('`')
+                .nth(1)
+                .filter(|_| message.starts_with("unknown field"))
+                .map_or(key.to_string(), |k| format!("{key}.{k}"));
+            self.error_at(&at, message)
+        })
     }
 
     fn place_of(&self, key: &str) -> Option<(usize, usize)> {
@@ -721,12 +756,12 @@ impl LoadedConfig {
         self.check_phase()?;
         self.check_shape()?;
         self.check_targets()?;
-        self.positive("reward.beta", c.reward.beta)?;
-        self.positive("reward.beta_distance", c.reward.beta_distance)?;
-        let w = c.reward.energy_weight;
+        self.require(!c.task.kind.is_empty(), "task.kind", "expected a task kind such as \"velocity\"")?;
+        self.positive("task.beta", c.task.beta)?;
+        let w = c.task.energy_weight;
         self.require(
             w.is_finite() && w >= 0.0,
-            "reward.energy_weight",
+            "task.energy_weight",
             format!("is {w}, expected a finite number >= 0"),
         )?;
         self.check_optimizer()?;
@@ -1121,8 +1156,8 @@ mod tests {
             e.to_string(),
             "e.toml:2:5: optimizer.variance.t: invalid type: boolean `true`, expected a number"
         );
-        let e = parse("[reward]\n  beta = -1.0\n").unwrap_err();
-        assert_eq!(e.to_string(), "e.toml:2:10: reward.beta: is -1, expected a finite number > 0");
+        let e = parse("[task]\n  beta = -1.0\n").unwrap_err();
+        assert_eq!(e.to_string(), "e.toml:2:10: task.beta: is -1, expected a finite number > 0");
         let e = parse("[optimizer.variance]\nt = -5.0\n").unwrap_err();
         assert_eq!(e.place, Some((2, 5)));
     }
@@ -1225,7 +1260,7 @@ mod tests {
         {
             assert_eq!(c.demonstration.path, PathBuf::from("../data/original_trajectory.mcap"));
             assert_eq!(
-                (c.demonstration.resample, c.primitive.n, c.primitive.variance, c.phase.m, c.reward.beta),
+                (c.demonstration.resample, c.primitive.n, c.primitive.variance, c.phase.m, c.task.beta),
                 (500, 20, 100.0, 9, 10.0)
             );
         }
@@ -1271,9 +1306,9 @@ mod tests {
         "phase.amplitude_joints",
         "optimizer.method",
         "optimizer.cmaes.sigma",
-        "reward.kind",
-        "reward.beta_distance",
-        "reward.energy_weight",
+        "task.kind",
+        "task.energy_weight",
+        "task.options",
         "phase.t_min",
         "phase.t_max",
         "rollout.model",
@@ -1367,7 +1402,7 @@ mod tests {
         ("target", "half_window", "-0.5", "expected a finite number > 0"),
         ("target", "crossing", "0", "is 0, expected which crossing of the position is meant, from 1"),
         ("target", "reference", "\"recorded\"", "unknown variant `recorded`"),
-        ("reward", "beta", "inf", "expected a finite number > 0"),
+        ("task", "beta", "inf", "expected a finite number > 0"),
         ("optimizer", "samples", "0", "is 0, expected an integer from 1 to 100000"),
         ("optimizer", "samples", "100001", "is 100001, expected an integer from 1 to 100000"),
         ("optimizer", "iterations", "1000001", "expected at most 1000000"),
@@ -1407,9 +1442,8 @@ mod tests {
             "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]",
             "expected finite and > 0",
         ),
-        ("reward", "beta_distance", "0.0", "expected a finite number > 0"),
-        ("reward", "energy_weight", "-0.5", "expected a finite number >= 0"),
-        ("reward", "kind", "\"distance\"", "unknown variant"),
+        ("task", "kind", "\"\"", "expected a task kind"),
+        ("task", "energy_weight", "-0.5", "expected a finite number >= 0"),
         ("rollout", "kind", "\"\"", "expected a plant kind"),
         ("output", "topic", "\"\"", "expected a topic name"),
     ];
@@ -1438,7 +1472,15 @@ mod tests {
         for key in named {
             // Not single-key values: the model and directory are paths checked when
             // used, the options by their plant, `init` against `mode`.
-            let unchecked = ["rollout.model", "output.dir", "rollout.options", "optimizer.init"];
+            // The moved `[reward]` keys are named in the error for that table.
+            let unchecked = [
+                "rollout.model",
+                "output.dir",
+                "rollout.options",
+                "optimizer.init",
+                "task.options",
+                "task.options.beta_distance",
+            ];
             if !unchecked.contains(&key) {
                 assert!(table_keys.contains(key), "{key} is validated but has no bad-value case");
             }
@@ -1452,13 +1494,34 @@ mod tests {
         "phase",
         "shape",
         "target",
-        "reward",
+        "task",
         "optimizer",
         "plan",
         "warm_start",
         "rollout",
         "output",
     ];
+
+    #[test]
+    fn the_reward_table_of_earlier_configs_says_where_its_keys_went() {
+        for (key, new) in MOVED_REWARD_KEYS {
+            let e = parse(&format!("# earlier\n[reward]\n{key} = 1.0\n")).unwrap_err();
+            assert_eq!(e.place, Some((3, key.len() + 4)), "{e}");
+            assert!(
+                e.message.starts_with(&format!("reward.{key}: the [reward] table is now [task] (")),
+                "{e}"
+            );
+            assert!(e.message.contains(&format!("reward.{key} is {new}")), "{e}");
+        }
+        let e = parse("[reward]\n").unwrap_err();
+        assert!(e.message.starts_with("reward: the [reward] table is now [task]"), "{e}");
+        // Where each key went is where the config reads it.
+        let moved =
+            "[task]\nkind = \"putt\"\nbeta = 3.0\nenergy_weight = 0.5\n[task.options]\nbeta_distance = 4.0\n";
+        let task = parse(moved).unwrap().config.task;
+        assert_eq!((task.kind.as_str(), task.beta, task.energy_weight), ("putt", 3.0, 0.5));
+        assert_eq!(task.options.get("beta_distance").and_then(toml::Value::as_float), Some(4.0));
+    }
 
     #[test]
     fn the_shape_offset_is_for_its_mode_and_a_velocity_replaces_the_ratio() {

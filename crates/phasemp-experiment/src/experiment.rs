@@ -8,7 +8,8 @@ use crate::atomic::{self, Durability, IoError};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::digest::{self, Fnv, continue_digest};
 use crate::error::{Error, core};
-use crate::plant::{Execution, Extension, Flags, Plant, PlantContext, Plants};
+use crate::plant::{Execution, Extension, Flags, Plant, PlantContext};
+use crate::registry::Registry;
 use crate::task::{self, Task, TaskContext};
 use crate::trajectory::{self, Trajectory};
 use nalgebra::{DMatrix, DVector};
@@ -153,7 +154,7 @@ pub struct Setup {
     pub param: AnyParam,
     /// The plant of `rollout.kind`.
     pub plant: Box<dyn Plant>,
-    /// The task of `[reward]`, which rewards what the plant measured.
+    /// The task of `[task]`, which rewards what the plant measured.
     pub task: Box<dyn Task>,
     /// `optimizer.init = "convex"`: the plan `mu_0` comes from.
     pub planned: Option<Planned>,
@@ -248,14 +249,14 @@ impl Setup {
     /// Loads the demonstration and builds the target, mode and the built-in
     /// plant of `rollout.kind`.
     pub fn new(loaded: LoadedConfig) -> Result<Self, Error> {
-        Self::with_plants(loaded, &Plants::builtin())
+        Self::with_registry(loaded, &Registry::builtin())
     }
 
     /// As [`Setup::new`], with the plant kinds of `plants`. A multi-phase
     /// mode's phase bases for the first iterations' likely `T` are built
     /// while the demonstration is read, on another thread of the current
     /// pool (docs/method.md §2.4).
-    pub fn with_plants(loaded: LoadedConfig, plants: &Plants) -> Result<Self, Error> {
+    pub fn with_registry(loaded: LoadedConfig, registry: &Registry) -> Result<Self, Error> {
         let warm = WarmPhase::of(&loaded);
         let read = std::sync::atomic::AtomicBool::new(false);
         let (demo, ()) = rayon::join(
@@ -266,13 +267,13 @@ impl Setup {
             },
             || warm.iter().for_each(|w| w.cache.warm(w.steps(), &read)),
         );
-        Self::build(loaded, demo?, plants, warm.map(|w| w.cache))
+        Self::build(loaded, demo?, registry, warm.map(|w| w.cache))
     }
 
     fn build(
         loaded: LoadedConfig,
         demo: Demonstration,
-        plants: &Plants,
+        registry: &Registry,
         cache: Option<Arc<PhaseCache>>,
     ) -> Result<Self, Error> {
         let c = &loaded.config;
@@ -304,9 +305,13 @@ impl Setup {
             targets: &targets,
             whole: task::rewards_whole_movement(c),
         };
-        let plant = plants.build(&context)?;
-        let task =
-            task::build(&TaskContext { loaded: &loaded, targets: &targets, param: &param, plant: &*plant })?;
+        let plant = registry.build_plant(&context)?;
+        let task = registry.build_task(&TaskContext {
+            loaded: &loaded,
+            targets: &targets,
+            param: &param,
+            plant: &*plant,
+        })?;
         let planned = match c.optimizer.init {
             Init::Convex => Some(plan_target(&loaded, &demo, &targets)?),
             Init::Paper => None,
@@ -517,10 +522,10 @@ fn underflow_warning(loaded: &LoadedConfig, targets: &[BuiltTarget]) -> Option<S
     } else {
         0.0
     };
-    let beta = loaded.config.reward.beta;
-    (loaded.config.reward.kind == crate::config::RewardKind::Velocity && beta * distance > REWARD_UNDERFLOW).then(|| {
+    let beta = loaded.config.task.beta;
+    (loaded.config.task.kind == crate::config::VELOCITY_TASK && beta * distance > REWARD_UNDERFLOW).then(|| {
         format!(
-            "the target is {distance:.4e} rad/s from the original crossing velocity: with reward.beta = {beta} every reward near the original is exactly 0 (beta x distance = {:.4e} > {REWARD_UNDERFLOW}), so the optimizer cannot learn; lower reward.beta below {:.3e} or ask for a nearer target.ratio",
+            "the target is {distance:.4e} rad/s from the original crossing velocity: with task.beta = {beta} every reward near the original is exactly 0 (beta x distance = {:.4e} > {REWARD_UNDERFLOW}), so the optimizer cannot learn; lower task.beta below {:.3e} or ask for a nearer target.ratio",
             beta * distance,
             REWARD_UNDERFLOW / distance
         )

@@ -8,6 +8,7 @@
 //! - [`experiment`]: demonstration, fit, target, parameter mode, plant, task;
 //! - [`plant`]: what executes the trajectories and measures them;
 //! - [`task`]: what a run rewards;
+//! - [`registry`]: the plant and task kinds, by name;
 //! - [`run`]: an experiment with checkpoints, resume and the run directory;
 //! - [`rundir`]: the directories phasemp makes: markers, locks, removal;
 //! - [`arm`]: the simulated arm: model, executed trajectories, `demo`, `simulate`;
@@ -35,6 +36,7 @@ pub mod experiment;
 pub mod input;
 pub mod mcap_io;
 pub mod plant;
+pub mod registry;
 pub mod run;
 pub mod rundir;
 pub mod summary;

@@ -16,7 +16,8 @@ use crate::error::{Error, core};
 use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
-use crate::plant::{Execution, Extension, Plants};
+use crate::plant::{Execution, Extension};
+use crate::registry::Registry;
 use crate::rundir::{self, Found, Holder, Maker, Marker};
 use crate::summary::{self, Summary};
 use crate::trajectory::{self, Trajectory};
@@ -40,7 +41,7 @@ pub struct RunOptions {
     /// `None` writes none.
     pub figures: Option<DrawFigures>,
     /// The plant kinds `rollout.kind` chooses from.
-    pub plants: Plants,
+    pub registry: Registry,
 }
 
 /// Draws the figures of the run directory it is given from `results` and
@@ -127,7 +128,7 @@ pub fn start(
     rundir::check_old(&options.out, options.force)?;
     clear_work(&work, &loaded, options)?;
     let pool = thread_pool(options.threads, observer)?;
-    let setup = pool.install(|| Setup::with_plants(loaded, &options.plants))?;
+    let setup = pool.install(|| Setup::with_registry(loaded, &options.registry))?;
     setup.warnings.iter().for_each(|w| observer.warning(w));
     if setup.loaded.config.optimizer.init == Init::Convex {
         observer.warm_starting();
@@ -257,7 +258,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
             format!("the config changed since the run started ({change}); start a new run"),
         ));
     }
-    let setup = Setup::with_plants(loaded, &options.plants)?;
+    let setup = Setup::with_registry(loaded, &options.registry)?;
     if checkpoint.demonstration != setup.demo.digest() {
         return Err(Error::run_file(
             &setup.demo.path,

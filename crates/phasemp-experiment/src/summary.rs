@@ -355,7 +355,7 @@ pub fn build(
         .map(|t| t.crossing_on(reference, reference_dt))
         .collect::<Result<Vec<_>, _>>()
         .map_err(core("measuring the original trajectory"))?;
-    let original_reward = Outcome::from_crossings(crossings, &setup.targets, c.reward.beta).reward;
+    let original_reward = Outcome::from_crossings(crossings, &setup.targets, c.task.beta).reward;
     let executed_initial = match &executions.initial {
         Scored { execution: e, outcome } if e.executed => {
             let m = trajectory_metrics(timed(e), reference, joint, position, n, half_window)

@@ -25,7 +25,8 @@
 use crate::atomic;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
-use crate::plant::{Plants, SweepColumn};
+use crate::plant::SweepColumn;
+use crate::registry::Registry;
 use crate::run::{self, Finished, RunOptions, Silent, files};
 use crate::rundir::{self, Maker, Marker};
 use crate::summary::{self, Summary};
@@ -392,7 +393,7 @@ fn process_cpu() -> f64 {
 }
 
 /// The columns of `sweep.csv` after the case's name and overrides, before
-/// the plants' ([`Plants::sweep_columns`]) and [`TIMING`].
+/// the plants' ([`Registry::sweep_columns`]) and [`TIMING`].
 pub const FIGURES: [&str; 7] =
     ["status", "target_error", "reward", "achieved_ratio", "far_speed_ratio", "path_deviation", "duration"];
 
@@ -400,22 +401,22 @@ pub const FIGURES: [&str; 7] =
 pub const TIMING: [&str; 3] = ["wall_s", "cpu_s", "error"];
 
 /// Every column of `sweep.csv` after the case's name and overrides, with
-/// the plants' `columns`.
+/// the registered kinds' `columns`.
 pub fn figure_headers(columns: &[SweepColumn]) -> Vec<&'static str> {
     FIGURES.into_iter().chain(columns.iter().map(|c| c.header)).chain(TIMING).collect()
 }
 
 /// Gathers `out/sweep.csv` from the cases' run directories (atomically):
-/// one row a case, its overrides, then [`figure_headers`] of `plants`;
+/// one row a case, its overrides, then [`figure_headers`] of the registry's columns;
 /// `failures` holds the error of each case that failed in this sweep (by
 /// name).
 pub fn collect(
     sweep: &Sweep,
     out: &Path,
     failures: &[(String, String)],
-    plants: &Plants,
+    registry: &Registry,
 ) -> Result<PathBuf, Error> {
-    let columns = plants.sweep_columns();
+    let columns = registry.sweep_columns();
     let mut csv = String::from("case");
     for k in sweep.keys.iter().map(String::as_str).chain(figure_headers(columns)) {
         csv.push(',');
@@ -552,6 +553,6 @@ pub fn run(
             _ => None,
         })
         .collect();
-    let table = collect(sweep, out, &failures, &options.plants)?;
+    let table = collect(sweep, out, &failures, &options.registry)?;
     Ok(SweepReport { outcomes, table })
 }

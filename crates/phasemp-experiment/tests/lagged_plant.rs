@@ -17,8 +17,9 @@ use phasemp_experiment::mcap_io::PointTopic;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
 use phasemp_experiment::plant::signal::MotorEnergy;
 use phasemp_experiment::plant::{
-    Execution, Extension, Failure, Measured, Plant, PlantContext, Plants, Signal, SweepColumn,
+    Execution, Extension, Failure, Measured, Plant, PlantContext, Signal, SweepColumn,
 };
+use phasemp_experiment::registry::Registry;
 use phasemp_experiment::run::{self, Finished, RunOptions, Silent};
 use phasemp_experiment::trajectory::{self, Trajectory};
 use serde::Deserialize;
@@ -160,7 +161,7 @@ fn a_plant_registered_from_outside_runs_an_experiment_from_a_toml_config() {
     let loaded = config(dir.path(), "[rollout.options]\nlag = 7\n");
     let options = RunOptions {
         out: dir.path().join("run"),
-        plants: Plants::builtin().with("lagged", build),
+        registry: Registry::builtin().with_plant("lagged", build),
         ..Default::default()
     };
     let Finished::Complete { summary, dir: out } = run::start(loaded, &options, &mut Silent).unwrap() else {
@@ -170,9 +171,9 @@ fn a_plant_registered_from_outside_runs_an_experiment_from_a_toml_config() {
     // The summary measured the lagged execution: it crosses 7 samples after
     // the ideal trajectory of the same theta, with the same velocity.
     let theta: Vec<f64> = summary.optimized.theta.0.iter().map(|(_, v)| *v).collect();
-    let setup = phasemp_experiment::experiment::Setup::with_plants(
+    let setup = phasemp_experiment::experiment::Setup::with_registry(
         config(dir.path(), "[rollout.options]\nlag = 0\n"),
-        &options.plants,
+        &options.registry,
     )
     .unwrap();
     let q = setup.param().trajectory(&theta).unwrap();
@@ -190,17 +191,18 @@ fn a_plant_registered_from_outside_runs_an_experiment_from_a_toml_config() {
 #[test]
 fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
     let dir = tempfile::tempdir().unwrap();
-    let plants = Plants::builtin().with("lagged", build);
-    let e = phasemp_experiment::experiment::Setup::with_plants(
+    let registry = Registry::builtin().with_plant("lagged", build);
+    let e = phasemp_experiment::experiment::Setup::with_registry(
         config(dir.path(), "[rollout.options]\nlog = 7\n"),
-        &plants,
+        &registry,
     )
     .err()
     .unwrap();
     assert!(e.to_string().contains("lagged.toml:16:7: rollout.options.log: unknown field `log`"), "{e}");
-    let e = phasemp_experiment::experiment::Setup::with_plants(config(dir.path(), ""), &Plants::builtin())
-        .err()
-        .unwrap();
+    let e =
+        phasemp_experiment::experiment::Setup::with_registry(config(dir.path(), ""), &Registry::builtin())
+            .err()
+            .unwrap();
     assert!(e.to_string().contains("rollout.kind: is \"lagged\", expected one of \"ideal\", \"arm\""), "{e}");
     assert_eq!(e.exit_code(), 2);
 }
@@ -210,7 +212,7 @@ fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
 /// the energy term: the run's reward is eq. (7) over both crossings of the
 /// lagged execution times `exp(-w W / W_0)`, recomputed here from the
 /// summary's parameters.
-const TWO_TARGETS_WITH_ENERGY: &str = "[rollout.options]\nlag = 5\n[reward]\nenergy_weight = 0.5\n";
+const TWO_TARGETS_WITH_ENERGY: &str = "[rollout.options]\nlag = 5\n[task]\nenergy_weight = 0.5\n";
 
 fn two_target_config(dir: &Path) -> LoadedConfig {
     let demo = dir.join("demo.csv");
@@ -227,8 +229,9 @@ fn two_target_config(dir: &Path) -> LoadedConfig {
 #[test]
 fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and_adds_its_outputs() {
     let dir = tempfile::tempdir().unwrap();
-    let plants = Plants::builtin().with("lagged", build).with_columns(&[LAG_COLUMN]);
-    let options = RunOptions { out: dir.path().join("run"), plants: plants.clone(), ..Default::default() };
+    let registry = Registry::builtin().with_plant("lagged", build).with_columns(&[LAG_COLUMN]);
+    let options =
+        RunOptions { out: dir.path().join("run"), registry: registry.clone(), ..Default::default() };
     let Finished::Complete { summary, dir: out } =
         run::start(two_target_config(dir.path()), &options, &mut Silent).unwrap()
     else {
@@ -236,7 +239,8 @@ fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and
     };
     // The reward, from the parameters alone.
     let setup =
-        phasemp_experiment::experiment::Setup::with_plants(two_target_config(dir.path()), &plants).unwrap();
+        phasemp_experiment::experiment::Setup::with_registry(two_target_config(dir.path()), &registry)
+            .unwrap();
     let (param, dt, lag) = (setup.param(), setup.param().dt(), 5);
     let lagged = |theta: &[f64]| {
         let q = param.trajectory(theta).unwrap();
@@ -289,13 +293,13 @@ fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and
 #[test]
 fn a_task_that_needs_a_signal_the_plant_does_not_report_is_a_config_error_naming_both() {
     let dir = tempfile::tempdir().unwrap();
-    let loaded = config(dir.path(), "[reward]\nenergy_weight = 1.0\n");
+    let loaded = config(dir.path(), "[task]\nenergy_weight = 1.0\n");
     let text = loaded.source.replace("kind = \"lagged\"", "kind = \"ideal\"");
     let loaded = LoadedConfig::parse(&dir.path().join("ideal.toml"), text).unwrap();
     let e = phasemp_experiment::experiment::Setup::new(loaded).err().unwrap();
     let message = e.to_string();
     assert!(
-        message.contains("reward.energy_weight: is 1, which needs the motors' torques and work"),
+        message.contains("task.energy_weight: is 1, which needs the motors' torques and work"),
         "{message}"
     );
     assert!(message.contains("rollout.kind = \"ideal\" reports none"), "{message}");

@@ -23,8 +23,8 @@ fn run_experiment<'py>(
     force: bool,
     plants: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let plants = crate::plant::plants(plants)?;
-    let options = RunOptions { out: out_dir, threads, force, plants, ..Default::default() };
+    let registry = crate::plant::registry(plants)?;
+    let options = RunOptions { out: out_dir, threads, force, registry, ..Default::default() };
     let finished = py
         .detach(|| {
             let loaded = LoadedConfig::read(&config_path)?;

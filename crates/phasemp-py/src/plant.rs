@@ -9,15 +9,16 @@ use nalgebra::DMatrix;
 use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::experiment::AnyParam;
-use phasemp_experiment::plant::{Execution, Failure, Measured, Plant, PlantContext, Plants};
+use phasemp_experiment::plant::{Execution, Failure, Measured, Plant, PlantContext};
+use phasemp_experiment::registry::Registry;
 use phasemp_experiment::trajectory::Trajectory;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::sync::Arc;
 
 /// The built-in plants and one per entry of `plants` (kind -> callable).
-pub fn plants(plants: Option<&Bound<'_, PyDict>>) -> PyResult<Plants> {
-    let mut registry = Plants::builtin();
+pub fn registry(plants: Option<&Bound<'_, PyDict>>) -> PyResult<Registry> {
+    let mut registry = Registry::builtin();
     for (kind, callback) in plants.into_iter().flat_map(|d| d.iter()) {
         let kind: String =
             kind.extract().map_err(|_| crate::error("plants: keys must be plant kind names"))?;
@@ -28,7 +29,7 @@ pub fn plants(plants: Option<&Bound<'_, PyDict>>) -> PyResult<Plants> {
         }
         let callback = Arc::new(callback.unbind());
         let name = kind.clone();
-        registry = registry.with(&kind, move |context| build(context, &name, callback.clone()));
+        registry = registry.with_plant(&kind, move |context| build(context, &name, callback.clone()));
     }
     Ok(registry)
 }

@@ -71,7 +71,7 @@ fn sweep_collect(
         let plan = Sweep::read(&config)?;
         let mut failures: Vec<(String, String)> = failures.into_iter().collect();
         failures.sort();
-        sweep::collect(&plan, &out, &failures, &phasemp_experiment::plant::Plants::builtin())
+        sweep::collect(&plan, &out, &failures, &phasemp_experiment::registry::Registry::builtin())
     })
     .map_err(|e: phasemp_experiment::error::Error| error_with_causes(e))
 }

@@ -299,7 +299,7 @@ fn a_target_whose_rewards_all_underflow_is_warned_about() {
     let out = t.path("far");
     let run = phasemp(&["optimize", "--config", s(&config), "--out", s(&out)]);
     run.success();
-    let says = "so the optimizer cannot learn; lower reward.beta below";
+    let says = "so the optimizer cannot learn; lower task.beta below";
     assert!(run.stderr.contains(says), "{}", run.stderr);
     let summary = json(&out.join("summary.json"));
     assert!(summary["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(says)));

@@ -24,7 +24,7 @@ const KEYS: &[(&str, &str, bool)] = &[
     ("target", "position", false),
     ("target", "ratio", false),
     ("target", "half_window", false),
-    ("reward", "beta", false),
+    ("task", "beta", false),
     ("optimizer", "iterations", true),
     ("optimizer", "samples", true),
     ("optimizer", "seed", true),

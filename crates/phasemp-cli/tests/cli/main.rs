@@ -164,7 +164,7 @@ fn resumed_run_equals_an_uninterrupted_one_whatever_the_threads() {
     for (from, to, says) in [
         ("samples = 12", "samples = 13", "optimizer.samples was 12, is 13"),
         ("ratio = 2.0", "ratio = 2.5", "target.ratio was 2.0, is 2.5"),
-        ("beta = 10.0", "beta = 12.0", "reward.beta was 10.0, is 12.0"),
+        ("beta = 10.0", "beta = 12.0", "task.beta was 10.0, is 12.0"),
         ("n = 20", "n = 21", "primitive.n was 20, is 21"),
     ] {
         assert!(text.contains(from), "{from} not in the resolved config");

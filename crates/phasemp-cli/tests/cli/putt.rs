@@ -136,7 +136,7 @@ fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
 #[test]
 fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
     let t = Tmp::new();
-    let cases: [(&str, &str, &str); 6] = [
+    let cases: [(&str, &str, &str); 10] = [
         (
             "hole_distance = 1.5",
             "hole_distance = 0.0",
@@ -148,10 +148,26 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
         (
             "kind = \"putt\"\nmodel = \"../data/biorob.xml\"\n\n[rollout.options]\nhole_distance = 1.5\nstimpmeter = 3.05",
             "kind = \"arm\"\nmodel = \"../data/biorob.xml\"",
-            "reward.kind: is \"putt\", which needs the ball's roll on a green (signal \"ball\"); rollout.kind = \"arm\" reports motor_energy",
+            "task.kind: is \"putt\", which needs the ball's roll on a green (signal \"ball\"); rollout.kind = \"arm\" reports motor_energy",
         ),
         (
-            "kind = \"putt\"\nbeta_distance = 2.0",
+            "beta_distance = 2.0",
+            "beta_distance = 0.0",
+            "task.options.beta_distance: is 0, expected a finite number > 0",
+        ),
+        ("beta_distance = 2.0", "beta = 2.0", "task.options.beta: unknown field `beta`"),
+        (
+            "kind = \"putt\"\n\n[task.options]",
+            "kind = \"golf\"\n\n[task.options]",
+            "task.kind: is \"golf\", expected one of \"velocity\", \"putt\"",
+        ),
+        (
+            "kind = \"putt\"\n\n[task.options]",
+            "kind = \"velocity\"\n\n[task.options]",
+            "task.options.beta_distance: unknown field `beta_distance`",
+        ),
+        (
+            "kind = \"putt\"\n\n[task.options]\nbeta_distance = 2.0",
             "energy_weight = 1.0",
             "which needs the motors' torques and work (signal \"motor_energy\"); rollout.kind = \"ideal\" reports none",
         ),
@@ -177,7 +193,8 @@ fn a_plant_without_settings_refuses_every_rollout_option() {
     for (kind, model) in [("ideal", ""), ("arm", "\nmodel = \"../data/biorob.xml\"")] {
         let config = shipped_putt(&t, &format!("{kind}_options.toml"), |text| {
             let start = text.find("[rollout]").unwrap();
-            let head = text[..start].replace("kind = \"putt\"\nbeta_distance = 2.0", "kind = \"velocity\"");
+            let head = text[..start]
+                .replace("kind = \"putt\"\n\n[task.options]\nbeta_distance = 2.0", "kind = \"velocity\"");
             format!("{head}[rollout]\nkind = \"{kind}\"{model}\n\n[rollout.options]\nhole_distance = 1.5\n")
         });
         phasemp(&["check", "--config", s(&config)])

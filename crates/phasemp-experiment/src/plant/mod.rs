@@ -5,16 +5,17 @@
 //! measurement (the plant: the crossing of every target, named signals
 //! such as the motors' energy) -> reward (the task, [`crate::task`];
 //! docs/method.md §2.5). The plant is chosen by `rollout.kind` from a
-//! registry, [`Plants`]: ideal tracking ([`ideal`]), the simulated elastic
+//! registry, [`crate::registry::Registry`]: ideal tracking ([`ideal`]), the simulated elastic
 //! arm ([`arm`]) and the arm putting a ball ([`putt`]) are built in. The
 //! run, its checkpoints, the summary, the sweep and the figures never ask
 //! which kind they have: what a plant adds to a run's outputs goes through
 //! its [`Extension`].
 //!
 //! A new plant kind is one file with a type implementing [`Plant`] and a
-//! [`BuildPlant`] function, plus one line in [`Plants::builtin`] (or
-//! [`Plants::with`] from outside this crate, as the tests and the Python
-//! package do). Its own settings are the `[rollout.options]` table of the
+//! [`BuildPlant`] function, plus one line in
+//! [`crate::registry::Registry::builtin`] (or
+//! [`crate::registry::Registry::with_plant`] from outside this crate, as
+//! the tests and the Python package do). Its own settings are the `[rollout.options]` table of the
 //! config, read with [`PlantContext::options`].
 //!
 //! A robot that cannot be called from Rust drives the optimizer from the
@@ -22,7 +23,6 @@
 //! `phasemp_core::rwr::Rwr` (see `examples/python/ask_tell.py`).
 
 pub mod arm;
-mod builtin;
 pub mod execution;
 pub mod extension;
 pub mod ideal;
@@ -38,7 +38,6 @@ use phasemp_core::prelude::*;
 use serde::de::DeserializeOwned;
 pub use signal::{Signal, Signals};
 use std::path::PathBuf;
-use std::sync::Arc;
 
 /// What executes a run's trajectories and measures them. A plant reports
 /// what it measured (the crossings of the run's targets, its signals); the
@@ -131,16 +130,7 @@ impl PlantContext<'_> {
     /// keys rejected where `T` says so, missing ones from its `Default`);
     /// errors name the key and its place in the config.
     pub fn options<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
-        let table = self.loaded.config.rollout.options.clone();
-        toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
-            let message = e.message().trim_end().to_string();
-            let key = message
-                .split('`')
-                .nth(1)
-                .filter(|_| message.starts_with("unknown field"))
-                .map_or("rollout.options".to_string(), |k| format!("rollout.options.{k}"));
-            self.loaded.error_at(&key, message)
-        })
+        self.loaded.options_at("rollout.options", &self.loaded.config.rollout.options)
     }
 }
 
@@ -148,84 +138,9 @@ impl PlantContext<'_> {
     /// An error naming the first key of `[rollout.options]`, for a plant
     /// that has no settings of its own.
     pub fn no_options(&self) -> Result<(), ConfigError> {
-        /// No settings: every key is unknown.
-        #[derive(serde::Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct NoOptions {}
-        self.options::<NoOptions>().map(|_| ())
+        self.options::<crate::config::NoOptions>().map(|_| ())
     }
 }
 
 /// Builds a plant of one kind.
 pub type BuildPlant = fn(&PlantContext) -> Result<Box<dyn Plant>, Error>;
-
-/// A plant builder that may hold state of its own (e.g. a Python callable).
-type Builder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync>;
-
-/// The plant kinds a run can use, by their `rollout.kind` name, and the
-/// columns their summary sections give `sweep.csv`.
-#[derive(Clone)]
-pub struct Plants {
-    kinds: Vec<(String, Builder)>,
-    columns: Vec<SweepColumn>,
-}
-
-impl Plants {
-    /// No kinds; [`Plants::builtin`] has the built-in ones.
-    pub fn none() -> Self {
-        Self { kinds: Vec::new(), columns: Vec::new() }
-    }
-
-    /// These kinds and `kind` (replacing a kind of that name), built by
-    /// `build`.
-    pub fn with(
-        mut self,
-        kind: &str,
-        build: impl Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync + 'static,
-    ) -> Self {
-        self.kinds.retain(|(k, _)| k != kind);
-        self.kinds.push((kind.to_string(), Arc::new(build)));
-        self
-    }
-
-    /// These kinds, and `columns` in `sweep.csv` after theirs (a header
-    /// already there is not added again).
-    pub fn with_columns(mut self, columns: &[SweepColumn]) -> Self {
-        for column in columns {
-            if !self.columns.iter().any(|c| c.header == column.header) {
-                self.columns.push(*column);
-            }
-        }
-        self
-    }
-
-    /// The columns the kinds' summary sections give `sweep.csv`.
-    pub fn sweep_columns(&self) -> &[SweepColumn] {
-        &self.columns
-    }
-
-    /// The kind names.
-    pub fn kinds(&self) -> Vec<&str> {
-        self.kinds.iter().map(|(k, _)| k.as_str()).collect()
-    }
-
-    /// Builds the plant `rollout.kind` names; an unknown kind is a config
-    /// error listing the known ones.
-    pub fn build(&self, context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
-        let kind = &context.loaded.config.rollout.kind;
-        match self.kinds.iter().find(|(k, _)| k == kind) {
-            Some((_, build)) => build(context),
-            None => {
-                let known = self.kinds().iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ");
-                let message = format!("is \"{kind}\", expected one of {known}");
-                Err(context.loaded.error_at("rollout.kind", message).into())
-            }
-        }
-    }
-}
-
-impl std::fmt::Debug for Plants {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_tuple("Plants").field(&self.kinds()).finish()
-    }
-}

@@ -2,7 +2,7 @@
 //! a green towards a hole. `[rollout.options]` places the hole and sets the
 //! green ([`GreenSettings`]). Each execution reports the ball's roll (the
 //! [`PuttResult`] signal), which the putt task rewards
-//! (`reward.kind = "putt"`); the velocity task rewards the crossing as on
+//! (`task.kind = "putt"`); the velocity task rewards the crossing as on
 //! the `arm` plant (the ball then shows where that speed sends it).
 
 use super::arm::{ArmParts, sim_error};

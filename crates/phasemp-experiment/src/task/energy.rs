@@ -17,12 +17,12 @@ pub struct Energy {
 }
 
 impl Energy {
-    /// `task` with the energy term of `reward.energy_weight`; the plant
+    /// `task` with the energy term of `task.energy_weight`; the plant
     /// must report the motors' energy, and `W_0` is measured on its
     /// execution of the original movement (`mu_0`).
     pub fn build(context: &TaskContext, task: Box<dyn Task>) -> Result<Self, Error> {
-        let weight = context.loaded.config.reward.energy_weight;
-        context.require::<MotorEnergy>("reward.energy_weight", weight)?;
+        let weight = context.loaded.config.task.energy_weight;
+        context.require::<MotorEnergy>("task.energy_weight", weight)?;
         let what = "the original movement (mu_0)";
         let original = context.plant.execute(&context.param.initial_mean(), what)?;
         let baseline = original.measured.signals.get::<MotorEnergy>().map(MotorEnergy::total_positive_work);

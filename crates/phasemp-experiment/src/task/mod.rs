@@ -8,12 +8,17 @@
 //! Every plant gets every task: a task needs the crossings every plant
 //! measures, and names the signal it needs beyond them, so that a plant
 //! that does not report it is a config error naming the key.
+//!
+//! `task.kind` chooses the task from [`crate::registry::Registry`]; a new
+//! kind is one file with a type implementing [`Task`] and a [`BuildTask`]
+//! function, plus one registration line. Its own settings are the
+//! `[task.options]` table, read with [`TaskContext::options`].
 
 pub mod energy;
 pub mod putt;
 pub mod velocity;
 
-use crate::config::{Config, LoadedConfig, RewardKind};
+use crate::config::{Config, ConfigError, LoadedConfig, NoOptions};
 use crate::error::Error;
 use crate::experiment::AnyParam;
 use crate::plant::{Extension, Measured, Plant, Signal};
@@ -45,7 +50,23 @@ pub struct TaskContext<'a> {
     pub plant: &'a dyn Plant,
 }
 
+/// Builds a task of one kind.
+pub type BuildTask = fn(&TaskContext) -> Result<Box<dyn Task>, Error>;
+
 impl TaskContext<'_> {
+    /// The `[task.options]` table as the task's settings `T` (unknown keys
+    /// rejected where `T` says so, missing ones from its `Default`); errors
+    /// name the key and its place in the config.
+    pub fn options<T: serde::de::DeserializeOwned>(&self) -> Result<T, ConfigError> {
+        self.loaded.options_at("task.options", &self.loaded.config.task.options)
+    }
+
+    /// An error naming the first key of `[task.options]`, for a task that
+    /// has no settings of its own.
+    pub fn no_options(&self) -> Result<(), ConfigError> {
+        self.options::<NoOptions>().map(|_| ())
+    }
+
     /// An error at `key` unless the plant reports the signal `S`.
     pub fn require<S: Signal>(&self, key: &str, value: impl std::fmt::Display) -> Result<(), Error> {
         let reports = self.plant.signals();
@@ -66,18 +87,12 @@ impl TaskContext<'_> {
 /// True when the config's task rewards the whole movement, so that
 /// rollouts must not stop after the crossings (the energy term).
 pub fn rewards_whole_movement(config: &Config) -> bool {
-    config.reward.energy_weight > 0.0
+    config.task.energy_weight > 0.0
 }
 
-/// The task of `[reward]`: `kind`, with the energy term when
-/// `energy_weight > 0`.
-pub fn build(context: &TaskContext) -> Result<Box<dyn Task>, Error> {
-    let reward = &context.loaded.config.reward;
-    let task: Box<dyn Task> = match reward.kind {
-        RewardKind::Velocity => Box::new(velocity::Velocity::build(context)),
-        RewardKind::Putt => Box::new(putt::Putt::build(context)?),
-    };
-    if reward.energy_weight > 0.0 {
+/// `task` with the energy term when `task.energy_weight > 0`.
+pub fn with_energy(context: &TaskContext, task: Box<dyn Task>) -> Result<Box<dyn Task>, Error> {
+    if context.loaded.config.task.energy_weight > 0.0 {
         return Ok(Box::new(energy::Energy::build(context, task)?));
     }
     Ok(task)

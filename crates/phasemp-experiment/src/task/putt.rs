@@ -7,6 +7,21 @@ use crate::error::Error;
 use crate::plant::Measured;
 use biorob_sim::golf::PuttResult;
 use phasemp_core::prelude::*;
+use serde::Deserialize;
+
+/// `[task.options]` of the putt.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PuttOptions {
+    /// `beta_distance`, 1/m. Default 2: a putt 0.35 m short earns 1/2.
+    pub beta_distance: f64,
+}
+
+impl Default for PuttOptions {
+    fn default() -> Self {
+        Self { beta_distance: 2.0 }
+    }
+}
 
 /// Rewards the ball's final distance to the hole; the status and the
 /// crossings are the velocity task's.
@@ -16,14 +31,17 @@ pub struct Putt {
     beta_distance: f64,
 }
 
-impl Putt {
-    /// The putt task of `reward.beta_distance`; the plant must report the
-    /// ball's roll.
-    pub fn build(context: &TaskContext) -> Result<Self, Error> {
-        context.require::<PuttResult>("reward.kind", "\"putt\"")?;
-        let beta_distance = context.loaded.config.reward.beta_distance;
-        Ok(Self { velocity: Velocity::build(context), beta_distance })
+/// The putt task of `[task.options]`; the plant must report the ball's
+/// roll.
+pub fn build(context: &TaskContext) -> Result<Box<dyn Task>, Error> {
+    context.require::<PuttResult>("task.kind", "\"putt\"")?;
+    let options: PuttOptions = context.options()?;
+    let beta_distance = options.beta_distance;
+    if !(beta_distance.is_finite() && beta_distance > 0.0) {
+        let message = format!("is {beta_distance}, expected a finite number > 0");
+        return Err(context.loaded.error_at("task.options.beta_distance", message).into());
     }
+    Ok(Box::new(Putt { velocity: Velocity::of(context), beta_distance }))
 }
 
 impl Task for Putt {

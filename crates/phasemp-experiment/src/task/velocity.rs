@@ -2,6 +2,7 @@
 //! eq. (7) over all of them (docs/method.md §2.5).
 
 use super::{Task, TaskContext};
+use crate::error::Error;
 use crate::plant::Measured;
 use phasemp_core::prelude::*;
 
@@ -12,10 +13,16 @@ pub struct Velocity {
     beta: f64,
 }
 
+/// The velocity task of the run; it has no options.
+pub fn build(context: &TaskContext) -> Result<Box<dyn Task>, Error> {
+    context.no_options()?;
+    Ok(Box::new(Velocity::of(context)))
+}
+
 impl Velocity {
-    /// The velocity task of the run's targets and `reward.beta`.
-    pub fn build(context: &TaskContext) -> Self {
-        Self { targets: context.targets.to_vec(), beta: context.loaded.config.reward.beta }
+    /// The velocity task of the run's targets and `task.beta`.
+    pub fn of(context: &TaskContext) -> Self {
+        Self { targets: context.targets.to_vec(), beta: context.loaded.config.task.beta }
     }
 }
 

@@ -1,0 +1,150 @@
+//! The plant and task kinds a run can use: `rollout.kind` and `task.kind`
+//! name them. A new kind is a file with its builder and one registration
+//! line in [`Registry::builtin`]; from outside this crate (the tests, the
+//! Python package, the command) [`Registry::with_plant`] and
+//! [`Registry::with_task`] add kinds to a registry.
+//!
+//! ```
+//! use phasemp_experiment::registry::Registry;
+//! let registry = Registry::builtin();
+//! assert_eq!(registry.plant_kinds(), ["ideal", "arm", "putt"]);
+//! assert_eq!(registry.task_kinds(), ["velocity", "putt"]);
+//! ```
+
+use crate::config::LoadedConfig;
+use crate::error::Error;
+use crate::plant::{self, Plant, PlantContext, SweepColumn};
+use crate::task::{self, Task, TaskContext};
+use std::sync::Arc;
+
+/// Builds a plant; may hold state of its own (e.g. a Python callable).
+type PlantBuilder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync>;
+
+/// Builds a task.
+type TaskBuilder = Arc<dyn Fn(&TaskContext) -> Result<Box<dyn Task>, Error> + Send + Sync>;
+
+/// The plant and task kinds, by name, and the columns their summary
+/// sections give `sweep.csv`.
+#[derive(Clone)]
+pub struct Registry {
+    plants: Vec<(String, PlantBuilder)>,
+    tasks: Vec<(String, TaskBuilder)>,
+    columns: Vec<SweepColumn>,
+}
+
+impl Registry {
+    /// No kinds; [`Registry::builtin`] has the built-in ones.
+    pub fn none() -> Self {
+        Self { plants: Vec::new(), tasks: Vec::new(), columns: Vec::new() }
+    }
+
+    /// The built-in kinds: the plants `ideal`, `arm` and `putt`, the tasks
+    /// `velocity` and `putt`.
+    pub fn builtin() -> Self {
+        Self::none()
+            .with_plant("ideal", plant::ideal::build)
+            .with_plant("arm", plant::arm::build)
+            .with_columns(&plant::arm::SWEEP_COLUMNS)
+            .with_plant("putt", plant::putt::build)
+            .with_columns(&plant::putt::SWEEP_COLUMNS)
+            .with_task("velocity", task::velocity::build)
+            .with_task("putt", task::putt::build)
+    }
+
+    /// These kinds and the plant `kind` (replacing one of that name),
+    /// built by `build`.
+    pub fn with_plant(
+        mut self,
+        kind: &str,
+        build: impl Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> + Send + Sync + 'static,
+    ) -> Self {
+        self.plants.retain(|(k, _)| k != kind);
+        self.plants.push((kind.to_string(), Arc::new(build)));
+        self
+    }
+
+    /// These kinds and the task `kind` (replacing one of that name), built
+    /// by `build`.
+    pub fn with_task(
+        mut self,
+        kind: &str,
+        build: impl Fn(&TaskContext) -> Result<Box<dyn Task>, Error> + Send + Sync + 'static,
+    ) -> Self {
+        self.tasks.retain(|(k, _)| k != kind);
+        self.tasks.push((kind.to_string(), Arc::new(build)));
+        self
+    }
+
+    /// These kinds, and `columns` in `sweep.csv` after theirs (a header
+    /// already there is not added again).
+    pub fn with_columns(mut self, columns: &[SweepColumn]) -> Self {
+        for column in columns {
+            if !self.columns.iter().any(|c| c.header == column.header) {
+                self.columns.push(*column);
+            }
+        }
+        self
+    }
+
+    /// The columns the kinds' summary sections give `sweep.csv`.
+    pub fn sweep_columns(&self) -> &[SweepColumn] {
+        &self.columns
+    }
+
+    /// The plant kind names.
+    pub fn plant_kinds(&self) -> Vec<&str> {
+        self.plants.iter().map(|(k, _)| k.as_str()).collect()
+    }
+
+    /// The task kind names.
+    pub fn task_kinds(&self) -> Vec<&str> {
+        self.tasks.iter().map(|(k, _)| k.as_str()).collect()
+    }
+
+    /// Builds the plant `rollout.kind` names; an unknown kind is a config
+    /// error listing the known ones.
+    pub fn build_plant(&self, context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+        let build = find(&self.plants, context.loaded, "rollout.kind", &context.loaded.config.rollout.kind)?;
+        build(context)
+    }
+
+    /// Builds the task `task.kind` names, with the energy term when
+    /// `task.energy_weight > 0`; an unknown kind is a config error listing
+    /// the known ones.
+    pub fn build_task(&self, context: &TaskContext) -> Result<Box<dyn Task>, Error> {
+        let build = find(&self.tasks, context.loaded, "task.kind", &context.loaded.config.task.kind)?;
+        task::with_energy(context, build(context)?)
+    }
+}
+
+/// The builder of `kind` among `kinds`; an error at `key` listing the
+/// known ones when there is none.
+fn find<'a, B>(
+    kinds: &'a [(String, B)],
+    loaded: &LoadedConfig,
+    key: &str,
+    kind: &str,
+) -> Result<&'a B, Error> {
+    match kinds.iter().find(|(k, _)| k == kind) {
+        Some((_, build)) => Ok(build),
+        None => {
+            let known = kinds.iter().map(|(k, _)| format!("\"{k}\"")).collect::<Vec<_>>().join(", ");
+            Err(loaded.error_at(key, format!("is \"{kind}\", expected one of {known}")).into())
+        }
+    }
+}
+
+impl Default for Registry {
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
+impl std::fmt::Debug for Registry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Registry")
+            .field("plants", &self.plant_kinds())
+            .field("tasks", &self.task_kinds())
+            .finish()
+    }
+}
