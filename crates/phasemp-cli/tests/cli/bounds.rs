@@ -121,7 +121,7 @@ fn the_arms_rollouts_are_bounded_by_the_rolling_time() {
     let t = Tmp::new();
     let putt = |roll: &str| {
         let extra = format!(
-            "[reward]\nkind = \"putt\"\n[rollout]\nkind = \"putt\"\nmodel = {:?}\n[rollout.options]\nhole_distance = 3.5\nlength = 1000.0\nwidth = 1000.0\nmax_roll_time = {roll}\n",
+            "[task]\nkind = \"putt\"\n[rollout]\nkind = \"putt\"\nmodel = {:?}\n[rollout.options]\nhole_distance = 3.5\nlength = 1000.0\nwidth = 1000.0\nmax_roll_time = {roll}\n",
             s(&model_file())
         );
         config(&t, "putt.toml", &extra)
