@@ -111,7 +111,13 @@ proptest! {
                     let names_a_key = stderr.contains(&dotted) || KEYS.iter().any(|(s, n, _)| stderr.contains(&format!("{s}.{n}")));
                     prop_assert!(names_a_key, "{dotted} = {text}: {stderr}");
                 }
-                prop_assert!(!out.exists(), "{dotted} = {text}: a failed run left its directory");
+                if stderr.contains("the run optimized nothing") {
+                    // A degenerate run is published for the user to look at, the reasons in its summary.
+                    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+                    prop_assert!(summary.contains("\"degenerate\""), "{dotted} = {text}: {summary}");
+                } else {
+                    prop_assert!(!out.exists(), "{dotted} = {text}: a failed run left its directory");
+                }
             }
             other => prop_assert!(false, "{dotted} = {text}: exit {other}: {stderr}"),
         }
