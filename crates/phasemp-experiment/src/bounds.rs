@@ -63,8 +63,9 @@ pub fn check(loaded: &LoadedConfig) -> Result<(), ConfigError> {
     check_start(loaded)
 }
 
-/// What the settings imply once the demonstration is read: the arrays of
-/// every rollout in flight at `T = phase.t_max` and the optimized
+/// What the settings imply once the demonstration is read: the arrays a
+/// movement of `T = phase.t_max` steps holds at most (a rollout holds
+/// fewer: it stops at the crossing), for every rollout in flight, and the optimized
 /// trajectory decompressed to the recording's rate, together within
 /// `output.memory_limit`.
 pub fn check_run(loaded: &LoadedConfig, demo: &Demonstration) -> Result<(), ConfigError> {
@@ -82,7 +83,7 @@ pub fn check_run(loaded: &LoadedConfig, demo: &Demonstration) -> Result<(), Conf
     let total = in_flight as f64 * rollout + bytes(decompressed as f64 * (joints + 1) as f64);
     if total > c.output.memory_limit as f64 {
         let message = format!(
-            "is {t_max}: a rollout at T = phase.t_max holds {} ({t_max} steps of {per_step} values: the phase and shape bases, the trajectory and its velocities), {in_flight} at once (the threads, at most optimizer.samples), and the optimized trajectory decompressed to {} Hz holds {} ({decompressed} samples of {joints} joints); {} in all, more than output.memory_limit = {}",
+            "is {t_max}: a movement of T = phase.t_max steps holds up to {} ({t_max} steps of {per_step} values: the phase and shape bases, the trajectory and its velocities), {in_flight} rollouts at once (the threads, at most optimizer.samples), and the optimized trajectory decompressed to {} Hz holds {} ({decompressed} samples of {joints} joints and the time); {} in all, more than output.memory_limit = {}",
             size(rollout),
             demo.rate,
             size(bytes(decompressed as f64 * (joints + 1) as f64)),
