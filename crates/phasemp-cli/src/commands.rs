@@ -3,8 +3,8 @@
 use phasemp_core::prelude::*;
 use phasemp_experiment::atomic;
 use phasemp_experiment::config::LoadedConfig;
+use phasemp_experiment::demonstration::Demonstration;
 use phasemp_experiment::error::{Error, core};
-use phasemp_experiment::experiment::Demonstration;
 use phasemp_experiment::rundir::{self, Found, Maker, Marker};
 use phasemp_experiment::summary::Summary;
 use phasemp_experiment::trajectory::{self, Trajectory};
@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// Redraws the figures of a run directory from its files.
 pub fn report(dir: &Path) -> Result<(), Error> {
-    if !dir.join(phasemp_experiment::run::files::SUMMARY).exists() {
+    if !dir.join(phasemp_experiment::files::SUMMARY).exists() {
         return Err(Error::Usage(format!(
             "{} is not a finished run directory (no summary.json)",
             dir.display()

@@ -18,7 +18,8 @@
 use phasemp_core::crossing::nth_crossing;
 use phasemp_experiment::atomic::{self, Durability};
 use phasemp_experiment::error::Error;
-use phasemp_experiment::run::{RunResults, files};
+use phasemp_experiment::files;
+use phasemp_experiment::run::RunResults;
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
 use phasemp_experiment::trajectory::{self, Trajectory};
 use plotters::coord::Shift;

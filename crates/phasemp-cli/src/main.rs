@@ -3,9 +3,9 @@
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use phasemp_experiment::checkpoint::{Record, WarmRecord};
 use phasemp_experiment::config::{ConfigError, LoadedConfig};
-use phasemp_experiment::error::{EXIT_FAILURE, EXIT_USAGE, Error};
-use phasemp_experiment::experiment::{Record, WarmRecord};
+use phasemp_experiment::error::Error;
 use phasemp_experiment::run::{self, Finished, Observer, RunOptions};
 use phasemp_experiment::{arm, summary, trajectory};
 use std::io::IsTerminal;
@@ -222,13 +222,22 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", chain(&e));
-            let code = match (e.downcast_ref::<Error>(), e.downcast_ref::<ConfigError>()) {
-                (Some(e), _) => e.exit_code(),
-                (None, Some(_)) => EXIT_USAGE,
-                (None, None) => EXIT_FAILURE,
-            };
-            ExitCode::from(code as u8)
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// Exit code of usage and config errors.
+const EXIT_USAGE: u8 = 2;
+/// Exit code of run failures (unreadable or bad data files included).
+const EXIT_FAILURE: u8 = 1;
+
+/// The exit code of `e`: usage for what the user wrote (a command line, a
+/// config or a sweep file), failure for what happened when it ran.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    match (e.downcast_ref::<Error>(), e.downcast_ref::<ConfigError>()) {
+        (Some(Error::Config(_) | Error::Usage(_) | Error::Sweep { .. }), _) | (None, Some(_)) => EXIT_USAGE,
+        _ => EXIT_FAILURE,
     }
 }
 

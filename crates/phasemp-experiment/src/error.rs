@@ -1,14 +1,9 @@
-//! The library's error type and the command's exit codes.
+//! The library's error type. The command maps its variants to exit codes.
 
 use crate::atomic::IoError;
 use crate::config::ConfigError;
 use crate::trajectory::TrajectoryError;
 use std::path::PathBuf;
-
-/// Exit code of usage and config errors.
-pub const EXIT_USAGE: i32 = 2;
-/// Exit code of run failures (unreadable or bad data files included).
-pub const EXIT_FAILURE: i32 = 1;
 
 /// Everything that can stop a command.
 #[derive(Debug, thiserror::Error)]
@@ -62,8 +57,13 @@ pub enum Error {
         message: String,
     },
     /// A bad sweep file or case (exit code 2).
-    #[error(transparent)]
-    Sweep(#[from] crate::sweep::SweepError),
+    #[error("{}: {message}", file.display())]
+    Sweep {
+        /// The sweep file.
+        file: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A figure could not be drawn (exit code 1).
     #[error("{}: cannot draw the figure: {message}", path.display())]
     Figure {
@@ -75,14 +75,6 @@ pub enum Error {
 }
 
 impl Error {
-    /// The process exit code for this error.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            Error::Config(_) | Error::Usage(_) | Error::Sweep(_) => EXIT_USAGE,
-            _ => EXIT_FAILURE,
-        }
-    }
-
     /// A problem with a run-directory file.
     pub fn run_file(path: &std::path::Path, message: impl Into<String>) -> Error {
         Error::RunFile { path: path.to_path_buf(), message: message.into() }

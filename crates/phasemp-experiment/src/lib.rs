@@ -5,7 +5,11 @@
 //!
 //! - [`config`]: experiment configs (TOML) with located errors;
 //! - [`trajectory`], [`mcap_io`], [`csv_io`]: trajectory files;
-//! - [`experiment`]: demonstration, fit, target, parameter mode, plant, task;
+//! - [`demonstration`]: the recording, resampled and fitted;
+//! - [`mode`]: what `theta` is;
+//! - [`experiment`]: the pipeline: targets, mode, plant and task of a run;
+//! - [`checkpoint`]: a run's checkpoint and records, and what a resume checks;
+//! - [`files`]: the names of a run's files;
 //! - [`plant`]: what executes the trajectories and measures them;
 //! - [`task`]: what a run rewards;
 //! - [`registry`]: the plant and task kinds, by name;
@@ -21,20 +25,23 @@
 //! command does, through [`run::RunOptions::figures`]); this crate writes
 //! the data they are drawn from.
 //!
-//! Errors are [`error::Error`]; [`error::Error::exit_code`] maps them to the
-//! command's exit codes.
+//! Errors are [`error::Error`]; the command maps them to its exit codes.
 
 #![warn(missing_docs)]
 
 pub mod arm;
 pub mod atomic;
+pub mod checkpoint;
 pub mod config;
 pub mod csv_io;
+pub mod demonstration;
 pub mod digest;
 pub mod error;
 pub mod experiment;
+pub mod files;
 pub mod input;
 pub mod mcap_io;
+pub mod mode;
 pub mod plant;
 pub mod registry;
 pub mod run;

@@ -11,9 +11,11 @@
 //! kept for `--resume`.
 
 use crate::atomic::{self, Durability, IoError, Syncer};
+use crate::checkpoint::{Checkpoint, Record, Save, WarmRecord};
 use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
-use crate::experiment::{CONFIG, Checkpoint, Record, Save, Setup, WarmRecord};
+use crate::experiment::Setup;
+use crate::files::{self, CONFIG};
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
 use crate::plant::{Execution, Extension};
@@ -150,7 +152,7 @@ pub fn start(
     let resolved = setup.loaded.resolved_toml(&absolute(&setup.demo.path), model);
     atomic::write_bytes_with(&work.join(CONFIG), Durability::Background(&syncer), resolved.as_bytes())?;
     let checkpoint = Checkpoint {
-        format: crate::experiment::FORMAT,
+        format: crate::checkpoint::FORMAT,
         config: resolved,
         demonstration,
         model: setup.plant.model_file().map(|m| m.digest.clone()),
@@ -183,7 +185,7 @@ fn clear_work(work: &Path, loaded: &LoadedConfig, options: &RunOptions) -> Resul
             _ => String::new(),
         };
         let out = options.out.display();
-        return Err(Error::Usage(if work.join(crate::experiment::CHECKPOINT).is_file() {
+        return Err(Error::Usage(if work.join(crate::files::CHECKPOINT).is_file() {
             format!(
                 "an interrupted run is in {}{lock}; continue it with --resume {out}, or pass --force to start over",
                 work.display()
@@ -241,7 +243,7 @@ pub fn resume(dir: &Path, options: &RunOptions, observer: &mut dyn Observer) -> 
         Holder::Live(pid) => in_progress(&work, pid),
         _ => in_progress(&work, None),
     })?;
-    if !work.join(crate::experiment::CHECKPOINT).is_file() {
+    if !work.join(crate::files::CHECKPOINT).is_file() {
         return Err(cannot(format!(
             "{} holds no checkpoint (the run was stopped before its first one); start it over with \
              phasemp optimize --config <its config> --out {} --force",
@@ -475,26 +477,6 @@ impl Drop for WorkGuard {
 
 fn absolute(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
-}
-
-/// File names of a run directory.
-pub mod files {
-    /// Machine-readable summary.
-    pub const SUMMARY: &str = "summary.json";
-    /// Per-iteration history.
-    pub const HISTORY: &str = "history.csv";
-    /// The demonstration as used (selected joints, robot rate).
-    pub const ORIGINAL: &str = "original";
-    /// The optimized trajectory decompressed to the robot rate.
-    pub const OPTIMIZED: &str = "optimized";
-    /// Phase before and after, `curve,time,z`.
-    pub const PHASE: &str = "phase.csv";
-    /// Executing plants: the optimized trajectory as the plant executed it
-    /// (the MCAP adds the plant's channels and the extensions' topics).
-    pub const EXECUTED_OPTIMIZED: &str = "executed_optimized";
-    /// Executing plants: the initial policy mean `mu_0` (the primitive's
-    /// reproduction of the original) as the plant executed it.
-    pub const EXECUTED_INITIAL: &str = "executed_initial";
 }
 
 /// Writes every output of a finished run into `work` and returns its summary.

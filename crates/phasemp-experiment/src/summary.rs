@@ -15,9 +15,10 @@
 //!
 //! Ratios are optimized over original (`null` where the original is 0).
 
+use crate::checkpoint::{Checkpoint, WarmRecord};
 use crate::config::{Init, Method, Mode, Reference};
 use crate::error::{Error, core};
-use crate::experiment::{Checkpoint, Scored, Setup, WarmRecord};
+use crate::experiment::{Scored, Setup};
 use crate::plant::Execution;
 use phasemp_core::metrics::trajectory_metrics;
 use phasemp_core::prelude::*;
@@ -417,7 +418,7 @@ pub fn build(
         },
         peak_speed_near_ratio: cmp.peak_speed_near_ratio.as_deref().map(finite),
         peak_speed_far_ratio: finite(&cmp.peak_speed_far_ratio),
-        history: crate::run::files::HISTORY.into(),
+        history: crate::files::HISTORY.into(),
         measured_on: Some(measured_on),
         executed_initial,
         initialization: Some(initialization(setup, checkpoint)),
@@ -514,7 +515,7 @@ fn finite(v: &[f64]) -> Vec<Option<f64>> {
 
 /// Reads a run directory's summary.
 pub fn read(dir: &std::path::Path) -> Result<Summary, Error> {
-    let path = dir.join(crate::run::files::SUMMARY);
+    let path = dir.join(crate::files::SUMMARY);
     let text = crate::input::read_text(&path)
         .map_err(|e| crate::atomic::IoError::new(&path, "cannot read the run summary", e))?;
     serde_json::from_str(&text).map_err(|e| Error::run_file(&path, format!("not a run summary: {e}")))

@@ -25,9 +25,10 @@
 use crate::atomic;
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;
+use crate::files;
 use crate::plant::SweepColumn;
 use crate::registry::Registry;
-use crate::run::{self, Finished, RunOptions, Silent, files};
+use crate::run::{self, Finished, RunOptions, Silent};
 use crate::rundir::{self, Maker, Marker};
 use crate::summary::{self, Summary};
 use serde::Deserialize;
@@ -80,23 +81,10 @@ pub struct Sweep {
     pub cases: Vec<Case>,
 }
 
-/// What is wrong with a sweep.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepError {
-    /// The sweep file itself.
-    #[error("{}: {message}", file.display())]
-    File {
-        /// The sweep file.
-        file: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-}
-
 impl Sweep {
     /// Reads and checks the sweep file `file`.
     pub fn read(file: &Path) -> Result<Self, Error> {
-        let fail = |message: String| SweepError::File { file: file.to_path_buf(), message };
+        let fail = |message: String| Error::Sweep { file: file.to_path_buf(), message };
         let text = crate::input::read_text(file)
             .map_err(|e| atomic::IoError::new(file, "cannot read the sweep file", e))?;
         let raw: SweepToml = toml::from_str(&text).map_err(|e| fail(e.message().trim_end().to_string()))?;
@@ -343,7 +331,7 @@ pub fn run_case(config: &Path, out: &Path, name: &str, options: &RunOptions, alo
     let (wall0, cpu0) = (std::time::Instant::now(), process_cpu());
     let options = RunOptions { out: dir.clone(), figures: None, ..options.clone() };
     let work = run::work_dir(&dir);
-    let result = if work.join(crate::experiment::CHECKPOINT).is_file() {
+    let result = if work.join(crate::files::CHECKPOINT).is_file() {
         run::resume(&work, &options, &mut Silent)
     } else {
         LoadedConfig::read(config).map_err(Error::from).and_then(|l| run::start(l, &options, &mut Silent))

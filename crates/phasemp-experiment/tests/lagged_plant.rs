@@ -12,8 +12,8 @@ use phasemp_core::crossing::{first_crossing, nth_crossing};
 use phasemp_core::prelude::*;
 use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::error::Error;
-use phasemp_experiment::experiment::AnyParam;
 use phasemp_experiment::mcap_io::PointTopic;
+use phasemp_experiment::mode::AnyParam;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
 use phasemp_experiment::plant::signal::MotorEnergy;
 use phasemp_experiment::plant::{
@@ -204,7 +204,7 @@ fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
             .err()
             .unwrap();
     assert!(e.to_string().contains("rollout.kind: is \"lagged\", expected one of \"ideal\", \"arm\""), "{e}");
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, Error::Config(_)), "{e:?}");
 }
 
 /// Two targets (joint 1 at 0.1 rad on its way up, 1.5 times as fast, and
@@ -303,5 +303,5 @@ fn a_task_that_needs_a_signal_the_plant_does_not_report_is_a_config_error_naming
         "{message}"
     );
     assert!(message.contains("rollout.kind = \"ideal\" reports none"), "{message}");
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, Error::Config(_)), "{e:?}");
 }

@@ -8,7 +8,7 @@ use crate::convert::{matrix, to_array2};
 use nalgebra::DMatrix;
 use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
-use phasemp_experiment::experiment::AnyParam;
+use phasemp_experiment::mode::AnyParam;
 use phasemp_experiment::plant::{Execution, Failure, Measured, Plant, PlantContext};
 use phasemp_experiment::registry::Registry;
 use phasemp_experiment::trajectory::Trajectory;

@@ -5,8 +5,8 @@
 use crate::figures::{OPTIMIZED, ORIGINAL, Panel, draw_with, line};
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
+use phasemp_experiment::files;
 use phasemp_experiment::plant::arm::MOTORS;
-use phasemp_experiment::run::files;
 use phasemp_experiment::trajectory;
 use std::path::Path;
 

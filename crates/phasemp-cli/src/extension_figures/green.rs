@@ -6,8 +6,8 @@
 use crate::figures::{Line, OPTIMIZED, ORIGINAL, Panel, TARGET, draw_with, read_table};
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
+use phasemp_experiment::files;
 use phasemp_experiment::plant::putt::{BALL, BALL_LEARNING, BALL_TOPIC, PuttSummary};
-use phasemp_experiment::run::files;
 use phasemp_experiment::trajectory;
 use plotters::style::RGBColor;
 use std::path::Path;

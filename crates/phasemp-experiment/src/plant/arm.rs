@@ -7,7 +7,7 @@ use super::signal::{MotorEnergy, Signal};
 use super::{Channel, Execution, Failure, Flags, Measured, ModelFile, Plant, PlantContext};
 use crate::arm::{MOTOR_TOPIC, executed_trajectories, file_digest, load_model};
 use crate::error::Error;
-use crate::experiment::AnyParam;
+use crate::mode::AnyParam;
 use crate::trajectory::Trajectory;
 use biorob_sim::{ArmRollout, ArmRolloutSettings, DesiredTrajectory, Executed, NJ, SimError};
 use serde::{Deserialize, Serialize};
@@ -172,7 +172,7 @@ impl Plant for Arm {
     fn describe(&self, what: &str) -> String {
         format!(
             "{what} executed by the arm ({}.csv), link angles at the sensor rate",
-            crate::run::files::EXECUTED_OPTIMIZED
+            crate::files::EXECUTED_OPTIMIZED
         )
     }
 

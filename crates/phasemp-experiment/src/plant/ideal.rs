@@ -3,7 +3,7 @@
 
 use super::{Execution, Failure, Measured, Plant, PlantContext};
 use crate::error::{Error, core};
-use crate::experiment::AnyParam;
+use crate::mode::AnyParam;
 use crate::trajectory::Trajectory;
 use phasemp_core::prelude::*;
 

@@ -30,8 +30,9 @@ pub mod putt;
 pub mod signal;
 
 use crate::config::{ConfigError, LoadedConfig};
+use crate::demonstration::Demonstration;
 use crate::error::Error;
-use crate::experiment::{AnyParam, Demonstration};
+use crate::mode::AnyParam;
 pub use execution::{Channel, Execution, Failure, Flags, Measured};
 pub use extension::{Extension, SweepColumn};
 use phasemp_core::prelude::*;

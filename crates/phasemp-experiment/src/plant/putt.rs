@@ -103,7 +103,7 @@ impl Plant for Putting {
     fn describe(&self, what: &str) -> String {
         format!(
             "{what} putted by the arm ({}.csv), link angles at the sensor rate",
-            crate::run::files::EXECUTED_OPTIMIZED
+            crate::files::EXECUTED_OPTIMIZED
         )
     }
 

@@ -20,7 +20,7 @@ pub mod velocity;
 
 use crate::config::{Config, ConfigError, LoadedConfig, NoOptions};
 use crate::error::Error;
-use crate::experiment::AnyParam;
+use crate::mode::AnyParam;
 use crate::plant::{Extension, Measured, Plant, Signal};
 use phasemp_core::prelude::*;
 
