@@ -111,6 +111,6 @@ pub mod prelude {
     pub use crate::reward::{Target, reward};
     pub use crate::rollout::{Evaluator, IdealRollout, Outcome, Status};
     pub use crate::rwr::{Bounds, IterationStats, Rwr, RwrSettings};
-    pub use crate::spline::{NaturalCubicSpline, Sampled, compress, decompress};
+    pub use crate::spline::{NaturalCubicSpline, Sampled, compress, compress_at, decompress};
     pub use crate::warm::{WarmStart, WarmStartResult, WarmStartSettings, warm_start};
 }

@@ -246,6 +246,24 @@ pub fn compress(recording: &DMatrix<f64>, rate: f64, t0: usize) -> Result<Sample
     Ok(Sampled { dt, positions })
 }
 
+/// Compresses a recording sampled at `times` (s, strictly increasing, not
+/// necessarily equally spaced) to `t0` samples equally spaced from its
+/// first to its last time: the natural spline through every sample at its
+/// own time (docs/method.md §2.6), so that a real robot's jitter and dropped
+/// messages move no sample. `dt = (t_last - t_first) / (t0 - 1)`; sample
+/// `k` is at `t_first + k dt`.
+pub fn compress_at(times: &[f64], recording: &DMatrix<f64>, t0: usize) -> Result<Sampled, SplineError> {
+    if !(2..=MAX_SAMPLES).contains(&t0) {
+        return Err(SplineError::BadArgument { what: "T0", expected: "from 2 to 10^8", value: t0 as f64 });
+    }
+    let spline = NaturalCubicSpline::new(times, recording)?;
+    let (start, end) = spline.range();
+    let dt = (end - start) / (t0 - 1) as f64;
+    let mut at: Vec<f64> = (0..t0).map(|k| (start + k as f64 * dt).min(end)).collect();
+    at[t0 - 1] = end;
+    Ok(Sampled { dt, positions: spline.eval(&at)? })
+}
+
 /// Decompresses a primitive's `T` samples at step `dt` to `rate` Hz: the
 /// spline through them at times `(t-1) dt`, evaluated at `k / rate` for every
 /// such time in `[0, (T-1) dt]` (docs/method.md §2.6).

@@ -1,5 +1,5 @@
 use nalgebra::DMatrix;
-use phasemp_core::spline::{NaturalCubicSpline, Sampled, SplineError, compress, decompress};
+use phasemp_core::spline::{NaturalCubicSpline, Sampled, SplineError, compress, compress_at, decompress};
 
 /// A C2 piecewise cubic with zero curvature at both ends, built from
 /// truncated powers at knots 2 and 5 of [0, 8]: the natural spline
@@ -173,4 +173,36 @@ fn bad_arguments_are_named_in_the_error() {
         let e = decompress(&Sampled { dt, positions: y.clone() }, 480.0);
         assert!(matches!(e, Err(SplineError::BadArgument { what: "dt", .. })), "dt {dt}: {e:?}");
     }
+}
+
+#[test]
+fn compress_at_resamples_the_spline_through_the_real_times() {
+    // Irregular knots containing {2, 5} on [0, 8]: the natural spline
+    // through them is `natural_cubic` itself, so every resampled value is
+    // known in closed form.
+    let knots = [0.0, 0.4, 2.0, 2.3, 3.9, 5.0, 5.05, 7.1, 8.0];
+    let y = column(knots.iter().map(|&x| natural_cubic(x)));
+    let sampled = compress_at(&knots, &y, 17).unwrap();
+    assert_eq!(sampled.dt, 0.5);
+    for k in 0..17 {
+        let t = k as f64 * 0.5;
+        assert!((sampled.positions[(k, 0)] - natural_cubic(t)).abs() < 1e-12, "t = {t}");
+    }
+    // Times from an offset: sample k at t_first + k dt.
+    let shifted: Vec<f64> = knots.iter().map(|t| t + 100.0).collect();
+    let moved = compress_at(&shifted, &y, 17).unwrap();
+    assert!((moved.positions.clone() - &sampled.positions).amax() < 1e-9);
+    let e = compress_at(&[0.0, 1.0, 1.0], &column([0.0, 1.0, 2.0].into_iter()), 5).unwrap_err();
+    assert_eq!(e, SplineError::NotIncreasing { index: 2, value: 1.0, previous: 1.0 });
+    assert!(matches!(compress_at(&knots, &y, 1), Err(SplineError::BadArgument { what: "T0", .. })));
+}
+
+#[test]
+fn compress_at_on_equally_spaced_times_is_compress() {
+    let rate = 480.0;
+    let y = DMatrix::from_fn(97, 2, |i, j| ((i as f64) * 0.07 + j as f64).sin());
+    let times: Vec<f64> = (0..97).map(|i| i as f64 / rate).collect();
+    let (a, b) = (compress_at(&times, &y, 40).unwrap(), compress(&y, rate, 40).unwrap());
+    assert!((a.dt - b.dt).abs() < 1e-15);
+    assert!((a.positions - b.positions).amax() < 1e-12);
 }
