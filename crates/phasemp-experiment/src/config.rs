@@ -56,10 +56,21 @@ pub struct Config {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Demonstration {
-    /// MCAP or CSV file (by extension). Default
+    /// MCAP or CSV file (by extension), or a rosbag2 directory of MCAP
+    /// files (`ros2 bag record -s mcap`). Default
     /// `../data/original_trajectory.mcap`: the shipped original trajectory,
     /// seen from a config in `experiments/`.
     pub path: PathBuf,
+    /// Where an MCAP sample's time comes from: `auto` (the default:
+    /// `header.stamp`, or the log time when no message sets its stamp),
+    /// `header` or `log` (the time the recorder received the message). Not
+    /// written to a run's config at its default.
+    #[serde(skip_serializing_if = "is_auto")]
+    pub time: crate::trajectory::TimeSource,
+    /// The unit of a CSV's time column: `s` (the default), `ms`, `us` or
+    /// `ns`. Not written to a run's config at its default.
+    #[serde(skip_serializing_if = "is_seconds")]
+    pub time_unit: crate::trajectory::TimeUnit,
     /// MCAP topic of the `sensor_msgs/msg/JointState` messages. Default `/joint_states`.
     pub topic: String,
     /// Joints to use, in this order; empty (the default) means all, in file order.
@@ -72,11 +83,21 @@ impl Default for Demonstration {
     fn default() -> Self {
         Self {
             path: PathBuf::from("../data/original_trajectory.mcap"),
+            time: crate::trajectory::TimeSource::Auto,
+            time_unit: crate::trajectory::TimeUnit::S,
             topic: crate::trajectory::DEFAULT_TOPIC.into(),
             joints: Vec::new(),
             resample: 500,
         }
     }
+}
+
+fn is_auto(t: &crate::trajectory::TimeSource) -> bool {
+    *t == crate::trajectory::TimeSource::Auto
+}
+
+fn is_seconds(u: &crate::trajectory::TimeUnit) -> bool {
+    *u == crate::trajectory::TimeUnit::S
 }
 
 /// `[phase]`: the phase basis and the feasible set of the phase parameters,
@@ -1260,7 +1281,9 @@ mod tests {
 
     /// Optional fields that serialize to nothing, which reference.toml
     /// lists commented out (`# key = value`, `# [table]`).
-    const OPTIONAL: [&str; 21] = [
+    const OPTIONAL: [&str; 23] = [
+        "demonstration.time",
+        "demonstration.time_unit",
         "shape.joints",
         "target.crossing",
         "shape.functions",
@@ -1335,6 +1358,8 @@ mod tests {
     const BAD_VALUES: &[(&str, &str, &str, &str)] = &[
         ("demonstration", "path", "\"\"", "expected a file name"),
         ("demonstration", "topic", "\"\"", "expected a topic name"),
+        ("demonstration", "time", "\"stamp\"", "unknown variant `stamp`, expected one of `auto`, `header`, `log`"),
+        ("demonstration", "time_unit", "\"sec\"", "unknown variant `sec`, expected one of `s`, `ms`, `us`, `ns`"),
         ("demonstration", "joints", "[\"a\", \"a\"]", "listed twice"),
         ("demonstration", "joints", "[\"\"]", "must not be empty"),
         ("demonstration", "resample", "1", "is 1, expected an integer from 2 to 1000000"),

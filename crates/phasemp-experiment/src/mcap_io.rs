@@ -4,7 +4,7 @@
 //! rosbag2 and Python's `mcap-ros2-support`.
 
 use crate::atomic::{self, Durability, IoError};
-use crate::trajectory::{Trajectory, TrajectoryError};
+use crate::trajectory::{ReadOptions, ReadReport, Reading, TimeSource, TimeUsed, Trajectory, TrajectoryError};
 use nalgebra::DMatrix;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Seek, Write};
@@ -263,14 +263,113 @@ impl JointState {
     }
 }
 
-/// Reads the `JointState` messages on `topic`, in log-time order. Times are
-/// seconds from the first message; every message must carry the same joint
-/// names with one position each. An MCAP file's order of messages is not
-/// their time order (a recorder may write chunks out of order; readers
-/// order by log time, as MCAP specifies), so messages are sorted by log
-/// time; two at the same log time are an error, as a CSV row that does not
-/// advance in time is.
+/// Reads the `JointState` messages on `topic`, every joint, times as
+/// [`TimeSource::Auto`] takes them ([`read_with`]).
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
+    Ok(read_with(path, &ReadOptions { topic, joints: &[], time: TimeSource::Auto })?.trajectory)
+}
+
+/// Reads the `JointState` messages on `options.topic` of the MCAP file
+/// `path`, in log-time order. An MCAP file's order of messages is not their
+/// time order (a recorder may write chunks out of order; readers order by
+/// log time, as MCAP specifies), so messages are sorted by log time. A
+/// sample's time is its `header.stamp` or its log time
+/// ([`TimeSource`]), in seconds from the first sample; the times must
+/// increase in log-time order. With `options.joints`, every message that
+/// names them all gives a sample of them, in that order, and the others
+/// are skipped and counted; without, every message must carry the same
+/// joint names. Each message has one position per joint, and a velocity
+/// and an effort per joint or none (`sensor_msgs/JointState` leaves them
+/// empty when not measured); velocities and efforts are checked, not used.
+pub fn read_with(path: &Path, options: &ReadOptions) -> Result<Reading, TrajectoryError> {
+    let mut found = Found::default();
+    collect(path, options.topic, &mut found)?;
+    found.into_reading(path, options, 1)
+}
+
+/// Reads a rosbag2 directory `dir` as `ros2 bag record -s mcap` writes it:
+/// `metadata.yaml` naming the MCAP files (`relative_file_paths`), whose
+/// messages on `options.topic` are read together as [`read_with`] reads one
+/// file's.
+pub fn read_bag(dir: &Path, options: &ReadOptions) -> Result<Reading, TrajectoryError> {
+    let files = bag_files(dir)?;
+    let mut found = Found::default();
+    for file in &files {
+        collect(file, options.topic, &mut found)?;
+    }
+    found.into_reading(dir, options, files.len())
+}
+
+/// The MCAP files of the rosbag2 directory `dir`, from its
+/// `metadata.yaml`. Only the keys phasemp needs are read from it: the
+/// storage (which must be MCAP) and the file list, a YAML block sequence
+/// under `relative_file_paths` as rosbag2 writes it.
+fn bag_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, TrajectoryError> {
+    let metadata = dir.join("metadata.yaml");
+    let bad = |message: String| TrajectoryError::Mcap { path: metadata.clone(), message };
+    let text = crate::input::read_text(&metadata).map_err(|e| {
+        IoError::new(&metadata, "cannot read the rosbag2 metadata (a bag directory holds metadata.yaml)", e)
+    })?;
+    let storage = yaml_values(&text, "storage_identifier").into_iter().next();
+    if let Some(storage) = storage.filter(|s| s != "mcap") {
+        return Err(bad(format!(
+            "storage_identifier is {storage:?}; phasemp reads MCAP bags (record with `ros2 bag record -s mcap`, \
+             or convert the bag with `ros2 bag convert`)"
+        )));
+    }
+    let names = yaml_values(&text, "relative_file_paths");
+    if names.is_empty() {
+        return Err(bad("relative_file_paths lists no files; expected the bag's .mcap files".into()));
+    }
+    names
+        .iter()
+        .map(|name| {
+            let file = Path::new(name);
+            let plain = file.components().all(|c| matches!(c, std::path::Component::Normal(_)));
+            if !plain || !name.ends_with(".mcap") {
+                return Err(bad(format!(
+                    "relative_file_paths names {name:?}; expected .mcap files inside the bag directory"
+                )));
+            }
+            Ok(dir.join(file))
+        })
+        .collect()
+}
+
+/// The values of `key` in rosbag2's `metadata.yaml`: a scalar on its line
+/// (`key: value`), or the items of a block sequence under it (`- value`
+/// lines, as rosbag2 writes `relative_file_paths`); quotes removed.
+fn yaml_values(text: &str, key: &str) -> Vec<String> {
+    let unquote = |v: &str| v.trim().trim_matches(|c| c == '"' || c == '\'').to_string();
+    let mut lines = text.lines();
+    while let Some(line) = lines.next() {
+        let trimmed = line.trim_start();
+        let Some(rest) = trimmed.strip_prefix(key).and_then(|r| r.strip_prefix(':')) else { continue };
+        if !rest.trim().is_empty() {
+            return vec![unquote(rest)];
+        }
+        let indent = line.len() - trimmed.len();
+        return lines
+            .map_while(|l| {
+                let item = l.trim_start();
+                let deeper = l.len() - item.len() >= indent;
+                item.strip_prefix("- ").filter(|_| deeper).map(unquote)
+            })
+            .collect();
+    }
+    Vec::new()
+}
+
+/// What the files of one reading hold: the topic's samples, and every
+/// topic's message count (named when the topic is missing).
+#[derive(Default)]
+struct Found {
+    samples: Samples,
+    topics: BTreeMap<String, usize>,
+}
+
+/// Reads the messages on `topic` of the MCAP file `path` into `found`.
+fn collect(path: &Path, topic: &str, found: &mut Found) -> Result<(), TrajectoryError> {
     let bytes = crate::input::read_regular(path, crate::input::RECORDING_LIMIT)
         .map_err(|e| IoError::new(path, "cannot read the trajectory file", e))?;
     let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
@@ -283,9 +382,8 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
             bytes.len()
         )));
     }
-    // Messages per channel id, named by topic only if the topic is missing.
+    let Found { samples, topics } = found;
     let mut counts: BTreeMap<u16, usize> = BTreeMap::new();
-    let mut samples = Samples::default();
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
     let mut messages = 0usize;
@@ -328,21 +426,48 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
         Ok(())
     })
     .map_err(bad)?;
-    if samples.messages.is_empty() {
-        let mut topics: BTreeMap<&str, usize> = BTreeMap::new();
-        for (id, n) in &counts {
-            *topics.entry(channels[id].topic.as_str()).or_insert(0) += n;
-        }
-        let available =
-            topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
-        let available = if available.is_empty() { "none".into() } else { available };
-        return Err(TrajectoryError::MissingTopic {
-            path: path.to_path_buf(),
-            topic: topic.into(),
-            available,
-        });
+    for (id, n) in &counts {
+        *topics.entry(channels[id].topic.clone()).or_insert(0) += n;
     }
-    samples.into_trajectory().map_err(|m| bad(format!("topic {topic}: {m}")))
+    Ok(())
+}
+
+impl Found {
+    /// The reading of `path` (a file or a bag of `files` files).
+    fn into_reading(self, path: &Path, options: &ReadOptions, files: usize) -> Result<Reading, TrajectoryError> {
+        let topic = options.topic;
+        if self.samples.messages.is_empty() {
+            let available =
+                self.topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
+            let available = if available.is_empty() { "none".into() } else { available };
+            return Err(TrajectoryError::MissingTopic { path: path.to_path_buf(), topic: topic.into(), available });
+        }
+        let messages = self.samples.messages.len();
+        let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
+        let (trajectory, skipped, time) = self.samples.into_trajectory(options).map_err(|e| match e {
+            Refused::Joint { joint, available } => {
+                TrajectoryError::MissingJoint { path: path.to_path_buf(), joint, available }
+            }
+            Refused::Message(m) => bad(format!("topic {topic}: {m}")),
+        })?;
+        let report = ReadReport { time, files, messages, skipped, ..ReadReport::default() };
+        Ok(Reading { trajectory, report })
+    }
+}
+
+/// Why a topic's messages give no trajectory.
+#[derive(Debug, PartialEq)]
+enum Refused {
+    /// A chosen joint that no message names.
+    Joint { joint: String, available: String },
+    /// Anything else, with the message's place.
+    Message(String),
+}
+
+impl From<String> for Refused {
+    fn from(m: String) -> Self {
+        Refused::Message(m)
+    }
 }
 
 fn check_channel(channel: &mcap::records::Channel, schema: Option<&String>) -> Result<(), String> {
@@ -398,13 +523,13 @@ fn for_each_record(
 /// file's size, but no JointState message of a trajectory comes near this.
 const MAX_RECORD_BYTES: usize = 64 << 20;
 
-/// The positions of a topic's `JointState` messages, in file order, as
-/// they are read: a message's joint names are compared in place with the
-/// first message's, so that reading one allocates nothing.
+/// The samples of a topic's `JointState` messages, in file order, as they
+/// are read: a message's joint names are compared in place with the first
+/// message's and the last new list's (two publishers on one topic
+/// alternate), so that reading one allocates nothing.
 #[derive(Default)]
 struct Samples {
-    /// The first message's joint names, then those of every message whose
-    /// names differ from them (which makes the file an error).
+    /// The distinct joint-name lists, in the order first met.
     name_lists: Vec<Vec<String>>,
     messages: Vec<SampleAt>,
     /// Every message's positions, one after the other.
@@ -414,11 +539,16 @@ struct Samples {
 /// Where one message's sample is in [`Samples`].
 struct SampleAt {
     log_time: u64,
+    /// `header.stamp`, ns.
+    stamp: i64,
     /// Index into `name_lists`.
     names: usize,
     /// Its positions: `values[start..start + len]`.
     start: usize,
     len: usize,
+    /// Lengths of its velocity and effort arrays.
+    velocity: usize,
+    effort: usize,
 }
 
 impl Samples {
@@ -426,82 +556,185 @@ impl Samples {
     /// is checked as [`JointState::decode`] checks it.
     fn push(&mut self, log_time: u64, data: &[u8]) -> Result<(), String> {
         let mut r = cdr::Reader::new(data)?;
-        r.i32("header.stamp.sec")?;
-        r.u32("header.stamp.nanosec")?;
+        let sec = r.i32("header.stamp.sec")?;
+        let nanosec = r.u32("header.stamp.nanosec")?;
         std::str::from_utf8(r.string_bytes("header.frame_id")?)
             .map_err(|_| "header.frame_id is not UTF-8".to_string())?;
         let names = self.name_list(&mut r)?;
         let start = self.values.len();
         let len = r.f64s_into("position", &mut self.values)?;
-        for what in ["velocity", "effort"] {
-            let n = r.length(what, 8)?;
-            (0..n).try_for_each(|_| r.f64(what).map(drop))?;
+        let mut lengths = [0; 2];
+        for (what, n) in ["velocity", "effort"].into_iter().zip(&mut lengths) {
+            *n = r.length(what, 8)?;
+            (0..*n).try_for_each(|_| r.f64(what).map(drop))?;
         }
-        self.messages.push(SampleAt { log_time, names, start, len });
+        let stamp = i64::from(sec) * 1_000_000_000 + i64::from(nanosec);
+        let [velocity, effort] = lengths;
+        self.messages.push(SampleAt { log_time, stamp, names, start, len, velocity, effort });
         Ok(())
     }
 
     /// The index in `name_lists` of the joint names `r` is at.
     fn name_list(&mut self, r: &mut cdr::Reader) -> Result<usize, String> {
         let n = r.length("name", 4)?;
-        if let Some(first) = self.name_lists.first() {
+        let last = self.name_lists.len().saturating_sub(1);
+        for k in [0, last] {
+            let Some(list) = self.name_lists.get(k) else { break };
             let mut probe = r.clone();
-            let same = first.len() == n
-                && first.iter().all(|name| probe.string_bytes("name").is_ok_and(|b| b == name.as_bytes()));
+            let same = list.len() == n
+                && list.iter().all(|name| probe.string_bytes("name").is_ok_and(|b| b == name.as_bytes()));
             if same {
                 *r = probe;
-                return Ok(0);
+                return Ok(k);
             }
         }
-        let names = (0..n).map(|_| r.string("name")).collect::<Result<_, _>>()?;
+        let names: Vec<String> = (0..n).map(|_| r.string("name")).collect::<Result<_, _>>()?;
+        if let Some(k) = self.name_lists.iter().position(|l| *l == names) {
+            return Ok(k);
+        }
         self.name_lists.push(names);
         Ok(self.name_lists.len() - 1)
     }
 
     /// The samples in log-time order (messages with equal log times in
-    /// file order), each checked against the first.
-    fn into_trajectory(self) -> Result<Trajectory, String> {
+    /// file order) of `options.joints` (or the first message's joints),
+    /// the number of messages skipped for lacking one, and where the times
+    /// came from.
+    fn into_trajectory(self, options: &ReadOptions) -> Result<(Trajectory, usize, TimeUsed), Refused> {
         let Samples { name_lists, messages, values } = self;
         let mut order: Vec<&SampleAt> = messages.iter().collect();
         order.sort_by_key(|m| m.log_time);
-        let names = name_lists[order[0].names].clone();
+        let chosen = options.joints.is_empty().then(|| name_lists[order[0].names].clone());
+        let names = chosen.clone().unwrap_or_else(|| options.joints.to_vec());
         if names.is_empty() {
-            return Err("message 1 names no joints".into());
+            return Err("message 1 names no joints".to_string().into());
         }
-        let start = order[0].log_time;
-        if let Some(i) = order.windows(2).position(|w| w[0].log_time == w[1].log_time) {
+        // Per name list, the column of each chosen joint in it (None: skipped).
+        let columns: Vec<Option<Vec<usize>>> = name_lists
+            .iter()
+            .map(|list| names.iter().map(|n| list.iter().position(|l| l == n)).collect())
+            .collect();
+        let used: Vec<(usize, &SampleAt)> =
+            order.iter().enumerate().filter(|(_, m)| columns[m.names].is_some()).map(|(i, m)| (i, *m)).collect();
+        if chosen.is_some()
+            && let Some((i, m)) = order.iter().enumerate().find(|(_, m)| m.names != order[0].names)
+        {
             return Err(format!(
-                "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
+                "message {} names joints [{}], message 1 [{}] (choose joints with demonstration.joints \
+                 to take them from every message that names them)",
                 i + 1,
-                i + 2,
-                order[i].log_time
+                name_lists[m.names].join(", "),
+                names.join(", ")
+            )
+            .into());
+        }
+        if used.is_empty() {
+            return Err(no_message_names_them(&names, &name_lists));
+        }
+        let time = time_used(options.time, &used)?;
+        let time_of = |m: &SampleAt| match time {
+            TimeUsed::Log => m.log_time as i128,
+            _ => m.stamp as i128,
+        };
+        check_increasing(&used, time, time_of)?;
+        let start = time_of(used[0].1);
+        let mut positions = Vec::with_capacity(used.len() * names.len());
+        let mut times = Vec::with_capacity(used.len());
+        for &(i, m) in &used {
+            let own = &name_lists[m.names];
+            let sample = &values[m.start..m.start + m.len];
+            if m.len != own.len() {
+                return Err(format!("message {} has {} positions for {} joints", i + 1, m.len, own.len()).into());
+            }
+            for (what, n) in [("velocity", m.velocity), ("effort", m.effort)] {
+                if n != 0 && n != own.len() {
+                    return Err(format!(
+                        "message {} has {n} {what} values for {} joints (expected none or one per joint)",
+                        i + 1,
+                        own.len()
+                    )
+                    .into());
+                }
+            }
+            let picked = columns[m.names].as_ref().expect("used messages name every chosen joint");
+            if let Some(j) = picked.iter().position(|&c| !sample[c].is_finite()) {
+                return Err(format!("message {}: position of {} is {}", i + 1, names[j], sample[picked[j]]).into());
+            }
+            times.push((time_of(m) - start) as f64 / 1e9);
+            positions.extend(picked.iter().map(|&c| sample[c]));
+        }
+        let positions = DMatrix::from_row_slice(used.len(), names.len(), &positions);
+        Ok((Trajectory { names, times, positions }, order.len() - used.len(), time))
+    }
+}
+
+/// Why no message gives a sample of the chosen `names`: one that no
+/// message names, or the lists the messages name.
+fn no_message_names_them(names: &[String], name_lists: &[Vec<String>]) -> Refused {
+    if let Some(joint) = names.iter().find(|n| !name_lists.iter().any(|l| l.contains(n))) {
+        let mut all: Vec<&str> = Vec::new();
+        for n in name_lists.iter().flatten() {
+            if !all.contains(&n.as_str()) {
+                all.push(n);
+            }
+        }
+        return Refused::Joint { joint: joint.clone(), available: all.join(", ") };
+    }
+    let lists: Vec<String> = name_lists.iter().map(|l| format!("[{}]", l.join(", "))).collect();
+    Refused::Message(format!(
+        "no message names every chosen joint [{}]; the messages name {}",
+        names.join(", "),
+        lists.join(", ")
+    ))
+}
+
+/// Where the times of the `used` messages come from as `source` asks.
+fn time_used(source: TimeSource, used: &[(usize, &SampleAt)]) -> Result<TimeUsed, Refused> {
+    let stamped = used.iter().any(|(_, m)| m.stamp != 0);
+    Ok(match source {
+        TimeSource::Log => TimeUsed::Log,
+        TimeSource::Auto if !stamped => TimeUsed::Log,
+        TimeSource::Header if !stamped => {
+            return Err(Refused::Message(
+                "every header.stamp is zero (the publisher does not set it): demonstration.time = \"header\" \
+                 needs stamps; use demonstration.time = \"log\" (the time the recorder received each message)"
+                    .into(),
             ));
         }
-        let mut positions = Vec::with_capacity(order.len() * names.len());
-        let mut times = Vec::with_capacity(order.len());
-        for (i, m) in order.iter().enumerate() {
-            let own = &name_lists[m.names];
-            if m.names != order[0].names && *own != names {
-                return Err(format!(
-                    "message {} names joints [{}], message 1 [{}]",
-                    i + 1,
-                    own.join(", "),
-                    names.join(", ")
-                ));
-            }
-            if m.len != names.len() {
-                return Err(format!("message {} has {} positions for {} joints", i + 1, m.len, names.len()));
-            }
-            let sample = &values[m.start..m.start + m.len];
-            if let Some(j) = sample.iter().position(|v| !v.is_finite()) {
-                return Err(format!("message {}: position of {} is {}", i + 1, names[j], sample[j]));
-            }
-            times.push((m.log_time - start) as f64 / 1e9);
-            positions.extend_from_slice(sample);
-        }
-        let positions = DMatrix::from_row_slice(order.len(), names.len(), &positions);
-        Ok(Trajectory { names, times, positions })
-    }
+        TimeSource::Auto | TimeSource::Header => TimeUsed::Header,
+    })
+}
+
+/// The times of the `used` messages (log-time order) must increase: a
+/// header stamp that goes back or repeats, or two messages logged at one
+/// time, is an error naming both messages and their times.
+fn check_increasing(
+    used: &[(usize, &SampleAt)],
+    time: TimeUsed,
+    time_of: impl Fn(&SampleAt) -> i128,
+) -> Result<(), Refused> {
+    let Some(k) = used.windows(2).position(|w| time_of(w[1].1) <= time_of(w[0].1)) else { return Ok(()) };
+    let ((a, ma), (b, mb)) = (used[k], used[k + 1]);
+    let seconds = |m: &SampleAt| format!("{} s", time_of(m) as f64 / 1e9);
+    let message = match time {
+        TimeUsed::Log => format!(
+            "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
+            a + 1,
+            b + 1,
+            ma.log_time
+        ),
+        _ => format!(
+            "message {} (in log-time order; sample {} of the chosen joints) has header.stamp {}, message {} \
+             before it {}: sample times must increase (the stamp goes back or repeats; \
+             demonstration.time = \"log\" takes the receive times instead)",
+            b + 1,
+            k + 2,
+            seconds(mb),
+            a + 1,
+            seconds(ma)
+        ),
+    };
+    Err(Refused::Message(message))
 }
 
 /// Writes `trajectory` as MCAP on `topic`, atomically, with `durability`
@@ -763,13 +996,15 @@ mod tests {
         samples.push(200, &state_named(&["b"], 2.0).encode()).unwrap();
         samples.push(0, &state_named(&["a"], 0.0).encode()).unwrap();
         samples.push(100, &state_named(&["a"], 1.0).encode()).unwrap();
-        let e = samples.into_trajectory().unwrap_err();
-        assert_eq!(e, "message 3 names joints [b], message 1 [a]");
+        let log = ReadOptions { topic: "/joint_states", joints: &[], time: TimeSource::Log };
+        let Err(Refused::Message(e)) = samples.into_trajectory(&log) else { panic!("accepted") };
+        assert!(e.starts_with("message 3 names joints [b], message 1 [a] (choose joints"), "{e}");
         let mut samples = Samples::default();
         for (k, t) in [2u64, 0, 1].into_iter().enumerate() {
             samples.push(t, &state_named(&["a", "b"], k as f64).encode()).unwrap();
         }
-        let t = samples.into_trajectory().unwrap();
+        let (t, skipped, time) = samples.into_trajectory(&log).unwrap();
+        assert_eq!((skipped, time), (0, TimeUsed::Log));
         assert_eq!(t.names, ["a", "b"]);
         assert_eq!(t.positions.column(0).as_slice(), &[1.0, 2.0, 0.0]);
     }
@@ -821,6 +1056,13 @@ mod tests {
         let topic = Topic { name: "/joint_states", trajectory: &repeated, effort: None };
         write_to(std::fs::File::create(&path).unwrap(), &[topic], &[]).unwrap();
         let e = read(&path, "/joint_states").unwrap_err().to_string();
+        assert!(
+            e.contains("message 3 (in log-time order; sample 3 of the chosen joints) has header.stamp 0.1 s, \
+                        message 2 before it 0.1 s: sample times must increase"),
+            "{e}"
+        );
+        let log = ReadOptions { topic: "/joint_states", joints: &[], time: TimeSource::Log };
+        let e = read_with(&path, &log).unwrap_err().to_string();
         assert!(
             e.contains("messages 2 and 3 (in log-time order) have the same log time, 100000000 ns"),
             "{e}"

@@ -192,6 +192,10 @@ pub struct DemonstrationSummary {
     pub fit_rank: usize,
     /// RMS residual of the fit, rad.
     pub fit_rms_residual: f64,
+    /// What reading the file found: where the times came from, the
+    /// messages skipped, the spacing and the gaps.
+    #[serde(default)]
+    pub read: crate::trajectory::ReadReport,
 }
 
 /// The target of the run.
@@ -404,6 +408,7 @@ pub fn build(
             dt,
             fit_rank: demo.fit.rank,
             fit_rms_residual: demo.fit.rms_residual,
+            read: demo.read.clone(),
         },
         target: target_summary(setup, 0),
         targets: target_reports(setup, executions)?,

@@ -1,8 +1,11 @@
 //! Joint trajectories as files: MCAP (`sensor_msgs/msg/JointState` on a
-//! topic, CDR) and CSV (`time,<joint names>`), chosen by file extension.
+//! topic, CDR), a rosbag2 directory of MCAP files, and CSV (`time,<joint
+//! names>`), chosen by file extension; and how a recording's samples lie in
+//! time ([`Timing`]: increasing, in seconds, equally spaced or not, gaps).
 
 use crate::atomic::{Durability, IoError};
 use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// A recorded or generated joint trajectory: sample `i` of every joint at
@@ -24,8 +27,8 @@ pub enum TrajectoryError {
     /// The file could not be opened or read.
     #[error(transparent)]
     Io(#[from] IoError),
-    /// The extension is neither `.mcap` nor `.csv`.
-    #[error("{}: unknown trajectory format (expected a .mcap or .csv file)", .0.display())]
+    /// The extension is neither `.mcap` nor `.csv` (and it is no directory).
+    #[error("{}: unknown trajectory format (expected a .mcap or .csv file, or a rosbag2 directory)", .0.display())]
     UnknownFormat(PathBuf),
     /// A malformed CSV file.
     #[error("{}:{line}{}: {message}", path.display(), column.map(|c| format!(":{c}")).unwrap_or_default())]
@@ -138,14 +141,202 @@ impl Format {
 /// Default MCAP topic of joint trajectories.
 pub const DEFAULT_TOPIC: &str = "/joint_states";
 
-/// Reads a trajectory from `path` (MCAP messages on `topic`, or CSV).
+/// Reads a trajectory from `path` (MCAP messages on `topic`, a rosbag2
+/// directory's, or CSV): every joint, times as [`TimeSource::Auto`] takes
+/// them.
 pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
-    let trajectory = match Format::of(path)? {
-        Format::Mcap => crate::mcap_io::read(path, topic),
-        Format::Csv => crate::csv_io::read(path),
-    }?;
-    check_names(&trajectory.names, path)?;
-    Ok(trajectory)
+    Ok(read_with(path, &ReadOptions { topic, joints: &[], time: TimeSource::Auto })?.trajectory)
+}
+
+/// Reads a recording from `path` as `options` say, with what the reading
+/// found. The MCAP readers pick `options.joints` from every message and
+/// skip the messages that lack one; a CSV's columns are selected after.
+pub fn read_with(path: &Path, options: &ReadOptions) -> Result<Reading, TrajectoryError> {
+    let reading = if path.is_dir() {
+        crate::mcap_io::read_bag(path, options)?
+    } else {
+        match Format::of(path)? {
+            Format::Mcap => crate::mcap_io::read_with(path, options)?,
+            Format::Csv => {
+                let trajectory = crate::csv_io::read(path)?;
+                let messages = trajectory.len();
+                let report = ReadReport { time: TimeUsed::Csv, files: 1, messages, ..ReadReport::default() };
+                Reading { trajectory: trajectory.select(options.joints, path)?, report }
+            }
+        }
+    };
+    check_names(&reading.trajectory.names, path)?;
+    Ok(reading)
+}
+
+/// How a recording is read: the `[demonstration]` keys a reader needs.
+#[derive(Debug, Clone, Copy)]
+pub struct ReadOptions<'a> {
+    /// MCAP topic of the `JointState` messages.
+    pub topic: &'a str,
+    /// Joints to take, in this order (every joint when empty).
+    pub joints: &'a [String],
+    /// Where an MCAP sample's time comes from.
+    pub time: TimeSource,
+}
+
+/// Where an MCAP sample's time comes from (`demonstration.time`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeSource {
+    /// `header.stamp` when the messages set it (any stamp not zero), the
+    /// log time when every stamp is zero (a driver that leaves it unset).
+    #[default]
+    Auto,
+    /// `header.stamp`: when the sensor sampled.
+    Header,
+    /// The MCAP log time: when the recorder received the message.
+    Log,
+}
+
+/// Where the sample times of a reading came from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeUsed {
+    /// `header.stamp`.
+    #[default]
+    Header,
+    /// The MCAP log time.
+    Log,
+    /// A CSV's time column.
+    Csv,
+}
+
+/// A recording as read, with what the reader found.
+#[derive(Debug, Clone)]
+pub struct Reading {
+    /// The samples (the chosen joints, in their order), times as read.
+    pub trajectory: Trajectory,
+    /// What was read and skipped.
+    pub report: ReadReport,
+}
+
+/// What reading a demonstration found: the `read` section of the summary's
+/// `demonstration`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReadReport {
+    /// Where the sample times came from: `header`, `log` or `csv`.
+    pub time: TimeUsed,
+    /// Files read (a rosbag2 directory's MCAP files; 1 otherwise).
+    pub files: usize,
+    /// Messages on the topic (rows of a CSV).
+    pub messages: usize,
+    /// Messages skipped because they lack a chosen joint (e.g. a gripper
+    /// publishing its own joint on the same topic).
+    pub skipped: usize,
+    /// Median interval between samples, s.
+    pub median_interval: f64,
+    /// Whether the samples are equally spaced to the rounding of their
+    /// times ([`Timing::equally_spaced`]).
+    pub equally_spaced: bool,
+    /// Intervals longer than [`GAP_FACTOR`] median intervals, in time order
+    /// (at most [`MAX_GAPS`]; `gap_count` counts them all).
+    pub gaps: Vec<Gap>,
+    /// How many such gaps there are.
+    pub gap_count: usize,
+}
+
+/// An interval between two samples longer than [`GAP_FACTOR`] median
+/// intervals: messages lost.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gap {
+    /// The sample before the gap, 1-based.
+    pub sample: usize,
+    /// Its time, s from the first sample.
+    pub time: f64,
+    /// The interval to the next sample, s.
+    pub length: f64,
+}
+
+/// An interval counts as a gap when it exceeds this many median
+/// intervals. One lost message makes an interval of 2 (give or take the
+/// jitter, a few percent), which a real robot's recording has now and
+/// then and the spline bridges; two lost in a row make 3. 2.5 lies between
+/// with a margin of a quarter of an interval for jitter either way.
+pub const GAP_FACTOR: f64 = 2.5;
+
+/// Gaps listed in a [`ReadReport`]; the rest are only counted.
+pub const MAX_GAPS: usize = 100;
+
+/// The longest median interval accepted as seconds: 0.5 s, a rate of 2 Hz.
+/// No recorder samples a movement more slowly (joint-state broadcasters
+/// run at 50 Hz to 1 kHz), while times in milliseconds of a recording at
+/// 2 Hz to 2 kHz, or in microseconds or nanoseconds of any rate below
+/// 2 MHz, give a median interval above it.
+pub const MAX_INTERVAL: f64 = 0.5;
+
+/// A unit of a CSV's time column (`demonstration.time_unit`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeUnit {
+    /// Seconds.
+    #[default]
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
+    /// Nanoseconds.
+    Ns,
+}
+
+impl TimeUnit {
+    /// The unit in seconds.
+    pub fn seconds(self) -> f64 {
+        match self {
+            TimeUnit::S => 1.0,
+            TimeUnit::Ms => 1e-3,
+            TimeUnit::Us => 1e-6,
+            TimeUnit::Ns => 1e-9,
+        }
+    }
+
+    /// Its name in a config.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeUnit::S => "s",
+            TimeUnit::Ms => "ms",
+            TimeUnit::Us => "us",
+            TimeUnit::Ns => "ns",
+        }
+    }
+
+    /// The unit whose reading of `interval` gives a joint-state rate (2 Hz
+    /// to 100 kHz), the smallest first; `None` when none does.
+    fn plausible_for(interval: f64) -> Option<TimeUnit> {
+        [TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns]
+            .into_iter()
+            .find(|u| (1e-5..=MAX_INTERVAL).contains(&(interval * u.seconds())))
+    }
+}
+
+/// How a recording's samples lie in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timing {
+    /// The mean interval, s: `(t_last - t_first) / (n - 1)`.
+    pub mean: f64,
+    /// The median interval, s.
+    pub median: f64,
+    /// Every sample within the rounding of its time of the grid `t_first +
+    /// i mean` ([`Timing::TOLERANCE`]): the recording is resampled on its
+    /// index grid (`spline::compress`), which is then its real times.
+    pub equally_spaced: bool,
+    /// Intervals longer than [`GAP_FACTOR`] median intervals.
+    pub gaps: Vec<Gap>,
+}
+
+impl Timing {
+    /// How far from the grid a sample of an equally spaced recording may
+    /// be: a millionth of an interval, or 2 ns (times stored in whole
+    /// nanoseconds are rounded by up to 0.5 ns, and so is the first).
+    pub fn tolerance(mean: f64) -> f64 {
+        (1e-6 * mean).max(2e-9)
+    }
 }
 
 /// Writes `trajectory` to `path` atomically (MCAP on `topic`, or CSV).
@@ -167,6 +358,16 @@ pub fn write_with(
             crate::csv_io::check_writable(trajectory, path)?;
             Ok(crate::csv_io::write(path, trajectory, durability)?)
         }
+    }
+}
+
+/// A unit's name in words.
+fn unit_word(unit: TimeUnit) -> &'static str {
+    match unit {
+        TimeUnit::S => "seconds",
+        TimeUnit::Ms => "milliseconds",
+        TimeUnit::Us => "microseconds",
+        TimeUnit::Ns => "nanoseconds",
     }
 }
 
@@ -206,20 +407,78 @@ impl Trajectory {
         Ok(Trajectory { names: joints.to_vec(), times: self.times.clone(), positions })
     }
 
-    /// The sampling rate in Hz, checking that the samples are equally spaced
-    /// (every interval within 1% of the mean) and that there are at least two.
-    pub fn rate(&self, path: &Path) -> Result<f64, TrajectoryError> {
+    /// How the samples lie in time: at least two, at finite and strictly
+    /// increasing times, whose median interval is at most [`MAX_INTERVAL`]
+    /// (longer ones are times in another unit than seconds: the error names
+    /// the unit that fits and `unit_fix`, how to say it).
+    pub fn timing(&self, path: &Path, unit_fix: &str) -> Result<Timing, TrajectoryError> {
         let bad = |message: String| TrajectoryError::Samples { path: path.to_path_buf(), message };
-        let n = self.len();
+        let (n, t) = (self.len(), &self.times);
         if n < 2 {
             return Err(bad(format!("{n} samples, expected at least 2")));
         }
-        let mean = (self.times[n - 1] - self.times[0]) / (n - 1) as f64;
+        if let Some(i) = (0..n).find(|&i| !t[i].is_finite() || (i > 0 && !(t[i] > t[i - 1]))) {
+            return Err(bad(if i == 0 || !t[i].is_finite() {
+                format!("sample {} is at {} s; times must be finite", i + 1, t[i])
+            } else {
+                format!(
+                    "sample {} is at {} s, sample {} before it at {} s: times must increase (a time that goes back or repeats)",
+                    i + 1,
+                    t[i],
+                    i,
+                    t[i - 1]
+                )
+            }));
+        }
+        let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        let intervals = steps.clone();
+        steps.sort_unstable_by(f64::total_cmp);
+        let median = if steps.len() % 2 == 1 {
+            steps[steps.len() / 2]
+        } else {
+            (steps[steps.len() / 2 - 1] + steps[steps.len() / 2]) / 2.0
+        };
+        if median > MAX_INTERVAL {
+            let unit = TimeUnit::plausible_for(median).map_or(
+                "no unit that gives a rate from 2 Hz to 100 kHz".into(),
+                |u| format!("{} ({} Hz if they are)", unit_word(u), 1.0 / (median * u.seconds())),
+            );
+            return Err(bad(format!(
+                "the median interval between samples is {median} s ({} Hz), slower than any joint-state \
+                 recording (at most {MAX_INTERVAL} s); the times look like {unit}: {unit_fix}",
+                1.0 / median
+            )));
+        }
+        let mean = (t[n - 1] - t[0]) / (n - 1) as f64;
+        let tolerance = Timing::tolerance(mean);
+        let equally_spaced = (0..n).all(|i| (t[i] - t[0] - i as f64 * mean).abs() <= tolerance);
+        let gaps = intervals
+            .iter()
+            .enumerate()
+            .filter(|(_, step)| **step > GAP_FACTOR * median)
+            .map(|(i, step)| Gap { sample: i + 1, time: t[i] - t[0], length: *step })
+            .collect();
+        Ok(Timing { mean, median, equally_spaced, gaps })
+    }
+
+    /// The trajectory with its times read in `unit` (seconds from then on).
+    pub fn in_unit(mut self, unit: TimeUnit) -> Self {
+        if unit != TimeUnit::S {
+            let s = unit.seconds();
+            self.times.iter_mut().for_each(|t| *t *= s);
+        }
+        self
+    }
+
+    /// The sampling rate in Hz, checking that the samples are equally spaced
+    /// (every interval within 1% of the mean), that there are at least two,
+    /// and that their times are in seconds ([`Trajectory::timing`]).
+    pub fn rate(&self, path: &Path) -> Result<f64, TrajectoryError> {
+        let bad = |message: String| TrajectoryError::Samples { path: path.to_path_buf(), message };
+        let timing = self.timing(path, "write the file's times in seconds")?;
+        let mean = timing.mean;
         for (i, w) in self.times.windows(2).enumerate() {
             let step = w[1] - w[0];
-            if step.is_nan() || step <= 0.0 {
-                return Err(bad(format!("sample {} is not later than the one before it", i + 2)));
-            }
             if (step - mean).abs() > 0.01 * mean {
                 return Err(bad(format!(
                     "samples are not equally spaced: sample {} comes {step} s after the one before, \
