@@ -52,7 +52,8 @@ enum Command {
     Sweep(SweepArgs),
     /// Convert a trajectory file between MCAP and CSV (by extension).
     Convert {
-        /// Input trajectory (.mcap or .csv).
+        /// Input trajectory (.mcap, .csv, or a rosbag2 directory; MCAP
+        /// samples at their header.stamp, or log time when no stamp is set).
         input: PathBuf,
         /// Output trajectory (.mcap or .csv), written atomically.
         output: PathBuf,
@@ -60,6 +61,7 @@ enum Command {
         #[arg(long, default_value = "/joint_states")]
         topic: String,
         /// Joints to keep, in this order (comma-separated; default all).
+        /// MCAP messages that lack one are skipped.
         #[arg(long, value_delimiter = ',')]
         joints: Vec<String>,
     },
@@ -271,7 +273,8 @@ fn run() -> anyhow::Result<()> {
         Command::Compare(args) => compare(args),
         Command::Sweep(args) => sweep(args),
         Command::Convert { input, output, topic, joints } => {
-            let t = trajectory::read(&input, &topic)?.select(&joints, &input)?;
+            let options = trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
+            let t = trajectory::read_with(&input, &options)?.trajectory;
             trajectory::write(&output, &topic, &t)?;
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
             Ok(())

@@ -207,7 +207,8 @@ pub fn simulate(
 ) -> Result<Executed, Error> {
     Format::of(out)?;
     check_link_topic(topic)?;
-    let t = trajectory::read(input, topic)?.select(joints, input)?;
+    let options = trajectory::ReadOptions { topic, joints, time: Default::default() };
+    let t = trajectory::read_with(input, &options)?.trajectory;
     let desired = desired_from(&t, input)?;
     let model = load_model(model_path)?;
     let executed = biorob_sim::track(&model, &desired, &TrackOptions::default())
