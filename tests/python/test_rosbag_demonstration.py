@@ -171,10 +171,10 @@ def test_a_stamp_that_goes_back_names_both_messages(tmp_path):
     e = phasemp("optimize", "--config", cfg, ok=False)
     assert e.returncode == 1 and not run.exists()
     s = found["stamps"]
-    back, before = (s[300] - s[0]) / 1e9, (s[299] - s[0]) / 1e9
+    back, before = ("%d.%09d" % divmod(int(ns), 10**9) for ns in (s[300], s[299]))
     assert str(path) in e.stderr
-    assert f"message 301 (in log-time order; sample 301 of the chosen joints) has header.stamp {back!r} s" in e.stderr
-    assert f"message 300 before it {before!r} s" in e.stderr
+    assert f"message 301 (in log-time order; sample 301 of the chosen joints) has header.stamp {back} s" in e.stderr
+    assert f"message 300 before it {before} s" in e.stderr
 
 
 def test_a_chosen_joint_on_no_message_is_named(bag, tmp_path):
@@ -206,7 +206,7 @@ def test_a_bag_with_another_topic_or_a_cut_file_fails_clearly(bag, tmp_path):
 def test_times_in_nanoseconds_are_refused_naming_the_unit(tmp_path):
     names, t, q = read_csv(ROOT / "data" / "original_trajectory.csv")
     csv = tmp_path / "ns.csv"
-    rows = "".join(f"{round(ti * 1e9)}," + ",".join(repr(v) for v in qi) + "\n" for ti, qi in zip(t, q))
+    rows = "".join(f"{round(ti * 1e9)}," + ",".join(repr(float(v)) for v in qi) + "\n" for ti, qi in zip(t, q))
     csv.write_text("time," + ",".join(names) + "\n" + rows)
     cfg, run = config(tmp_path, f'path = "{csv}"')
     e = phasemp("optimize", "--config", cfg, ok=False)
@@ -231,6 +231,19 @@ def test_the_shipped_recording_as_a_bag_gives_the_same_run(tmp_path):
     phasemp("optimize", "--config", cfg_file)
     a = json.loads((run_bag / "summary.json").read_text())
     b = json.loads((run_file / "summary.json").read_text())
-    assert a["target"]["original_velocity"] == pytest.approx(b["target"]["original_velocity"], rel=2e-3)
-    assert a["demonstration"]["fit_rms_residual"] == pytest.approx(b["demonstration"]["fit_rms_residual"], rel=0.05, abs=1e-5)
-    assert a["optimized"]["reward"] == pytest.approx(b["optimized"]["reward"], abs=0.02)
+    # The recording's crossing velocity: the jitter moves the samples by a
+    # few percent of an interval, the spline through them by much less.
+    va, vb = a["target"]["original_velocity"], b["target"]["original_velocity"]
+    assert va["recording"][0] == pytest.approx(vb["recording"][0], rel=1e-3)
+    np.testing.assert_allclose(va["recording"], vb["recording"], rtol=0, atol=2e-3)
+    # The fitted primitive (T0 samples from the same movement) is the same
+    # to the resampling's error.
+    np.testing.assert_allclose(va["reproduction"], vb["reproduction"], rtol=0, atol=1e-6)
+    da, db = a["demonstration"], b["demonstration"]
+    assert da["fit_rms_residual"] == pytest.approx(db["fit_rms_residual"], rel=1e-3)
+    assert da["rate"] == pytest.approx(db["rate"], rel=1e-3)
+    assert a["original"]["reward"] == pytest.approx(b["original"]["reward"], abs=1e-3)
+    assert a["initialization"]["reward"] == pytest.approx(b["initialization"]["reward"], abs=1e-3)
+    # Five iterations of RWR from the same seed on (nearly) the same target.
+    assert a["optimized"]["reward"] == pytest.approx(b["optimized"]["reward"], abs=0.05)
+    assert a["optimized"]["target_error"] < 0.01 and b["optimized"]["target_error"] < 0.01

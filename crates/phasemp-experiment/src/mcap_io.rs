@@ -715,7 +715,11 @@ fn check_increasing(
 ) -> Result<(), Refused> {
     let Some(k) = used.windows(2).position(|w| time_of(w[1].1) <= time_of(w[0].1)) else { return Ok(()) };
     let ((a, ma), (b, mb)) = (used[k], used[k + 1]);
-    let seconds = |m: &SampleAt| format!("{} s", time_of(m) as f64 / 1e9);
+    // Exactly as the stamp holds it (sec.nanosec), as `ros2 bag` tools print it.
+    let seconds = |m: &SampleAt| {
+        let ns = time_of(m);
+        format!("{}.{:09} s", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000))
+    };
     let message = match time {
         TimeUsed::Log => format!(
             "messages {} and {} (in log-time order) have the same log time, {} ns: a sample time must not repeat",
@@ -1057,8 +1061,8 @@ mod tests {
         write_to(std::fs::File::create(&path).unwrap(), &[topic], &[]).unwrap();
         let e = read(&path, "/joint_states").unwrap_err().to_string();
         assert!(
-            e.contains("message 3 (in log-time order; sample 3 of the chosen joints) has header.stamp 0.1 s, \
-                        message 2 before it 0.1 s: sample times must increase"),
+            e.contains("message 3 (in log-time order; sample 3 of the chosen joints) has header.stamp 0.100000000 s, \
+                        message 2 before it 0.100000000 s: sample times must increase"),
             "{e}"
         );
         let log = ReadOptions { topic: "/joint_states", joints: &[], time: TimeSource::Log };
