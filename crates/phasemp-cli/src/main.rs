@@ -273,7 +273,8 @@ fn run() -> anyhow::Result<()> {
         Command::Compare(args) => compare(args),
         Command::Sweep(args) => sweep(args),
         Command::Convert { input, output, topic, joints } => {
-            let options = trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
+            let options =
+                trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
             let t = trajectory::read_with(&input, &options)?.trajectory;
             trajectory::write(&output, &topic, &t)?;
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());

@@ -1358,8 +1358,18 @@ mod tests {
     const BAD_VALUES: &[(&str, &str, &str, &str)] = &[
         ("demonstration", "path", "\"\"", "expected a file name"),
         ("demonstration", "topic", "\"\"", "expected a topic name"),
-        ("demonstration", "time", "\"stamp\"", "unknown variant `stamp`, expected one of `auto`, `header`, `log`"),
-        ("demonstration", "time_unit", "\"sec\"", "unknown variant `sec`, expected one of `s`, `ms`, `us`, `ns`"),
+        (
+            "demonstration",
+            "time",
+            "\"stamp\"",
+            "unknown variant `stamp`, expected one of `auto`, `header`, `log`",
+        ),
+        (
+            "demonstration",
+            "time_unit",
+            "\"sec\"",
+            "unknown variant `sec`, expected one of `s`, `ms`, `us`, `ns`",
+        ),
         ("demonstration", "joints", "[\"a\", \"a\"]", "listed twice"),
         ("demonstration", "joints", "[\"\"]", "must not be empty"),
         ("demonstration", "resample", "1", "is 1, expected an integer from 2 to 1000000"),

@@ -10,7 +10,9 @@ use crate::digest::{self, Fnv, continue_digest};
 use crate::error::{Error, core};
 use crate::plant::{Execution, Extension, Flags, Plant, PlantContext, Plants};
 use crate::task::{self, Task, TaskContext};
-use crate::trajectory::{self, ReadOptions, ReadReport, Reading, TimeUnit, TimeUsed, Trajectory, TrajectoryError};
+use crate::trajectory::{
+    self, ReadOptions, ReadReport, Reading, TimeUnit, TimeUsed, Trajectory, TrajectoryError,
+};
 use nalgebra::{DMatrix, DVector};
 use phasemp_core::crossing::{Crossing, CrossingCounter};
 use phasemp_core::params::ParamError;

@@ -4,7 +4,9 @@
 //! rosbag2 and Python's `mcap-ros2-support`.
 
 use crate::atomic::{self, Durability, IoError};
-use crate::trajectory::{ReadOptions, ReadReport, Reading, TimeSource, TimeUsed, Trajectory, TrajectoryError};
+use crate::trajectory::{
+    ReadOptions, ReadReport, Reading, TimeSource, TimeUsed, Trajectory, TrajectoryError,
+};
 use nalgebra::DMatrix;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Seek, Write};
@@ -434,13 +436,22 @@ fn collect(path: &Path, topic: &str, found: &mut Found) -> Result<(), Trajectory
 
 impl Found {
     /// The reading of `path` (a file or a bag of `files` files).
-    fn into_reading(self, path: &Path, options: &ReadOptions, files: usize) -> Result<Reading, TrajectoryError> {
+    fn into_reading(
+        self,
+        path: &Path,
+        options: &ReadOptions,
+        files: usize,
+    ) -> Result<Reading, TrajectoryError> {
         let topic = options.topic;
         if self.samples.messages.is_empty() {
             let available =
                 self.topics.iter().map(|(t, n)| format!("{t} ({n} messages)")).collect::<Vec<_>>().join(", ");
             let available = if available.is_empty() { "none".into() } else { available };
-            return Err(TrajectoryError::MissingTopic { path: path.to_path_buf(), topic: topic.into(), available });
+            return Err(TrajectoryError::MissingTopic {
+                path: path.to_path_buf(),
+                topic: topic.into(),
+                available,
+            });
         }
         let messages = self.samples.messages.len();
         let bad = |message: String| TrajectoryError::Mcap { path: path.to_path_buf(), message };
@@ -614,8 +625,12 @@ impl Samples {
             .iter()
             .map(|list| names.iter().map(|n| list.iter().position(|l| l == n)).collect())
             .collect();
-        let used: Vec<(usize, &SampleAt)> =
-            order.iter().enumerate().filter(|(_, m)| columns[m.names].is_some()).map(|(i, m)| (i, *m)).collect();
+        let used: Vec<(usize, &SampleAt)> = order
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| columns[m.names].is_some())
+            .map(|(i, m)| (i, *m))
+            .collect();
         if chosen.is_some()
             && let Some((i, m)) = order.iter().enumerate().find(|(_, m)| m.names != order[0].names)
         {
@@ -644,7 +659,9 @@ impl Samples {
             let own = &name_lists[m.names];
             let sample = &values[m.start..m.start + m.len];
             if m.len != own.len() {
-                return Err(format!("message {} has {} positions for {} joints", i + 1, m.len, own.len()).into());
+                return Err(
+                    format!("message {} has {} positions for {} joints", i + 1, m.len, own.len()).into()
+                );
             }
             for (what, n) in [("velocity", m.velocity), ("effort", m.effort)] {
                 if n != 0 && n != own.len() {
@@ -658,9 +675,21 @@ impl Samples {
             }
             let picked = columns[m.names].as_ref().expect("used messages name every chosen joint");
             if let Some(j) = picked.iter().position(|&c| !sample[c].is_finite()) {
-                return Err(format!("message {}: position of {} is {}", i + 1, names[j], sample[picked[j]]).into());
+                return Err(
+                    format!("message {}: position of {} is {}", i + 1, names[j], sample[picked[j]]).into()
+                );
             }
-            times.push((time_of(m) - start) as f64 / 1e9);
+            let at = (time_of(m) - start) as f64 / 1e9;
+            if times.last().is_some_and(|&before| at <= before) {
+                // Distinct nanoseconds over 2^53 ns from the first sample.
+                return Err(format!(
+                    "message {} is {at} s after the first sample, not after the one before it in seconds \
+                     (a stamp or log time too far from the first)",
+                    i + 1
+                )
+                .into());
+            }
+            times.push(at);
             positions.extend(picked.iter().map(|&c| sample[c]));
         }
         let positions = DMatrix::from_row_slice(used.len(), names.len(), &positions);
@@ -1011,6 +1040,52 @@ mod tests {
         assert_eq!((skipped, time), (0, TimeUsed::Log));
         assert_eq!(t.names, ["a", "b"]);
         assert_eq!(t.positions.column(0).as_slice(), &[1.0, 2.0, 0.0]);
+    }
+
+    #[test]
+    fn chosen_joints_are_taken_by_name_and_the_messages_without_them_counted() {
+        let mut samples = Samples::default();
+        let msg = |names: &[&str], stamp: i32| {
+            let mut m = state_named(names, 0.0);
+            m.position = (0..names.len()).map(|k| stamp as f64 * 10.0 + k as f64).collect();
+            (m.sec, m.nanosec, m.velocity, m.effort) = (stamp, 0, vec![], vec![0.0; names.len()]);
+            m.encode()
+        };
+        samples.push(0, &msg(&["c", "grip", "a", "b"], 1)).unwrap();
+        samples.push(5, &msg(&["grip"], 0)).unwrap();
+        samples.push(10, &msg(&["b", "a", "c"], 2)).unwrap();
+        samples.push(15, &msg(&["grip"], 0)).unwrap();
+        samples.push(20, &msg(&["a", "grip", "c", "b"], 3)).unwrap();
+        let joints = ["a".to_string(), "b".to_string()];
+        let options = ReadOptions { topic: "/joint_states", joints: &joints, time: TimeSource::Auto };
+        let (t, skipped, time) = samples.into_trajectory(&options).unwrap();
+        assert_eq!((skipped, time), (2, TimeUsed::Header));
+        assert_eq!(t.names, ["a", "b"]);
+        assert_eq!(t.times, [0.0, 1.0, 2.0], "the stamps (1, 2, 3 s), not the log times");
+        assert_eq!(t.positions.row(0).iter().copied().collect::<Vec<_>>(), [12.0, 13.0]);
+        assert_eq!(t.positions.row(1).iter().copied().collect::<Vec<_>>(), [21.0, 20.0]);
+        assert_eq!(t.positions.row(2).iter().copied().collect::<Vec<_>>(), [30.0, 33.0]);
+    }
+
+    #[test]
+    fn a_velocity_or_effort_array_holds_one_value_per_joint_or_none() {
+        let mut samples = Samples::default();
+        let mut m = state_named(&["a", "b"], 1.0);
+        m.velocity = vec![0.5];
+        samples.push(0, &m.encode()).unwrap();
+        let options = ReadOptions { topic: "/joint_states", joints: &[], time: TimeSource::Log };
+        let Err(Refused::Message(e)) = samples.into_trajectory(&options) else { panic!("accepted") };
+        assert_eq!(e, "message 1 has 1 velocity values for 2 joints (expected none or one per joint)");
+    }
+
+    #[test]
+    fn rosbag2_metadata_names_its_storage_and_files() {
+        let text = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  files:\n  \
+                    - path: a_0.mcap\n    message_count: 3\n  relative_file_paths:\n  - a_0.mcap\n  - \"a_1.mcap\"\n  \
+                    ros_distro: humble\n";
+        assert_eq!(yaml_values(text, "storage_identifier"), ["mcap"]);
+        assert_eq!(yaml_values(text, "relative_file_paths"), ["a_0.mcap", "a_1.mcap"]);
+        assert!(yaml_values(text, "absent").is_empty());
     }
 
     /// Reading a message's sample in place accepts exactly the messages

@@ -152,10 +152,19 @@ pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
 /// found. The MCAP readers pick `options.joints` from every message and
 /// skip the messages that lack one; a CSV's columns are selected after.
 pub fn read_with(path: &Path, options: &ReadOptions) -> Result<Reading, TrajectoryError> {
-    let reading = if path.is_dir() {
+    let reading = if path.is_dir() && path.join("metadata.yaml").exists() {
         crate::mcap_io::read_bag(path, options)?
     } else {
-        match Format::of(path)? {
+        let format = Format::of(path).map_err(|e| match path.is_dir() {
+            true => TrajectoryError::Mcap {
+                path: path.to_path_buf(),
+                message: "a directory without metadata.yaml, so no rosbag2 bag (`ros2 bag record` writes \
+                          metadata.yaml beside the bag's .mcap files)"
+                    .into(),
+            },
+            false => e,
+        })?;
+        match format {
             Format::Mcap => crate::mcap_io::read_with(path, options)?,
             Format::Csv => {
                 let trajectory = crate::csv_io::read(path)?;
@@ -361,6 +370,11 @@ pub fn write_with(
     }
 }
 
+/// A rate in Hz to a thousandth, as a message gives it.
+fn hertz(rate: f64) -> f64 {
+    if rate.abs() >= 1e-3 { (rate * 1e3).round() / 1e3 } else { rate }
+}
+
 /// A unit's name in words.
 fn unit_word(unit: TimeUnit) -> &'static str {
     match unit {
@@ -439,14 +453,14 @@ impl Trajectory {
             (steps[steps.len() / 2 - 1] + steps[steps.len() / 2]) / 2.0
         };
         if median > MAX_INTERVAL {
-            let unit = TimeUnit::plausible_for(median).map_or(
-                "no unit that gives a rate from 2 Hz to 100 kHz".into(),
-                |u| format!("{} ({} Hz if they are)", unit_word(u), 1.0 / (median * u.seconds())),
-            );
+            let unit = TimeUnit::plausible_for(median)
+                .map_or("no unit that gives a rate from 2 Hz to 100 kHz".into(), |u| {
+                    format!("{} ({} Hz if they are)", unit_word(u), hertz(1.0 / (median * u.seconds())))
+                });
             return Err(bad(format!(
                 "the median interval between samples is {median} s ({} Hz), slower than any joint-state \
                  recording (at most {MAX_INTERVAL} s); the times look like {unit}: {unit_fix}",
-                1.0 / median
+                hertz(1.0 / median)
             )));
         }
         let mean = (t[n - 1] - t[0]) / (n - 1) as f64;
@@ -532,6 +546,60 @@ mod tests {
         t.times[3] += 0.05;
         let e = t.rate(Path::new("x")).unwrap_err().to_string();
         assert!(e.contains("sample 4"), "{e}");
+    }
+
+    fn at_times(times: &[f64]) -> Trajectory {
+        let q = DMatrix::from_fn(times.len(), 1, |i, _| i as f64);
+        Trajectory { names: vec!["a".into()], times: times.to_vec(), positions: q }
+    }
+
+    #[test]
+    fn a_gap_is_an_interval_over_two_and_a_half_median_ones() {
+        // Intervals of 1 ms, one of 2.49 ms (a message lost, with jitter)
+        // and one of 2.51 ms: only the second is a gap, named by the sample
+        // before it (1-based) and its time from the first.
+        let mut times = vec![10.0];
+        for step in [1.0, 1.0, 2.49, 1.0, 1.0, 2.51, 1.0, 1.0] {
+            times.push(times.last().unwrap() + step * 1e-3);
+        }
+        let timing = at_times(&times).timing(Path::new("x"), "fix").unwrap();
+        assert!((timing.median - 1e-3).abs() < 1e-12);
+        assert!(!timing.equally_spaced);
+        assert_eq!(timing.gaps.len(), 1, "{:?}", timing.gaps);
+        let gap = timing.gaps[0];
+        assert_eq!(gap.sample, 6);
+        assert_eq!(gap.time, times[5] - times[0]);
+        assert_eq!(gap.length, times[6] - times[5]);
+    }
+
+    #[test]
+    fn equal_spacing_allows_the_rounding_of_nanosecond_times_only() {
+        // 480 Hz in whole nanoseconds: every time within 0.5 ns of the grid.
+        let ns: Vec<f64> = (0..1000).map(|i| (i as f64 * 1e9 / 480.0).round() / 1e9).collect();
+        assert!(at_times(&ns).timing(Path::new("x"), "").unwrap().equally_spaced);
+        let mut moved = ns.clone();
+        moved[500] += 5e-9;
+        assert!(!at_times(&moved).timing(Path::new("x"), "").unwrap().equally_spaced);
+    }
+
+    #[test]
+    fn times_must_increase_and_be_seconds() {
+        let e = at_times(&[0.0, 0.1, 0.1]).timing(Path::new("x.csv"), "").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "x.csv: sample 3 is at 0.1 s, sample 2 before it at 0.1 s: times must increase (a time that goes back or repeats)"
+        );
+        let ns: Vec<f64> = (0..10).map(|i| i as f64 * 1e9 / 480.0).collect();
+        let e = at_times(&ns).timing(Path::new("x.csv"), "say so").unwrap_err().to_string();
+        assert!(e.contains("the times look like nanoseconds (480"), "{e}");
+        assert!(e.ends_with(": say so"), "{e}");
+        let ms: Vec<f64> = (0..10).map(|i| i as f64 * 1e3 / 480.0).collect();
+        let e = at_times(&ms).timing(Path::new("x.csv"), "").unwrap_err().to_string();
+        assert!(e.contains("look like milliseconds (480"), "{e}");
+        let s: Vec<f64> = (0..10).map(|i| i as f64 * 0.5).collect();
+        assert!(at_times(&s).timing(Path::new("x.csv"), "").is_ok(), "2 Hz is still seconds");
+        let scaled = at_times(&ms).in_unit(TimeUnit::Ms);
+        assert!((scaled.timing(Path::new("x"), "").unwrap().median - 1.0 / 480.0).abs() < 1e-15);
     }
 
     #[test]

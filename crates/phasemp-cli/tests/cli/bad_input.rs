@@ -231,8 +231,15 @@ fn non_number() {
 }
 
 #[test]
-fn unequally_spaced_samples() {
-    csv_case("time,j1\n0,0\n0.1,0\n0.25,0\n0.3,0\n", &["bad.csv: samples are not equally spaced: sample 3"]);
+fn times_that_go_back_or_are_not_seconds() {
+    csv_case("time,j1\n0,0\n0.1,0\n0.1,0\n", &["bad.csv:4:1: time 0.1 is not after"]);
+    csv_case(
+        "time,j1\n0,0\n2,0\n4,0\n",
+        &[
+            "bad.csv: the median interval between samples is 2 s (0.5 Hz)",
+            "look like milliseconds (500 Hz if they are)",
+        ],
+    );
 }
 
 #[test]

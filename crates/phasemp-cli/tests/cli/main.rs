@@ -760,6 +760,7 @@ mod cmaes;
 mod config_space;
 mod golden;
 mod putt;
+mod recordings;
 mod rundirs;
 mod sweep;
 
