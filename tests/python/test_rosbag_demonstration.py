@@ -247,3 +247,16 @@ def test_the_shipped_recording_as_a_bag_gives_the_same_run(tmp_path):
     # Five iterations of RWR from the same seed on (nearly) the same target.
     assert a["optimized"]["reward"] == pytest.approx(b["optimized"]["reward"], abs=0.05)
     assert a["optimized"]["target_error"] < 0.01 and b["optimized"]["target_error"] < 0.01
+
+
+def test_the_example_config_runs_on_a_bag(tmp_path):
+    """docs/examples/bag.toml on the bag make_bag.py writes, as its comment says."""
+    make_bag(tmp_path / "putt_bag", seed=11)
+    cfg = tmp_path / "bag.toml"
+    cfg.write_text((ROOT / "docs" / "examples" / "bag.toml").read_text())
+    out = tmp_path / "run"
+    phasemp("optimize", "--config", cfg, "--out", out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["demonstration"]["joints"] == JOINTS
+    assert summary["demonstration"]["read"]["skipped"] > 0
+    assert summary["optimized"]["target_error"] < 0.01
