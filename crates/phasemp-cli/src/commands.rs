@@ -56,6 +56,7 @@ pub struct Fitted {
 pub fn fit(loaded: &LoadedConfig, out: &Path, force: bool) -> Result<Fitted, Error> {
     check_output(out, force, Maker::Fit, loaded)?;
     let demo = Demonstration::load(loaded)?;
+    demo.warnings().iter().for_each(|w| eprintln!("warning: {w}"));
     let c = &loaded.config;
     let w = demo.fit.primitive.weights();
     let fitted = Fitted {

@@ -431,7 +431,7 @@ impl Trajectory {
         if n < 2 {
             return Err(bad(format!("{n} samples, expected at least 2")));
         }
-        if let Some(i) = (0..n).find(|&i| !t[i].is_finite() || (i > 0 && !(t[i] > t[i - 1]))) {
+        if let Some(i) = (0..n).find(|&i| !t[i].is_finite() || (i > 0 && t[i] <= t[i - 1])) {
             return Err(bad(if i == 0 || !t[i].is_finite() {
                 format!("sample {} is at {} s; times must be finite", i + 1, t[i])
             } else {
