@@ -260,3 +260,17 @@ def test_the_example_config_runs_on_a_bag(tmp_path):
     assert summary["demonstration"]["joints"] == JOINTS
     assert summary["demonstration"]["read"]["skipped"] > 0
     assert summary["optimized"]["target_error"] < 0.01
+
+
+def test_a_bag_with_an_empty_topic_names_what_it_holds(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_HUMBLE)
+    path = tmp_path / "empty"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=typestore)
+    cfg, run = config(tmp_path, f'path = "{path}"')
+    e = phasemp("optimize", "--config", cfg, ok=False)
+    assert e.returncode == 1 and not run.exists()
+    assert f"{path}: no messages on topic /joint_states (topics in the file: none)" in e.stderr
