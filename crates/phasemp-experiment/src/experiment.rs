@@ -179,6 +179,7 @@ impl Setup {
         );
         let ((mut built, mut warnings), param) = (built?, param?);
         warnings.extend(underflow_warning(&loaded, &built));
+        warnings.extend(demo.warnings());
         let targets: Vec<Target> = built.iter().map(|t| t.target.clone()).collect();
         let original_velocities: Vec<OriginalVelocity> =
             built.iter().map(|t| t.original_velocity.clone()).collect();
