@@ -18,7 +18,7 @@
 //! no array is refused later that the bound let through.
 
 use crate::config::{ConfigError, LoadedConfig, Mode};
-use crate::experiment::Demonstration;
+use crate::demonstration::Demonstration;
 use phasemp_core::limits;
 
 /// Default `output.memory_limit`, bytes: 4 GiB.

@@ -763,6 +763,7 @@ mod config_space;
 mod degenerate;
 mod golden;
 mod putt;
+mod recordings;
 mod rundirs;
 mod sweep;
 
