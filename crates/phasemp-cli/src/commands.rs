@@ -5,9 +5,10 @@ use phasemp_experiment::atomic;
 use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::demonstration::Demonstration;
 use phasemp_experiment::error::{Error, core};
+use phasemp_experiment::formats;
 use phasemp_experiment::rundir::{self, Found, Maker, Marker};
 use phasemp_experiment::summary::Summary;
-use phasemp_experiment::trajectory::{self, Trajectory};
+use phasemp_experiment::trajectory::Trajectory;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -129,7 +130,7 @@ fn write_fit(
     let json = serde_json::to_string_pretty(fitted).expect("fits serialize");
     atomic::write_bytes(&dir.join("primitive.json"), json.as_bytes())?;
     for ext in ["csv", "mcap"] {
-        trajectory::write(&dir.join(format!("reproduction.{ext}")), topic, reproduction)?;
+        formats::write(&dir.join(format!("reproduction.{ext}")), topic, reproduction)?;
     }
     use crate::figures::{Line, Panel};
     let panels: Vec<Panel> = demo
@@ -312,7 +313,7 @@ fn write_plan(
             .map_err(core("decompressing the plan"))?;
         let t = Trajectory::at_rate(names.clone(), robot, demo.rate);
         for ext in ["csv", "mcap"] {
-            trajectory::write(&dir.join(format!("{stem}.{ext}")), topic, &t)?;
+            formats::write(&dir.join(format!("{stem}.{ext}")), topic, &t)?;
         }
     }
     if !c.output.figures {

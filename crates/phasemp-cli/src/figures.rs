@@ -19,6 +19,7 @@ use phasemp_core::crossing::nth_crossing;
 use phasemp_experiment::atomic::{self, Durability};
 use phasemp_experiment::error::Error;
 use phasemp_experiment::files;
+use phasemp_experiment::formats;
 use phasemp_experiment::run::RunResults;
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
 use phasemp_experiment::trajectory::{self, Trajectory};
@@ -237,7 +238,7 @@ impl RunData {
 
 fn read_run(dir: &Path) -> Result<RunData, Error> {
     let summary = summary::read(dir)?;
-    let read = |stem: &str| trajectory::read(&dir.join(format!("{stem}.csv")), trajectory::DEFAULT_TOPIC);
+    let read = |stem: &str| formats::read(&dir.join(format!("{stem}.csv")), trajectory::DEFAULT_TOPIC);
     let executed_file = dir.join(format!("{}.csv", files::EXECUTED_OPTIMIZED));
     let executed = if executed_file.exists() { Some(read(files::EXECUTED_OPTIMIZED)?) } else { None };
     Ok(RunData { summary, original: read(files::ORIGINAL)?, optimized: read(files::OPTIMIZED)?, executed })

@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use phasemp_experiment::checkpoint::{Record, WarmRecord};
 use phasemp_experiment::config::{ConfigError, LoadedConfig};
 use phasemp_experiment::error::Error;
+use phasemp_experiment::formats;
 use phasemp_experiment::run::{self, Finished, Observer, RunOptions};
 use phasemp_experiment::{arm, summary, trajectory};
 use std::io::IsTerminal;
@@ -284,8 +285,8 @@ fn run() -> anyhow::Result<()> {
         Command::Convert { input, output, topic, joints } => {
             let options =
                 trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
-            let t = trajectory::read_with(&input, &options)?.trajectory;
-            trajectory::write(&output, &topic, &t)?;
+            let t = formats::read_with(&input, &options)?.trajectory;
+            formats::write(&output, &topic, &t)?;
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
             Ok(())
         }

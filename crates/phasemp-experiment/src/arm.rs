@@ -13,8 +13,9 @@ use crate::atomic::IoError;
 use crate::config::ConfigError;
 use crate::digest;
 use crate::error::{Error, sim};
+use crate::formats::{self, Format};
 use crate::mcap_io::{self, Topic};
-use crate::trajectory::{self, Format, Trajectory};
+use crate::trajectory::{self, Trajectory};
 use biorob_sim::{ArmModel, DemoConfig, DesiredTrajectory, Executed, NJ, TrackOptions};
 use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
@@ -61,7 +62,7 @@ pub fn executed_trajectories(
 pub fn write_executed(path: &Path, topic: &str, names: &[String], executed: &Executed) -> Result<(), Error> {
     let (link, motor, torque) = executed_trajectories(names, executed);
     match Format::of(path)? {
-        Format::Csv => trajectory::write(path, topic, &link)?,
+        Format::Csv => formats::write(path, topic, &link)?,
         Format::Mcap => mcap_io::write_topics(
             path,
             &[
@@ -179,7 +180,7 @@ pub fn demo(
     let mut files = Vec::new();
     for ext in ["mcap", "csv"] {
         let path = out.join(format!("{}.{ext}", demo_files::DEMONSTRATION));
-        trajectory::write(&path, topic, &demonstration)?;
+        formats::write(&path, topic, &demonstration)?;
         files.push(path);
         let path = out.join(format!("{}.{ext}", demo_files::ORIGINAL));
         write_executed(&path, topic, &names, &executed)?;
@@ -208,7 +209,7 @@ pub fn simulate(
     Format::of(out)?;
     check_link_topic(topic)?;
     let options = trajectory::ReadOptions { topic, joints, time: Default::default() };
-    let t = trajectory::read_with(input, &options)?.trajectory;
+    let t = formats::read_with(input, &options)?.trajectory;
     let desired = desired_from(&t, input)?;
     let model = load_model(model_path)?;
     let executed = biorob_sim::track(&model, &desired, &TrackOptions::default())

@@ -4,6 +4,7 @@
 use crate::config::LoadedConfig;
 use crate::digest::Fnv;
 use crate::error::{Error, core};
+use crate::formats;
 use crate::trajectory::{
     self, ReadOptions, ReadReport, Reading, TimeUnit, TimeUsed, Trajectory, TrajectoryError,
 };
@@ -48,7 +49,7 @@ fn read_recording(
     path: &Path,
 ) -> Result<(Trajectory, f64, Sampled, ReadReport), Error> {
     let d = &loaded.config.demonstration;
-    if d.time_unit != TimeUnit::S && !matches!(trajectory::Format::of(path), Ok(trajectory::Format::Csv)) {
+    if d.time_unit != TimeUnit::S && !matches!(formats::Format::of(path), Ok(formats::Format::Csv)) {
         return Err(Error::Trajectory(TrajectoryError::Samples {
             path: path.to_path_buf(),
             message: format!(
@@ -59,7 +60,7 @@ fn read_recording(
         }));
     }
     let options = ReadOptions { topic: &d.topic, joints: &d.joints, time: d.time };
-    let Reading { trajectory, mut report } = trajectory::read_with(path, &options)?;
+    let Reading { trajectory, mut report } = formats::read_with(path, &options)?;
     let mut recording = trajectory.in_unit(d.time_unit);
     crate::csv_io::check_writable(&recording, path)?;
     let unit_fix = match report.time {

@@ -771,7 +771,7 @@ fn check_increasing(
 }
 
 /// Writes `trajectory` as MCAP on `topic`, atomically, with `durability`
-/// ([`crate::trajectory::write`] picks the format by extension). Velocities
+/// ([`crate::formats::write`] picks the format by extension). Velocities
 /// are the finite-difference estimates of [`Trajectory::velocities`];
 /// efforts are empty. The output depends only on the trajectory
 /// (single-threaded compression, no wall-clock time anywhere).

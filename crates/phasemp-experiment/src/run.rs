@@ -16,13 +16,14 @@ use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
 use crate::experiment::Setup;
 use crate::files::{self, CONFIG};
+use crate::formats;
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
 use crate::plant::{Execution, Extension};
 use crate::registry::Registry;
 use crate::rundir::{self, Found, Holder, Maker, Marker};
 use crate::summary::{self, Summary};
-use crate::trajectory::{self, Trajectory};
+use crate::trajectory::Trajectory;
 use phasemp_core::driver::{Executor, ExecutorError};
 use phasemp_core::prelude::*;
 use rayon::prelude::*;
@@ -533,7 +534,7 @@ fn write_outputs(
     // summary, its small files and the figures.
     let writes = ["mcap", "csv"].map(|ext| work.join(format!("{}.{ext}", files::OPTIMIZED)));
     let (written, summary) = rayon::join(
-        || writes.par_iter().try_for_each(|path| trajectory::write_with(path, topic, &optimized, durability)),
+        || writes.par_iter().try_for_each(|path| formats::write_with(path, topic, &optimized, durability)),
         || -> Result<Summary, Error> {
             let mut summary = summary::build(setup, checkpoint, &theta, &executions, sections)?;
             summary.warnings.extend(warnings);
@@ -570,7 +571,7 @@ fn write_recording(setup: &Setup, work: &Path, durability: Durability) -> Result
     let topic = &setup.loaded.config.output.topic;
     for ext in ["csv", "mcap"] {
         let path = work.join(format!("{}.{ext}", files::ORIGINAL));
-        trajectory::write_with(&path, topic, &setup.demo.recording, durability)?;
+        formats::write_with(&path, topic, &setup.demo.recording, durability)?;
     }
     Ok(())
 }
@@ -595,9 +596,9 @@ fn write_execution(
     extensions: &[&dyn Extension],
     durability: Durability,
 ) -> Result<(), Error> {
-    match trajectory::Format::of(path)? {
-        trajectory::Format::Csv => trajectory::write_with(path, topic, &execution.trajectory, durability)?,
-        trajectory::Format::Mcap => {
+    match formats::Format::of(path)? {
+        formats::Format::Csv => formats::write_with(path, topic, &execution.trajectory, durability)?,
+        formats::Format::Mcap => {
             let main = Topic { name: topic, trajectory: &execution.trajectory, effort: None };
             let channels = execution.channels.iter().map(|c| Topic {
                 name: c.topic,

@@ -3,7 +3,7 @@
 //! names>`), chosen by file extension; and how a recording's samples lie in
 //! time ([`Timing`]: increasing, in seconds, equally spaced or not, gaps).
 
-use crate::atomic::{Durability, IoError};
+use crate::atomic::IoError;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -118,65 +118,8 @@ pub(crate) fn check_positions(trajectory: &Trajectory) -> Result<(), String> {
     }
 }
 
-/// The file formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// MCAP with `sensor_msgs/msg/JointState` messages.
-    Mcap,
-    /// CSV with a `time,<joints>` header.
-    Csv,
-}
-
-impl Format {
-    /// The format of `path` by its extension.
-    pub fn of(path: &Path) -> Result<Self, TrajectoryError> {
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-            Some("mcap") => Ok(Self::Mcap),
-            Some("csv") => Ok(Self::Csv),
-            _ => Err(TrajectoryError::UnknownFormat(path.to_path_buf())),
-        }
-    }
-}
-
 /// Default MCAP topic of joint trajectories.
 pub const DEFAULT_TOPIC: &str = "/joint_states";
-
-/// Reads a trajectory from `path` (MCAP messages on `topic`, a rosbag2
-/// directory's, or CSV): every joint, times as [`TimeSource::Auto`] takes
-/// them.
-pub fn read(path: &Path, topic: &str) -> Result<Trajectory, TrajectoryError> {
-    Ok(read_with(path, &ReadOptions { topic, joints: &[], time: TimeSource::Auto })?.trajectory)
-}
-
-/// Reads a recording from `path` as `options` say, with what the reading
-/// found. The MCAP readers pick `options.joints` from every message and
-/// skip the messages that lack one; a CSV's columns are selected after.
-pub fn read_with(path: &Path, options: &ReadOptions) -> Result<Reading, TrajectoryError> {
-    let reading = if path.is_dir() && path.join("metadata.yaml").exists() {
-        crate::mcap_io::read_bag(path, options)?
-    } else {
-        let format = Format::of(path).map_err(|e| match path.is_dir() {
-            true => TrajectoryError::Mcap {
-                path: path.to_path_buf(),
-                message: "a directory without metadata.yaml, so no rosbag2 bag (`ros2 bag record` writes \
-                          metadata.yaml beside the bag's .mcap files)"
-                    .into(),
-            },
-            false => e,
-        })?;
-        match format {
-            Format::Mcap => crate::mcap_io::read_with(path, options)?,
-            Format::Csv => {
-                let trajectory = crate::csv_io::read(path)?;
-                let messages = trajectory.len();
-                let report = ReadReport { time: TimeUsed::Csv, files: 1, messages, ..ReadReport::default() };
-                Reading { trajectory: trajectory.select(options.joints, path)?, report }
-            }
-        }
-    };
-    check_names(&reading.trajectory.names, path)?;
-    Ok(reading)
-}
 
 /// How a recording is read: the `[demonstration]` keys a reader needs.
 #[derive(Debug, Clone, Copy)]
@@ -348,28 +291,6 @@ impl Timing {
     }
 }
 
-/// Writes `trajectory` to `path` atomically (MCAP on `topic`, or CSV).
-pub fn write(path: &Path, topic: &str, trajectory: &Trajectory) -> Result<(), TrajectoryError> {
-    write_with(path, topic, trajectory, Durability::Synced)
-}
-
-/// [`write`] with `durability`.
-pub fn write_with(
-    path: &Path,
-    topic: &str,
-    trajectory: &Trajectory,
-    durability: Durability,
-) -> Result<(), TrajectoryError> {
-    check_names(&trajectory.names, path)?;
-    match Format::of(path)? {
-        Format::Mcap => crate::mcap_io::write_with(path, topic, trajectory, durability),
-        Format::Csv => {
-            crate::csv_io::check_writable(trajectory, path)?;
-            Ok(crate::csv_io::write(path, trajectory, durability)?)
-        }
-    }
-}
-
 /// A rate in Hz to a thousandth, as a message gives it.
 fn hertz(rate: f64) -> f64 {
     if rate.abs() >= 1e-3 { (rate * 1e3).round() / 1e3 } else { rate }
@@ -523,6 +444,7 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formats::write;
 
     fn sample() -> Trajectory {
         let q = DMatrix::from_fn(5, 2, |i, j| (i * 10 + j) as f64);

@@ -12,6 +12,7 @@ use phasemp_core::crossing::{first_crossing, nth_crossing};
 use phasemp_core::prelude::*;
 use phasemp_experiment::config::LoadedConfig;
 use phasemp_experiment::error::Error;
+use phasemp_experiment::formats;
 use phasemp_experiment::mcap_io::PointTopic;
 use phasemp_experiment::mode::AnyParam;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
@@ -21,7 +22,7 @@ use phasemp_experiment::plant::{
 };
 use phasemp_experiment::registry::Registry;
 use phasemp_experiment::run::{self, Finished, RunOptions, Silent};
-use phasemp_experiment::trajectory::{self, Trajectory};
+use phasemp_experiment::trajectory::Trajectory;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -142,7 +143,7 @@ fn write_demo(path: &Path) {
         if j == 0 { 0.4 * (std::f64::consts::PI * s).sin() - 0.1 } else { 0.2 * s }
     });
     let t = Trajectory::at_rate(vec!["a".into(), "b".into()], q, 100.0);
-    trajectory::write(path, "/joint_states", &t).unwrap();
+    formats::write(path, "/joint_states", &t).unwrap();
 }
 
 fn config(dir: &Path, options: &str) -> LoadedConfig {

@@ -5,7 +5,8 @@
 //! position finite. (A bounded number of cases, so it runs in `cargo test`.)
 
 use nalgebra::DMatrix;
-use phasemp_experiment::trajectory::{self, Trajectory};
+use phasemp_experiment::formats;
+use phasemp_experiment::trajectory::Trajectory;
 use proptest::prelude::*;
 
 fn valid(ext: &str) -> Vec<u8> {
@@ -13,7 +14,7 @@ fn valid(ext: &str) -> Vec<u8> {
     let path = dir.path().join(format!("t.{ext}"));
     let q = DMatrix::from_fn(40, 3, |i, j| (i as f64 * 0.1 + j as f64).sin());
     let t = Trajectory::at_rate(vec!["a".into(), "b".into(), "c".into()], q, 100.0);
-    trajectory::write(&path, "/joint_states", &t).unwrap();
+    formats::write(&path, "/joint_states", &t).unwrap();
     std::fs::read(&path).unwrap()
 }
 
@@ -22,7 +23,7 @@ fn read_checked(bytes: &[u8], ext: &str) -> Result<(), TestCaseError> {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(format!("x.{ext}"));
     std::fs::write(&path, bytes).unwrap();
-    let result = std::panic::catch_unwind(|| trajectory::read(&path, "/joint_states"));
+    let result = std::panic::catch_unwind(|| formats::read(&path, "/joint_states"));
     let Ok(result) = result else { return Err(TestCaseError::fail("the reader panicked")) };
     if let Ok(t) = result {
         prop_assert_eq!(t.names.len(), t.positions.ncols());

@@ -4,6 +4,7 @@
 use crate::convert::{matrix, to_array1, to_array2, vector};
 use crate::{PhasempError, error};
 use numpy::{PyArray1, PyArray2};
+use phasemp_experiment::formats;
 use phasemp_experiment::trajectory::{self, Trajectory};
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -14,7 +15,7 @@ type Loaded<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Vec<St
 #[pyfunction]
 #[pyo3(signature = (path, topic = trajectory::DEFAULT_TOPIC))]
 fn load_trajectory<'py>(py: Python<'py>, path: PathBuf, topic: &str) -> PyResult<Loaded<'py>> {
-    let t = py.detach(|| trajectory::read(&path, topic)).map_err(error)?;
+    let t = py.detach(|| formats::read(&path, topic)).map_err(error)?;
     Ok((to_array1(py, t.times), to_array2(py, &t.positions), t.names))
 }
 
@@ -33,7 +34,7 @@ fn save_trajectory(
     let (times, positions) = (vector(times, "times")?, matrix(positions, "positions")?);
     check_samples(&times, &positions, &names)?;
     let t = Trajectory { names, times, positions };
-    py.detach(|| trajectory::write(&path, topic, &t)).map_err(error)
+    py.detach(|| formats::write(&path, topic, &t)).map_err(error)
 }
 
 fn check_samples(times: &[f64], positions: &nalgebra::DMatrix<f64>, names: &[String]) -> PyResult<()> {

@@ -6,6 +6,7 @@ use crate::figures::{OPTIMIZED, ORIGINAL, Panel, draw_with, line};
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::files;
+use phasemp_experiment::formats;
 use phasemp_experiment::plant::arm::MOTORS;
 use phasemp_experiment::trajectory;
 use std::path::Path;
@@ -20,7 +21,7 @@ pub(crate) fn draw(dir: &Path, _section: &serde_json::Value, durability: Durabil
 fn draw_energy(dir: &Path, path: &Path, durability: Durability) -> Result<(), Error> {
     let read = |stem: &str| {
         let file = dir.join(format!("{}_{stem}.csv", MOTORS));
-        trajectory::read(&file, trajectory::DEFAULT_TOPIC)
+        formats::read(&file, trajectory::DEFAULT_TOPIC)
     };
     let runs = [
         ("original", ORIGINAL, read(files::EXECUTED_INITIAL)?),

@@ -7,8 +7,8 @@ use crate::figures::{Line, OPTIMIZED, ORIGINAL, Panel, TARGET, draw_with, read_t
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::files;
+use phasemp_experiment::formats;
 use phasemp_experiment::plant::putt::{BALL, BALL_LEARNING, BALL_TOPIC, PuttSummary};
-use phasemp_experiment::trajectory;
 use plotters::style::RGBColor;
 use std::path::Path;
 
@@ -43,7 +43,7 @@ fn draw_green(dir: &Path, putt: &PuttSummary, path: &Path, durability: Durabilit
         (files::EXECUTED_OPTIMIZED, "optimized", OPTIMIZED, &putt.optimized),
     ] {
         let file = dir.join(format!("{}_{stem}.csv", BALL));
-        let ball = trajectory::read(&file, BALL_TOPIC)?;
+        let ball = formats::read(&file, BALL_TOPIC)?;
         let (x, y): (Vec<f64>, Vec<f64>) = ball.positions.row_iter().map(|r| frame(r[0], r[1])).unzip();
         let end = if figures.holed {
             "holed".to_string()

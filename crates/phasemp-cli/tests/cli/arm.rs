@@ -2,7 +2,8 @@
 //! `rollout.kind = "arm"` on a short putt.
 
 use crate::helpers::*;
-use phasemp_experiment::trajectory::{self, Trajectory};
+use phasemp_experiment::formats;
+use phasemp_experiment::trajectory::Trajectory;
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -25,7 +26,7 @@ fn short_demo(t: &Tmp, dir: &str) -> PathBuf {
 }
 
 fn read(path: &Path, topic: &str) -> Trajectory {
-    trajectory::read(path, topic).unwrap()
+    formats::read(path, topic).unwrap()
 }
 
 #[test]

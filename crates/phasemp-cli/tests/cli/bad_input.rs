@@ -440,7 +440,8 @@ fn times_an_mcap_cannot_hold_are_refused_on_write() {
 /// before its first rollout; MCAP keeps any name.
 #[test]
 fn joint_names_a_csv_cannot_hold_are_refused() {
-    use phasemp_experiment::trajectory::{Trajectory, write};
+    use phasemp_experiment::formats::write;
+    use phasemp_experiment::trajectory::Trajectory;
     let t = Tmp::new();
     for (name, holds) in
         [("a,b", "','"), ("say \"a\"", "'\"'"), ("a\nb", "'\\n'"), (" a", "surrounding white space")]
@@ -449,7 +450,7 @@ fn joint_names_a_csv_cannot_hold_are_refused() {
         let q = putt().columns(0, 2).into_owned();
         let mcap = t.path("names.mcap");
         write(&mcap, "/joint_states", &Trajectory::at_rate(names, q, RATE)).unwrap();
-        let back = phasemp_experiment::trajectory::read(&mcap, "/joint_states").unwrap();
+        let back = phasemp_experiment::formats::read(&mcap, "/joint_states").unwrap();
         assert_eq!(back.names[1], name, "MCAP keeps the name");
         let csv = t.path("names.csv");
         let run = phasemp_within(&["convert", s(&mcap), s(&csv)], BLOCKED);

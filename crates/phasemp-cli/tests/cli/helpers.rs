@@ -76,7 +76,7 @@ impl Tmp {
         let path = self.path(name);
         let names = ["j1", "j2", "j3", "j4"].map(String::from).to_vec();
         let t = phasemp_experiment::trajectory::Trajectory::at_rate(names, putt(), RATE);
-        phasemp_experiment::trajectory::write(&path, "/joint_states", &t).unwrap();
+        phasemp_experiment::formats::write(&path, "/joint_states", &t).unwrap();
         path
     }
 

@@ -120,15 +120,15 @@ fn optimized_trajectory_files_are_at_the_robot_rate_and_agree() {
     let config = t.config("va.toml", &demo, &few_iterations("multi_phase"));
     let out = t.path("run");
     phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
-    let csv = phasemp_experiment::trajectory::read(&out.join("optimized.csv"), "/joint_states").unwrap();
-    let mcap = phasemp_experiment::trajectory::read(&out.join("optimized.mcap"), "/joint_states").unwrap();
+    let csv = phasemp_experiment::formats::read(&out.join("optimized.csv"), "/joint_states").unwrap();
+    let mcap = phasemp_experiment::formats::read(&out.join("optimized.mcap"), "/joint_states").unwrap();
     assert_eq!(csv.names, ["j1", "j2", "j3", "j4"]);
     assert_eq!(csv.positions, mcap.positions);
     assert!((csv.rate(&out).unwrap() - RATE).abs() < 1e-6);
     let summary = json(&out.join("summary.json"));
     let duration = summary["optimized"]["duration"].as_f64().unwrap();
     assert!((csv.times.last().unwrap() - duration).abs() <= 1.0 / RATE);
-    let original = phasemp_experiment::trajectory::read(&out.join("original.mcap"), "/joint_states").unwrap();
+    let original = phasemp_experiment::formats::read(&out.join("original.mcap"), "/joint_states").unwrap();
     assert_eq!(original.len(), SAMPLES);
 }
 
@@ -581,8 +581,8 @@ fn fit_writes_the_primitive_and_its_reproduction() {
     assert_eq!(primitive["weights"].as_array().unwrap().len(), 4);
     assert_eq!(primitive["weights"][0].as_array().unwrap().len(), 20);
     let reproduction =
-        phasemp_experiment::trajectory::read(&out.join("reproduction.csv"), "/joint_states").unwrap();
-    let original = phasemp_experiment::trajectory::read(&demo, "/joint_states").unwrap();
+        phasemp_experiment::formats::read(&out.join("reproduction.csv"), "/joint_states").unwrap();
+    let original = phasemp_experiment::formats::read(&demo, "/joint_states").unwrap();
     assert_eq!(reproduction.len(), original.len());
     let worst = (&reproduction.positions - &original.positions).abs().max();
     assert!(worst < 0.05, "the reproduction is {worst} rad off the demonstration");
@@ -655,8 +655,8 @@ fn convert_round_trips_csv_through_mcap() {
     let (mcap, back) = (t.path("x.mcap"), t.path("back.csv"));
     phasemp(&["convert", s(&csv), s(&mcap), "--joints", "j3,j1"]).success();
     phasemp(&["convert", s(&mcap), s(&back)]).success();
-    let original = phasemp_experiment::trajectory::read(&csv, "/joint_states").unwrap();
-    let round = phasemp_experiment::trajectory::read(&back, "/joint_states").unwrap();
+    let original = phasemp_experiment::formats::read(&csv, "/joint_states").unwrap();
+    let round = phasemp_experiment::formats::read(&back, "/joint_states").unwrap();
     assert_eq!(round.names, ["j3", "j1"]);
     assert_eq!(round.positions.column(1), original.positions.column(0));
     assert_eq!(round.positions.column(0), original.positions.column(2));
@@ -830,12 +830,12 @@ fn plan_writes_the_planned_trajectory_and_figures() {
     assert!(plan["velocity_error"].as_f64().unwrap() < 5e-3, "{}", plan["velocity_error"]);
     assert_eq!(plan["z_grid"].as_array().unwrap().len(), 801);
     assert_eq!(plan["theta"].as_array().unwrap().len(), 10);
-    let original = phasemp_experiment::trajectory::read(&demo, "/joint_states").unwrap();
+    let original = phasemp_experiment::formats::read(&demo, "/joint_states").unwrap();
     for stem in ["planned", "fitted"] {
         let csv =
-            phasemp_experiment::trajectory::read(&out.join(format!("{stem}.csv")), "/joint_states").unwrap();
+            phasemp_experiment::formats::read(&out.join(format!("{stem}.csv")), "/joint_states").unwrap();
         let mcap =
-            phasemp_experiment::trajectory::read(&out.join(format!("{stem}.mcap")), "/joint_states").unwrap();
+            phasemp_experiment::formats::read(&out.join(format!("{stem}.mcap")), "/joint_states").unwrap();
         assert_eq!(csv.names, original.names);
         assert_eq!(csv.len(), mcap.len());
         let rate = csv.rate(&out).unwrap();

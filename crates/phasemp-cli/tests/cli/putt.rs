@@ -65,8 +65,7 @@ fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
     let spacing = ((hole[0] - ball[0]).powi(2) + (hole[1] - ball[1]).powi(2)).sqrt();
     assert!((spacing - 1.5).abs() < 1e-12, "{spacing}");
     for (stem, which) in [("executed_optimized", "optimized"), ("executed_initial", "original")] {
-        let csv =
-            phasemp_experiment::trajectory::read(&out.join(format!("ball_{stem}.csv")), "/ball").unwrap();
+        let csv = phasemp_experiment::formats::read(&out.join(format!("ball_{stem}.csv")), "/ball").unwrap();
         let last = csv.positions.row(csv.len() - 1);
         let figures = &putt[which];
         let distance = ((last[0] - hole[0]).powi(2) + (last[1] - hole[1]).powi(2)).sqrt();
@@ -98,7 +97,7 @@ fn a_putt_run_reports_the_ball_the_energy_and_draws_the_green() {
     // The motors' file ends at the reported work, joint by joint.
     for (stem, which) in [("executed_optimized", "optimized"), ("executed_initial", "original")] {
         let file = out.join(format!("motors_{stem}.csv"));
-        let motors = phasemp_experiment::trajectory::read(&file, "/joint_states").unwrap();
+        let motors = phasemp_experiment::formats::read(&file, "/joint_states").unwrap();
         assert_eq!(motors.names[0], "tau_joint1");
         assert_eq!(motors.names[4], "work_joint1");
         let last = motors.positions.row(motors.len() - 1);

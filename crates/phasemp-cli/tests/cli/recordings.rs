@@ -5,7 +5,8 @@
 
 use crate::helpers::*;
 use nalgebra::DMatrix;
-use phasemp_experiment::trajectory::{self, Trajectory};
+use phasemp_experiment::formats;
+use phasemp_experiment::trajectory::Trajectory;
 use std::path::{Path, PathBuf};
 
 const JOINTS: [&str; 4] = ["j1", "j2", "j3", "j4"];
@@ -30,12 +31,12 @@ fn part(range: std::ops::Range<usize>, names: &[&str]) -> Trajectory {
 fn bag(t: &Tmp) -> PathBuf {
     let dir = t.path("bag");
     std::fs::create_dir(&dir).unwrap();
-    trajectory::write(&dir.join("bag_0.mcap"), "/joint_states", &part(0..3000, &JOINTS)).unwrap();
+    formats::write(&dir.join("bag_0.mcap"), "/joint_states", &part(0..3000, &JOINTS)).unwrap();
     let reordered = ["j3", "grip", "j1", "j4", "j2"];
-    trajectory::write(&dir.join("bag_1.mcap"), "/joint_states", &part(3000..SAMPLES, &reordered)).unwrap();
+    formats::write(&dir.join("bag_1.mcap"), "/joint_states", &part(3000..SAMPLES, &reordered)).unwrap();
     let mut gripper = part(0..100, &["grip"]);
     gripper.times.iter_mut().for_each(|x| *x = *x * 50.0 + 0.5 / RATE);
-    trajectory::write(&dir.join("bag_2.mcap"), "/joint_states", &gripper).unwrap();
+    formats::write(&dir.join("bag_2.mcap"), "/joint_states", &gripper).unwrap();
     let metadata = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n  \
                     relative_file_paths:\n  - bag_0.mcap\n  - bag_1.mcap\n  - 'bag_2.mcap'\n  \
                     duration:\n    nanoseconds: 12412500000\n";

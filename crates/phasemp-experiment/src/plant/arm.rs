@@ -234,7 +234,7 @@ impl Extension for ArmParts {
         for (stem, execution) in [run.optimized, run.initial] {
             if let Some(MotorTable(table)) = execution.measured.signals.get::<MotorTable>() {
                 let path = dir.join(format!("{MOTORS}_{stem}.csv"));
-                crate::trajectory::write_with(&path, run.topic, table, run.durability)?;
+                crate::formats::write_with(&path, run.topic, table, run.durability)?;
             }
         }
         Ok(Vec::new())
