@@ -1,0 +1,89 @@
+//! `[rollout.options]`: defaults, and a clear error naming the key for each
+//! bad value, also through a config file (with its line and column).
+
+use crate::helpers::names;
+use phasemp_experiment::config::LoadedConfig;
+use phasemp_experiment::plant::Plants;
+use phasemp_ros2::options::Ros2Options;
+
+fn valid() -> Ros2Options {
+    Ros2Options {
+        position_limits: vec![[-1.0, 1.0], [-2.0, 2.0]],
+        velocity_limits: vec![3.0, 4.0],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn the_defaults_name_the_usual_controller_and_topic_and_the_demonstrations_joints() {
+    let checked = valid().check(&names(&["a", "b"])).unwrap();
+    assert_eq!(checked.action, "/arm_controller/follow_joint_trajectory");
+    assert_eq!(checked.joint_states, "/joint_states");
+    assert_eq!(checked.joints, names(&["a", "b"]));
+    assert_eq!(checked.domain_id, 0);
+    assert_eq!(checked.limits.velocity, vec![3.0, 4.0]);
+}
+
+#[test]
+fn each_bad_value_is_an_error_naming_its_key() {
+    let demo = names(&["a", "b"]);
+    let cases: Vec<(Box<dyn Fn(&mut Ros2Options)>, &str, &str)> = vec![
+        (Box::new(|o| o.joints = names(&["x"])), "joints", "names 1 joints, but the demonstration has 2"),
+        (Box::new(|o| o.joints = names(&["x", "x"])), "joints[2]", "\"x\" is named twice"),
+        (Box::new(|o| o.joints = names(&["x", ""])), "joints[2]", "is empty"),
+        (Box::new(|o| o.action = "arm/follow".into()), "action", "expected an absolute ROS name"),
+        (Box::new(|o| o.joint_states = "/joint states".into()), "joint_states", "expected an absolute ROS name"),
+        (Box::new(|o| o.domain_id = 233), "domain_id", "is 233, expected 0 to 232"),
+        (Box::new(|o| o.move_time = 0.0), "move_time", "is 0, expected > 0"),
+        (Box::new(|o| o.settle_time = -1.0), "settle_time", "is -1, expected >= 0"),
+        (Box::new(|o| o.point_rate = f64::NAN), "point_rate", "expected > 0"),
+        (Box::new(|o| o.joint_state_timeout = 0.0), "joint_state_timeout", "expected > 0"),
+        (Box::new(|o| o.server_timeout = -2.0), "server_timeout", "expected > 0"),
+        (Box::new(|o| o.position_limits.pop().map(drop).unwrap()), "position_limits", "has 1 [lower, upper] pairs"),
+        (Box::new(|o| o.position_limits[1] = [2.0, 2.0]), "position_limits[2]", "is [2, 2], expected finite"),
+        (Box::new(|o| o.velocity_limits = vec![1.0]), "velocity_limits", "has 1 values, expected one per joint (2)"),
+        (Box::new(|o| o.velocity_limits[0] = 0.0), "velocity_limits[1]", "is 0, expected > 0"),
+    ];
+    for (change, key, message) in cases {
+        let mut options = valid();
+        change(&mut options);
+        let e = options.check(&demo).unwrap_err();
+        assert_eq!(e.key, key, "{e}");
+        assert!(e.message.contains(message), "{key}: {e}");
+        assert!(e.to_string().starts_with(&format!("rollout.options.{key}: ")), "{e}");
+    }
+}
+
+/// A config of a two-joint demonstration with `options` as its
+/// `[rollout.options]`.
+fn config(dir: &std::path::Path, options: &str) -> LoadedConfig {
+    let demo = dir.join("demo.csv");
+    let rows: String = (0..200).map(|i| format!("{},{},{}\n", i as f64 / 100.0, 0.002 * i as f64, 0.1)).collect();
+    std::fs::write(&demo, format!("time,a,b\n{rows}")).unwrap();
+    let text = format!(
+        "[demonstration]\npath = {:?}\n[primitive]\nn = 10\n[target]\nposition = 0.1\nratio = 1.5\n\
+         [rollout]\nkind = \"ros2\"\n[rollout.options]\n{options}",
+        demo.to_str().unwrap()
+    );
+    LoadedConfig::parse(&dir.join("robot.toml"), text).unwrap()
+}
+
+#[test]
+fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let plants = phasemp_ros2::register(Plants::builtin());
+    let cases = [
+        ("position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n", "robot.toml:12:31: rollout.options.position_limits[2]: is [1, -1]"),
+        ("position_limits = [[-1, 1], [-1, 1]]\nvelocity_limits = [1, -1]\n", "robot.toml:13:23: rollout.options.velocity_limits[2]: is -1, expected > 0"),
+        ("position_limits = [[-1, 1]]\nvelocity_limits = [1, 1]\n", "robot.toml:12:19: rollout.options.position_limits: has 1"),
+        ("velocity_limit = [1, 1]\n", "robot.toml:12:1: rollout.options.velocity_limit: unknown field `velocity_limit`"),
+        ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
+    ];
+    for (options, expected) in cases {
+        let e = phasemp_experiment::experiment::Setup::with_plants(config(dir.path(), options), &plants)
+            .err()
+            .expect("a bad option is an error");
+        assert!(e.to_string().contains(expected), "{options}: {e}");
+        assert_eq!(e.exit_code(), 2, "{e}");
+    }
+}
