@@ -116,7 +116,7 @@ impl Robot {
         let node_name = NodeName::new("/", &name).map_err(|e| dds("naming the node")(e.to_string()))?;
         let options = NodeOptions::new().enable_rosout(false).start_parameter_services(false);
         let mut node =
-            context.new_node(node_name, options).map_err(|e| dds("creating the node")(e.to_string()))?;
+            context.new_node(node_name, options).map_err(|e| dds("creating the node")(format!("{e:?}")))?;
         let spinner = node.spinner().map_err(|e| dds("starting the node")(e.to_string()))?;
         std::thread::Builder::new()
             .name("ros2-spinner".into())
