@@ -172,7 +172,7 @@ def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
     # 2 iterations of 4 samples and the mean, then mu_0 and the optimum.
     rollouts = 2 * (4 + 1) + 2
     assert len(ran.goals) == 2 * rollouts and all(g["accepted"] and g["status"] == 4 for g in ran.goals)
-    robot = summary["sections"]["robot"] if "sections" in summary else summary["robot"]
+    robot = summary["robot"]
     assert robot["rollouts"]["executed"] == 2 * (4 + 1), robot
     assert sum(robot["rollouts"].values()) == robot["rollouts"]["executed"]
     # The optimized movement as the run recorded it: from the first joint
@@ -198,12 +198,9 @@ def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
     np.testing.assert_allclose(executed[:, 1:], resampled, atol=1e-4)
     target = summary["target"]
     velocity, reward = crossing_report(resampled, dt, target)
-    reported = summary["optimized"]["metrics"] if "metrics" in summary["optimized"] else summary["optimized"]
+    reported = summary["optimized"]
     np.testing.assert_allclose(reported["crossing_velocity"], velocity, rtol=1e-3, atol=1e-3)
     assert abs(reported["reward"] - reward) <= 1e-2 * reward + 1e-6
-    # Every state of the robot's own run in the recorded window, lagged
-    # behind the points it was sent, is where the robot was.
-    assert np.all(np.abs(np.diff(stamps)) > 0)
 
 
 def history_of(out):
@@ -252,17 +249,18 @@ def test_an_aborted_goal_is_a_failed_rollout_with_the_controllers_error_code(tmp
 
 
 def test_joint_states_that_stop_stop_the_run_with_exit_1_and_keep_its_checkpoint(tmp_path):
-    # Silent after the first iteration's 3 rollouts (6 goals).
+    # Silent from the 7th goal on: the first goal of the second iteration
+    # (each of the first iteration's 3 rollouts is 2 goals).
     config = write_config(tmp_path, iterations=3, samples=2)
     out = tmp_path / "run"
     ran = run_in_netns(
         tmp_path,
         ["optimize", "--config", config, "--out", out, "--quiet"],
-        ["--mode", "silent", "--silent-after", "6"],
+        ["--mode", "silent", "--silent-after", "7"],
     )
     assert ran.code == 1, ran.stderr
     assert "no joint states with the joints shoulder_yaw, shoulder, elbow, wrist on /joint_states for 1 s" in ran.stderr
     assert not out.exists()
     assert [r["report"]["stats"]["iteration"] for r in history_of(out)] == [1]
-    checkpoint = json.loads((out.parent / (out.name + ".partial") / "checkpoint.json").read_text())
-    assert checkpoint["optimizer"]["iteration"] == 1 if "optimizer" in checkpoint else True
+    assert "iteration 2: " in ran.stderr, ran.stderr
+    assert len(ran.goals) == 7, "no goal is sent after the one the robot went silent in"

@@ -34,7 +34,7 @@ pub enum RobotError {
     /// The goal ended other than successfully.
     #[error(
         "the controller ended {what} with status {status}, error_code {code} ({}): {message:?}",
-        FollowJointTrajectoryResult::code_name(*code)
+        FollowJointTrajectoryResult::code_name(.code)
     )]
     Ended {
         /// What the goal was.
@@ -294,7 +294,7 @@ fn status_name(status: GoalStatusEnum) -> &'static str {
 fn action_client(node: &mut Node, action: &str, rmw: Rmw) -> Result<Client, RobotError> {
     let name = Name::parse(action).map_err(|e| dds("parsing the action name")(format!("{e:?}")))?;
     let reliable = QosProfile::subscription_default()
-        .reliability(ros2_client::qos::Reliability::Reliable { when_full: Default::default() })
+        .reliability(ros2_client::qos::Reliability::Reliable { when_full: ros2_client::qos::WhenFull::DEFAULT })
         .history(ros2_client::qos::History::KeepLast { depth: 10 });
     let qos = ActionClientQosPolicies {
         goal_service: reliable.clone(),

@@ -28,7 +28,7 @@ pub enum Bound {
 
 /// The first point of a trajectory that leaves the limits.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{what} leaves the limits at {time:.4} s: joint {} ({joint}) has a {}", index + 1, describe(*bound, *value, *limit))]
+#[error("{what} leaves the limits at {time:.4} s: joint {} ({joint}) has a {}", .index + 1, describe(.bound, .value, .limit))]
 pub struct Violation {
     /// What was checked: "the trajectory", "the move to the start pose".
     pub what: &'static str,
