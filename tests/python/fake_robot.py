@@ -39,6 +39,7 @@ import cyclonedds.idl.types as t
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
+from cyclonedds.internal import InvalidSample
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -264,6 +265,11 @@ def seconds_of(duration):
     return duration.sec + 1e-9 * duration.nanosec
 
 
+def valid(samples):
+    """The samples that carry data (not a writer's disposal or unregistration)."""
+    return [s for s in samples if not isinstance(s, InvalidSample)]
+
+
 def hermite(t, knots):
     """The cubic Hermite interpolation of knots [(time, q, v)] at t (held
     before the first and after the last)."""
@@ -350,8 +356,9 @@ class FakeRobot:
         return self.args.mode == "silent" and self.goal_count >= self.args.silent_after
 
     def serve_goals(self, now):
-        for request in self.goals.take(N=100):
+        for request in valid(self.goals.take(N=100)):
             self.goal_count += 1
+            print(f"goal {self.goal_count} at {now:.3f} s", file=sys.stderr, flush=True)
             accepted = self.args.mode != "reject" and self.executing is None
             reply = SendGoalResponse(
                 client_guid=request.client_guid,
@@ -368,7 +375,7 @@ class FakeRobot:
                 self.write_log({"goal": self.goal_count, "accepted": False})
 
     def serve_results(self):
-        self.waiting.extend(self.results.take(N=100))
+        self.waiting.extend(valid(self.results.take(N=100)))
         still = []
         for request in self.waiting:
             key = bytes(request.goal_id.uuid)
@@ -384,7 +391,7 @@ class FakeRobot:
             else:
                 still.append(request)
         self.waiting = still
-        for request in self.cancels.take(N=100):
+        for request in valid(self.cancels.take(N=100)):
             reply = CancelGoalResponse(
                 client_guid=request.client_guid,
                 sequence_number=request.sequence_number,

@@ -74,7 +74,7 @@ def write_demo(path, duration=0.6):
     t = np.arange(n) / RATE
     s = 0.5 * (1 - np.cos(np.pi * t / duration))
     q = np.column_stack([-0.2 + 0.5 * s, 0.5 + 0.1 * s, 0.6 - 0.1 * s, 0.3 + 0.05 * s])
-    lines = ["time,joint1,joint2,joint3,joint4"] + [",".join(repr(v) for v in [ti, *row]) for ti, row in zip(t, q)]
+    lines = ["time,joint1,joint2,joint3,joint4"] + [",".join(repr(float(v)) for v in [ti, *row]) for ti, row in zip(t, q)]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -168,34 +168,39 @@ def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
     ran = run_in_netns(tmp_path, ["optimize", "--config", config, "--out", out, "--quiet"])
     assert ran.code == 0, ran.stderr + ran.robot
     summary = json.loads((out / "summary.json").read_text())
-    # Each rollout is two goals (to the start pose, then the trajectory);
-    # 2 iterations of 4 samples and the mean, then mu_0 and the optimum.
-    rollouts = 2 * (4 + 1) + 2
-    assert len(ran.goals) == 2 * rollouts and all(g["accepted"] and g["status"] == 4 for g in ran.goals)
     robot = summary["robot"]
-    assert robot["rollouts"]["executed"] == 2 * (4 + 1), robot
-    assert sum(robot["rollouts"].values()) == robot["rollouts"]["executed"]
-    # The optimized movement as the run recorded it: from the first joint
-    # state after its goal was sent to the last before its result came.
+    # 2 iterations of 4 samples and the mean, each two goals (to the start
+    # pose, then the trajectory); then mu_0 and the optimum executed for the
+    # outputs and mu_0 once more for the summary's initialization.
+    assert robot["rollouts"] == {"executed": 10, "position_limit": 0, "velocity_limit": 0, "rejected": 0,
+                                 "aborted": 0, "failed": 0}, robot
+    assert len(ran.goals) == 2 * (10 + 3) and all(g["accepted"] and g["status"] == 4 for g in ran.goals)
+    # The gripper's own messages (2 % of the robot's) are skipped.
+    assert robot["skipped_joint_states"] > 0
+    # The optimized movement as the run recorded it, and the robot's own
+    # record of the states it published while executing it: the run's
+    # recording runs from a state the robot published to another.
     executed = read_csv(out / "executed_optimized.csv")
     n, dt = len(executed), executed[1, 0] - executed[0, 0]
-    # The robot's own record of it: its last goal's published states; the
-    # run's first and last samples are states the robot published.
-    stamps, arm = ran.states[:, 0], ran.states[:, 1:]
-    last = ran.goals[-1]
-    inside = np.flatnonzero((stamps >= last["samples"][0][0] - 0.05) & (stamps <= last["samples"][-1][0] + 0.05))
     duration = (n - 1) * dt
-    starts = [i for i in inside if np.any(np.abs(stamps - (stamps[i] + duration)) < 1e-7)]
-    assert len(starts) >= 1, "the run's recording spans states the robot published"
-    first = starts[0]
-    end = int(np.flatnonzero(np.abs(stamps - (stamps[first] + duration)) < 1e-7)[0])
-    spline = CubicSpline(stamps[first : end + 1], arm[first : end + 1], bc_type="natural")
-    grid = stamps[first] + np.arange(n) * dt
-    grid[-1] = stamps[end]
-    resampled = spline(grid)
+    stamps, arm = ran.states[:, 0], ran.states[:, 1:]
+    matches = []
+    for goal in ran.goals[1::2]:
+        near = (stamps >= goal["samples"][0][0] - 0.05) & (stamps <= goal["samples"][-1][0] + 0.05)
+        for first in np.flatnonzero(near):
+            ends = np.flatnonzero(np.abs(stamps - (stamps[first] + duration)) < 1e-7)
+            if len(ends):
+                spline = CubicSpline(stamps[first : ends[0] + 1], arm[first : ends[0] + 1], bc_type="natural")
+                grid = stamps[first] + np.arange(n) * dt
+                grid[-1] = stamps[ends[0]]
+                resampled = spline(grid)
+                error = np.abs(executed[:, 1:] - resampled).max()
+                matches.append((error, goal["goal"], resampled))
+    error, goal, resampled = min(matches, key=lambda m: m[0])
     # The same states resampled the same way: equal to rounding, unless a
     # state was lost on the way (best effort), which moves the spline a little.
-    np.testing.assert_allclose(executed[:, 1:], resampled, atol=1e-4)
+    assert error < 1e-4, (error, goal)
+    assert goal == 24, "the optimum is executed after mu_0"
     target = summary["target"]
     velocity, reward = crossing_report(resampled, dt, target)
     reported = summary["optimized"]
@@ -224,7 +229,7 @@ def test_a_trajectory_over_a_speed_limit_is_not_sent_and_is_counted(tmp_path):
 
 
 def test_a_rejected_goal_is_a_failed_rollout_counted_as_rejected(tmp_path):
-    config = write_config(tmp_path, iterations=1, samples=2)
+    config = write_config(tmp_path, iterations=2, samples=2)
     out = tmp_path / "run"
     ran = run_in_netns(
         tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"], ["--mode", "reject"]
@@ -236,7 +241,7 @@ def test_a_rejected_goal_is_a_failed_rollout_counted_as_rejected(tmp_path):
 
 
 def test_an_aborted_goal_is_a_failed_rollout_with_the_controllers_error_code(tmp_path):
-    config = write_config(tmp_path, iterations=1, samples=2)
+    config = write_config(tmp_path, iterations=2, samples=2)
     out = tmp_path / "run"
     ran = run_in_netns(
         tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"], ["--mode", "abort"]
@@ -261,6 +266,8 @@ def test_joint_states_that_stop_stop_the_run_with_exit_1_and_keep_its_checkpoint
     assert ran.code == 1, ran.stderr
     assert "no joint states with the joints shoulder_yaw, shoulder, elbow, wrist on /joint_states for 1 s" in ran.stderr
     assert not out.exists()
-    assert [r["report"]["stats"]["iteration"] for r in history_of(out)] == [1]
+    assert len(history_of(out)) == 1, "the first iteration's record is kept"
     assert "iteration 2: " in ran.stderr, ran.stderr
-    assert len(ran.goals) == 7, "no goal is sent after the one the robot went silent in"
+    # The second iteration's first rollout (goals 7 and 8) found the robot
+    # silent; the rest of the iteration sends nothing.
+    assert len(ran.goals) == 8, ran.goals

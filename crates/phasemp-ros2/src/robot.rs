@@ -34,7 +34,7 @@ pub enum RobotError {
     /// The goal ended other than successfully.
     #[error(
         "the controller ended {what} with status {status}, error_code {code} ({}): {message:?}",
-        FollowJointTrajectoryResult::code_name(.code)
+        code_name(.code)
     )]
     Ended {
         /// What the goal was.
@@ -84,6 +84,10 @@ impl RobotError {
     }
 }
 
+fn code_name(code: &i32) -> &'static str {
+    FollowJointTrajectoryResult::code_name(*code)
+}
+
 fn dds(what: &'static str) -> impl FnOnce(String) -> RobotError {
     move |message| RobotError::Dds { what, message }
 }
@@ -102,6 +106,9 @@ pub(crate) struct Robot {
     /// The node, last: dropping it ends its spinner.
     node: Node,
 }
+
+/// How long the first goal waits after the server was found.
+const DISCOVERY_GRACE: Duration = Duration::from_millis(500);
 
 /// How often the robot is polled while waiting.
 const POLL: Duration = Duration::from_millis(1);
@@ -177,6 +184,10 @@ impl Robot {
                 problem: format!("was not found within {} s (server_timeout)", self.settings.server_timeout),
             });
         }
+        // Our side has matched the server's endpoints; its side matches ours
+        // from the same discovery traffic a moment later, and a request it
+        // has not matched yet would wait for a retransmission.
+        std::thread::sleep(DISCOVERY_GRACE);
         self.connected = true;
         self.heard = Instant::now();
         Ok(())

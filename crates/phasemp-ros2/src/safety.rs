@@ -46,7 +46,7 @@ pub struct Violation {
     pub limit: f64,
 }
 
-fn describe(bound: Bound, value: f64, limit: f64) -> String {
+fn describe(bound: &Bound, value: &f64, limit: &f64) -> String {
     match bound {
         Bound::Lower => format!("position {value:.6} rad below the lower limit {limit} rad"),
         Bound::Upper => format!("position {value:.6} rad above the upper limit {limit} rad"),
