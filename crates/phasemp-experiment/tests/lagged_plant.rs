@@ -375,8 +375,8 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
         panic!("the run did not complete");
     };
     assert_eq!(counts.most.load(SeqCst), 1, "rollouts overlapped");
-    // 4 iterations of 8 samples and the mean.
-    assert_eq!(counts.done.load(SeqCst), 4 * 9);
+    // 4 iterations of 8 samples and the mean, and mu_0 for the summary.
+    assert_eq!(counts.done.load(SeqCst), 4 * 9 + 1);
 
     // A fault in the second iteration: the run stops with the plant's
     // message (exit code 1), the first iteration's checkpoint kept.

@@ -73,10 +73,10 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
     let dir = tempfile::tempdir().unwrap();
     let plants = phasemp_ros2::register(Plants::builtin());
     let cases = [
-        ("position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n", "robot.toml:12:31: rollout.options.position_limits[2]: is [1, -1]"),
-        ("position_limits = [[-1, 1], [-1, 1]]\nvelocity_limits = [1, -1]\n", "robot.toml:13:23: rollout.options.velocity_limits[2]: is -1, expected > 0"),
-        ("position_limits = [[-1, 1]]\nvelocity_limits = [1, 1]\n", "robot.toml:12:19: rollout.options.position_limits: has 1"),
-        ("velocity_limit = [1, 1]\n", "robot.toml:12:1: rollout.options.velocity_limit: unknown field `velocity_limit`"),
+        ("position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n", "robot.toml:11:29: rollout.options.position_limits[2]: is [1, -1]"),
+        ("position_limits = [[-1, 1], [-1, 1]]\nvelocity_limits = [1, -1]\n", "robot.toml:12:23: rollout.options.velocity_limits[2]: is -1, expected > 0"),
+        ("position_limits = [[-1, 1]]\nvelocity_limits = [1, 1]\n", "robot.toml:11:19: rollout.options.position_limits: has 1"),
+        ("velocity_limit = [1, 1]\n", "robot.toml:11:18: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`"),
         ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
     ];
     for (options, expected) in cases {
@@ -86,4 +86,16 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
         assert!(e.to_string().contains(expected), "{options}: {e}");
         assert_eq!(e.exit_code(), 2, "{e}");
     }
+}
+
+#[test]
+fn the_shipped_robot_config_sets_up_without_connecting_to_anything() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/robot_v_b_half.toml");
+    let loaded = LoadedConfig::read(&path).unwrap();
+    let setup =
+        phasemp_experiment::experiment::Setup::with_plants(loaded, &phasemp_ros2::register(Plants::builtin()))
+            .unwrap();
+    assert_eq!(setup.loaded.config.rollout.kind, "ros2");
+    assert!(!setup.plant.parallel(), "a robot's rollouts run one at a time");
+    assert_eq!(setup.plant.fault(), None);
 }

@@ -12,8 +12,8 @@ fn the_points_are_at_the_chosen_rate_and_end_at_the_trajectorys_end() {
     let q = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 0.3 + 2.0 * i as f64 * dt } else { -(i as f64) * dt });
     let p = Points::sampled(&q, dt, 100.0).unwrap();
     let end = (n - 1) as f64 * dt;
-    assert_eq!(p.times.len(), 102, "0, 0.01, ..., 1.01 and the end");
-    assert!(p.times[..101].iter().enumerate().all(|(k, t)| (t - k as f64 / 100.0).abs() < 1e-15));
+    assert_eq!(p.times.len(), 103, "0, 0.01, ..., 1.01 and the end");
+    assert!(p.times[..102].iter().enumerate().all(|(k, t)| (t - k as f64 / 100.0).abs() < 1e-15));
     assert_eq!(p.duration(), end);
     for (k, t) in p.times.iter().enumerate() {
         assert!((p.positions[(k, 0)] - (0.3 + 2.0 * t)).abs() < 1e-12);
@@ -49,7 +49,8 @@ fn a_recording_picks_its_joints_by_name_skips_messages_without_them_and_resample
     assert_eq!((r.len(), r.skipped), (200, 40 + 2 + 1));
     let (q, dt) = r.resampled().unwrap();
     let (start, end) = (stamps[0], stamps[199]);
-    assert!((dt - (end - start) / 199.0).abs() < 1e-15);
+    // The stamps are whole nanoseconds.
+    assert!((dt - (end - start) / 199.0).abs() < 1e-11);
     assert_eq!(q.nrows(), 200);
     for k in 0..200 {
         let (elbow, shoulder) = line(start + k as f64 * dt);
