@@ -382,8 +382,12 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
     // message (exit code 1), the first iteration's checkpoint kept.
     let counts = Arc::new(InFlight::default());
     let out = dir.path().join("faulty");
-    let options =
-        RunOptions { out: out.clone(), threads: Some(2), plants: one_at_a_time(&counts, 9 + 3), ..Default::default() };
+    let options = RunOptions {
+        out: out.clone(),
+        threads: Some(2),
+        plants: one_at_a_time(&counts, 9 + 3),
+        ..Default::default()
+    };
     let e = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("iteration 2: the robot went silent after 18 rollouts"), "{e}");
     assert_eq!(e.exit_code(), 1);

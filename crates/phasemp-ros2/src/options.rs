@@ -122,7 +122,12 @@ impl Ros2Options {
         if joints.len() != names.len() {
             return Err(bad(
                 "joints",
-                format!("names {} joints, but the demonstration has {} ({})", joints.len(), names.len(), names.join(", ")),
+                format!(
+                    "names {} joints, but the demonstration has {} ({})",
+                    joints.len(),
+                    names.len(),
+                    names.join(", ")
+                ),
             ));
         }
         if let Some(i) = (1..joints.len()).find(|&i| joints[..i].contains(&joints[i])) {
@@ -169,7 +174,9 @@ fn check_name(key: &str, name: &str) -> Result<(), OptionsError> {
     if segments.is_empty() || !segments.iter().all(valid) {
         return Err(bad(
             key,
-            format!("is {name:?}; expected an absolute ROS name such as \"/arm_controller/follow_joint_trajectory\""),
+            format!(
+                "is {name:?}; expected an absolute ROS name such as \"/arm_controller/follow_joint_trajectory\""
+            ),
         ));
     }
     Ok(())
@@ -180,5 +187,9 @@ fn positive(key: &str, value: f64) -> Result<(), OptionsError> {
 }
 
 fn at_least_zero(key: &str, value: f64) -> Result<(), OptionsError> {
-    if value.is_finite() && value >= 0.0 { Ok(()) } else { Err(bad(key, format!("is {value}, expected >= 0"))) }
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(key, format!("is {value}, expected >= 0")))
+    }
 }

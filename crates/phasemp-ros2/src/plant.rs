@@ -169,7 +169,8 @@ impl Plant for Ros2Plant {
     }
 
     fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error> {
-        let plant = |message: String| Error::Plant { what: format!("executing {what} on the robot"), message };
+        let plant =
+            |message: String| Error::Plant { what: format!("executing {what} on the robot"), message };
         if let Some(fault) = self.fault() {
             return Err(plant(fault));
         }
@@ -180,7 +181,10 @@ impl Plant for Ros2Plant {
     }
 
     fn describe(&self, what: &str) -> String {
-        format!("{what} executed by the robot through {} and recorded from {}", self.settings.action, self.settings.joint_states)
+        format!(
+            "{what} executed by the robot through {} and recorded from {}",
+            self.settings.action, self.settings.joint_states
+        )
     }
 
     fn take_flags(&self) -> Option<Flags> {
@@ -215,14 +219,14 @@ const HISTORY: [(&str, &[&str]); 3] = [
 impl Extension for Ros2Plant {
     fn summary(&self, run: &FinishedRun) -> Result<Vec<(&'static str, serde_json::Value)>, Error> {
         let total = run.iterations.iter().filter_map(|i| i.flags).fold(empty_flags(), |sum, f| sum.plus(f));
-        let rollouts: serde_json::Map<String, serde_json::Value> = causes::ALL[..6]
-            .iter()
-            .map(|c| (c.to_string(), total.get(c).into()))
-            .collect();
+        let rollouts: serde_json::Map<String, serde_json::Value> =
+            causes::ALL[..6].iter().map(|c| (c.to_string(), total.get(c).into())).collect();
         let codes: serde_json::Map<String, serde_json::Value> = total
             .0
             .iter()
-            .filter_map(|(c, n)| c.strip_prefix(causes::ERROR_CODE).map(|code| (code.to_string(), (*n).into())))
+            .filter_map(|(c, n)| {
+                c.strip_prefix(causes::ERROR_CODE).map(|code| (code.to_string(), (*n).into()))
+            })
             .collect();
         let section = serde_json::json!({
             "action": self.settings.action,
@@ -242,7 +246,10 @@ impl Extension for Ros2Plant {
                 header: header.to_string(),
                 values: iterations
                     .iter()
-                    .map(|i| i.flags.map_or(String::new(), |f| of.iter().map(|c| f.get(c)).sum::<u64>().to_string()))
+                    .map(|i| {
+                        i.flags
+                            .map_or(String::new(), |f| of.iter().map(|c| f.get(c)).sum::<u64>().to_string())
+                    })
                     .collect(),
             })
             .collect()

@@ -47,7 +47,9 @@ pub enum RobotError {
         message: String,
     },
     /// No joint state with the robot's joints for the timeout: the run stops.
-    #[error("no joint states with the joints {joints} on {topic} for {seconds} s (during {during}): stopping the run")]
+    #[error(
+        "no joint states with the joints {joints} on {topic} for {seconds} s (during {during}): stopping the run"
+    )]
     Silent {
         /// The topic.
         topic: String,
@@ -92,7 +94,8 @@ fn dds(what: &'static str) -> impl FnOnce(String) -> RobotError {
     move |message| RobotError::Dds { what, message }
 }
 
-type Client = ActionClient<FollowJointTrajectoryGoal, FollowJointTrajectoryResult, FollowJointTrajectoryFeedback>;
+type Client =
+    ActionClient<FollowJointTrajectoryGoal, FollowJointTrajectoryResult, FollowJointTrajectoryFeedback>;
 
 /// The connection to the robot.
 pub(crate) struct Robot {
@@ -195,25 +198,41 @@ impl Robot {
 
     /// Sends `points` as a goal and waits for its result, every joint state
     /// meanwhile into `recording`.
-    fn follow(&mut self, points: &Points, what: &'static str, recording: &mut Recording) -> Result<(), RobotError> {
+    fn follow(
+        &mut self,
+        points: &Points,
+        what: &'static str,
+        recording: &mut Recording,
+    ) -> Result<(), RobotError> {
         let goal = goal_of(points, &self.settings.joints);
-        let (request, goal_id) = self.client.send_goal(goal).map_err(|e| dds("sending a goal")(e.to_string()))?;
+        let (request, goal_id) =
+            self.client.send_goal(goal).map_err(|e| dds("sending a goal")(e.to_string()))?;
         let timeout = self.settings.server_timeout;
         let response = self.wait("the goal's acceptance", recording, timeout, |robot, _| {
-            robot.client.receive_goal_response(request).map_err(|e| dds("receiving the goal response")(e.to_string()))
+            robot
+                .client
+                .receive_goal_response(request)
+                .map_err(|e| dds("receiving the goal response")(e.to_string()))
         })?;
         if !response.accepted {
             return Err(RobotError::Rejected { what });
         }
         let request =
             self.client.request_result(goal_id).map_err(|e| dds("requesting the result")(e.to_string()))?;
-        let (status, result) = self.wait("the goal's result", recording, points.duration() + timeout, |robot, _| {
-            robot.client.receive_result(request).map_err(|e| dds("receiving the result")(e.to_string()))
-        })?;
-        if status == GoalStatusEnum::Succeeded && result.error_code == FollowJointTrajectoryResult::SUCCESSFUL {
+        let (status, result) =
+            self.wait("the goal's result", recording, points.duration() + timeout, |robot, _| {
+                robot.client.receive_result(request).map_err(|e| dds("receiving the result")(e.to_string()))
+            })?;
+        if status == GoalStatusEnum::Succeeded && result.error_code == FollowJointTrajectoryResult::SUCCESSFUL
+        {
             return Ok(());
         }
-        Err(RobotError::Ended { what, status: status_name(status), code: result.error_code, message: result.error_string })
+        Err(RobotError::Ended {
+            what,
+            status: status_name(status),
+            code: result.error_code,
+            message: result.error_string,
+        })
     }
 
     /// Polls `ready` until it gives a value, for at most `timeout` seconds,
@@ -305,7 +324,9 @@ fn status_name(status: GoalStatusEnum) -> &'static str {
 fn action_client(node: &mut Node, action: &str, rmw: Rmw) -> Result<Client, RobotError> {
     let name = Name::parse(action).map_err(|e| dds("parsing the action name")(format!("{e:?}")))?;
     let reliable = QosProfile::subscription_default()
-        .reliability(ros2_client::qos::Reliability::Reliable { when_full: ros2_client::qos::WhenFull::DEFAULT })
+        .reliability(ros2_client::qos::Reliability::Reliable {
+            when_full: ros2_client::qos::WhenFull::DEFAULT,
+        })
         .history(ros2_client::qos::History::KeepLast { depth: 10 });
     let qos = ActionClientQosPolicies {
         goal_service: reliable.clone(),
@@ -331,7 +352,8 @@ fn joint_states(node: &mut Node, topic: &str) -> Result<Subscription<JointState>
     let topic = node
         .create_topic(&name, MessageTypeName::new("sensor_msgs", "JointState"), &qos)
         .map_err(|e| dds("creating the joint-state topic")(e.to_string()))?;
-    node.create_subscription(&topic, Some(qos)).map_err(|e| dds("subscribing to the joint states")(e.to_string()))
+    node.create_subscription(&topic, Some(qos))
+        .map_err(|e| dds("subscribing to the joint states")(e.to_string()))
 }
 
 /// `future`'s output, or `None` after `timeout`.

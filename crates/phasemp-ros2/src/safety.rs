@@ -89,7 +89,10 @@ impl Limits {
             }
         }
         if let Some(i) = velocity.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(bad(format!("velocity_limits[{}]", i + 1), format!("is {}, expected > 0", velocity[i])));
+            return Err(bad(
+                format!("velocity_limits[{}]", i + 1),
+                format!("is {}, expected > 0", velocity[i]),
+            ));
         }
         Ok(Self { position: position.to_vec(), velocity: velocity.to_vec() })
     }

@@ -32,16 +32,28 @@ fn each_bad_value_is_an_error_naming_its_key() {
         (Box::new(|o| o.joints = names(&["x", "x"])), "joints[2]", "\"x\" is named twice"),
         (Box::new(|o| o.joints = names(&["x", ""])), "joints[2]", "is empty"),
         (Box::new(|o| o.action = "arm/follow".into()), "action", "expected an absolute ROS name"),
-        (Box::new(|o| o.joint_states = "/joint states".into()), "joint_states", "expected an absolute ROS name"),
+        (
+            Box::new(|o| o.joint_states = "/joint states".into()),
+            "joint_states",
+            "expected an absolute ROS name",
+        ),
         (Box::new(|o| o.domain_id = 233), "domain_id", "is 233, expected 0 to 232"),
         (Box::new(|o| o.move_time = 0.0), "move_time", "is 0, expected > 0"),
         (Box::new(|o| o.settle_time = -1.0), "settle_time", "is -1, expected >= 0"),
         (Box::new(|o| o.point_rate = f64::NAN), "point_rate", "expected > 0"),
         (Box::new(|o| o.joint_state_timeout = 0.0), "joint_state_timeout", "expected > 0"),
         (Box::new(|o| o.server_timeout = -2.0), "server_timeout", "expected > 0"),
-        (Box::new(|o| o.position_limits.pop().map(drop).unwrap()), "position_limits", "has 1 [lower, upper] pairs"),
+        (
+            Box::new(|o| o.position_limits.pop().map(drop).unwrap()),
+            "position_limits",
+            "has 1 [lower, upper] pairs",
+        ),
         (Box::new(|o| o.position_limits[1] = [2.0, 2.0]), "position_limits[2]", "is [2, 2], expected finite"),
-        (Box::new(|o| o.velocity_limits = vec![1.0]), "velocity_limits", "has 1 values, expected one per joint (2)"),
+        (
+            Box::new(|o| o.velocity_limits = vec![1.0]),
+            "velocity_limits",
+            "has 1 values, expected one per joint (2)",
+        ),
         (Box::new(|o| o.velocity_limits[0] = 0.0), "velocity_limits[1]", "is 0, expected > 0"),
     ];
     for (change, key, message) in cases {
@@ -58,7 +70,8 @@ fn each_bad_value_is_an_error_naming_its_key() {
 /// `[rollout.options]`.
 fn config(dir: &std::path::Path, options: &str) -> LoadedConfig {
     let demo = dir.join("demo.csv");
-    let rows: String = (0..200).map(|i| format!("{},{},{}\n", i as f64 / 100.0, 0.002 * i as f64, 0.1)).collect();
+    let rows: String =
+        (0..200).map(|i| format!("{},{},{}\n", i as f64 / 100.0, 0.002 * i as f64, 0.1)).collect();
     std::fs::write(&demo, format!("time,a,b\n{rows}")).unwrap();
     let text = format!(
         "[demonstration]\npath = {:?}\n[primitive]\nn = 10\n[target]\nposition = 0.1\nratio = 1.5\n\
@@ -73,10 +86,22 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
     let dir = tempfile::tempdir().unwrap();
     let plants = phasemp_ros2::register(Plants::builtin());
     let cases = [
-        ("position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n", "robot.toml:11:29: rollout.options.position_limits[2]: is [1, -1]"),
-        ("position_limits = [[-1, 1], [-1, 1]]\nvelocity_limits = [1, -1]\n", "robot.toml:12:23: rollout.options.velocity_limits[2]: is -1, expected > 0"),
-        ("position_limits = [[-1, 1]]\nvelocity_limits = [1, 1]\n", "robot.toml:11:19: rollout.options.position_limits: has 1"),
-        ("velocity_limit = [1, 1]\n", "robot.toml:11:18: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`"),
+        (
+            "position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n",
+            "robot.toml:11:29: rollout.options.position_limits[2]: is [1, -1]",
+        ),
+        (
+            "position_limits = [[-1, 1], [-1, 1]]\nvelocity_limits = [1, -1]\n",
+            "robot.toml:12:23: rollout.options.velocity_limits[2]: is -1, expected > 0",
+        ),
+        (
+            "position_limits = [[-1, 1]]\nvelocity_limits = [1, 1]\n",
+            "robot.toml:11:19: rollout.options.position_limits: has 1",
+        ),
+        (
+            "velocity_limit = [1, 1]\n",
+            "robot.toml:11:18: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
+        ),
         ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
     ];
     for (options, expected) in cases {
@@ -92,9 +117,11 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
 fn the_shipped_robot_config_sets_up_without_connecting_to_anything() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/robot_v_b_half.toml");
     let loaded = LoadedConfig::read(&path).unwrap();
-    let setup =
-        phasemp_experiment::experiment::Setup::with_plants(loaded, &phasemp_ros2::register(Plants::builtin()))
-            .unwrap();
+    let setup = phasemp_experiment::experiment::Setup::with_plants(
+        loaded,
+        &phasemp_ros2::register(Plants::builtin()),
+    )
+    .unwrap();
     assert_eq!(setup.loaded.config.rollout.kind, "ros2");
     assert!(!setup.plant.parallel(), "a robot's rollouts run one at a time");
     assert_eq!(setup.plant.fault(), None);

@@ -32,7 +32,8 @@ fn a_recording_picks_its_joints_by_name_skips_messages_without_them_and_resample
     let mut r = Recording::new(&joints);
     // Irregular stamps from 100 s on; the robot's order has a gripper first
     // and the joints reversed; every fifth message is the gripper alone.
-    let stamps: Vec<f64> = (0..200).map(|k| 100.0 + k as f64 / 480.0 + 3e-4 * ((k * 7 % 5) as f64 - 2.0) / 5.0).collect();
+    let stamps: Vec<f64> =
+        (0..200).map(|k| 100.0 + k as f64 / 480.0 + 3e-4 * ((k * 7 % 5) as f64 - 2.0) / 5.0).collect();
     let line = |t: f64| (1.0 - 0.5 * (t - 100.0), 0.25 * (t - 100.0));
     for (k, &t) in stamps.iter().enumerate() {
         if k % 5 == 0 {
