@@ -24,12 +24,12 @@ pub mod points;
 pub mod robot;
 pub mod safety;
 
-use phasemp_experiment::plant::Plants;
+use phasemp_experiment::registry::Registry;
 
 /// The plant's `rollout.kind`.
 pub const KIND: &str = "ros2";
 
-/// `plants` and the ROS 2 plant.
-pub fn register(plants: Plants) -> Plants {
-    plants.with(KIND, plant::build)
+/// `registry` and the ROS 2 plant.
+pub fn register(registry: Registry) -> Registry {
+    registry.with_plant(KIND, plant::build)
 }

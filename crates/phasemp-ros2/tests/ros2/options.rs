@@ -3,7 +3,7 @@
 
 use crate::helpers::names;
 use phasemp_experiment::config::LoadedConfig;
-use phasemp_experiment::plant::Plants;
+use phasemp_experiment::registry::Registry;
 use phasemp_ros2::options::Ros2Options;
 
 fn valid() -> Ros2Options {
@@ -84,7 +84,7 @@ fn config(dir: &std::path::Path, options: &str) -> LoadedConfig {
 #[test]
 fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
-    let plants = phasemp_ros2::register(Plants::builtin());
+    let registry = phasemp_ros2::register(Registry::builtin());
     let cases = [
         (
             "position_limits = [[-1, 1], [1, -1]]\nvelocity_limits = [1, 1]\n",
@@ -105,7 +105,7 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
         ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
     ];
     for (options, expected) in cases {
-        let e = phasemp_experiment::experiment::Setup::with_plants(config(dir.path(), options), &plants)
+        let e = phasemp_experiment::experiment::Setup::with_registry(config(dir.path(), options), &registry)
             .err()
             .expect("a bad option is an error");
         assert!(e.to_string().contains(expected), "{options}: {e}");
@@ -117,9 +117,9 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
 fn the_shipped_robot_config_sets_up_without_connecting_to_anything() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/robot_v_b_half.toml");
     let loaded = LoadedConfig::read(&path).unwrap();
-    let setup = phasemp_experiment::experiment::Setup::with_plants(
+    let setup = phasemp_experiment::experiment::Setup::with_registry(
         loaded,
-        &phasemp_ros2::register(Plants::builtin()),
+        &phasemp_ros2::register(Registry::builtin()),
     )
     .unwrap();
     assert_eq!(setup.loaded.config.rollout.kind, "ros2");
