@@ -293,8 +293,10 @@ fn run() -> anyhow::Result<()> {
             // The setup of a run: every check `optimize` makes before its first
             // rollout (the demonstration, the fit, the target, the plant, the plan).
             let registry = phasemp_ros2::register(Default::default());
-            let setup =
-                phasemp_experiment::experiment::Setup::with_registry(LoadedConfig::read(&config)?, &registry)?;
+            let setup = phasemp_experiment::experiment::Setup::with_registry(
+                LoadedConfig::read(&config)?,
+                &registry,
+            )?;
             setup.warnings.iter().for_each(|w| eprintln!("warning: {w}"));
             let demo = std::fs::canonicalize(&setup.demo.path).unwrap_or_else(|_| setup.demo.path.clone());
             let model = setup.plant.model_file().map(|m| m.path.as_path());

@@ -374,7 +374,8 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
     let dir = tempfile::tempdir().unwrap();
     let counts = Arc::new(InFlight::default());
     let registry = one_at_a_time(&counts, usize::MAX);
-    let options = RunOptions { out: dir.path().join("run"), threads: Some(2), registry, ..Default::default() };
+    let options =
+        RunOptions { out: dir.path().join("run"), threads: Some(2), registry, ..Default::default() };
     let Finished::Complete { .. } = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap() else {
         panic!("the run did not complete");
     };

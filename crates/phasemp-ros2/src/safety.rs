@@ -98,27 +98,31 @@ impl Limits {
     }
 
     /// The first sample of `points` (in time, then joint order) outside the
-    /// limits; `names` are the robot's joint names.
+    /// limits; `names` are the robot's joint names, one per column.
     pub fn check(&self, points: &Points, names: &[String], what: &'static str) -> Result<(), Violation> {
         for (k, &time) in points.times.iter().enumerate() {
-            for j in 0..points.positions.ncols() {
+            for (j, joint) in names.iter().enumerate() {
                 let (q, v) = (points.positions[(k, j)], points.velocities[(k, j)]);
-                let [lower, upper] = self.position[j];
-                let found = if !(q >= lower) {
-                    Some((Bound::Lower, q, lower))
-                } else if !(q <= upper) {
-                    Some((Bound::Upper, q, upper))
-                } else if !(v.abs() <= self.velocity[j]) {
-                    Some((Bound::Speed, v, self.velocity[j]))
-                } else {
-                    None
-                };
-                if let Some((bound, value, limit)) = found {
-                    let joint = names[j].clone();
+                if let Some((bound, value, limit)) = exceeded(q, v, self.position[j], self.velocity[j]) {
+                    let joint = joint.clone();
                     return Err(Violation { what, index: j, joint, time, bound, value, limit });
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// The limit position `q` or velocity `v` exceeds, with the value and the
+/// limit; a NaN exceeds them all.
+fn exceeded(q: f64, v: f64, [lower, upper]: [f64; 2], speed: f64) -> Option<(Bound, f64, f64)> {
+    if q.is_nan() || q < lower {
+        Some((Bound::Lower, q, lower))
+    } else if q > upper {
+        Some((Bound::Upper, q, upper))
+    } else if v.is_nan() || v.abs() > speed {
+        Some((Bound::Speed, v, speed))
+    } else {
+        None
     }
 }

@@ -24,37 +24,28 @@ fn the_defaults_name_the_usual_controller_and_topic_and_the_demonstrations_joint
     assert_eq!(checked.limits.velocity, vec![3.0, 4.0]);
 }
 
+/// A change of the valid options.
+type Change = fn(&mut Ros2Options);
+
 #[test]
 fn each_bad_value_is_an_error_naming_its_key() {
     let demo = names(&["a", "b"]);
-    let cases: Vec<(Box<dyn Fn(&mut Ros2Options)>, &str, &str)> = vec![
-        (Box::new(|o| o.joints = names(&["x"])), "joints", "names 1 joints, but the demonstration has 2"),
-        (Box::new(|o| o.joints = names(&["x", "x"])), "joints[2]", "\"x\" is named twice"),
-        (Box::new(|o| o.joints = names(&["x", ""])), "joints[2]", "is empty"),
-        (Box::new(|o| o.action = "arm/follow".into()), "action", "expected an absolute ROS name"),
-        (
-            Box::new(|o| o.joint_states = "/joint states".into()),
-            "joint_states",
-            "expected an absolute ROS name",
-        ),
-        (Box::new(|o| o.domain_id = 233), "domain_id", "is 233, expected 0 to 232"),
-        (Box::new(|o| o.move_time = 0.0), "move_time", "is 0, expected > 0"),
-        (Box::new(|o| o.settle_time = -1.0), "settle_time", "is -1, expected >= 0"),
-        (Box::new(|o| o.point_rate = f64::NAN), "point_rate", "expected > 0"),
-        (Box::new(|o| o.joint_state_timeout = 0.0), "joint_state_timeout", "expected > 0"),
-        (Box::new(|o| o.server_timeout = -2.0), "server_timeout", "expected > 0"),
-        (
-            Box::new(|o| o.position_limits.pop().map(drop).unwrap()),
-            "position_limits",
-            "has 1 [lower, upper] pairs",
-        ),
-        (Box::new(|o| o.position_limits[1] = [2.0, 2.0]), "position_limits[2]", "is [2, 2], expected finite"),
-        (
-            Box::new(|o| o.velocity_limits = vec![1.0]),
-            "velocity_limits",
-            "has 1 values, expected one per joint (2)",
-        ),
-        (Box::new(|o| o.velocity_limits[0] = 0.0), "velocity_limits[1]", "is 0, expected > 0"),
+    let cases: Vec<(Change, &str, &str)> = vec![
+        (|o| o.joints = names(&["x"]), "joints", "names 1 joints, but the demonstration has 2"),
+        (|o| o.joints = names(&["x", "x"]), "joints[2]", "\"x\" is named twice"),
+        (|o| o.joints = names(&["x", ""]), "joints[2]", "is empty"),
+        (|o| o.action = "arm/follow".into(), "action", "expected an absolute ROS name"),
+        (|o| o.joint_states = "/joint states".into(), "joint_states", "expected an absolute ROS name"),
+        (|o| o.domain_id = 233, "domain_id", "is 233, expected 0 to 232"),
+        (|o| o.move_time = 0.0, "move_time", "is 0, expected > 0"),
+        (|o| o.settle_time = -1.0, "settle_time", "is -1, expected >= 0"),
+        (|o| o.point_rate = f64::NAN, "point_rate", "expected > 0"),
+        (|o| o.joint_state_timeout = 0.0, "joint_state_timeout", "expected > 0"),
+        (|o| o.server_timeout = -2.0, "server_timeout", "expected > 0"),
+        (|o| o.position_limits.pop().map(drop).unwrap(), "position_limits", "has 1 [lower, upper] pairs"),
+        (|o| o.position_limits[1] = [2.0, 2.0], "position_limits[2]", "is [2, 2], expected finite"),
+        (|o| o.velocity_limits = vec![1.0], "velocity_limits", "has 1 values, expected one per joint (2)"),
+        (|o| o.velocity_limits[0] = 0.0, "velocity_limits[1]", "is 0, expected > 0"),
     ];
     for (change, key, message) in cases {
         let mut options = valid();
