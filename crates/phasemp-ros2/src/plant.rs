@@ -10,7 +10,7 @@ use crate::safety::Violation;
 use nalgebra::DMatrix;
 use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
-use phasemp_experiment::experiment::AnyParam;
+use phasemp_experiment::mode::AnyParam;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
 use phasemp_experiment::plant::{Execution, Extension, Failure, Flags, Measured, Plant, PlantContext};
 use phasemp_experiment::trajectory::Trajectory;
