@@ -384,7 +384,7 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
     assert_eq!(counts.done.load(SeqCst), 4 * 9 + 1);
 
     // A fault in the second iteration: the run stops with the plant's
-    // message (exit code 1), the first iteration's checkpoint kept.
+    // message, the first iteration's checkpoint kept.
     let counts = Arc::new(InFlight::default());
     let out = dir.path().join("faulty");
     let options = RunOptions {
@@ -395,7 +395,8 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
     };
     let e = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("iteration 2: the robot went silent after 18 rollouts"), "{e}");
-    assert_eq!(e.exit_code(), 1);
+    // A plant error: the command exits with 1.
+    assert!(matches!(e, Error::Plant { .. }), "{e:?}");
     assert!(!out.exists());
     let records = std::fs::read_to_string(run::work_dir(&out).join("records.jsonl")).unwrap();
     assert_eq!(records.lines().count(), 1, "{records}");

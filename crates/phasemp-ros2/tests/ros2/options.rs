@@ -73,7 +73,7 @@ fn config(dir: &std::path::Path, options: &str) -> LoadedConfig {
 }
 
 #[test]
-fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2() {
+fn a_bad_option_in_a_config_is_a_config_error_located_at_its_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let registry = phasemp_ros2::register(Registry::builtin());
     let cases = [
@@ -100,7 +100,8 @@ fn a_bad_option_in_a_config_is_located_at_its_line_and_column_with_exit_code_2()
             .err()
             .expect("a bad option is an error");
         assert!(e.to_string().contains(expected), "{options}: {e}");
-        assert_eq!(e.exit_code(), 2, "{e}");
+        // A config error: the command exits with 2.
+        assert!(matches!(e, phasemp_experiment::error::Error::Config(_)), "{e:?}");
     }
 }
 
