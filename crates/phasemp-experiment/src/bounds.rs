@@ -18,11 +18,18 @@
 //! no array is refused later that the bound let through.
 
 use crate::config::{ConfigError, LoadedConfig, Mode};
-use crate::demonstration::Demonstration;
 use phasemp_core::limits;
 
-/// Default `output.memory_limit`, bytes: 4 GiB.
-pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
+/// What the bounds need of the demonstration once it is read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recorded {
+    /// Its joints.
+    pub joints: usize,
+    /// The recording's rate, Hz.
+    pub rate: f64,
+    /// The step of its `T0` resampled samples, s.
+    pub dt: f64,
+}
 
 /// Most work units of the fit's SVD, `(T0 + N) N^2` for `T0` samples of `N`
 /// basis functions: 2^31, just above a fit of 1000 functions to 1000
@@ -46,10 +53,6 @@ const ARM_VALUES_PER_SAMPLE: usize = 2 + 4 * biorob_sim::NJ;
 /// that the optimizer's start lies inside the feasible set.
 pub fn check(loaded: &LoadedConfig) -> Result<(), ConfigError> {
     let c = &loaded.config;
-    let limit = c.output.memory_limit;
-    if limit == 0 {
-        return Err(loaded.error_at("output.memory_limit", "is 0, expected a number of bytes > 0"));
-    }
     check_fit(loaded)?;
     check_plan(loaded)?;
     let t_max = rollout_steps(loaded);
@@ -68,10 +71,10 @@ pub fn check(loaded: &LoadedConfig) -> Result<(), ConfigError> {
 /// fewer: it stops at the crossing), for every rollout in flight, and the optimized
 /// trajectory decompressed to the recording's rate, together within
 /// `output.memory_limit`.
-pub fn check_run(loaded: &LoadedConfig, demo: &Demonstration) -> Result<(), ConfigError> {
+pub fn check_run(loaded: &LoadedConfig, demo: Recorded) -> Result<(), ConfigError> {
     let c = &loaded.config;
     let t_max = rollout_steps(loaded);
-    let joints = demo.names().len();
+    let joints = demo.joints;
     // The phase-rate basis, the phase, the shape basis, the trajectory and its velocities.
     let phase_basis = if c.optimizer.mode.has_phase_parameters() { c.phase.m } else { 0 };
     let per_step = phase_basis + 1 + c.primitive.n + 2 * joints;
@@ -102,12 +105,12 @@ pub fn check_run(loaded: &LoadedConfig, demo: &Demonstration) -> Result<(), Conf
 /// core's limit.
 pub fn check_arm(
     loaded: &LoadedConfig,
-    demo: &Demonstration,
+    demo: Recorded,
     sensor_rate: f64,
     extra: Option<(&str, f64)>,
 ) -> Result<(), ConfigError> {
     let t_max = rollout_steps(loaded);
-    let movement = (t_max.saturating_sub(1)) as f64 * demo.sampled.dt;
+    let movement = (t_max.saturating_sub(1)) as f64 * demo.dt;
     let (extra_key, extra_time) = extra.unwrap_or(("phase.t_max", 0.0));
     // The longer of the two is what makes the rollout long: name it.
     let key = if extra_time > movement { extra_key } else { "phase.t_max" };
@@ -235,8 +238,8 @@ fn in_flight(loaded: &LoadedConfig) -> usize {
 
 /// Samples of a trajectory of `t_max` steps at the demonstration's step,
 /// decompressed to the recording's rate (`phasemp_core::spline::decompress`).
-fn decompressed_samples(demo: &Demonstration, t_max: usize) -> usize {
-    let duration = t_max.saturating_sub(1) as f64 * demo.sampled.dt;
+fn decompressed_samples(demo: Recorded, t_max: usize) -> usize {
+    let duration = t_max.saturating_sub(1) as f64 * demo.dt;
     ((duration * demo.rate * (1.0 + 1e-12)).floor() + 1.0) as usize
 }
 

@@ -593,7 +593,7 @@ pub struct OutputConfig {
 }
 
 fn is_default_memory_limit(x: &u64) -> bool {
-    *x == crate::bounds::DEFAULT_MEMORY_LIMIT
+    *x == DEFAULT_MEMORY_LIMIT
 }
 
 impl Default for OutputConfig {
@@ -602,7 +602,7 @@ impl Default for OutputConfig {
             dir: None,
             topic: crate::trajectory::DEFAULT_TOPIC.into(),
             figures: true,
-            memory_limit: crate::bounds::DEFAULT_MEMORY_LIMIT,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }
 }
@@ -612,6 +612,9 @@ impl Default for OutputConfig {
 #[derive(Debug, Clone, Copy, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoOptions {}
+
+/// Default `output.memory_limit`, bytes: 4 GiB.
+pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
 
 /// A config error: where and what.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -806,7 +809,7 @@ impl LoadedConfig {
             "output.topic",
             "expected a topic name such as \"/joint_states\"",
         )?;
-        crate::bounds::check(self)
+        self.require(c.output.memory_limit > 0, "output.memory_limit", "is 0, expected a number of bytes > 0")
     }
 
     fn check_targets(&self) -> Result<(), ConfigError> {

@@ -148,6 +148,7 @@ fn gap_warning(path: &Path, read: &ReadReport) -> Option<String> {
 impl Demonstration {
     /// Loads the configured demonstration and fits the configured primitive.
     pub fn load(loaded: &LoadedConfig) -> Result<Self, Error> {
+        crate::bounds::check(loaded)?;
         let d = &loaded.config.demonstration;
         let path = loaded.resolve(&d.path);
         let (recording, rate, sampled, read) = read_recording(loaded, &path)?;
@@ -164,6 +165,11 @@ impl Demonstration {
     /// The warnings of the reading: the gaps in the recording.
     pub fn warnings(&self) -> Vec<String> {
         gap_warning(&self.path, &self.read).into_iter().collect()
+    }
+
+    /// What the size bounds need of it.
+    pub fn recorded(&self) -> crate::bounds::Recorded {
+        crate::bounds::Recorded { joints: self.names().len(), rate: self.rate, dt: self.sampled.dt }
     }
 
     /// Joint names.

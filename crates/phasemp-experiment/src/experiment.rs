@@ -143,6 +143,8 @@ impl Setup {
     /// while the demonstration is read, on another thread of the current
     /// pool (docs/method.md §2.4).
     pub fn with_registry(loaded: LoadedConfig, registry: &Registry) -> Result<Self, Error> {
+        // Before any basis is warmed: the bases of the phase range are bounded too.
+        crate::bounds::check(&loaded)?;
         let warm = WarmPhase::of(&loaded);
         let read = std::sync::atomic::AtomicBool::new(false);
         let (demo, ()) = rayon::join(
@@ -154,7 +156,7 @@ impl Setup {
             || warm.iter().for_each(|w| w.cache.warm(w.steps(), &read)),
         );
         let demo = demo?;
-        crate::bounds::check_run(&loaded, &demo)?;
+        crate::bounds::check_run(&loaded, demo.recorded())?;
         Self::build(loaded, demo, registry, warm.map(|w| w.cache))
     }
 

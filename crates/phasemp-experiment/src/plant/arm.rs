@@ -66,7 +66,7 @@ impl ArmParts {
         }
         let path = loaded.model_path();
         let arm_model = Arc::new(load_model(&path)?);
-        crate::bounds::check_arm(loaded, demo, arm_model.controller.sensor_rate_hz, extra)?;
+        crate::bounds::check_arm(loaded, demo.recorded(), arm_model.controller.sensor_rate_hz, extra)?;
         let model = ModelFile { digest: file_digest(&path)?, path };
         let early_stop = if context.whole { None } else { ArmRolloutSettings::default().early_stop };
         let settings = ArmRolloutSettings::default().with_desired_rate(demo.rate).with_early_stop(early_stop);
