@@ -29,6 +29,7 @@ pub mod golf;
 mod gravity;
 pub mod model;
 pub mod rollout;
+pub mod throw;
 pub mod track;
 
 pub use arm::{Arm, ArmState, MotorDrive, SolverSettings};
