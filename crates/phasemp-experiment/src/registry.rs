@@ -7,8 +7,8 @@
 //! ```
 //! use phasemp_experiment::registry::Registry;
 //! let registry = Registry::builtin();
-//! assert_eq!(registry.plant_kinds(), ["ideal", "arm", "putt"]);
-//! assert_eq!(registry.task_kinds(), ["velocity", "putt"]);
+//! assert_eq!(registry.plant_kinds(), ["ideal", "arm", "putt", "throw"]);
+//! assert_eq!(registry.task_kinds(), ["velocity", "putt", "throw"]);
 //! ```
 
 use crate::config::LoadedConfig;
@@ -47,8 +47,11 @@ impl Registry {
             .with_columns(&plant::arm::SWEEP_COLUMNS)
             .with_plant("putt", plant::putt::build)
             .with_columns(&plant::putt::SWEEP_COLUMNS)
+            .with_plant("throw", plant::throw::build)
+            .with_columns(&plant::throw::SWEEP_COLUMNS)
             .with_task("velocity", task::velocity::build)
             .with_task("putt", task::putt::build)
+            .with_task("throw", task::throw::build)
     }
 
     /// These kinds and the plant `kind` (replacing one of that name),

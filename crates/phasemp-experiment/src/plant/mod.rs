@@ -28,6 +28,7 @@ pub mod extension;
 pub mod ideal;
 pub mod putt;
 pub mod signal;
+pub mod throw;
 
 use crate::config::{ConfigError, LoadedConfig};
 use crate::error::Error;

@@ -16,6 +16,7 @@
 
 pub mod energy;
 pub mod putt;
+pub mod throw;
 pub mod velocity;
 
 use crate::config::{Config, ConfigError, LoadedConfig, NoOptions};
