@@ -2,6 +2,7 @@
 //! one registration line each.
 
 mod energy;
+mod flight;
 mod green;
 
 use phasemp_experiment::atomic::Durability;
@@ -17,7 +18,8 @@ pub(crate) struct SectionFigure {
 }
 
 /// The figures of the built-in plants' sections.
-pub(crate) const FIGURES: [SectionFigure; 2] = [
+pub(crate) const FIGURES: [SectionFigure; 3] = [
     SectionFigure { section: "energy", draw: energy::draw },
     SectionFigure { section: "putt", draw: green::draw },
+    SectionFigure { section: "throw", draw: flight::draw },
 ];
