@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The shipped experiments and the iterations the test runs them at.
-pub const SHIPPED: [(&str, Option<usize>); 19] = [
+pub const SHIPPED: [(&str, Option<usize>); 23] = [
     ("v_a_multi_phase", None),
     ("v_a_multi_phase_cmaes", None),
     ("v_a_multi_phase_shape", None),
@@ -37,6 +37,10 @@ pub const SHIPPED: [(&str, Option<usize>); 19] = [
     ("putt_3_5m_multi_phase_shape", Some(1)),
     ("putt_3_5m_shape_only", Some(1)),
     ("putt_3_5m_uniform_phase", Some(1)),
+    ("throw_0_3m_multi_phase", Some(1)),
+    ("throw_0_3m_uniform_phase", Some(1)),
+    ("throw_0_4m_multi_phase", Some(1)),
+    ("throw_0_4m_uniform_phase", Some(1)),
 ];
 
 pub fn repo() -> PathBuf {
