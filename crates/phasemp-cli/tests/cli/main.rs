@@ -762,6 +762,7 @@ mod golden;
 mod putt;
 mod rundirs;
 mod sweep;
+mod throw;
 
 /// `mean_reward` of iteration `i` (1-based) in a run's `history.csv`.
 fn mean_reward(out: &std::path::Path, i: usize) -> f64 {
