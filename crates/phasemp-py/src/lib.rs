@@ -20,6 +20,7 @@ mod plant;
 mod presets;
 mod putt;
 mod sweep;
+mod throw;
 mod warm;
 
 create_exception!(
@@ -57,5 +58,6 @@ fn phasemp_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     warm::register(m)?;
     putt::register(m)?;
     sweep::register(m)?;
+    throw::register(m)?;
     Ok(())
 }

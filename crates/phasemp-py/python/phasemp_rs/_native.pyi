@@ -332,6 +332,43 @@ class Putt:
         holed, final_distance, aim_error, launch_speed, impact_time, reward, ball (n, 4: t, x, y, z),
         time, link, torque, positive_work and torque_squared (per joint), flagged."""
 
+class Throw:
+    """The throwing task on the simulated arm (docs/arm.md §6): the ball leaves the club's end
+    when `joint` (1-based) passes `position` (its `crossing`-th crossing) and flies onto a floor at
+    `floor_height` m; `aimed_along` places the target."""
+
+    def __init__(
+        self,
+        joint: int = 1,
+        position: float = 0.1,
+        crossing: int = 1,
+        floor_height: float = -1.0,
+        max_flight_time: float = 3.0,
+        model_path: Optional[str] = None,
+    ) -> None: ...
+    @property
+    def layout(self) -> dict[str, Any]:
+        """origin (x, y, z: the release the target is measured from), direction (unit,
+        horizontal), target (x, y)."""
+    @property
+    def landing_height(self) -> float:
+        """The height of the ball's centre when it lands: the floor's plus the ball's radius, m."""
+    def aimed_along(self, q_des: ArrayLike, rate: float, distance: float, lateral: float = 0.0) -> "Throw":
+        """This throw with the target `distance` m along the direction executing q_des releases
+        the ball in, `lateral` m to its left."""
+    def launch(
+        self, position: Sequence[float], velocity: Sequence[float], beta_distance: float = 2.0
+    ) -> dict[str, Any]:
+        """The ball's flight from `position` at `velocity` without the arm, in a throw's world.
+        Returns end, landed, release, landing, landing_time, distance, reward, flight (n, 4)."""
+    def execute(
+        self, q_des: ArrayLike, rate: float, beta_distance: float = 2.0, whole_movement: bool = False
+    ) -> dict[str, Any]:
+        """Execute desired link angles (T, 4) at `rate` Hz with the ball on the club. Returns end,
+        landed, release (time, position, velocity, or None), landing, landing_time, distance,
+        reward, flight (n, 4: t, x, y, z), time, link, torque, positive_work and torque_squared
+        (per joint), flagged."""
+
 def run_experiment(
     config_path: str,
     out_dir: str,
