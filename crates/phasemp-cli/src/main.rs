@@ -3,9 +3,9 @@
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use phasemp_experiment::checkpoint::{Record, WarmRecord};
 use phasemp_experiment::config::{ConfigError, LoadedConfig};
-use phasemp_experiment::error::{EXIT_FAILURE, EXIT_USAGE, Error};
-use phasemp_experiment::experiment::{Record, WarmRecord};
+use phasemp_experiment::error::Error;
 use phasemp_experiment::run::{self, Finished, Observer, RunOptions};
 use phasemp_experiment::{arm, summary, trajectory};
 use std::io::IsTerminal;
@@ -52,7 +52,8 @@ enum Command {
     Sweep(SweepArgs),
     /// Convert a trajectory file between MCAP and CSV (by extension).
     Convert {
-        /// Input trajectory (.mcap or .csv).
+        /// Input trajectory (.mcap, .csv, or a rosbag2 directory; MCAP
+        /// samples at their header.stamp, or log time when no stamp is set).
         input: PathBuf,
         /// Output trajectory (.mcap or .csv), written atomically.
         output: PathBuf,
@@ -60,6 +61,7 @@ enum Command {
         #[arg(long, default_value = "/joint_states")]
         topic: String,
         /// Joints to keep, in this order (comma-separated; default all).
+        /// MCAP messages that lack one are skipped.
         #[arg(long, value_delimiter = ',')]
         joints: Vec<String>,
     },
@@ -222,13 +224,22 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", chain(&e));
-            let code = match (e.downcast_ref::<Error>(), e.downcast_ref::<ConfigError>()) {
-                (Some(e), _) => e.exit_code(),
-                (None, Some(_)) => EXIT_USAGE,
-                (None, None) => EXIT_FAILURE,
-            };
-            ExitCode::from(code as u8)
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// Exit code of usage and config errors.
+const EXIT_USAGE: u8 = 2;
+/// Exit code of run failures (unreadable or bad data files included).
+const EXIT_FAILURE: u8 = 1;
+
+/// The exit code of `e`: usage for what the user wrote (a command line, a
+/// config or a sweep file), failure for what happened when it ran.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    match (e.downcast_ref::<Error>(), e.downcast_ref::<ConfigError>()) {
+        (Some(Error::Config(_) | Error::Usage(_) | Error::Sweep { .. }), _) | (None, Some(_)) => EXIT_USAGE,
+        _ => EXIT_FAILURE,
     }
 }
 
@@ -271,7 +282,9 @@ fn run() -> anyhow::Result<()> {
         Command::Compare(args) => compare(args),
         Command::Sweep(args) => sweep(args),
         Command::Convert { input, output, topic, joints } => {
-            let t = trajectory::read(&input, &topic)?.select(&joints, &input)?;
+            let options =
+                trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
+            let t = trajectory::read_with(&input, &options)?.trajectory;
             trajectory::write(&output, &topic, &t)?;
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
             Ok(())

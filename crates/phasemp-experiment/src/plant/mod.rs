@@ -31,8 +31,9 @@ pub mod signal;
 pub mod throw;
 
 use crate::config::{ConfigError, LoadedConfig};
+use crate::demonstration::Demonstration;
 use crate::error::Error;
-use crate::experiment::{AnyParam, Demonstration};
+use crate::mode::AnyParam;
 pub use execution::{Channel, Execution, Failure, Flags, Measured};
 pub use extension::{Extension, SweepColumn};
 use phasemp_core::prelude::*;
