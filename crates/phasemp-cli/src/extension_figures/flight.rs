@@ -6,8 +6,8 @@
 use crate::figures::{Line, OPTIMIZED, ORIGINAL, Panel, TARGET, draw_with};
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
+use phasemp_experiment::files;
 use phasemp_experiment::plant::throw::{FLIGHT, FLIGHT_TOPIC, ThrowSummary};
-use phasemp_experiment::run::files;
 use phasemp_experiment::trajectory;
 use plotters::style::RGBColor;
 use std::path::Path;

@@ -167,7 +167,7 @@ impl Plant for Throwing {
     fn describe(&self, what: &str) -> String {
         format!(
             "{what} throwing the ball by the arm ({}.csv), link angles at the sensor rate",
-            crate::run::files::EXECUTED_OPTIMIZED
+            crate::files::EXECUTED_OPTIMIZED
         )
     }
 
