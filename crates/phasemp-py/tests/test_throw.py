@@ -40,7 +40,7 @@ def test_a_launched_ball_lands_at_the_projectile_range(p, v):
 def test_a_throw_leaves_the_club_at_the_crossing_and_rewards_the_distance_to_its_target():
     q = synthetic_putt()
     throw = pm.Throw().aimed_along(q, RATE, 0.4)
-    out = throw.execute(q, RATE, beta_distance=10.0)
+    out = throw.execute(q, RATE, beta_distance=10.0, whole_movement=True)
     release = out["release"]
     # Released when joint 1 passes 0.1 rad: the link angles bracket it there.
     i = int(np.searchsorted(out["time"], release["time"]))
