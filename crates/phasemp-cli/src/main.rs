@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use phasemp_experiment::checkpoint::{Record, WarmRecord};
 use phasemp_experiment::config::{ConfigError, LoadedConfig};
 use phasemp_experiment::error::Error;
+use phasemp_experiment::formats;
 use phasemp_experiment::run::{self, Finished, Observer, RunOptions};
 use phasemp_experiment::{arm, summary, trajectory};
 use std::io::IsTerminal;
@@ -284,8 +285,8 @@ fn run() -> anyhow::Result<()> {
         Command::Convert { input, output, topic, joints } => {
             let options =
                 trajectory::ReadOptions { topic: &topic, joints: &joints, time: Default::default() };
-            let t = trajectory::read_with(&input, &options)?.trajectory;
-            trajectory::write(&output, &topic, &t)?;
+            let t = formats::read_with(&input, &options)?.trajectory;
+            formats::write(&output, &topic, &t)?;
             eprintln!("{} samples of {} joints written to {}", t.len(), t.names.len(), output.display());
             Ok(())
         }
@@ -305,7 +306,11 @@ fn run() -> anyhow::Result<()> {
         Command::Check { config } => {
             // The setup of a run: every check `optimize` makes before its first
             // rollout (the demonstration, the fit, the target, the plant, the plan).
-            let setup = phasemp_experiment::experiment::Setup::new(LoadedConfig::read(&config)?)?;
+            let registry = phasemp_ros2::register(Default::default());
+            let setup = phasemp_experiment::experiment::Setup::with_registry(
+                LoadedConfig::read(&config)?,
+                &registry,
+            )?;
             setup.warnings.iter().for_each(|w| eprintln!("warning: {w}"));
             let demo = std::fs::canonicalize(&setup.demo.path).unwrap_or_else(|_| setup.demo.path.clone());
             let model = setup.plant.model_file().map(|m| m.path.as_path());
@@ -322,7 +327,7 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         force: args.force,
         stop_after: args.stop_after,
         figures: Some(figures::draw_run),
-        registry: Default::default(),
+        registry: phasemp_ros2::register(Default::default()),
     };
     let mut progress = Progress::new(args.quiet);
     let started = std::time::Instant::now();
