@@ -82,7 +82,7 @@ impl Throw {
         distance: f64,
         lateral: f64,
     ) -> PyResult<Self> {
-        if !(distance.is_finite() && distance > 0.0) || !lateral.is_finite() {
+        if !(distance.is_finite() && distance > 0.0 && lateral.is_finite()) {
             return Err(PhasempError::new_err(format!(
                 "distance: is {distance} (lateral {lateral}), expected a distance > 0 m and a finite offset"
             )));

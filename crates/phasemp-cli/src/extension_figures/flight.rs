@@ -7,8 +7,8 @@ use crate::figures::{Line, OPTIMIZED, ORIGINAL, Panel, TARGET, draw_with};
 use phasemp_experiment::atomic::Durability;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::files;
+use phasemp_experiment::formats;
 use phasemp_experiment::plant::throw::{FLIGHT, FLIGHT_TOPIC, ThrowSummary};
-use phasemp_experiment::trajectory;
 use plotters::style::RGBColor;
 use std::path::Path;
 
@@ -40,7 +40,7 @@ fn draw_flight(dir: &Path, throw: &ThrowSummary, path: &Path, durability: Durabi
         (files::EXECUTED_INITIAL, "original", ORIGINAL, &throw.original),
         (files::EXECUTED_OPTIMIZED, "optimized", OPTIMIZED, &throw.optimized),
     ] {
-        let flight = trajectory::read(&dir.join(format!("{FLIGHT}_{stem}.csv")), FLIGHT_TOPIC)?;
+        let flight = formats::read(&dir.join(format!("{FLIGHT}_{stem}.csv")), FLIGHT_TOPIC)?;
         let (along, across): (Vec<f64>, Vec<f64>) =
             flight.positions.row_iter().map(|r| frame(r[0], r[1])).unzip();
         let height = flight.positions.column(2).iter().copied().collect();

@@ -52,7 +52,7 @@ fn a_throw_run_reports_the_flight_rewards_the_landing_and_draws_the_flights() {
         let figures = &throw[which];
         assert_eq!(figures["end"], "landed", "{which}");
         let flight =
-            phasemp_experiment::trajectory::read(&out.join(format!("flight_{stem}.csv")), "/flight").unwrap();
+            phasemp_experiment::formats::read(&out.join(format!("flight_{stem}.csv")), "/flight").unwrap();
         let (first, last) = (flight.positions.row(0), flight.positions.row(flight.len() - 1));
         let p = f64s(&figures["release"]["position"]);
         let v = f64s(&figures["release"]["velocity"]);

@@ -12,8 +12,9 @@ use super::signal::{MotorEnergy, Signal};
 use super::{Execution, Failure, Flags, Measured, ModelFile, Plant, PlantContext};
 use crate::atomic::Durability;
 use crate::error::Error;
+use crate::formats;
 use crate::mcap_io::PointTopic;
-use crate::trajectory::{self, Trajectory};
+use crate::trajectory::Trajectory;
 use biorob_sim::Executed;
 use biorob_sim::throw::{Flight, FlightEnd, Release, Throw, ThrowLayout, ThrowSettings, track_throw};
 use phasemp_core::params::Parameterization;
@@ -251,7 +252,7 @@ fn write_flight(path: &Path, samples: &[[f64; 4]], durability: Durability) -> Re
     let names = ["x", "y", "z"].map(String::from).to_vec();
     let times = samples.iter().map(|s| s[0]).collect();
     let positions = nalgebra::DMatrix::from_fn(samples.len(), 3, |i, j| samples[i][j + 1]);
-    trajectory::write_with(path, FLIGHT_TOPIC, &Trajectory { names, times, positions }, durability)?;
+    formats::write_with(path, FLIGHT_TOPIC, &Trajectory { names, times, positions }, durability)?;
     Ok(())
 }
 
