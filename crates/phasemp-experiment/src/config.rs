@@ -660,6 +660,15 @@ impl LoadedConfig {
             let offset = e.span().map(|s| s.start);
             let message = plain_types(e.message().trim_end());
             let key = offset.and_then(|o| key_at(&source, o));
+            // A key set twice: the error's span is the second key; the text
+            // does not parse as TOML, so its table is the header above it.
+            let key = match (e.span(), message.starts_with("duplicate key")) {
+                (Some(span), true) => {
+                    let name = source.get(span.clone()).unwrap_or_default().trim().trim_matches('"');
+                    Some(table_above(&source, span.start).map_or(name.to_string(), |t| format!("{t}.{name}")))
+                }
+                _ => key,
+            };
             // A wrong type at an integer key with bounds says the bounds.
             let message = match key.as_deref().and_then(integer_range) {
                 Some(range) => message.replace("expected an integer >= 0", &format!("expected {range}")),
@@ -868,13 +877,23 @@ impl LoadedConfig {
             format!("is {}, expected a finite number >= phase.lambda_min = {}", ph.lambda_max, ph.lambda_min),
         )?;
         let (t_min, t_max) = self.step_range();
+        let t0 = self.config.demonstration.resample;
+        // A default `t_min` of `M + 1` comes from `phase.m`: name the key the user set.
+        let from_m =
+            ph.t_min.is_none() && self.config.optimizer.mode.has_phase_parameters() && t_min == ph.m + 1;
+        if from_m && t_min > t0.min(t_max) {
+            let message = format!(
+                "is {}, so the default phase.t_min = phase.m + 1 = {t_min} exceeds demonstration.resample = {t0}; expected phase.m below demonstration.resample",
+                ph.m
+            );
+            return Err(self.error_at("phase.m", message));
+        }
         self.require(t_min >= 2, "phase.t_min", format!("is {t_min}, expected an integer >= 2"))?;
         self.require(
             t_max >= t_min,
             "phase.t_max",
             format!("is {t_max}, expected an integer >= phase.t_min = {t_min}"),
         )?;
-        let t0 = self.config.demonstration.resample;
         self.require(
             t_max >= t0 && t_min <= t0,
             if t_max < t0 { "phase.t_max" } else { "phase.t_min" },
@@ -1119,11 +1138,32 @@ fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option
     None
 }
 
+/// The table whose header is the last one before byte `offset` of
+/// `source` (`target` for `[[target]]`), if any.
+fn table_above(source: &str, offset: usize) -> Option<String> {
+    let before = source.get(..offset)?;
+    before.lines().rev().find_map(|line| {
+        let line = line.trim();
+        let name = line.strip_prefix('[')?.trim_start_matches('[');
+        let name = name.split(']').next()?.trim();
+        (!name.is_empty()).then(|| name.to_string())
+    })
+}
+
 /// Serde's Rust type names in words.
 /// What the integer keys whose bounds are not just `>= 0` accept, in the
 /// words of their checks.
 fn integer_range(key: &str) -> Option<String> {
-    Some(match key {
+    // `target[2].joint` has the bounds of `target.joint`.
+    let key = match key.split_once("].") {
+        Some((table, field)) if table.starts_with("target[") => format!("target.{field}"),
+        _ => key.to_string(),
+    };
+    Some(match key.as_str() {
+        "target.joint" => "a 1-based joint number (1 = the first joint)".into(),
+        "target.crossing" => "which crossing of the position is meant, from 1 (the first)".into(),
+        "shape.functions" => "an integer from 2 to 100".into(),
+        "plan.grid" => "an integer from 3 to 1000000".into(),
         "demonstration.resample" => "an integer from 2 to 1000000".into(),
         "primitive.n" | "phase.t_min" => "an integer >= 2".into(),
         "phase.m" => "an integer >= 1".into(),
@@ -1198,6 +1238,37 @@ mod tests {
         assert_eq!(e.to_string(), "e.toml:2:10: task.beta: is -1, expected a finite number > 0");
         let e = parse("[optimizer.variance]\nt = -5.0\n").unwrap_err();
         assert_eq!(e.place, Some((2, 5)));
+    }
+
+    #[test]
+    fn messages_name_the_key_the_user_wrote_and_its_bounds() {
+        // A key set twice is named, at its second place.
+        let e = parse("[primitive]\nn = 20\nn = 30\n").unwrap_err();
+        assert_eq!(e.place, Some((3, 1)), "{e}");
+        assert!(e.message.starts_with("primitive.n: duplicate key"), "{e}");
+        // Keys whose minimum is 1 say so for a wrong type too, in a list of targets as well.
+        for (text, key, says) in [
+            ("[target]\njoint = -1\n", "target.joint", "expected a 1-based joint number"),
+            (
+                "[[target]]\njoint = 1\n[[target]]\ncrossing = -2\n",
+                "target[2].crossing",
+                "from 1 (the first)",
+            ),
+            ("[shape]\nfunctions = 1.5\n", "shape.functions", "expected an integer from 2 to 100"),
+        ] {
+            let e = parse(text).unwrap_err();
+            assert!(e.message.starts_with(&format!("{key}: ")), "{e}");
+            assert!(e.message.contains(says) && !e.message.contains(">= 0"), "{e}");
+        }
+        // A default t_min of M + 1 beyond T0 is phase.m's doing.
+        let e = parse("[demonstration]\nresample = 100\n[phase]\nm = 150\n").unwrap_err();
+        assert_eq!(e.place, Some((4, 5)), "{e}");
+        assert!(
+            e.message.starts_with("phase.m: is 150, so the default phase.t_min = phase.m + 1 = 151"),
+            "{e}"
+        );
+        let e = parse("[demonstration]\nresample = 100\n[phase]\nm = 150\nt_min = 120\n").unwrap_err();
+        assert!(e.message.starts_with("phase.t_min: "), "{e}");
     }
 
     #[test]

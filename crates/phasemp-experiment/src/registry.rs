@@ -38,8 +38,8 @@ impl Registry {
         Self { plants: Vec::new(), tasks: Vec::new(), columns: Vec::new() }
     }
 
-    /// The built-in kinds: the plants `ideal`, `arm` and `putt`, the tasks
-    /// `velocity` and `putt`.
+    /// The built-in kinds: the plants `ideal`, `arm`, `putt` and `throw`,
+    /// the tasks `velocity`, `putt` and `throw`.
     pub fn builtin() -> Self {
         Self::none()
             .with_plant("ideal", plant::ideal::build)

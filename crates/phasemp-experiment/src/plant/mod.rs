@@ -6,7 +6,8 @@
 //! such as the motors' energy) -> reward (the task, [`crate::task`];
 //! docs/method.md §2.5). The plant is chosen by `rollout.kind` from a
 //! registry, [`crate::registry::Registry`]: ideal tracking ([`ideal`]), the simulated elastic
-//! arm ([`arm`]) and the arm putting a ball ([`putt`]) are built in. The
+//! arm ([`arm`]), the arm putting a ball ([`putt`]) and the arm throwing
+//! one ([`throw`]) are built in. The
 //! run, its checkpoints, the summary, the sweep and the figures never ask
 //! which kind they have: what a plant adds to a run's outputs goes through
 //! its [`Extension`].

@@ -97,7 +97,7 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     if let Err((key, message)) = options.problem() {
         return Err(loaded.error_at(&format!("rollout.options.{key}"), message).into());
     }
-    let parts = ArmParts::build(context)?;
+    let parts = ArmParts::build(context, None)?;
     let target = context.single_target("throw")?;
     let settings = ThrowSettings {
         joint: target.joint,

@@ -3,7 +3,8 @@
 //! its signals); the task turns that into the reward (docs/method.md §2.5).
 //! The tasks are the velocity targets ([`velocity`]: one or several, any
 //! crossing), the putt ([`putt`]: the ball's final distance to the hole),
-//! and the energy term ([`energy`]), which multiplies any task's reward.
+//! the throw ([`throw`]: the landing point's distance to the target), and
+//! the energy term ([`energy`]), which multiplies any task's reward.
 //!
 //! Every plant gets every task: a task needs the crossings every plant
 //! measures, and names the signal it needs beyond them, so that a plant
