@@ -145,6 +145,7 @@ fn bad_release_settings_name_the_field() {
         (ThrowSettings { crossing: 0, ..ThrowSettings::default() }, "crossing"),
         (ThrowSettings { floor_height: f64::INFINITY, ..ThrowSettings::default() }, "floor_height"),
         (ThrowSettings { max_flight_time: 0.0, ..ThrowSettings::default() }, "max_flight_time"),
+        (ThrowSettings { max_flight_time: 1e300, ..ThrowSettings::default() }, "max_flight_time"),
     ] {
         let message = Throw::new(model(), settings).unwrap_err().to_string();
         assert!(message.contains(field), "{message}");

@@ -53,6 +53,11 @@ pub struct ThrowSettings {
     pub max_flight_time: f64,
 }
 
+/// The longest flight a throw may be given, s: a ball thrown at 100 m/s
+/// lands within 21 s on level ground; the flight is sampled every physics
+/// step until then.
+pub const MAX_FLIGHT_TIME: f64 = 60.0;
+
 impl Default for ThrowSettings {
     fn default() -> Self {
         ThrowSettings { joint: 0, position: 0.1, crossing: 1, floor_height: -1.0, max_flight_time: 3.0 }
@@ -79,6 +84,11 @@ impl ThrowSettings {
         }
         if !(self.max_flight_time.is_finite() && self.max_flight_time > 0.0) {
             return Err(("max_flight_time", format!("is {}, expected a time > 0 s", self.max_flight_time)));
+        }
+        // The flight is sampled every step until it lands or this time runs out.
+        if self.max_flight_time > MAX_FLIGHT_TIME {
+            let message = format!("is {} s, expected at most {MAX_FLIGHT_TIME} s", self.max_flight_time);
+            return Err(("max_flight_time", message));
         }
         Ok(())
     }

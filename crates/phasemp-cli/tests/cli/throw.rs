@@ -113,6 +113,11 @@ fn bad_throw_settings_are_errors_naming_their_key() {
             "rollout.options.max_flight_time: is 0, expected a time > 0 s",
         ),
         (
+            "floor_height = -1.0",
+            "max_flight_time = 1000.0",
+            "rollout.options.max_flight_time: is 1000 s, expected at most 60 s",
+        ),
+        (
             "beta_distance = 10.0",
             "beta_distance = 0.0",
             "task.options.beta_distance: is 0, expected a finite number > 0",

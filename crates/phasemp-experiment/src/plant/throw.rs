@@ -74,6 +74,13 @@ impl ThrowOptions {
         if !(self.max_flight_time.is_finite() && self.max_flight_time > 0.0) {
             return Err(("max_flight_time", format!("is {}, expected a time > 0 s", self.max_flight_time)));
         }
+        let most = biorob_sim::throw::MAX_FLIGHT_TIME;
+        if self.max_flight_time > most {
+            return Err((
+                "max_flight_time",
+                format!("is {} s, expected at most {most} s", self.max_flight_time),
+            ));
+        }
         Ok(())
     }
 }
