@@ -86,7 +86,7 @@ pub fn check_run(loaded: &LoadedConfig, demo: Recorded) -> Result<(), ConfigErro
     let total = in_flight as f64 * rollout + bytes(decompressed as f64 * (joints + 1) as f64);
     if total > c.output.memory_limit as f64 {
         let message = format!(
-            "is {t_max}: a movement of T = phase.t_max steps holds up to {} ({t_max} steps of {per_step} values: the phase and shape bases, the trajectory and its velocities), {in_flight} rollouts at once (the threads, at most optimizer.samples), and the optimized trajectory decompressed to {} Hz holds {} ({decompressed} samples of {joints} joints and the time); {} in all, more than output.memory_limit = {}",
+            "is {t_max}: a movement of T = phase.t_max steps holds up to {} ({t_max} steps of {per_step} values: the phase and shape bases, the trajectory and its velocities), optimizer.samples = {in_flight} rollouts at once at most, and the optimized trajectory decompressed to {} Hz holds {} ({decompressed} samples of {joints} joints and the time); {} in all, more than output.memory_limit = {}",
             size(rollout),
             demo.rate,
             size(bytes(decompressed as f64 * (joints + 1) as f64)),
@@ -134,7 +134,7 @@ pub fn check_arm(
     if total > limit {
         let value = if key == "phase.t_max" { t_max.to_string() } else { shown(extra_time) };
         let message = format!(
-            "is {value}: {described}, {samples} sensor samples at {sensor_rate} Hz, {in_flight} rollouts at once hold {}, more than output.memory_limit = {}",
+            "is {value}: {described}, {samples} sensor samples at {sensor_rate} Hz, optimizer.samples = {in_flight} rollouts at once hold {}, more than output.memory_limit = {}",
             size(total),
             size(limit)
         );
@@ -231,9 +231,11 @@ fn rollout_steps(loaded: &LoadedConfig) -> usize {
     }
 }
 
-/// Rollouts evaluated at once: the current pool's threads, at most the samples.
+/// Rollouts evaluated at once, at most: one iteration's samples. Not the
+/// pool's threads, which `optimize --threads` sets after `check` has run:
+/// what `check` passes must start with any thread count.
 fn in_flight(loaded: &LoadedConfig) -> usize {
-    rayon::current_num_threads().clamp(1, loaded.config.optimizer.samples.max(1))
+    loaded.config.optimizer.samples.max(1)
 }
 
 /// Samples of a trajectory of `t_max` steps at the demonstration's step,

@@ -135,3 +135,40 @@ fn the_arms_rollouts_are_bounded_by_the_rolling_time() {
     );
     both_refuse(&t, &putt("1e300"), &[&format!("{key}: is 1e300"), "more values than a usize counts"]);
 }
+
+/// The memory a run's rollouts hold is bounded for one iteration's samples
+/// at once, whatever `--threads` says: over memory limits that step across
+/// the bound, `check` (which knows no thread count) and `optimize --threads
+/// 32` (more threads than CI has cores, as many as the samples) give the
+/// same verdict, and both verdicts occur.
+#[test]
+fn what_check_passes_optimize_starts_with_any_thread_count() {
+    let t = Tmp::new();
+    let mut verdicts = Vec::new();
+    // 64 KiB to 256 MiB in steps of 2: the fit's own 49600 bytes fit in
+    // all, 32 rollouts of up to 4000 steps only in the last ones.
+    let limits = (0..13).map(|k| 65536u64 << k);
+    for (k, limit) in limits.enumerate() {
+        let extra = format!("[optimizer]\nsamples = 32\niterations = 1\n[output]\nmemory_limit = {limit}\n");
+        let config = config(&t, &format!("c{k}.toml"), &extra);
+        let check = phasemp(&["check", "--config", s(&config)]);
+        let out = t.path(&format!("run{k}"));
+        let run =
+            phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--threads", "32", "--quiet"]);
+        assert_eq!(
+            check.code == Some(0),
+            run.code == Some(0),
+            "memory_limit = {limit}: check {} / optimize {}",
+            check.stderr,
+            run.stderr
+        );
+        if check.code != Some(0) {
+            assert!(check.stderr.contains("optimizer.samples = 32 rollouts at once"), "{}", check.stderr);
+        }
+        verdicts.push(check.code == Some(0));
+    }
+    assert!(
+        verdicts.contains(&true) && verdicts.contains(&false),
+        "the limits do not cross the bound: {verdicts:?}"
+    );
+}
