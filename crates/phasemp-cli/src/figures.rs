@@ -8,8 +8,9 @@
 //!   marked (Figs. 3-5, 8-9, right);
 //! - `phase.svg`: the phase before and after (Figs. 6, 10);
 //! - `reward.svg`: mean reward per iteration with +-1 std (Fig. 7);
-//! - one figure for each section of `summary.json` that a plant or a task
-//!   added and [`crate::extension_figures`] has a drawing for.
+//! - one figure for each section of `summary.json` that the registry's
+//!   plant kinds bring a figure of (`RunResults::figures`): the command's
+//!   own drawings or any described plot.
 //!
 //! Runs on an executing plant add the optimized trajectory as the plant
 //! executed it, and mark the crossings on what was executed (where the
@@ -20,6 +21,8 @@ use phasemp_experiment::atomic::{self, Durability};
 use phasemp_experiment::error::Error;
 use phasemp_experiment::files;
 use phasemp_experiment::formats;
+use phasemp_experiment::plant::SectionFigure;
+use phasemp_experiment::registry::Registry;
 use phasemp_experiment::run::RunResults;
 use phasemp_experiment::summary::{self, Summary, TargetSummary};
 use phasemp_experiment::trajectory::{self, Trajectory};
@@ -31,7 +34,7 @@ pub(crate) const ORIGINAL: RGBColor = RGBColor(31, 119, 180);
 pub(crate) const OPTIMIZED: RGBColor = RGBColor(214, 39, 40);
 pub(crate) const TARGET: RGBColor = RGBColor(44, 160, 44);
 const EXECUTED: RGBColor = RGBColor(255, 127, 14);
-const PALETTE: [RGBColor; 6] = [
+pub(crate) const PALETTE: [RGBColor; 6] = [
     RGBColor(214, 39, 40),
     RGBColor(255, 127, 14),
     RGBColor(148, 103, 189),
@@ -226,12 +229,13 @@ struct RunData {
 }
 
 impl RunData {
-    fn results(&self) -> RunResults<'_> {
+    fn results<'a>(&'a self, figures: &'a [SectionFigure]) -> RunResults<'a> {
         RunResults {
             summary: &self.summary,
             original: &self.original,
             optimized: &self.optimized,
             executed: self.executed.as_ref(),
+            figures,
         }
     }
 }
@@ -262,9 +266,15 @@ fn crossing(t: &Trajectory, target: &TargetSummary) -> Option<(f64, Vec<f64>)> {
     Some((t.times[c.index], c.velocity.iter().copied().collect()))
 }
 
-/// Draws every figure of the run directory `dir` from its files.
+/// Draws every figure of the run directory `dir` from its files, the
+/// built-in kinds' figures of its summary sections included.
 pub fn redraw_run(dir: &Path) -> Result<(), Error> {
-    draw_run(dir, &read_run(dir)?.results(), Durability::Synced)
+    redraw_run_with(dir, &Registry::builtin())
+}
+
+/// [`redraw_run`] with the figures of `registry`'s kinds.
+pub fn redraw_run_with(dir: &Path, registry: &Registry) -> Result<(), Error> {
+    draw_run(dir, &read_run(dir)?.results(registry.figures()), Durability::Synced)
 }
 
 /// Draws every figure of the run directory `dir`, its results `run`,
@@ -283,9 +293,9 @@ pub fn draw_run(dir: &Path, run: &RunResults, durability: Durability) -> Result<
         },
     );
     first.and(second)?;
-    for figure in crate::extension_figures::FIGURES {
+    for figure in run.figures {
         if let Some(section) = run.summary.sections.get(figure.section) {
-            (figure.draw)(dir, section, d)?;
+            crate::extension_figures::draw(dir, figure, section, d)?;
         }
     }
     Ok(())
@@ -406,7 +416,12 @@ pub(crate) fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>),
     Ok((header, lines.map(|l| l.split(',').map(String::from).collect()).collect()))
 }
 
-fn column(path: &Path, header: &[String], rows: &[Vec<String>], name: &str) -> Result<Vec<f64>, Error> {
+pub(crate) fn column(
+    path: &Path,
+    header: &[String],
+    rows: &[Vec<String>],
+    name: &str,
+) -> Result<Vec<f64>, Error> {
     let c = header
         .iter()
         .position(|h| h == name)
@@ -492,7 +507,7 @@ pub fn draw_comparison(runs: &[PathBuf], path: &Path) -> Result<(), Error> {
             None => run.summary.mode.as_str().to_string(),
         };
         let label = label.as_str();
-        let result = run.results().result();
+        let result = run.results(&[]).result();
         let (tp, vp) = forward_velocities(result);
         pos.lines.push(line(label, color, &result.times, result.positions.column(j).iter().copied()));
         vel.lines.push(line(label, color, &tp, vp.column(j).iter().copied()));

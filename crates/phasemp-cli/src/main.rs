@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod commands;
-mod extension_figures;
-mod figures;
+
+use phasemp_cli::figures;
 
 /// Movement primitives with multiple phase parameters: adapt a demonstrated
 /// movement to a new velocity at a point of interest.

@@ -1,8 +1,10 @@
 //! The plant and task kinds a run can use: `rollout.kind` and `task.kind`
-//! name them. A new kind is a file with its builder and one registration
-//! line in [`Registry::builtin`]; from outside this crate (the tests, the
-//! Python package, the command) [`Registry::with_plant`] and
-//! [`Registry::with_task`] add kinds to a registry.
+//! name them. A new plant kind is a file with its builder and a
+//! [`PlantKind`] (its builder, its `sweep.csv` columns and its figures),
+//! registered with one line: an entry of [`BUILTIN_PLANTS`], or
+//! [`Registry::with_kind`] from outside this crate (the tests, the
+//! command); [`Registry::with_plant`] registers a builder that holds state
+//! of its own (a Python callable) and [`Registry::with_task`] a task.
 //!
 //! ```
 //! use phasemp_experiment::registry::Registry;
@@ -13,7 +15,7 @@
 
 use crate::config::LoadedConfig;
 use crate::error::Error;
-use crate::plant::{self, Plant, PlantContext, SweepColumn};
+use crate::plant::{self, BuildPlant, Figure, Plant, PlantContext, SectionFigure, SweepColumn};
 use crate::task::{self, Task, TaskContext};
 use std::sync::Arc;
 
@@ -23,39 +25,93 @@ type PlantBuilder = Arc<dyn Fn(&PlantContext) -> Result<Box<dyn Plant>, Error> +
 /// Builds a task.
 type TaskBuilder = Arc<dyn Fn(&TaskContext) -> Result<Box<dyn Task>, Error> + Send + Sync>;
 
-/// The plant and task kinds, by name, and the columns their summary
-/// sections give `sweep.csv`.
+/// A plant kind: its name (`rollout.kind`), its builder, the columns its
+/// summary sections give `sweep.csv` and the figures drawn of them.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantKind {
+    /// The name `rollout.kind` chooses it by.
+    pub name: &'static str,
+    /// Builds the plant.
+    pub build: BuildPlant,
+    /// Its columns of `sweep.csv`.
+    pub columns: &'static [SweepColumn],
+    /// Its figures.
+    pub figures: &'static [SectionFigure],
+}
+
+/// The built-in plant kinds, in order.
+pub const BUILTIN_PLANTS: [PlantKind; 4] = [
+    PlantKind { name: "ideal", build: plant::ideal::build, columns: &[], figures: &[] },
+    PlantKind {
+        name: "arm",
+        build: plant::arm::build,
+        columns: &plant::arm::SWEEP_COLUMNS,
+        figures: &[ENERGY],
+    },
+    PlantKind {
+        name: "putt",
+        build: plant::putt::build,
+        columns: &plant::putt::SWEEP_COLUMNS,
+        figures: &[ENERGY, SectionFigure { section: "putt", figure: Figure::Drawing("green") }],
+    },
+    PlantKind {
+        name: "throw",
+        build: plant::throw::build,
+        columns: &plant::throw::SWEEP_COLUMNS,
+        figures: &[ENERGY, SectionFigure { section: "throw", figure: Figure::Drawing("flight") }],
+    },
+];
+
+/// The arm's motors' figure (`energy.svg`), of every plant on the arm.
+const ENERGY: SectionFigure = SectionFigure { section: "energy", figure: Figure::Drawing("energy") };
+
+/// The plant and task kinds, by name, and the columns and figures of their
+/// summary sections.
 #[derive(Clone)]
 pub struct Registry {
     plants: Vec<(String, PlantBuilder)>,
     tasks: Vec<(String, TaskBuilder)>,
     columns: Vec<SweepColumn>,
+    figures: Vec<SectionFigure>,
 }
 
 impl Registry {
     /// No kinds; [`Registry::builtin`] has the built-in ones.
     pub fn none() -> Self {
-        Self { plants: Vec::new(), tasks: Vec::new(), columns: Vec::new() }
+        Self { plants: Vec::new(), tasks: Vec::new(), columns: Vec::new(), figures: Vec::new() }
     }
 
     /// The built-in kinds: the plants `ideal`, `arm`, `putt` and `throw`,
     /// the tasks `velocity`, `putt` and `throw`.
     pub fn builtin() -> Self {
-        Self::none()
-            .with_plant("ideal", plant::ideal::build)
-            .with_plant("arm", plant::arm::build)
-            .with_columns(&plant::arm::SWEEP_COLUMNS)
-            .with_plant("putt", plant::putt::build)
-            .with_columns(&plant::putt::SWEEP_COLUMNS)
-            .with_plant("throw", plant::throw::build)
-            .with_columns(&plant::throw::SWEEP_COLUMNS)
+        BUILTIN_PLANTS
+            .iter()
+            .fold(Self::none(), Self::with_kind)
             .with_task("velocity", task::velocity::build)
             .with_task("putt", task::putt::build)
             .with_task("throw", task::throw::build)
     }
 
+    /// These kinds and the plant kind `kind` (replacing one of its name),
+    /// with its columns after theirs (a header already there is not added
+    /// again) and its figures (a section that has one keeps it).
+    pub fn with_kind(self, kind: &PlantKind) -> Self {
+        let mut registry = self.with_plant(kind.name, kind.build);
+        for column in kind.columns {
+            if !registry.columns.iter().any(|c| c.header == column.header) {
+                registry.columns.push(*column);
+            }
+        }
+        for figure in kind.figures {
+            if !registry.figures.iter().any(|f| f.section == figure.section) {
+                registry.figures.push(*figure);
+            }
+        }
+        registry
+    }
+
     /// These kinds and the plant `kind` (replacing one of that name),
-    /// built by `build`.
+    /// built by `build`, with no columns or figures of its own.
     pub fn with_plant(
         mut self,
         kind: &str,
@@ -78,20 +134,14 @@ impl Registry {
         self
     }
 
-    /// These kinds, and `columns` in `sweep.csv` after theirs (a header
-    /// already there is not added again).
-    pub fn with_columns(mut self, columns: &[SweepColumn]) -> Self {
-        for column in columns {
-            if !self.columns.iter().any(|c| c.header == column.header) {
-                self.columns.push(*column);
-            }
-        }
-        self
-    }
-
     /// The columns the kinds' summary sections give `sweep.csv`.
     pub fn sweep_columns(&self) -> &[SweepColumn] {
         &self.columns
+    }
+
+    /// The figures of the kinds' summary sections, one per section.
+    pub fn figures(&self) -> &[SectionFigure] {
+        &self.figures
     }
 
     /// The plant kind names.

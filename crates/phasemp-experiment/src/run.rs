@@ -19,7 +19,7 @@ use crate::files::{self, CONFIG};
 use crate::formats;
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
-use crate::plant::{Execution, Extension};
+use crate::plant::{Execution, Extension, SectionFigure};
 use crate::registry::Registry;
 use crate::rundir::{self, Found, Holder, Maker, Marker};
 use crate::summary::{self, Summary};
@@ -66,6 +66,9 @@ pub struct RunResults<'a> {
     /// Executing plants: `executed_optimized.*`, the optimized trajectory
     /// as the plant executed it.
     pub executed: Option<&'a Trajectory>,
+    /// The figures of summary sections the registry's kinds bring; those
+    /// of the sections `summary` has are drawn.
+    pub figures: &'a [SectionFigure],
 }
 
 impl<'a> RunResults<'a> {
@@ -384,7 +387,7 @@ fn continue_run(
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
     recording.expect("a run that finishes writes the recording's copies")?;
-    let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures, outputs))?;
+    let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options, outputs))?;
     // Published only once every output is on disk: until then, a crash
     // leaves the working directory, and resuming it writes them again.
     syncer.finish()?;
@@ -485,7 +488,7 @@ fn write_outputs(
     setup: &Setup,
     checkpoint: &Checkpoint,
     work: &Path,
-    figures: Option<DrawFigures>,
+    options: &RunOptions,
     durability: Durability,
 ) -> Result<Summary, Error> {
     let theta = checkpoint.optimizer.projected_mean();
@@ -553,8 +556,9 @@ fn write_outputs(
                 original: &demo.recording,
                 optimized: &optimized,
                 executed: executed.executed.then_some(&executed.trajectory),
+                figures: options.registry.figures(),
             };
-            if let Some(draw) = figures.filter(|_| setup.loaded.config.output.figures) {
+            if let Some(draw) = options.figures.filter(|_| setup.loaded.config.output.figures) {
                 draw(work, &results, durability)?;
             }
             Ok(summary)

@@ -1,11 +1,12 @@
 //! A plant added from outside the library in one file: ideal tracking with
 //! a constant lag of `lag` samples (the execution holds the first pose for
 //! `lag` samples, then follows the desired trajectory), with "motors" whose
-//! work is `sum v^2 dt` per joint. It is registered with one line and run
-//! from a TOML config like the built-in plants; it gets several targets,
-//! later crossings and the energy term from the run's task, and adds a
-//! section to `summary.json`, a file, an MCAP topic and columns of
-//! `history.csv` and `sweep.csv` through its extension.
+//! work is `sum v^2 dt` per joint. It is registered with one line (its
+//! [`PlantKind`]) and run from a TOML config like the built-in plants; it
+//! gets several targets, later crossings and the energy term from the
+//! run's task, adds a section to `summary.json`, a file, an MCAP topic and
+//! a column of `history.csv` through its extension, and brings a column of
+//! `sweep.csv` and a figure with its kind.
 
 use nalgebra::DMatrix;
 use phasemp_core::crossing::{first_crossing, nth_crossing};
@@ -15,12 +16,12 @@ use phasemp_experiment::error::Error;
 use phasemp_experiment::formats;
 use phasemp_experiment::mcap_io::PointTopic;
 use phasemp_experiment::mode::AnyParam;
-use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
+use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration, Plot, PlotPanel, Series};
 use phasemp_experiment::plant::signal::MotorEnergy;
 use phasemp_experiment::plant::{
-    Execution, Extension, Failure, Measured, Plant, PlantContext, Signal, SweepColumn,
+    Execution, Extension, Failure, Figure, Measured, Plant, PlantContext, SectionFigure, Signal, SweepColumn,
 };
-use phasemp_experiment::registry::Registry;
+use phasemp_experiment::registry::{PlantKind, Registry};
 use phasemp_experiment::run::{self, Finished, RunOptions, Silent};
 use phasemp_experiment::trajectory::Trajectory;
 use serde::Deserialize;
@@ -107,12 +108,36 @@ impl Plant for Lagged {
     }
 }
 
+/// The lagged plant's kind: its builder, its column of `sweep.csv` and its
+/// figure.
+const KIND: PlantKind = PlantKind { name: "lagged", build, columns: &[LAG_COLUMN], figures: &[LAG_FIGURE] };
+
 /// The lag's section in `summary.json`, in `sweep.csv`.
 const LAG_COLUMN: SweepColumn = SweepColumn { header: "lag_samples", section: "lag", pointer: "/samples" };
 
+/// `lag.svg`: joint 1 of the optimized mean, desired and as executed, from
+/// `lag.csv`.
+const LAG_FIGURE: SectionFigure = SectionFigure {
+    section: "lag",
+    figure: Figure::Plot(Plot {
+        file: "lag.svg",
+        x_label: "time (s)",
+        panels: &[PlotPanel {
+            title: "joint 1 of the optimized mean, lagged",
+            y_label: "position (rad)",
+            series: &[
+                Series { label: "desired", file: "lag.csv", x: "time", y: "desired" },
+                Series { label: "as executed", file: "lag.csv", x: "time", y: "executed" },
+            ],
+        }],
+    }),
+};
+
 /// What the lag adds to a run: `"lag": {"samples": .., "executed_samples": ..}`
-/// in `summary.json`, `lag.csv`, a `/lag` point (the time the lag ends) in
-/// each execution's MCAP file, and `lag_samples` in `history.csv`.
+/// in `summary.json`, `lag.csv` (joint 1 of the optimized mean: time,
+/// desired, executed; the desired position is empty for the last `lag`
+/// samples), a `/lag` point (the time the lag ends) in each execution's
+/// MCAP file, and `lag_samples` in `history.csv`.
 impl Extension for Lagged {
     fn summary(&self, run: &FinishedRun) -> Result<Vec<(&'static str, serde_json::Value)>, Error> {
         let executed = run.optimized.1.trajectory.len();
@@ -120,7 +145,13 @@ impl Extension for Lagged {
     }
 
     fn write(&self, run: &FinishedRun, dir: &Path) -> Result<Vec<String>, Error> {
-        let text = format!("samples\n{}\n", self.lag);
+        let executed = &run.optimized.1.trajectory;
+        let mut text = String::from("time,desired,executed\n");
+        for (i, time) in executed.times.iter().enumerate() {
+            // The execution holds q[0] for `lag` samples: q[i] is executed at i + lag.
+            let desired = executed.positions.get((i + self.lag, 0)).map_or(String::new(), f64::to_string);
+            text += &format!("{time},{desired},{}\n", executed.positions[(i, 0)]);
+        }
         phasemp_experiment::atomic::write_bytes_with(&dir.join("lag.csv"), run.durability, text.as_bytes())?;
         Ok(vec!["the lag is simulated".into()])
     }
@@ -162,7 +193,7 @@ fn a_plant_registered_from_outside_runs_an_experiment_from_a_toml_config() {
     let loaded = config(dir.path(), "[rollout.options]\nlag = 7\n");
     let options = RunOptions {
         out: dir.path().join("run"),
-        registry: Registry::builtin().with_plant("lagged", build),
+        registry: Registry::builtin().with_kind(&KIND),
         ..Default::default()
     };
     let Finished::Complete { summary, dir: out } = run::start(loaded, &options, &mut Silent).unwrap() else {
@@ -192,7 +223,7 @@ fn a_plant_registered_from_outside_runs_an_experiment_from_a_toml_config() {
 #[test]
 fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
     let dir = tempfile::tempdir().unwrap();
-    let registry = Registry::builtin().with_plant("lagged", build);
+    let registry = Registry::builtin().with_kind(&KIND);
     let e = phasemp_experiment::experiment::Setup::with_registry(
         config(dir.path(), "[rollout.options]\nlog = 7\n"),
         &registry,
@@ -230,9 +261,13 @@ fn two_target_config(dir: &Path) -> LoadedConfig {
 #[test]
 fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and_adds_its_outputs() {
     let dir = tempfile::tempdir().unwrap();
-    let registry = Registry::builtin().with_plant("lagged", build).with_columns(&[LAG_COLUMN]);
-    let options =
-        RunOptions { out: dir.path().join("run"), registry: registry.clone(), ..Default::default() };
+    let registry = Registry::builtin().with_kind(&KIND);
+    let options = RunOptions {
+        out: dir.path().join("run"),
+        registry: registry.clone(),
+        figures: Some(phasemp_cli::figures::draw_run),
+        ..Default::default()
+    };
     let Finished::Complete { summary, dir: out } =
         run::start(two_target_config(dir.path()), &options, &mut Silent).unwrap()
     else {
@@ -266,7 +301,23 @@ fn a_plant_of_one_file_gets_two_targets_a_later_crossing_and_the_energy_term_and
     assert!(reward > 0.0);
     // The extension's outputs.
     assert_eq!(summary.sections["lag"]["samples"], 5);
-    assert_eq!(std::fs::read_to_string(out.join("lag.csv")).unwrap(), "samples\n5\n");
+    let unlagged = param.trajectory(&theta).unwrap();
+    let lag_csv = std::fs::read_to_string(out.join("lag.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = lag_csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let executed = out.join("executed_optimized.csv");
+    let executed = formats::read(&executed, "/joint_states").unwrap();
+    assert_eq!(rows.len(), executed.len());
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row[2].parse::<f64>().unwrap(), executed.positions[(i, 0)]);
+        let desired = unlagged.get((i, 0)).map_or(String::new(), |v| v.to_string());
+        assert_eq!(row[1], desired, "row {i}: the desired position is the unlagged one");
+    }
+    assert_figure_holds_the_series(&out.join("lag.svg"), &rows);
+    // A redraw from the run directory with the same registry draws it again.
+    let drawn = std::fs::read(out.join("lag.svg")).unwrap();
+    std::fs::remove_file(out.join("lag.svg")).unwrap();
+    phasemp_cli::figures::redraw_run_with(&out, &registry).unwrap();
+    assert_eq!(std::fs::read(out.join("lag.svg")).unwrap(), drawn);
     assert!(summary.warnings.iter().any(|w| w == "the lag is simulated"));
     let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
     let header: Vec<&str> = history.lines().next().unwrap().split(',').collect();
@@ -305,4 +356,31 @@ fn a_task_that_needs_a_signal_the_plant_does_not_report_is_a_config_error_naming
     );
     assert!(message.contains("rollout.kind = \"ideal\" reports none"), "{message}");
     assert!(matches!(e, Error::Config(_)), "{e:?}");
+}
+
+/// `lag.svg` has the figure's title, both curves' labels, and one curve of
+/// as many points as `lag.csv` has rows with that column filled: the
+/// desired one (all rows but the last `lag`) and the executed one (all).
+fn assert_figure_holds_the_series(path: &Path, rows: &[Vec<&str>]) {
+    let svg = std::fs::read_to_string(path).expect("lag.svg is written");
+    let texts: Vec<&str> = svg
+        .split("<text")
+        .skip(1)
+        .filter_map(|element| Some(element.split_once('>')?.1.split("</text>").next()?.trim()))
+        .collect();
+    for text in ["joint 1 of the optimized mean, lagged", "desired", "as executed", "time (s)"] {
+        assert!(texts.contains(&text), "{text:?} is not a text of lag.svg: {texts:?}");
+    }
+    let curves: Vec<usize> = svg
+        .split("<polyline")
+        .skip(1)
+        .filter_map(|element| {
+            let points = element.split("points=\"").nth(1)?.split('"').next()?;
+            Some(points.split_whitespace().count())
+        })
+        .collect();
+    let filled = |c: usize| rows.iter().filter(|r| !r[c].is_empty()).count();
+    for (c, name) in [(1, "desired"), (2, "executed")] {
+        assert!(curves.contains(&filled(c)), "no curve of {} points ({name}) in {curves:?}", filled(c));
+    }
 }

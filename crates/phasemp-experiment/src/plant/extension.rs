@@ -1,8 +1,9 @@
 //! What a plant or a task adds to a run's outputs: its sections of
 //! `summary.json`, its files, the MCAP topics of its executions, its
 //! columns of `history.csv` and `sweep.csv`. The run, the summary and the
-//! sweep write what an [`Extension`] gives them and know nothing of it; the
-//! command draws a figure for a section it has a drawing for.
+//! sweep write what an [`Extension`] gives them and know nothing of it; a
+//! plant kind brings figures of its sections ([`SectionFigure`]) that the
+//! front end draws.
 
 use super::execution::{Execution, Flags};
 use crate::atomic::Durability;
@@ -83,4 +84,65 @@ pub trait Extension: Send + Sync {
     fn history(&self, _iterations: &[Iteration]) -> Vec<Column> {
         Vec::new()
     }
+}
+
+/// A figure of the runs whose `summary.json` has the section `section`,
+/// drawn by the front end (the command draws SVG; the library draws
+/// nothing). A plant kind brings its figures with its registration
+/// ([`crate::registry::PlantKind`]), so a redraw from a run directory
+/// draws them as the run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionFigure {
+    /// The summary section whose presence asks for the figure.
+    pub section: &'static str,
+    /// What is drawn.
+    pub figure: Figure,
+}
+
+/// What a [`SectionFigure`] draws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Figure {
+    /// A drawing of the front end's own, by name (the built-in plants'
+    /// green, flight and energy figures); a front end without it reports
+    /// an error naming it.
+    Drawing(&'static str),
+    /// Curves read from the run's CSV files, described here and drawn by
+    /// any front end.
+    Plot(Plot),
+}
+
+/// A figure of stacked panels sharing the abscissa.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plot {
+    /// The file written into the run directory, e.g. `lag.svg`.
+    pub file: &'static str,
+    /// The abscissa's label.
+    pub x_label: &'static str,
+    /// The panels, top to bottom.
+    pub panels: &'static [PlotPanel],
+}
+
+/// One panel of a [`Plot`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlotPanel {
+    /// Its caption.
+    pub title: &'static str,
+    /// The ordinate's label.
+    pub y_label: &'static str,
+    /// Its curves.
+    pub series: &'static [Series],
+}
+
+/// A curve: the columns `x` and `y` of the CSV file `file` of the run
+/// directory, with a header row (an empty field is no point).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Series {
+    /// The legend label.
+    pub label: &'static str,
+    /// The file, e.g. `lag.csv`.
+    pub file: &'static str,
+    /// The abscissa's column header.
+    pub x: &'static str,
+    /// The ordinate's column header.
+    pub y: &'static str,
 }

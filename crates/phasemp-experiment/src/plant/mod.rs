@@ -13,10 +13,12 @@
 //! its [`Extension`].
 //!
 //! A new plant kind is one file with a type implementing [`Plant`] and a
-//! [`BuildPlant`] function, plus one line in
-//! [`crate::registry::Registry::builtin`] (or
-//! [`crate::registry::Registry::with_plant`] from outside this crate, as
-//! the tests and the Python package do). Its own settings are the `[rollout.options]` table of the
+//! [`BuildPlant`] function, plus its [`crate::registry::PlantKind`] (the
+//! builder, its `sweep.csv` columns and its figures) in
+//! [`crate::registry::BUILTIN_PLANTS`] (or one
+//! [`crate::registry::Registry::with_kind`] line from outside this crate,
+//! as the tests do; the Python package's callables register with
+//! [`crate::registry::Registry::with_plant`]). Its own settings are the `[rollout.options]` table of the
 //! config, read with [`PlantContext::options`].
 //!
 //! A robot that cannot be called from Rust drives the optimizer from the
@@ -36,7 +38,7 @@ use crate::demonstration::Demonstration;
 use crate::error::Error;
 use crate::mode::AnyParam;
 pub use execution::{Channel, Execution, Failure, Flags, Measured};
-pub use extension::{Extension, SweepColumn};
+pub use extension::{Extension, Figure, SectionFigure, SweepColumn};
 use phasemp_core::prelude::*;
 use serde::de::DeserializeOwned;
 pub use signal::{Signal, Signals};
