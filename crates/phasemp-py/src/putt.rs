@@ -3,37 +3,50 @@
 //! `rollout.kind = "putt"` and for an ask/tell loop of one's own.
 
 use crate::arm::joints_of;
-use crate::convert::{matrix, to_array1, to_array2};
-use crate::{PhasempError, error};
+use crate::convert::{matrix, settings_from, to_array1, to_array2};
+use crate::{PhasempError, error, error_with_causes};
 use biorob_sim::golf::{GreenSettings, Putt as SimPutt, PuttResult, track_putt};
 use biorob_sim::{ArmModel, DesiredTrajectory, Joints, NJ, TrackOptions};
 use nalgebra::DMatrix;
+use phasemp_core::params::Parameterization;
+use phasemp_experiment::config::LoadedConfig;
+use phasemp_experiment::experiment::Setup;
+use phasemp_experiment::plant::putt::{self, build_putting};
+use phasemp_experiment::registry::Registry;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
-/// A putt on the simulated arm: the ball lies where the putter's face meets
-/// it when `joint` (1-based) first crosses `position` in `reference` (link
-/// angles (T, 4) at `rate` Hz, e.g. the recording), the hole
-/// `hole_distance` m further along the face's normal (see `aimed_along`).
+/// A putt on the simulated arm, set up by the `putt` plant's own code
+/// (`phasemp_experiment::plant::putt`): the ball lies where the putter's
+/// face meets it when `joint` (1-based) passes `position` for the
+/// `crossing`-th time in `reference` (link angles (T, 4) at `rate` Hz,
+/// e.g. the recording), the hole `hole_distance` m further along the
+/// face's normal (see `aimed_along`). The keywords `options` are the
+/// plant's `[rollout.options]` (hole_distance, stimpmeter, length, width,
+/// max_roll_time), with its defaults.
 #[pyclass(module = "phasemp_rs", frozen)]
 pub struct Putt {
     model: ArmModel,
     putt: SimPutt,
+    track: TrackOptions,
 }
 
 #[pymethods]
 impl Putt {
     #[new]
-    #[pyo3(signature = (reference, rate, hole_distance = 2.0, stimpmeter = 3.05, joint = 1, position = 0.1, model_path = None))]
+    #[pyo3(signature = (reference, rate, joint = 1, position = 0.1, crossing = 1, model_path = None, **options))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         reference: &Bound<'_, PyAny>,
         rate: f64,
-        hole_distance: f64,
-        stimpmeter: f64,
         joint: usize,
         position: f64,
+        crossing: usize,
         model_path: Option<PathBuf>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let model = match model_path {
             Some(path) => phasemp_experiment::arm::load_model(&path).map_err(error)?,
@@ -43,14 +56,56 @@ impl Putt {
             return Err(PhasempError::new_err(format!("joint: is {joint}, expected 1 to {NJ}")));
         }
         let reference = joints_of(&matrix(reference, "reference")?, "reference")?;
-        let green = GreenSettings { hole_distance, stimpmeter, ..GreenSettings::default() };
-        if let Some(golf) = model.golf()
-            && let Err((field, message)) = green.problem(golf.ball.hole_diameter / 2.0)
-        {
-            return Err(PhasempError::new_err(format!("{field}: {message}")));
+        let green: GreenSettings = settings_from(py, None, options, "options", serde_json::from_value)?;
+        let putt =
+            putt::place(&model, green, &reference, rate, joint - 1, position, crossing).map_err(error)?;
+        Ok(Self { model, putt, track: TrackOptions::default() })
+    }
+
+    /// The putt that the `putt` plant of the config `path` plays (built by
+    /// the plant's builder, so placed and aimed along the original
+    /// movement as a run's is), the config's original movement (`mu_0`)
+    /// as the desired link angles (T, 4) the plant gives the arm, and
+    /// their rate in Hz: `(putt, q_des, rate)`.
+    #[staticmethod]
+    fn from_config<'py>(
+        py: Python<'py>,
+        path: PathBuf,
+    ) -> PyResult<(Self, Bound<'py, numpy::PyArray2<f64>>, f64)> {
+        let loaded = LoadedConfig::read(&path).map_err(error_with_causes)?;
+        let built: Arc<Mutex<Option<(Self, DesiredTrajectory)>>> = Arc::default();
+        let slot = built.clone();
+        let registry = Registry::builtin().with_plant("putt", move |context| {
+            let plant = build_putting(context)?;
+            let desired = plant.desired(&context.param.initial_mean(), "the original movement (mu_0)")?;
+            let putt = Self {
+                model: plant.model().clone(),
+                putt: plant.putt().clone(),
+                track: plant.track_options().clone(),
+            };
+            *slot.lock().expect("the builder does not panic") = Some((putt, desired));
+            Ok(Box::new(plant))
+        });
+        if loaded.config.rollout.kind != "putt" {
+            return Err(PhasempError::new_err(format!(
+                "{}: rollout.kind is \"{}\", expected \"putt\"",
+                path.display(),
+                loaded.config.rollout.kind
+            )));
         }
-        let putt = SimPutt::new(&model, green, &reference, rate, joint - 1, position).map_err(error)?;
-        Ok(Self { model, putt })
+        py.detach(|| Setup::with_registry(loaded, &registry).map(drop)).map_err(error_with_causes)?;
+        let (putt, desired) = built.lock().expect("the builder does not panic").take().expect("built");
+        let q = desired.positions();
+        let q = DMatrix::from_fn(q.len(), NJ, |i, j| q[i][j]);
+        Ok((putt, to_array2(py, &q), desired.rate_hz()))
+    }
+
+    /// The green's settings this putt plays on (the plant's
+    /// `[rollout.options]`), as a dict.
+    #[getter]
+    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let json = serde_json::to_string(self.putt.green()).map_err(error)?;
+        PyModule::import(py, "json")?.call_method1("loads", (json,))
     }
 
     /// Where the ball lies, the putt's unit direction and the hole's centre
@@ -72,10 +127,13 @@ impl Putt {
     /// the original movement.
     fn aimed_along(&self, py: Python<'_>, q_des: &Bound<'_, PyAny>, rate: f64) -> PyResult<Self> {
         let desired = desired(q_des, rate)?;
-        let (_, result) = py
-            .detach(|| track_putt(&self.model, &desired, &TrackOptions::default(), &self.putt, false))
-            .map_err(error)?;
-        Ok(Self { model: self.model.clone(), putt: self.putt.aimed_along(&result) })
+        let (_, result) =
+            py.detach(|| track_putt(&self.model, &desired, &self.track, &self.putt, false)).map_err(error)?;
+        Ok(Self {
+            model: self.model.clone(),
+            putt: self.putt.aimed_along(&result),
+            track: self.track.clone(),
+        })
     }
 
     /// Executes the desired link angles `q_des` (T, 4) at `rate` Hz with
@@ -100,9 +158,7 @@ impl Putt {
         }
         let desired = desired(q_des, rate)?;
         let (executed, result) = py
-            .detach(|| {
-                track_putt(&self.model, &desired, &TrackOptions::default(), &self.putt, whole_movement)
-            })
+            .detach(|| track_putt(&self.model, &desired, &self.track, &self.putt, whole_movement))
             .map_err(error)?;
         let d = PyDict::new(py);
         put_result(&d, &result, beta_distance)?;

@@ -4,36 +4,47 @@
 //! ask/tell loop of one's own.
 
 use crate::arm::joints_of;
-use crate::convert::{matrix, to_array1, to_array2};
-use crate::{PhasempError, error};
-use biorob_sim::throw::{Flight, Throw as SimThrow, ThrowSettings, lab, track_throw};
+use crate::convert::{matrix, settings_from, to_array1, to_array2};
+use crate::{PhasempError, error, error_with_causes};
+use biorob_sim::throw::{Flight, Throw as SimThrow, lab, track_throw};
 use biorob_sim::{ArmModel, DesiredTrajectory, Joints, NJ, TrackOptions};
 use nalgebra::DMatrix;
+use phasemp_core::params::Parameterization;
+use phasemp_experiment::config::LoadedConfig;
+use phasemp_experiment::experiment::Setup;
+use phasemp_experiment::plant::throw::{self, ThrowOptions, build_throwing};
+use phasemp_experiment::registry::Registry;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
-/// A throw on the simulated arm: the ball leaves the club's end when
-/// `joint` (1-based) passes `position` (its `crossing`-th crossing), and
-/// flies onto a floor at `floor_height` m; the target lies where
-/// `aimed_along` places it.
+/// A throw on the simulated arm, set up by the `throw` plant's own code
+/// (`phasemp_experiment::plant::throw`): the ball leaves the club's end
+/// when `joint` (1-based) passes `position` (its `crossing`-th crossing),
+/// and flies onto the floor; the target lies where `aimed_along` places
+/// it. The keywords `options` are the plant's `[rollout.options]`
+/// (target_distance, lateral_offset, floor_height, max_flight_time), with
+/// its defaults.
 #[pyclass(module = "phasemp_rs", frozen)]
 pub struct Throw {
     model: ArmModel,
     throw: SimThrow,
+    options: ThrowOptions,
+    track: TrackOptions,
 }
 
 #[pymethods]
 impl Throw {
     #[new]
-    #[pyo3(signature = (joint = 1, position = 0.1, crossing = 1, floor_height = -1.0, max_flight_time = 3.0, model_path = None))]
+    #[pyo3(signature = (joint = 1, position = 0.1, crossing = 1, model_path = None, **options))]
     fn new(
+        py: Python<'_>,
         joint: usize,
         position: f64,
         crossing: usize,
-        floor_height: f64,
-        max_flight_time: f64,
         model_path: Option<PathBuf>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let model = match model_path {
             Some(path) => phasemp_experiment::arm::load_model(&path).map_err(error)?,
@@ -42,12 +53,58 @@ impl Throw {
         if !(1..=NJ).contains(&joint) {
             return Err(PhasempError::new_err(format!("joint: is {joint}, expected 1 to {NJ}")));
         }
-        let settings = ThrowSettings { joint: joint - 1, position, crossing, floor_height, max_flight_time };
-        if let Err((field, message)) = settings.problem() {
+        let options: ThrowOptions = settings_from(py, None, options, "options", serde_json::from_value)?;
+        if let Err((field, message)) = options.problem() {
             return Err(PhasempError::new_err(format!("{field}: {message}")));
         }
-        let throw = SimThrow::new(&model, settings).map_err(error)?;
-        Ok(Self { model, throw })
+        let throw = throw::set_up(&model, &options, joint - 1, position, crossing).map_err(error)?;
+        Ok(Self { model, throw, options, track: TrackOptions::default() })
+    }
+
+    /// The throw that the `throw` plant of the config `path` plays (built
+    /// by the plant's builder, so aimed along the original movement as a
+    /// run's is), the config's original movement (`mu_0`) as the desired
+    /// link angles (T, 4) the plant gives the arm, and their rate in Hz:
+    /// `(throw, q_des, rate)`.
+    #[staticmethod]
+    fn from_config<'py>(
+        py: Python<'py>,
+        path: PathBuf,
+    ) -> PyResult<(Self, Bound<'py, numpy::PyArray2<f64>>, f64)> {
+        let loaded = LoadedConfig::read(&path).map_err(error_with_causes)?;
+        if loaded.config.rollout.kind != "throw" {
+            return Err(PhasempError::new_err(format!(
+                "{}: rollout.kind is \"{}\", expected \"throw\"",
+                path.display(),
+                loaded.config.rollout.kind
+            )));
+        }
+        let built: Arc<Mutex<Option<(Self, DesiredTrajectory)>>> = Arc::default();
+        let slot = built.clone();
+        let registry = Registry::builtin().with_plant("throw", move |context| {
+            let plant = build_throwing(context)?;
+            let desired = plant.desired(&context.param.initial_mean(), "the original movement (mu_0)")?;
+            let throw = Self {
+                model: plant.model().clone(),
+                throw: plant.throw().clone(),
+                options: *plant.options(),
+                track: plant.track_options().clone(),
+            };
+            *slot.lock().expect("the builder does not panic") = Some((throw, desired));
+            Ok(Box::new(plant))
+        });
+        py.detach(|| Setup::with_registry(loaded, &registry).map(drop)).map_err(error_with_causes)?;
+        let (throw, desired) = built.lock().expect("the builder does not panic").take().expect("built");
+        let q = desired.positions();
+        let q = DMatrix::from_fn(q.len(), NJ, |i, j| q[i][j]);
+        Ok((throw, to_array2(py, &q), desired.rate_hz()))
+    }
+
+    /// The plant's `[rollout.options]` this throw was set up with, as a dict.
+    #[getter]
+    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let json = serde_json::to_string(&self.options).map_err(error)?;
+        PyModule::import(py, "json")?.call_method1("loads", (json,))
     }
 
     /// The release point the target is measured from, the throw's unit
@@ -69,19 +126,22 @@ impl Throw {
         self.throw.landing_height()
     }
 
-    /// This throw with the target `distance` m from where executing
-    /// `q_des` (T, 4 at `rate` Hz) releases the ball, along the direction
-    /// it leaves in, and `lateral` m to its left, as the `throw` plant aims
+    /// This throw with the target `distance` m (default: the options'
+    /// `target_distance`) from where executing `q_des` (T, 4 at `rate` Hz)
+    /// releases the ball, along the direction it leaves in, and `lateral` m
+    /// (default: `lateral_offset`) to its left, as the `throw` plant aims
     /// along the original movement.
-    #[pyo3(signature = (q_des, rate, distance, lateral = 0.0))]
+    #[pyo3(signature = (q_des, rate, distance = None, lateral = None))]
     fn aimed_along(
         &self,
         py: Python<'_>,
         q_des: &Bound<'_, PyAny>,
         rate: f64,
-        distance: f64,
-        lateral: f64,
+        distance: Option<f64>,
+        lateral: Option<f64>,
     ) -> PyResult<Self> {
+        let distance = distance.unwrap_or(self.options.target_distance);
+        let lateral = lateral.unwrap_or(self.options.lateral_offset);
         if !(distance.is_finite() && distance > 0.0 && lateral.is_finite()) {
             return Err(PhasempError::new_err(format!(
                 "distance: is {distance} (lateral {lateral}), expected a distance > 0 m and a finite offset"
@@ -89,12 +149,17 @@ impl Throw {
         }
         let desired = desired(q_des, rate)?;
         let (_, flight) = py
-            .detach(|| track_throw(&self.model, &desired, &TrackOptions::default(), &self.throw, false))
+            .detach(|| track_throw(&self.model, &desired, &self.track, &self.throw, false))
             .map_err(error)?;
         if flight.release.is_none() {
             return Err(PhasempError::new_err("q_des never passes the release position"));
         }
-        Ok(Self { model: self.model.clone(), throw: self.throw.aimed_along(&flight, distance, lateral) })
+        Ok(Self {
+            model: self.model.clone(),
+            throw: self.throw.aimed_along(&flight, distance, lateral),
+            options: self.options,
+            track: self.track.clone(),
+        })
     }
 
     /// The ball's flight from `position` (m) at `velocity` (m/s), without
@@ -138,9 +203,7 @@ impl Throw {
         check_beta(beta_distance)?;
         let desired = desired(q_des, rate)?;
         let (executed, flight) = py
-            .detach(|| {
-                track_throw(&self.model, &desired, &TrackOptions::default(), &self.throw, whole_movement)
-            })
+            .detach(|| track_throw(&self.model, &desired, &self.track, &self.throw, whole_movement))
             .map_err(error)?;
         let d = PyDict::new(py);
         put_flight(py, &d, &flight, beta_distance)?;

@@ -92,3 +92,6 @@ def test_bad_putt_input_raises():
         pm.Putt(recording, 480.0, position=2.5)
     with pytest.raises(pm.PhasempError, match="columns"):
         pm.Putt(recording[:, :3], 480.0)
+    # The options are the putt plant's [rollout.options], unknown keys refused by name.
+    with pytest.raises(pm.PhasempError, match="unknown field `hole_distanse`"):
+        pm.Putt(recording, 480.0, hole_distanse=1.5)

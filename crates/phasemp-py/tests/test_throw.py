@@ -61,6 +61,10 @@ def test_bad_throw_input_raises():
         pm.Throw(joint=5)
     with pytest.raises(pm.PhasempError, match="max_flight_time"):
         pm.Throw(max_flight_time=0.0)
+    with pytest.raises(pm.PhasempError, match="target_distance"):
+        pm.Throw(target_distance=-0.4)
+    with pytest.raises(pm.PhasempError, match="unknown field `floor`"):
+        pm.Throw(floor=-1.0)
     with pytest.raises(pm.PhasempError, match="never passes"):
         pm.Throw(position=1.5).aimed_along(synthetic_putt(), RATE, 0.4)
 

@@ -8,8 +8,6 @@ $CARGO_TARGET_DIR or the workspace root.
 
 import json
 import math
-import os
-import pathlib
 import subprocess
 
 import numpy as np
@@ -17,18 +15,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-ROOT = pathlib.Path(__file__).resolve().parents[4]
-
-
-def phasemp_binary():
-    if os.environ.get("PHASEMP_BIN"):
-        return os.environ["PHASEMP_BIN"]
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    for profile in ("release", "debug"):
-        candidate = target / profile / "phasemp"
-        if candidate.exists():
-            return str(candidate)
-    raise FileNotFoundError("build the CLI first: cargo build -p phasemp-cli")
+from cli_binary import ROOT, phasemp_binary
 
 
 def test_joint_states_decode_with_mcap_ros2(tmp_path):

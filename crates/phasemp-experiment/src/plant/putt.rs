@@ -14,8 +14,8 @@ use crate::error::Error;
 use crate::formats;
 use crate::mcap_io::PointTopic;
 use crate::trajectory::Trajectory;
-use biorob_sim::Executed;
 use biorob_sim::golf::{GreenSettings, Putt, PuttResult, track_putt};
+use biorob_sim::{ArmModel, DesiredTrajectory, Executed, Joints, SimError, TrackOptions};
 use phasemp_core::params::Parameterization;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,15 +39,16 @@ impl Signal for PuttResult {
 /// the hole on the line along which the original movement (`mu_0`)
 /// executed by the arm sends the ball.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    Ok(Box::new(build_putting(context)?))
+}
+
+/// [`build`], the plant as its own type (the Python package's
+/// `Putt.from_config` reads its putt).
+pub fn build_putting(context: &PlantContext) -> Result<Putting, Error> {
     let loaded = context.loaded;
     let green: GreenSettings = context.options()?;
     let parts = ArmParts::build(context, Some(("rollout.options.max_roll_time", green.max_roll_time)))?;
     let model = parts.rollout.model().clone();
-    if let Some(golf) = model.golf()
-        && let Err((field, message)) = green.problem(golf.ball.hole_diameter / 2.0)
-    {
-        return Err(loaded.error_at(&format!("rollout.options.{field}"), message).into());
-    }
     let recording = context
         .demo
         .recording
@@ -57,13 +58,80 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
         .collect::<Vec<_>>();
     let target = context.single_target("putt")?;
     let (rate, joint, position) = (context.demo.rate, target.joint, target.position);
-    let putt = Putt::at_crossing(&model, green, &recording, rate, joint, position, target.crossing)
-        .map_err(sim_error("placing the ball"))?;
+    let putt =
+        place(&model, green, &recording, rate, joint, position, target.crossing).map_err(|e| match e {
+            PlaceError::Option { field, message } => {
+                loaded.error_at(&format!("rollout.options.{field}"), message).into()
+            }
+            PlaceError::Sim(e) => sim_error("placing the ball")(e),
+        })?;
     let mut plant = Putting { parts, putt, whole: context.whole };
     let mu0 = context.param.initial_mean();
     let (_, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
     plant.putt = plant.putt.aimed_along(&result);
-    Ok(Box::new(plant))
+    Ok(plant)
+}
+
+/// Why a putt cannot be placed.
+#[derive(Debug, thiserror::Error)]
+pub enum PlaceError {
+    /// An option of the green (`[rollout.options]`) is out of range.
+    #[error("{field}: {message}")]
+    Option {
+        /// The option.
+        field: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The ball cannot be placed (e.g. the joint never crosses the position).
+    #[error("placing the ball: {0}")]
+    Sim(#[from] SimError),
+}
+
+/// The putt the plant plays before it aims: `green` checked against
+/// `model`'s hole, the ball where the putter's face meets it when `joint`
+/// (0-based) passes `position` for the `crossing`-th time in `reference`
+/// (link angles at `rate` Hz), the hole `green.hole_distance` along the
+/// face's normal. The Python package's `Putt` is built by it.
+pub fn place(
+    model: &ArmModel,
+    green: GreenSettings,
+    reference: &[Joints],
+    rate: f64,
+    joint: usize,
+    position: f64,
+    crossing: usize,
+) -> Result<Putt, PlaceError> {
+    if let Some(golf) = model.golf()
+        && let Err((field, message)) = green.problem(golf.ball.hole_diameter / 2.0)
+    {
+        return Err(PlaceError::Option { field, message });
+    }
+    Ok(Putt::at_crossing(model, green, reference, rate, joint, position, crossing)?)
+}
+
+impl Putting {
+    /// The putt it plays: the ball placed and the hole aimed as [`build`]
+    /// does.
+    pub fn putt(&self) -> &Putt {
+        &self.putt
+    }
+
+    /// The arm it putts with.
+    pub fn model(&self) -> &ArmModel {
+        self.parts.rollout.model()
+    }
+
+    /// How the arm tracks its desired trajectories.
+    pub fn track_options(&self) -> &TrackOptions {
+        &self.parts.rollout.settings().track
+    }
+
+    /// The desired trajectory of `theta` the arm tracks; errors name it
+    /// `what`.
+    pub fn desired(&self, theta: &[f64], what: &str) -> Result<DesiredTrajectory, Error> {
+        self.parts.desired(theta, what)
+    }
 }
 
 impl Putting {

@@ -15,8 +15,8 @@ use crate::error::Error;
 use crate::formats;
 use crate::mcap_io::PointTopic;
 use crate::trajectory::Trajectory;
-use biorob_sim::Executed;
 use biorob_sim::throw::{Flight, FlightEnd, Release, Throw, ThrowLayout, ThrowSettings, track_throw};
+use biorob_sim::{ArmModel, DesiredTrajectory, Executed, SimError, TrackOptions};
 use phasemp_core::params::Parameterization;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -99,6 +99,12 @@ pub struct Throwing {
 /// and the target lies `target_distance` along the horizontal direction in
 /// which the original movement (`mu_0`) executed by the arm releases it.
 pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    Ok(Box::new(build_throwing(context)?))
+}
+
+/// [`build`], the plant as its own type (the Python package's
+/// `Throw.from_config` reads its throw).
+pub fn build_throwing(context: &PlantContext) -> Result<Throwing, Error> {
     let loaded = context.loaded;
     let options: ThrowOptions = context.options()?;
     if let Err((key, message)) = options.problem() {
@@ -106,14 +112,8 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     }
     let parts = ArmParts::build(context, None)?;
     let target = context.single_target("throw")?;
-    let settings = ThrowSettings {
-        joint: target.joint,
-        position: target.position,
-        crossing: target.crossing,
-        floor_height: options.floor_height,
-        max_flight_time: options.max_flight_time,
-    };
-    let throw = Throw::new(parts.rollout.model(), settings).map_err(sim_error("setting up the throw"))?;
+    let throw = set_up(parts.rollout.model(), &options, target.joint, target.position, target.crossing)
+        .map_err(sim_error("setting up the throw"))?;
     let mut plant = Throwing { parts, throw, options, whole: context.whole };
     let what = "the original movement (mu_0)";
     let (_, flight) = plant.throw_of(&context.param.initial_mean(), what, true)?;
@@ -126,7 +126,57 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
         return Err(loaded.error_at("target.position", message).into());
     }
     plant.throw = plant.throw.aimed_along(&flight, options.target_distance, options.lateral_offset);
-    Ok(Box::new(plant))
+    Ok(plant)
+}
+
+/// The throw the plant plays before it aims: the ball released when
+/// `joint` (0-based) passes `position` for the `crossing`-th time, onto
+/// the floor of `options` (checked with [`ThrowOptions::problem`] first).
+/// The Python package's `Throw` is built by it.
+pub fn set_up(
+    model: &ArmModel,
+    options: &ThrowOptions,
+    joint: usize,
+    position: f64,
+    crossing: usize,
+) -> Result<Throw, SimError> {
+    let settings = ThrowSettings {
+        joint,
+        position,
+        crossing,
+        floor_height: options.floor_height,
+        max_flight_time: options.max_flight_time,
+    };
+    Throw::new(model, settings)
+}
+
+impl Throwing {
+    /// The throw it plays: the release set up and the target aimed as
+    /// [`build`] does.
+    pub fn throw(&self) -> &Throw {
+        &self.throw
+    }
+
+    /// Its `[rollout.options]`.
+    pub fn options(&self) -> &ThrowOptions {
+        &self.options
+    }
+
+    /// The arm it throws with.
+    pub fn model(&self) -> &ArmModel {
+        self.parts.rollout.model()
+    }
+
+    /// How the arm tracks its desired trajectories.
+    pub fn track_options(&self) -> &TrackOptions {
+        &self.parts.rollout.settings().track
+    }
+
+    /// The desired trajectory of `theta` the arm tracks; errors name it
+    /// `what`.
+    pub fn desired(&self, theta: &[f64], what: &str) -> Result<DesiredTrajectory, Error> {
+        self.parts.desired(theta, what)
+    }
 }
 
 impl Throwing {
