@@ -11,6 +11,9 @@
 //! let registry = Registry::builtin();
 //! assert_eq!(registry.plant_kinds(), ["ideal", "arm", "putt", "throw"]);
 //! assert_eq!(registry.task_kinds(), ["velocity", "putt", "throw"]);
+//! // The arm's plants share the motors' figure, registered once.
+//! let sections: Vec<&str> = registry.figures().iter().map(|f| f.section).collect();
+//! assert_eq!(sections, ["energy", "putt", "throw"]);
 //! ```
 
 use crate::config::LoadedConfig;

@@ -384,3 +384,28 @@ fn assert_figure_holds_the_series(path: &Path, rows: &[Vec<&str>]) {
         assert!(curves.contains(&filled(c)), "no curve of {} points ({name}) in {curves:?}", filled(c));
     }
 }
+
+/// A kind whose figure names a drawing the command does not have: the run
+/// is an error naming it, and publishes nothing.
+#[test]
+fn a_figure_the_command_cannot_draw_is_an_error_naming_it_and_publishes_nothing() {
+    const UNDRAWABLE: PlantKind = PlantKind {
+        name: "lagged",
+        build,
+        columns: &[],
+        figures: &[SectionFigure { section: "lag", figure: Figure::Drawing("spiral") }],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let options = RunOptions {
+        out: dir.path().join("run"),
+        registry: Registry::builtin().with_kind(&UNDRAWABLE),
+        figures: Some(phasemp_cli::figures::draw_run),
+        ..Default::default()
+    };
+    let e =
+        run::start(config(dir.path(), "[rollout.options]\nlag = 3\n"), &options, &mut Silent).unwrap_err();
+    let message = e.to_string();
+    assert!(message.contains("its section \"lag\" asks for the figure \"spiral\""), "{message}");
+    assert!(message.contains("it draws \"energy\", \"green\", \"flight\""), "{message}");
+    assert!(!options.out.exists(), "a failed run publishes no directory");
+}
