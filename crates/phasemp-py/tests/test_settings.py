@@ -93,3 +93,16 @@ def test_warm_start(setup):
     assert accepted_keys(lambda **kw: pm.WarmStart(prim, dt, tgt, **kw)) == set(defaults)
     explicit = pm.WarmStart(prim, dt, tgt, plan_settings=None, mode=None, lam=1.0, **defaults)
     np.testing.assert_array_equal(explicit.ask(), pm.WarmStart(prim, dt, tgt).ask())
+
+
+def test_putt_and_throw_options_are_the_plants_with_the_stubs_defaults():
+    # The keywords are the plants' [rollout.options]; the stubs list them with the defaults the
+    # plants have (what `options` reports of a putt or throw built without any).
+    data = pathlib.Path(__file__).resolve().parents[3] / "data" / "original_trajectory.csv"
+    recording = np.loadtxt(data, delimiter=",", skiprows=1)[:, 1:]
+    for name, build in [("Putt", lambda **kw: pm.Putt(recording, RATE, **kw)), ("Throw", lambda **kw: pm.Throw(**kw))]:
+        defaults = settings_of(name)
+        assert accepted_keys(build) == set(defaults), name
+        assert build().options == defaults, name
+        changed = dict(defaults, **{next(iter(defaults)): 1.25})
+        assert build(**changed).options == changed, name

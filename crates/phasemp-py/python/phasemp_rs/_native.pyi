@@ -306,20 +306,35 @@ class Arm:
         Returns time (n,), link, motor, torque, desired (n, 4) at 480 Hz, rate, and flagged."""
 
 class Putt:
-    """The golf task on the simulated arm (docs/arm.md §5): a ball where the putter's face meets it
-    when `joint` (1-based) crosses `position` in `reference` (link angles (T, 4) at `rate` Hz), a
-    hole `hole_distance` m along the face's normal on a green of Stimpmeter reading `stimpmeter` m."""
+    """The golf task on the simulated arm (docs/arm.md §5), set up by the `putt` plant's code: a
+    ball where the putter's face meets it when `joint` (1-based) passes `position` for the
+    `crossing`-th time in `reference` (link angles (T, 4) at `rate` Hz), a hole `hole_distance` m
+    along the face's normal. `options` are the plant's [rollout.options] (hole_distance,
+    stimpmeter, length, width, max_roll_time), with its defaults."""
 
     def __init__(
         self,
         reference: ArrayLike,
         rate: float,
-        hole_distance: float = 2.0,
-        stimpmeter: float = 3.05,
         joint: int = 1,
         position: float = 0.1,
+        crossing: int = 1,
         model_path: Optional[str] = None,
+        *,
+        hole_distance: float = 2.0,
+        stimpmeter: float = 3.05,
+        length: float = 8.0,
+        width: float = 4.0,
+        max_roll_time: float = 10.0,
     ) -> None: ...
+    @staticmethod
+    def from_config(path: str) -> Tuple["Putt", np.ndarray, float]:
+        """The putt a run of the config `path` plays (its `putt` plant's), the config's original
+        movement (mu_0) as the desired link angles (T, 4) the plant gives the arm, and their rate
+        in Hz."""
+    @property
+    def options(self) -> dict[str, float]:
+        """The green's settings (the plant's [rollout.options])."""
     @property
     def layout(self) -> dict[str, Any]:
         """ball (x, y, z), direction (unit, horizontal), hole (x, y), impact_time, head_speed."""
@@ -335,17 +350,30 @@ class Putt:
 class Throw:
     """The throwing task on the simulated arm (docs/arm.md §6): the ball leaves the club's end
     when `joint` (1-based) passes `position` (its `crossing`-th crossing) and flies onto a floor at
-    `floor_height` m; `aimed_along` places the target."""
+    `floor_height` m; `aimed_along` places the target. Set up by the `throw` plant's code;
+    `options` are its [rollout.options] (target_distance, lateral_offset, floor_height,
+    max_flight_time), with its defaults."""
 
     def __init__(
         self,
         joint: int = 1,
         position: float = 0.1,
         crossing: int = 1,
+        model_path: Optional[str] = None,
+        *,
+        target_distance: float = 0.4,
+        lateral_offset: float = 0.0,
         floor_height: float = -1.0,
         max_flight_time: float = 3.0,
-        model_path: Optional[str] = None,
     ) -> None: ...
+    @staticmethod
+    def from_config(path: str) -> Tuple["Throw", np.ndarray, float]:
+        """The throw a run of the config `path` plays (its `throw` plant's), the config's original
+        movement (mu_0) as the desired link angles (T, 4) the plant gives the arm, and their rate
+        in Hz."""
+    @property
+    def options(self) -> dict[str, float]:
+        """The plant's [rollout.options] of this throw."""
     @property
     def layout(self) -> dict[str, Any]:
         """origin (x, y, z: the release the target is measured from), direction (unit,
@@ -353,9 +381,12 @@ class Throw:
     @property
     def landing_height(self) -> float:
         """The height of the ball's centre when it lands: the floor's plus the ball's radius, m."""
-    def aimed_along(self, q_des: ArrayLike, rate: float, distance: float, lateral: float = 0.0) -> "Throw":
-        """This throw with the target `distance` m along the direction executing q_des releases
-        the ball in, `lateral` m to its left."""
+    def aimed_along(
+        self, q_des: ArrayLike, rate: float, distance: Optional[float] = None, lateral: Optional[float] = None
+    ) -> "Throw":
+        """This throw with the target `distance` m (default: options' target_distance) along the
+        direction executing q_des releases the ball in, `lateral` m (default: lateral_offset) to
+        its left."""
     def launch(
         self, position: Sequence[float], velocity: Sequence[float], beta_distance: float = 2.0
     ) -> dict[str, Any]:
