@@ -14,7 +14,8 @@ and `history.csv`:
   under `--runs DIR` (`DIR/<experiment>/`, e.g. `runs/` after the README's
   commands); without `--runs` they are left as they are, and `--check`
   compares what the goldens cover of them (the first iterations' mean
-  rewards: a golden run is the same run stopped earlier).
+  rewards: a golden run is the same run stopped earlier; the original
+  movement's figures, the same at any length).
 
     python3 scripts/readme_figures.py                 # rewrite the GOLDEN blocks
     python3 scripts/readme_figures.py --runs runs     # and the FULL blocks from runs/
@@ -118,6 +119,50 @@ def v_b_rewards_covered(text, golden):
     return problems
 
 
+THROWS = ["throw_0_3m_multi_phase", "throw_0_3m_uniform_phase", "throw_0_4m_multi_phase", "throw_0_4m_uniform_phase"]
+
+
+def first_policy_reward(source, name):
+    """The reward of mu_0, the policy mean of the first iteration (history.csv)."""
+    with open(source / name / "history.csv", newline="") as f:
+        return float(next(csv.DictReader(f))["policy_mean_reward"])
+
+
+def throw(source):
+    lines = [
+        "| experiment | landing distance to the target, original -> optimized | reward, original -> optimized "
+        "| positive work W, optimized (x original) | movement |",
+        "|---|---|---|---|---|",
+    ]
+    for name in THROWS:
+        s = summary(source, name)
+        t, w = s["throw"], s["energy"]
+        work, ratio = w["optimized"]["positive_work"], w["optimized"]["positive_work"] / w["original"]["positive_work"]
+        lines.append(
+            f"| `{name}` | {t['original']['distance']:.3f} m -> {t['optimized']['distance']:.3f} m "
+            f"| {first_policy_reward(source, name):.3f} -> {s['optimized']['reward']:.3f} "
+            f"| {work:.3f} J (x{ratio:.2f}) | {s['optimized']['duration']:.1f} s |"
+        )
+    return "\n" + "\n".join(lines) + "\n"
+
+
+def throw_covered(text, golden):
+    """The original movement's landing distance and reward of the `throw` block (those of mu_0,
+    the same at any length of run) that differ from the goldens', as messages."""
+    ours, theirs = table(text), table(throw(golden))
+    problems = []
+    for row in theirs[2:]:
+        mine = next((r for r in ours[2:] if r[0] == row[0]), None)
+        if mine is None:
+            problems.append(f"no row {row[0]}")
+            continue
+        for c, what in [(1, "original landing distance"), (2, "original reward")]:
+            have, want = mine[c].split("->")[0].strip(), row[c].split("->")[0].strip()
+            if have != want:
+                problems.append(f"{row[0]}: {what} {have}, the golden run has {want}")
+    return problems
+
+
 def start(source):
     lines = [
         "| Sec. V-A, 2x at 0.1 rad | lambda | joint-1 error | path deviation (rad) | far-speed ratio, joint 1 | duration (s) |",
@@ -156,8 +201,8 @@ def shape(source):
 
 
 GOLDEN = {"v_a": v_a, "start": start, "two_targets": two_targets, "cmaes": cmaes, "shape": shape}
-FULL = {"v_b": v_b, "v_b_rewards": v_b_rewards}
-COVERED = {"v_b_rewards": v_b_rewards_covered}
+FULL = {"v_b": v_b, "v_b_rewards": v_b_rewards, "throw": throw}
+COVERED = {"v_b_rewards": v_b_rewards_covered, "throw": throw_covered}
 
 
 def rewritten(text, golden, runs):

@@ -78,3 +78,13 @@ def test_a_missing_block_fails_the_check(tmp_path):
     readme.write_text(readme.read_text().replace("<!-- figures:shape -->", "<!-- shape -->"))
     out = check(root)
     assert out.returncode == 1 and "no block of shape" in out.stderr, out.stderr
+
+
+def test_an_edited_original_throw_fails_the_check(tmp_path):
+    root = copy_of_the_docs(tmp_path)
+    readme = root / "README.md"
+    text = readme.read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| `throw_0_4m_multi_phase` |"))
+    readme.write_text(text.replace(row, row.replace("| 0.125 m ->", "| 0.126 m ->", 1)))
+    out = check(root)
+    assert out.returncode == 1 and "original landing distance 0.126 m" in out.stderr, out.stderr
