@@ -306,7 +306,11 @@ fn run() -> anyhow::Result<()> {
         Command::Check { config } => {
             // The setup of a run: every check `optimize` makes before its first
             // rollout (the demonstration, the fit, the target, the plant, the plan).
-            let setup = phasemp_experiment::experiment::Setup::new(LoadedConfig::read(&config)?)?;
+            let registry = phasemp_ros2::register(Default::default());
+            let setup = phasemp_experiment::experiment::Setup::with_registry(
+                LoadedConfig::read(&config)?,
+                &registry,
+            )?;
             setup.warnings.iter().for_each(|w| eprintln!("warning: {w}"));
             let demo = std::fs::canonicalize(&setup.demo.path).unwrap_or_else(|_| setup.demo.path.clone());
             let model = setup.plant.model_file().map(|m| m.path.as_path());
@@ -323,7 +327,7 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         force: args.force,
         stop_after: args.stop_after,
         figures: Some(figures::draw_run),
-        registry: Default::default(),
+        registry: phasemp_ros2::register(Default::default()),
     };
     let mut progress = Progress::new(args.quiet);
     let started = std::time::Instant::now();

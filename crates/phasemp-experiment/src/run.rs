@@ -347,6 +347,8 @@ fn continue_run(
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
+    let one_thread = if setup.plant.parallel() { None } else { Some(thread_pool(Some(1), observer)?) };
+    let pool = one_thread.as_ref().unwrap_or(pool);
     observer.start(checkpoint.optimizer.iteration(), total);
     let mut optimizer = checkpoint.optimizer.clone();
     let mut saver = Saver {
@@ -413,6 +415,9 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
     type Error = Error;
 
     fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
+        if let Some(message) = self.setup.plant.fault() {
+            return Err(Error::Plant { what: format!("iteration {}", optimizer.iteration()), message });
+        }
         let mean = optimizer.mean().iter().copied().collect();
         let flags = self.setup.plant.take_flags();
         // Slow iterations (real or simulated rollouts) get a durable checkpoint

@@ -25,6 +25,8 @@ use phasemp_experiment::run::{self, Finished, RunOptions, Silent};
 use phasemp_experiment::trajectory::Trajectory;
 use serde::Deserialize;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
 
 /// `[rollout.options]` of the lagged plant.
 #[derive(Deserialize, Default)]
@@ -305,4 +307,98 @@ fn a_task_that_needs_a_signal_the_plant_does_not_report_is_a_config_error_naming
     );
     assert!(message.contains("rollout.kind = \"ideal\" reports none"), "{message}");
     assert!(matches!(e, Error::Config(_)), "{e:?}");
+}
+
+/// Rollouts in flight, the most there ever were, and those done.
+#[derive(Default)]
+struct InFlight {
+    now: AtomicUsize,
+    most: AtomicUsize,
+    done: AtomicUsize,
+}
+
+/// A plant whose rollouts may not run in parallel (a robot): ideal
+/// tracking that counts its rollouts in flight, and reports a fault once
+/// `fault_after` rollouts are done.
+struct OneAtATime {
+    inner: Lagged,
+    counts: Arc<InFlight>,
+    fault_after: usize,
+}
+
+impl Plant for OneAtATime {
+    fn rollout(&self, theta: &[f64]) -> Measured {
+        let now = self.counts.now.fetch_add(1, SeqCst) + 1;
+        self.counts.most.fetch_max(now, SeqCst);
+        // Long enough for a second thread to start a rollout meanwhile.
+        std::thread::sleep(std::time::Duration::from_millis(3));
+        let measured = self.inner.rollout(theta);
+        self.counts.now.fetch_sub(1, SeqCst);
+        self.counts.done.fetch_add(1, SeqCst);
+        measured
+    }
+
+    fn execute(&self, theta: &[f64], what: &str) -> Result<Execution, Error> {
+        self.inner.execute(theta, what)
+    }
+
+    fn describe(&self, what: &str) -> String {
+        self.inner.describe(what)
+    }
+
+    fn parallel(&self) -> bool {
+        false
+    }
+
+    fn fault(&self) -> Option<String> {
+        let done = self.counts.done.load(SeqCst);
+        (done >= self.fault_after).then(|| format!("the robot went silent after {done} rollouts"))
+    }
+}
+
+fn one_at_a_time(counts: &Arc<InFlight>, fault_after: usize) -> Registry {
+    let counts = counts.clone();
+    Registry::builtin().with_plant("lagged", move |context| {
+        let inner = Lagged {
+            param: context.param.clone(),
+            targets: context.targets.to_vec(),
+            lag: 0,
+            names: context.demo.names().to_vec(),
+            marker: [[0.0; 4]],
+        };
+        Ok(Box::new(OneAtATime { inner, counts: counts.clone(), fault_after }) as Box<dyn Plant>)
+    })
+}
+
+#[test]
+fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault_stops_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let counts = Arc::new(InFlight::default());
+    let registry = one_at_a_time(&counts, usize::MAX);
+    let options =
+        RunOptions { out: dir.path().join("run"), threads: Some(2), registry, ..Default::default() };
+    let Finished::Complete { .. } = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap() else {
+        panic!("the run did not complete");
+    };
+    assert_eq!(counts.most.load(SeqCst), 1, "rollouts overlapped");
+    // 4 iterations of 8 samples and the mean, and mu_0 for the summary.
+    assert_eq!(counts.done.load(SeqCst), 4 * 9 + 1);
+
+    // A fault in the second iteration: the run stops with the plant's
+    // message, the first iteration's checkpoint kept.
+    let counts = Arc::new(InFlight::default());
+    let out = dir.path().join("faulty");
+    let options = RunOptions {
+        out: out.clone(),
+        threads: Some(2),
+        registry: one_at_a_time(&counts, 9 + 3),
+        ..Default::default()
+    };
+    let e = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("iteration 2: the robot went silent after 18 rollouts"), "{e}");
+    // A plant error: the command exits with 1.
+    assert!(matches!(e, Error::Plant { .. }), "{e:?}");
+    assert!(!out.exists());
+    let records = std::fs::read_to_string(run::work_dir(&out).join("records.jsonl")).unwrap();
+    assert_eq!(records.lines().count(), 1, "{records}");
 }

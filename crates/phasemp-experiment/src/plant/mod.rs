@@ -83,6 +83,18 @@ pub trait Plant: Send + Sync {
     fn model_file(&self) -> Option<&ModelFile> {
         None
     }
+
+    /// False for a plant whose rollouts must run one at a time (a robot):
+    /// the run then evaluates them on one thread, in order.
+    fn parallel(&self) -> bool {
+        true
+    }
+
+    /// Why the plant cannot go on (a robot gone silent), once it cannot:
+    /// the run then stops with [`Error::Plant`] before saving the iteration.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A plant's model file and its digest.

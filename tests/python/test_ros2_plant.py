@@ -1,0 +1,273 @@
+"""`rollout.kind = "ros2"` over the wire: `phasemp optimize` drives a fake
+robot (tests/python/fake_robot.py, Eclipse Cyclone DDS through the
+`cyclonedds` package: an independent DDS implementation) through its
+FollowJointTrajectory action and records its joint states.
+
+Every test runs the fake robot and phasemp inside a network namespace of
+their own with only the loopback interface (`unshare -n`, then `lo` up with
+a multicast route), so no DDS traffic leaves the machine; where `unshare -n`
+is not allowed the tests are skipped, never run on the host network.
+
+- A short Sec. V-B-style run (joint 1 through 0.1 rad at half its original
+  velocity): the optimized movement the run reports is what the fake robot
+  published, resampled here with scipy's spline, and its crossing and
+  reward, measured here by docs/method.md §2.5, are the summary's.
+- A trajectory over a speed limit is not sent (the robot counts no goal of
+  it), scores 0 and is counted under `velocity_limit`.
+- A rejected and an aborted goal are failed rollouts counted with the
+  controller's error code; joint states that stop stop the run with exit 1
+  and keep its checkpoint.
+
+Needs: cyclonedds, numpy, scipy, pytest, `ip` and the `phasemp` binary
+($PHASEMP_BIN, or target/{release,debug}/phasemp under $CARGO_TARGET_DIR or
+the workspace root).
+"""
+
+import json
+import math
+import os
+import pathlib
+import shlex
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FAKE_ROBOT = ROOT / "tests" / "python" / "fake_robot.py"
+JOINTS = ["shoulder_yaw", "shoulder", "elbow", "wrist"]
+RATE = 480.0
+
+
+def netns_allowed():
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return False
+    return subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
+
+
+pytestmark = [
+    pytest.mark.skipif(
+        not netns_allowed(),
+        reason="`unshare -n` is not allowed here (it needs root or user namespaces): "
+        "the fake robot runs only inside a network namespace of its own, never on the host network",
+    ),
+]
+
+
+def phasemp_binary():
+    if os.environ.get("PHASEMP_BIN"):
+        return os.environ["PHASEMP_BIN"]
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for profile in ("release", "debug"):
+        candidate = target / profile / "phasemp"
+        if candidate.exists():
+            return str(candidate)
+    raise FileNotFoundError("build the CLI first: cargo build -p phasemp-cli")
+
+
+def write_demo(path, duration=0.6):
+    """Four joints for `duration` s at 480 Hz; joint 1 rises from -0.2 rad
+    to 0.3 rad (through 0.1 rad once), the others move a little."""
+    n = int(round(duration * RATE)) + 1
+    t = np.arange(n) / RATE
+    s = 0.5 * (1 - np.cos(np.pi * t / duration))
+    q = np.column_stack([-0.2 + 0.5 * s, 0.5 + 0.1 * s, 0.6 - 0.1 * s, 0.3 + 0.05 * s])
+    lines = ["time,joint1,joint2,joint3,joint4"] + [",".join(repr(float(v)) for v in [ti, *row]) for ti, row in zip(t, q)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_config(dir, iterations=2, samples=4, options=""):
+    demo = dir / "demo.csv"
+    write_demo(demo)
+    config = dir / "robot.toml"
+    limits = "position_limits = [[-2.0, 2.0], [-2.0, 2.0], [-2.0, 2.0], [-2.0, 2.0]]\n"
+    speeds = "velocity_limits = [5.0, 5.0, 5.0, 5.0]\n"
+    if "velocity_limits" in options:
+        speeds = ""
+    config.write_text(
+        f'[demonstration]\npath = "{demo}"\nresample = 60\n'
+        "[primitive]\nn = 8\n[phase]\nm = 3\n"
+        "[target]\njoint = 1\nposition = 0.1\nratio = 0.5\n"
+        f"[optimizer]\niterations = {iterations}\nsamples = {samples}\nseed = 1\n"
+        '[rollout]\nkind = "ros2"\n[rollout.options]\n'
+        f"joints = {json.dumps(JOINTS)}\nmove_time = 0.3\nsettle_time = 0.1\npoint_rate = 100.0\n"
+        f"{limits}{speeds}joint_state_timeout = 1.0\nserver_timeout = 10.0\n{options}"
+        "[output]\nfigures = false\n"
+    )
+    return config
+
+
+class Ran:
+    """What a run in the namespace left: phasemp's exit code and output,
+    the fake robot's goals and the joint states it published."""
+
+    def __init__(self, dir, code):
+        self.code = code
+        self.stderr = (dir / "phasemp.err").read_text()
+        self.robot = (dir / "robot.err").read_text()
+        log = dir / "goals.jsonl"
+        self.goals = [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
+        states = dir / "states.csv"
+        self.states = np.loadtxt(states, delimiter=",", ndmin=2) if states.stat().st_size else np.zeros((0, 5))
+
+
+def run_in_netns(dir, phasemp_args, robot_args=(), timeout=600):
+    """The fake robot and `phasemp <phasemp_args>` in a network namespace
+    of their own with only loopback (multicast routed to it)."""
+    q = shlex.quote
+    ready = dir / "robot.ready"
+    robot = " ".join(
+        q(str(a))
+        for a in [sys.executable, FAKE_ROBOT, "--joints", *JOINTS, "--start", "-0.1", "0.5", "0.6", "0.3",
+                  "--ready", ready, "--log", dir / "goals.jsonl", "--states-log", dir / "states.csv", *robot_args]
+    )
+    phasemp = " ".join(q(str(a)) for a in [phasemp_binary(), *phasemp_args])
+    script = f"""
+set -e
+ip link set lo up
+ip link set lo multicast on
+ip route add 224.0.0.0/4 dev lo
+{robot} > {q(str(dir / "robot.err"))} 2>&1 &
+robot=$!
+for i in $(seq 1200); do [ -e {q(str(ready))} ] && break; sleep 0.05; done
+set +e
+{phasemp} > {q(str(dir / "phasemp.out"))} 2> {q(str(dir / "phasemp.err"))}
+code=$?
+kill $robot
+wait $robot
+exit $code
+"""
+    env = dict(os.environ, CYCLONEDDS_URI="<General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/></Interfaces><AllowMulticast>true</AllowMulticast></General>")
+    done = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env, timeout=timeout)
+    return Ran(dir, done.returncode)
+
+
+def crossing_report(q, dt, target, beta=10.0):
+    """docs/method.md §2.5 on `q` at step `dt`: the first sample t where the
+    target joint's two sides' signs are not opposite (and differ), the
+    forward-difference velocity of every joint there, and eq. (7)."""
+    j, p = target["joint"] - 1, target["position"]
+    a, b = np.sign(q[:-1, j] - p), np.sign(q[1:, j] - p)
+    t = np.flatnonzero((a * b <= 0) & (q[:-1, j] != q[1:, j]))[0]
+    velocity = (q[t + 1] - q[t]) / dt
+    return velocity, math.exp(-beta * np.linalg.norm(velocity - np.array(target["velocity"])))
+
+
+def read_csv(path):
+    lines = path.read_text().splitlines()
+    return np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+
+
+def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
+    from scipy.interpolate import CubicSpline
+
+    config = write_config(tmp_path)
+    out = tmp_path / "run"
+    ran = run_in_netns(tmp_path, ["optimize", "--config", config, "--out", out, "--quiet"])
+    assert ran.code == 0, ran.stderr + ran.robot
+    summary = json.loads((out / "summary.json").read_text())
+    robot = summary["robot"]
+    # 2 iterations of 4 samples and the mean, each two goals (to the start
+    # pose, then the trajectory); then mu_0 and the optimum executed for the
+    # outputs and mu_0 once more for the summary's initialization.
+    assert robot["rollouts"] == {"executed": 10, "position_limit": 0, "velocity_limit": 0, "rejected": 0,
+                                 "aborted": 0, "failed": 0}, robot
+    assert len(ran.goals) == 2 * (10 + 3) and all(g["accepted"] and g["status"] == 4 for g in ran.goals)
+    # The gripper's own messages (2 % of the robot's) are skipped.
+    assert robot["skipped_joint_states"] > 0
+    # The optimized movement as the run recorded it, and the robot's own
+    # record of the states it published while executing it: the run's
+    # recording runs from a state the robot published to another.
+    executed = read_csv(out / "executed_optimized.csv")
+    n, dt = len(executed), executed[1, 0] - executed[0, 0]
+    duration = (n - 1) * dt
+    stamps, arm = ran.states[:, 0], ran.states[:, 1:]
+    matches = []
+    for goal in ran.goals[1::2]:
+        near = (stamps >= goal["samples"][0][0] - 0.05) & (stamps <= goal["samples"][-1][0] + 0.05)
+        for first in np.flatnonzero(near):
+            ends = np.flatnonzero(np.abs(stamps - (stamps[first] + duration)) < 1e-7)
+            if len(ends):
+                spline = CubicSpline(stamps[first : ends[0] + 1], arm[first : ends[0] + 1], bc_type="natural")
+                grid = stamps[first] + np.arange(n) * dt
+                grid[-1] = stamps[ends[0]]
+                resampled = spline(grid)
+                error = np.abs(executed[:, 1:] - resampled).max()
+                matches.append((error, goal["goal"], resampled))
+    error, goal, resampled = min(matches, key=lambda m: m[0])
+    # The same states resampled the same way: equal to rounding, unless a
+    # state was lost on the way (best effort), which moves the spline a little.
+    assert error < 1e-4, (error, goal)
+    assert goal == 24, "the optimum is executed after mu_0"
+    target = summary["target"]
+    velocity, reward = crossing_report(resampled, dt, target)
+    reported = summary["optimized"]
+    np.testing.assert_allclose(reported["crossing_velocity"], velocity, rtol=1e-3, atol=1e-3)
+    assert abs(reported["reward"] - reward) <= 1e-2 * reward + 1e-6
+
+
+def history_of(out):
+    work = out.parent / (out.name + ".partial")
+    records = work / "records.jsonl"
+    return [json.loads(line) for line in records.read_text().splitlines()]
+
+
+def test_a_trajectory_over_a_speed_limit_is_not_sent_and_is_counted(tmp_path):
+    # The demonstration's peak speed of joint 1 is 0.5 * pi / (2 * 0.6) = 1.31 rad/s:
+    # a limit of 1.0 rad/s refuses every sample and the mean.
+    config = write_config(tmp_path, options="velocity_limits = [1.0, 5.0, 5.0, 5.0]\n")
+    out = tmp_path / "run"
+    ran = run_in_netns(tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"])
+    assert ran.code == 0, ran.stderr + ran.robot
+    assert ran.goals == [], "no goal of a trajectory over its limits reaches the robot"
+    (record,) = history_of(out)
+    assert record["flags"]["velocity_limit"] == 5, record
+    assert record["flags"]["executed"] == 0
+    assert record["report"]["failed"] == 4, record
+
+
+def test_a_rejected_goal_is_a_failed_rollout_counted_as_rejected(tmp_path):
+    config = write_config(tmp_path, iterations=2, samples=2)
+    out = tmp_path / "run"
+    ran = run_in_netns(
+        tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"], ["--mode", "reject"]
+    )
+    assert ran.code == 0, ran.stderr + ran.robot
+    (record,) = history_of(out)
+    assert record["flags"]["rejected"] == 3, record
+    assert [g["accepted"] for g in ran.goals] == [False] * 3, "each rollout stops at its first rejected goal"
+
+
+def test_an_aborted_goal_is_a_failed_rollout_with_the_controllers_error_code(tmp_path):
+    config = write_config(tmp_path, iterations=2, samples=2)
+    out = tmp_path / "run"
+    ran = run_in_netns(
+        tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"], ["--mode", "abort"]
+    )
+    assert ran.code == 0, ran.stderr + ran.robot
+    (record,) = history_of(out)
+    assert record["flags"]["aborted"] == 3, record
+    assert record["flags"]["error_code -4 PATH_TOLERANCE_VIOLATED"] == 3, record
+    assert all(g["status"] == 6 and g["error_code"] == -4 for g in ran.goals)
+
+
+def test_joint_states_that_stop_stop_the_run_with_exit_1_and_keep_its_checkpoint(tmp_path):
+    # Silent from the 7th goal on: the first goal of the second iteration
+    # (each of the first iteration's 3 rollouts is 2 goals).
+    config = write_config(tmp_path, iterations=3, samples=2)
+    out = tmp_path / "run"
+    ran = run_in_netns(
+        tmp_path,
+        ["optimize", "--config", config, "--out", out, "--quiet"],
+        ["--mode", "silent", "--silent-after", "7"],
+    )
+    assert ran.code == 1, ran.stderr
+    assert "no joint states with the joints shoulder_yaw, shoulder, elbow, wrist on /joint_states for 1 s" in ran.stderr
+    assert not out.exists()
+    assert len(history_of(out)) == 1, "the first iteration's record is kept"
+    assert "iteration 2: " in ran.stderr, ran.stderr
+    # The second iteration's first rollout (goals 7 and 8) found the robot
+    # silent; the rest of the iteration sends nothing.
+    assert len(ran.goals) == 8, ran.goals
