@@ -206,6 +206,16 @@ def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
     reported = summary["optimized"]
     np.testing.assert_allclose(reported["crossing_velocity"], velocity, rtol=1e-3, atol=1e-3)
     assert abs(reported["reward"] - reward) <= 1e-2 * reward + 1e-6
+    # The goal file for the robot is the optimum's goal as it was sent: the
+    # robot's joint names, a point every 1/point_rate s, the same floats.
+    import yaml
+
+    sent = yaml.safe_load((out / "goal.yaml").read_text())["trajectory"]
+    assert sent["joint_names"] == JOINTS
+    times = [p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in sent["points"]]
+    np.testing.assert_allclose(times[:-1], np.arange(len(times) - 1) / 100.0, atol=1e-9)
+    optimum = next(g for g in ran.goals if g["goal"] == goal)
+    assert [p["positions"] for p in sent["points"]] == [s[1:] for s in optimum["points"]], "not the goal sent"
 
 
 def history_of(out):

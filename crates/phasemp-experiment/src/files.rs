@@ -8,6 +8,10 @@ pub const HISTORY: &str = "history.csv";
 pub const ORIGINAL: &str = "original";
 /// The optimized trajectory decompressed to the robot rate.
 pub const OPTIMIZED: &str = "optimized";
+/// The optimized movement as the robot takes it: `goal.mcap` (one
+/// `trajectory_msgs/msg/JointTrajectory`) and `goal.yaml` (the goal of
+/// `ros2 action send_goal`), see [`crate::goal`].
+pub const GOAL: &str = "goal";
 /// Phase before and after, `curve,time,z`.
 pub const PHASE: &str = "phase.csv";
 /// Executing plants: the optimized trajectory as the plant executed it

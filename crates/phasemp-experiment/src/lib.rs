@@ -42,6 +42,7 @@ pub mod error;
 pub mod experiment;
 pub mod files;
 pub mod formats;
+pub mod goal;
 pub mod input;
 pub mod mcap_io;
 pub mod mode;

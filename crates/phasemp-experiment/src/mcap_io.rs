@@ -81,7 +81,7 @@ pub struct JointState {
 /// CDR (XCDR1, little endian) as ROS 2 writes it: a 4-byte encapsulation
 /// header, then each primitive aligned to its size relative to the end of
 /// that header; strings carry their length including the NUL terminator.
-mod cdr {
+pub(crate) mod cdr {
     pub struct Writer {
         pub buf: Vec<u8>,
     }
@@ -925,10 +925,35 @@ fn write_options() -> mcap::WriteOptions {
 }
 
 fn write_to<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> std::io::Result<()> {
-    write_records(w, topics, points).map_err(|e| match e {
+    write_records(w, topics, points).map_err(io_error)
+}
+
+fn io_error(e: mcap::McapError) -> std::io::Error {
+    match e {
         mcap::McapError::Io(e) => e,
         e => std::io::Error::other(e),
-    })
+    }
+}
+
+/// Writes one CDR `message` on `topic` at log time 0 into `w`, its schema
+/// `(name, ros2msg text)`, as phasemp writes every MCAP file.
+pub(crate) fn write_one_message<W: Write + Seek>(
+    w: W,
+    topic: &str,
+    (name, text): (&str, &str),
+    message: &[u8],
+) -> std::io::Result<()> {
+    let write = || -> mcap::McapResult<()> {
+        let mut writer = mcap::Writer::with_options(w, write_options())?;
+        let schema = writer.add_schema(name, "ros2msg", text.as_bytes())?;
+        let channel = writer.add_channel(schema, topic, "cdr", &BTreeMap::new())?;
+        let header =
+            mcap::records::MessageHeader { channel_id: channel, sequence: 0, log_time: 0, publish_time: 0 };
+        writer.write_to_known_channel(&header, message)?;
+        writer.finish()?;
+        Ok(())
+    };
+    write().map_err(io_error)
 }
 
 fn write_records<W: Write + Seek>(w: W, topics: &[Topic], points: &[PointTopic]) -> mcap::McapResult<()> {

@@ -17,6 +17,7 @@ use crate::error::{Error, core};
 use crate::experiment::Setup;
 use crate::files::{self, CONFIG};
 use crate::formats;
+use crate::goal::{self, Points};
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
 use crate::plant::{Execution, Extension};
@@ -531,6 +532,7 @@ fn write_outputs(
         warnings.extend(extension.write(&finished, work)?);
         columns.extend(extension.history(&iterations));
     }
+    write_goal(setup, &optimized, dt, &names, work, durability)?;
     let robot = decompress(&Sampled { dt, positions: optimized }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
     let optimized = Trajectory::at_rate(names, robot, demo.rate);
@@ -567,6 +569,27 @@ fn write_outputs(
     );
     written?;
     summary
+}
+
+/// Writes `goal.{mcap,yaml}` into `work`: the optimized trajectory
+/// `desired` (at step `dt`, of the recording's joints `names`) in the form
+/// the plant sends movements to its robot.
+fn write_goal(
+    setup: &Setup,
+    desired: &nalgebra::DMatrix<f64>,
+    dt: f64,
+    names: &[String],
+    work: &Path,
+    durability: Durability,
+) -> Result<(), Error> {
+    let form = setup.plant.goal_form();
+    let points = match form.rate {
+        Some(rate) => Points::sampled(desired, dt, rate),
+        None => Points::at_samples(desired, dt),
+    };
+    let points = points.map_err(core("the goal's points"))?;
+    let names = form.joint_names.as_deref().unwrap_or(names);
+    Ok(goal::write(work, files::GOAL, names, &points, durability)?)
 }
 
 /// Writes the recording's copies `original.{csv,mcap}` into `work` at a

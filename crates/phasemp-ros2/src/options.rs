@@ -144,6 +144,13 @@ impl Ros2Options {
         positive("move_time", self.move_time)?;
         at_least_zero("settle_time", self.settle_time)?;
         positive("point_rate", self.point_rate)?;
+        if self.point_rate > MAX_POINT_RATE {
+            let message = format!(
+                "is {} points/s, expected at most {MAX_POINT_RATE} (a trajectory controller's update rate)",
+                self.point_rate
+            );
+            return Err(bad("point_rate", message));
+        }
         positive("joint_state_timeout", self.joint_state_timeout)?;
         positive("server_timeout", self.server_timeout)?;
         let limits = crate::safety::Limits::new(&self.position_limits, &self.velocity_limits, joints.len())?;
@@ -162,6 +169,12 @@ impl Ros2Options {
         })
     }
 }
+
+/// The most trajectory points a second: a JointTrajectoryController
+/// samples its goal at its update rate, 100 Hz-1 kHz on real arms, so
+/// more points carry nothing, and the count of a goal's points stays
+/// bounded by the movement's duration.
+const MAX_POINT_RATE: f64 = 10_000.0;
 
 /// An absolute ROS name: `/` then segments of letters, digits and `_`.
 fn check_name(key: &str, name: &str) -> Result<(), OptionsError> {

@@ -12,7 +12,9 @@ use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::mode::AnyParam;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
-use phasemp_experiment::plant::{Execution, Extension, Failure, Flags, Measured, Plant, PlantContext};
+use phasemp_experiment::plant::{
+    Execution, Extension, Failure, Flags, GoalForm, Measured, Plant, PlantContext,
+};
 use phasemp_experiment::trajectory::Trajectory;
 use std::sync::Mutex;
 
@@ -198,6 +200,10 @@ impl Plant for Ros2Plant {
 
     fn parallel(&self) -> bool {
         false
+    }
+
+    fn goal_form(&self) -> GoalForm {
+        GoalForm { joint_names: Some(self.settings.joints.clone()), rate: Some(self.settings.point_rate) }
     }
 
     fn fault(&self) -> Option<String> {

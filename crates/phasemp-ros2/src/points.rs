@@ -1,65 +1,24 @@
-//! The trajectory as the robot gets it (points with positions and
-//! velocities at a chosen rate), and the movement as the robot reports it
+//! The move to the start pose, and the movement as the robot reports it
 //! (joint states by `header.stamp`, resampled to a regular grid).
 
 use crate::msg::JointState;
 use nalgebra::DMatrix;
 use phasemp_core::spline::{NaturalCubicSpline, SplineError};
+pub use phasemp_experiment::goal::Points;
 
-/// Trajectory points: positions and velocities at times from the start.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Points {
-    /// Seconds from the start, increasing.
-    pub times: Vec<f64>,
-    /// Positions, rad, one row a point.
-    pub positions: DMatrix<f64>,
-    /// Velocities, rad/s, one row a point.
-    pub velocities: DMatrix<f64>,
-}
-
-impl Points {
-    /// `desired` (`T x D` at step `dt`) at `rate` points a second: the
-    /// natural cubic spline through its samples (docs/method.md §2.6) and
-    /// its derivative at `k / rate` for every such time before the end,
-    /// and at the end.
-    pub fn sampled(desired: &DMatrix<f64>, dt: f64, rate: f64) -> Result<Self, SplineError> {
-        let end = (desired.nrows().max(1) - 1) as f64 * dt;
-        let mut times: Vec<f64> = (0..).map(|k| k as f64 / rate).take_while(|t| *t < end - 1e-9).collect();
-        times.push(end);
-        Self::on_spline(desired, dt, times)
-    }
-
-    /// `desired` at its own samples, with the spline's velocities there.
-    pub fn at_samples(desired: &DMatrix<f64>, dt: f64) -> Result<Self, SplineError> {
-        let times = (0..desired.nrows()).map(|i| i as f64 * dt).collect();
-        Self::on_spline(desired, dt, times)
-    }
-
-    fn on_spline(desired: &DMatrix<f64>, dt: f64, times: Vec<f64>) -> Result<Self, SplineError> {
-        let knots: Vec<f64> = (0..desired.nrows()).map(|i| i as f64 * dt).collect();
-        let spline = NaturalCubicSpline::new(&knots, desired)?;
-        Ok(Self { positions: spline.eval(&times)?, velocities: spline.derivative(&times)?, times })
-    }
-
-    /// The move from `from` to `to` in `duration` seconds as a trajectory
-    /// controller interpolates one point from rest to rest (a cubic with
-    /// zero end velocities, its peak speed `1.5 |to - from| / duration` at
-    /// the middle), at `samples` equally spaced times.
-    pub fn rest_to_rest(from: &[f64], to: &[f64], duration: f64, samples: usize) -> Self {
-        let times: Vec<f64> = (0..samples).map(|k| duration * k as f64 / (samples - 1) as f64).collect();
-        let position = |s: f64, j: usize| from[j] + (to[j] - from[j]) * s * s * (3.0 - 2.0 * s);
-        let velocity = |s: f64, j: usize| (to[j] - from[j]) * 6.0 * s * (1.0 - s) / duration;
-        let s = |k: usize| times[k] / duration;
-        Self {
-            positions: DMatrix::from_fn(samples, from.len(), |k, j| position(s(k), j)),
-            velocities: DMatrix::from_fn(samples, from.len(), |k, j| velocity(s(k), j)),
-            times,
-        }
-    }
-
-    /// The duration, s.
-    pub fn duration(&self) -> f64 {
-        self.times.last().copied().unwrap_or(0.0)
+/// The move from `from` to `to` in `duration` seconds as a trajectory
+/// controller interpolates one point from rest to rest (a cubic with
+/// zero end velocities, its peak speed `1.5 |to - from| / duration` at
+/// the middle), at `samples` equally spaced times.
+pub fn rest_to_rest(from: &[f64], to: &[f64], duration: f64, samples: usize) -> Points {
+    let times: Vec<f64> = (0..samples).map(|k| duration * k as f64 / (samples - 1) as f64).collect();
+    let position = |s: f64, j: usize| from[j] + (to[j] - from[j]) * s * s * (3.0 - 2.0 * s);
+    let velocity = |s: f64, j: usize| (to[j] - from[j]) * 6.0 * s * (1.0 - s) / duration;
+    let s = |k: usize| times[k] / duration;
+    Points {
+        positions: DMatrix::from_fn(samples, from.len(), |k, j| position(s(k), j)),
+        velocities: DMatrix::from_fn(samples, from.len(), |k, j| velocity(s(k), j)),
+        times,
     }
 }
 

@@ -148,7 +148,7 @@ impl Robot {
             Ok((!r.is_empty()).then_some(()))
         })?;
         let here = scratch.last().map(<[f64]>::to_vec).expect("waited for a joint state");
-        let to_start = Points::rest_to_rest(&here, &start, self.settings.move_time, 33);
+        let to_start = crate::points::rest_to_rest(&here, &start, self.settings.move_time, 33);
         self.settings.limits.check(&to_start, &self.settings.joints, "the move to the start pose")?;
         let stop = Points {
             times: vec![self.settings.move_time],

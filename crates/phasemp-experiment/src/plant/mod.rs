@@ -95,6 +95,23 @@ pub trait Plant: Send + Sync {
     fn fault(&self) -> Option<String> {
         None
     }
+
+    /// How the plant sends a movement to its robot, for the run's goal
+    /// files ([`crate::goal`]): the robot's joint names and the points'
+    /// rate. By default the recording's joint names and the trajectory's
+    /// own samples.
+    fn goal_form(&self) -> GoalForm {
+        GoalForm::default()
+    }
+}
+
+/// The joint names and the rate of the points a plant sends a robot.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GoalForm {
+    /// The robot's names of the trajectory's joints; `None`: the recording's.
+    pub joint_names: Option<Vec<String>>,
+    /// Points a second; `None`: one point per sample of the trajectory.
+    pub rate: Option<f64>,
 }
 
 /// A plant's model file and its digest.

@@ -40,6 +40,7 @@ fn each_bad_value_is_an_error_naming_its_key() {
         (|o| o.move_time = 0.0, "move_time", "is 0, expected > 0"),
         (|o| o.settle_time = -1.0, "settle_time", "is -1, expected >= 0"),
         (|o| o.point_rate = f64::NAN, "point_rate", "expected > 0"),
+        (|o| o.point_rate = 1e12, "point_rate", "expected at most 10000"),
         (|o| o.joint_state_timeout = 0.0, "joint_state_timeout", "expected > 0"),
         (|o| o.server_timeout = -2.0, "server_timeout", "expected > 0"),
         (|o| o.position_limits.pop().map(drop).unwrap(), "position_limits", "has 1 [lower, upper] pairs"),

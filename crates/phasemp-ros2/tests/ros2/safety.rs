@@ -2,7 +2,7 @@
 //! position, and the rest-to-rest move to the start pose.
 
 use crate::helpers::names;
-use phasemp_ros2::points::Points;
+use phasemp_ros2::points::{Points, rest_to_rest};
 use phasemp_ros2::safety::{Bound, Limits};
 
 /// `q_j(t) = A_j sin(w t)` at step `dt` over one period.
@@ -53,7 +53,7 @@ fn a_non_finite_point_leaves_every_limit() {
 #[test]
 fn the_move_to_the_start_pose_peaks_at_one_and_a_half_times_its_mean_speed_in_the_middle() {
     let (from, to, duration) = ([0.0, 1.0], [0.6, 0.4], 2.0);
-    let m = Points::rest_to_rest(&from, &to, duration, 101);
+    let m = rest_to_rest(&from, &to, duration, 101);
     for j in 0..2 {
         assert!((m.positions[(0, j)] - from[j]).abs() < 1e-15);
         assert!((m.positions[(100, j)] - to[j]).abs() < 1e-15);
