@@ -17,6 +17,7 @@ use crate::error::{Error, core};
 use crate::experiment::Setup;
 use crate::files::{self, CONFIG};
 use crate::formats;
+use crate::goal::{self, Points};
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
 use crate::plant::{Execution, Extension, SectionFigure};
@@ -350,6 +351,8 @@ fn continue_run(
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
     let stop = options.stop_after.unwrap_or(total).min(total);
+    let one_thread = if setup.plant.parallel() { None } else { Some(thread_pool(Some(1), observer)?) };
+    let pool = one_thread.as_ref().unwrap_or(pool);
     observer.start(checkpoint.optimizer.iteration(), total);
     let mut optimizer = checkpoint.optimizer.clone();
     let mut saver = Saver {
@@ -416,6 +419,9 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
     type Error = Error;
 
     fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
+        if let Some(message) = self.setup.plant.fault() {
+            return Err(Error::Plant { what: format!("iteration {}", optimizer.iteration()), message });
+        }
         let mean = optimizer.mean().iter().copied().collect();
         let flags = self.setup.plant.take_flags();
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
@@ -529,6 +535,7 @@ fn write_outputs(
         warnings.extend(extension.write(&finished, work)?);
         columns.extend(extension.history(&iterations));
     }
+    write_goal(setup, &optimized, dt, &names, work, durability)?;
     let robot = decompress(&Sampled { dt, positions: optimized }, demo.rate)
         .map_err(core("decompressing the optimized trajectory"))?;
     let optimized = Trajectory::at_rate(names, robot, demo.rate);
@@ -566,6 +573,27 @@ fn write_outputs(
     );
     written?;
     summary
+}
+
+/// Writes `goal.{mcap,yaml}` into `work`: the optimized trajectory
+/// `desired` (at step `dt`, of the recording's joints `names`) in the form
+/// the plant sends movements to its robot.
+fn write_goal(
+    setup: &Setup,
+    desired: &nalgebra::DMatrix<f64>,
+    dt: f64,
+    names: &[String],
+    work: &Path,
+    durability: Durability,
+) -> Result<(), Error> {
+    let form = setup.plant.goal_form();
+    let points = match form.rate {
+        Some(rate) => Points::sampled(desired, dt, rate),
+        None => Points::at_samples(desired, dt),
+    };
+    let points = points.map_err(core("the goal's points"))?;
+    let names = form.joint_names.as_deref().unwrap_or(names);
+    Ok(goal::write(work, files::GOAL, names, &points, durability)?)
 }
 
 /// Writes the recording's copies `original.{csv,mcap}` into `work` at a

@@ -85,6 +85,35 @@ pub trait Plant: Send + Sync {
     fn model_file(&self) -> Option<&ModelFile> {
         None
     }
+
+    /// False for a plant whose rollouts must run one at a time (a robot):
+    /// the run then evaluates them on one thread, in order.
+    fn parallel(&self) -> bool {
+        true
+    }
+
+    /// Why the plant cannot go on (a robot gone silent), once it cannot:
+    /// the run then stops with [`Error::Plant`] before saving the iteration.
+    fn fault(&self) -> Option<String> {
+        None
+    }
+
+    /// How the plant sends a movement to its robot, for the run's goal
+    /// files ([`crate::goal`]): the robot's joint names and the points'
+    /// rate. By default the recording's joint names and the trajectory's
+    /// own samples.
+    fn goal_form(&self) -> GoalForm {
+        GoalForm::default()
+    }
+}
+
+/// The joint names and the rate of the points a plant sends a robot.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GoalForm {
+    /// The robot's names of the trajectory's joints; `None`: the recording's.
+    pub joint_names: Option<Vec<String>>,
+    /// Points a second; `None`: one point per sample of the trajectory.
+    pub rate: Option<f64>,
 }
 
 /// A plant's model file and its digest.
