@@ -138,7 +138,9 @@ def test_every_mcap_an_arm_run_writes_decodes_and_matches_its_csv(tmp_path):
     out = tmp_path / "run"
     subprocess.run([phasemp_binary(), "optimize", "--config", str(config), "--out", str(out), "--quiet"], check=True)
     mcaps = sorted(p.name for p in out.glob("*.mcap"))
-    assert mcaps == ["executed_initial.mcap", "executed_optimized.mcap", "optimized.mcap", "original.mcap"]
+    # goal.mcap holds the optimum as a JointTrajectory (tests/python/test_goal_files.py).
+    assert mcaps == ["executed_initial.mcap", "executed_optimized.mcap", "goal.mcap", "optimized.mcap", "original.mcap"]
+    mcaps.remove("goal.mcap")
     for name in mcaps:
         by_topic = decode(out / name)
         names, rows = read_csv(out / name.replace(".mcap", ".csv"))
