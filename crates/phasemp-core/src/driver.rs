@@ -64,6 +64,10 @@ pub struct IterationReport {
     /// (`None`: not crossed, or an evaluator that reports no crossings).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mean_crossings: Vec<Option<Crossing>>,
+    /// The policy mean's rollout succeeded by the task's own test
+    /// ([`Outcome::succeeded`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mean_succeeded: bool,
 }
 
 /// Evaluates every row of `thetas`, in parallel on the current rayon pool.
@@ -225,6 +229,7 @@ pub fn step<O: AskTell, E: Evaluator + ?Sized>(
         no_crossing: count(|s| *s == Status::NoCrossing),
         non_finite: count(|s| *s == Status::NonFinite),
         failed: count(|s| matches!(s, Status::Failed(_))),
+        mean_succeeded: mean_outcome.succeeded,
         mean_crossings: mean_outcome.crossings(),
     })
 }

@@ -35,6 +35,11 @@ pub struct Outcome {
     /// in order; empty for one.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub later_crossings: Vec<Option<Crossing>>,
+    /// The task's own test of success passed (e.g. every target met within
+    /// a tolerance); evaluators without one leave it `false`. A run may
+    /// stop once its policy mean succeeds (`optimizer.stop`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub succeeded: bool,
 }
 
 impl Outcome {
@@ -60,12 +65,12 @@ impl Outcome {
         };
         let later_crossings = if crossings.len() > 1 { crossings.split_off(1) } else { Vec::new() };
         let crossing = crossings.into_iter().next().flatten();
-        Self { reward, status, crossing, later_crossings }
+        Self { reward, status, crossing, later_crossings, succeeded: false }
     }
 
     /// The outcome of a rollout without a crossing: `reward` 0 and `status`.
     pub fn uncrossed(status: Status) -> Self {
-        Self { reward: 0.0, status, crossing: None, later_crossings: Vec::new() }
+        Self { reward: 0.0, status, crossing: None, later_crossings: Vec::new(), succeeded: false }
     }
 
     /// The outcome of a rollout whose movement overflowed before any crossing.
@@ -81,7 +86,13 @@ impl Outcome {
     /// A rewarded outcome without a crossing, as evaluators of a reward
     /// other than the crossing velocity's give it.
     pub fn rewarded(reward: f64) -> Self {
-        Self { reward, status: Status::Crossed, crossing: None, later_crossings: Vec::new() }
+        Self {
+            reward,
+            status: Status::Crossed,
+            crossing: None,
+            later_crossings: Vec::new(),
+            succeeded: false,
+        }
     }
 
     /// The crossing of every target, in order: `crossing`, then

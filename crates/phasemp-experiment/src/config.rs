@@ -455,6 +455,61 @@ pub struct OptimizerConfig {
     /// config at their defaults.
     #[serde(skip_serializing_if = "CmaesConfig::is_default")]
     pub cmaes: CmaesConfig,
+    /// `[optimizer.stop]`: end the run once the task says its policy mean
+    /// succeeded in enough consecutive iterations. Not written to a run's
+    /// config at its default (never stop early).
+    #[serde(skip_serializing_if = "StopConfig::is_default")]
+    pub stop: StopConfig,
+}
+
+/// `[optimizer.stop]` (docs/method.md §4.5): a run ends before
+/// `optimizer.iterations` once the policy mean's rollout succeeded in
+/// `consecutive` iterations in a row. What success is, the task says: the
+/// putt's is a holed ball; the velocity task's is every target's crossing
+/// velocity within `target_error` of it (relative, at the target's joint);
+/// a task without a test of success never stops a run early.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StopConfig {
+    /// Consecutive successful policy means that end the run; 0 (default)
+    /// never ends it early.
+    pub consecutive: usize,
+    /// Velocity tasks: the largest relative error `|v_j - v*_j| / |v*_j|`
+    /// of every target that counts as success. Default 0.01.
+    pub target_error: f64,
+}
+
+impl Default for StopConfig {
+    fn default() -> Self {
+        Self { consecutive: 0, target_error: 0.01 }
+    }
+}
+
+impl StopConfig {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Whether the rule ends runs early at all.
+    pub fn enabled(&self) -> bool {
+        self.consecutive > 0
+    }
+
+    /// The first setting out of range: its key under `optimizer.stop` and
+    /// what is wrong.
+    pub fn check(&self, iterations: usize) -> Result<(), (&'static str, String)> {
+        if self.consecutive > iterations.max(1) {
+            let message = format!(
+                "is {}, expected at most optimizer.iterations ({iterations}): the run would never stop early",
+                self.consecutive
+            );
+            return Err(("consecutive", message));
+        }
+        if !(self.target_error.is_finite() && self.target_error > 0.0) {
+            return Err(("target_error", format!("is {}, expected a finite number > 0", self.target_error)));
+        }
+        Ok(())
+    }
 }
 
 /// `[optimizer.cmaes]` (`method = "cmaes"`): the population is
@@ -494,6 +549,7 @@ impl Default for OptimizerConfig {
             min_variance: 0.0,
             method: Method::Rwr,
             cmaes: CmaesConfig::default(),
+            stop: StopConfig::default(),
         }
     }
 }
@@ -981,6 +1037,9 @@ impl LoadedConfig {
             )?;
         }
         self.positive("optimizer.cmaes.sigma", o.cmaes.sigma)?;
+        if let Err((key, message)) = o.stop.check(o.iterations) {
+            return Err(self.error_at(&format!("optimizer.stop.{key}"), message));
+        }
         if o.method == Method::Cmaes {
             self.check_cmaes()?;
         }

@@ -315,7 +315,7 @@ impl Setup {
 /// A run's rollouts: `theta` executed by the plant, rewarded by the task.
 impl Evaluator for Setup {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
-        self.task.score(self.plant.rollout(theta))
+        self.task.outcome(self.plant.rollout(theta))
     }
 }
 
@@ -329,7 +329,7 @@ impl Setup {
     /// errors name it `what`.
     pub fn execute(&self, theta: &[f64], what: &str) -> Result<Scored, Error> {
         let execution = self.plant.execute(theta, what)?;
-        let outcome = self.task.score(execution.measured.clone());
+        let outcome = self.task.outcome(execution.measured.clone());
         Ok(Scored { execution, outcome })
     }
 }

@@ -49,6 +49,7 @@ pub mod plant;
 pub mod registry;
 pub mod run;
 pub mod rundir;
+pub mod stop;
 pub mod summary;
 pub mod sweep;
 pub mod task;

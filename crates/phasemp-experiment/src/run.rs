@@ -346,8 +346,13 @@ fn continue_run(
     (lock, syncer): (rundir::Lock, Syncer),
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
-    let stop = options.stop_after.unwrap_or(total).min(total);
-    observer.start(checkpoint.optimizer.iteration(), total);
+    let rule = &setup.loaded.config.optimizer.stop;
+    // A run the rule has ended (killed before its outputs were written)
+    // runs no further iteration.
+    let solved = crate::stop::reached(rule, &checkpoint.records);
+    let done = checkpoint.optimizer.iteration();
+    let stop = if solved { done } else { options.stop_after.unwrap_or(total).min(total) };
+    observer.start(done, total);
     let mut optimizer = checkpoint.optimizer.clone();
     let mut saver = Saver {
         setup,
@@ -357,6 +362,7 @@ fn continue_run(
         synced: std::time::Instant::now(),
         saved: std::time::Instant::now(),
         observer: &mut *observer,
+        rule: rule.clone(),
         header: checkpoint,
     };
     let outputs = Durability::Background(&syncer);
@@ -364,9 +370,11 @@ fn continue_run(
         // The recording's copies depend on nothing the optimizer does: a
         // run that will finish writes them meanwhile, on a thread that
         // only takes the cores the rollouts leave idle.
-        let recording = (stop == total).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
+        let recording =
+            (stop == total || solved).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
+        let rule = crate::stop::Rule::new(&saver.rule, &saver.header.records);
         let optimized = pool
-            .install(|| Executor::new(setup).checkpoint(&mut saver).run(&mut optimizer, stop))
+            .install(|| Executor::new(setup).checkpoint(&mut saver).observer(rule).run(&mut optimizer, stop))
             .map_err(|e| match e {
                 ExecutorError::Optimizer(e) => core("running the optimizer")(e),
                 ExecutorError::Checkpoint(e) => e,
@@ -377,13 +385,18 @@ fn continue_run(
     let checkpoint = Checkpoint { optimizer, ..saver.header };
     observer.finish();
     let done = checkpoint.optimizer.iteration();
-    if done < total {
+    let solved = crate::stop::reached(rule, &checkpoint.records);
+    if done < total && !solved {
         // Stopped between two checkpoints: save where it stopped.
         checkpoint.write(work, Durability::Synced)?;
         syncer.finish()?;
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
-    recording.expect("a run that finishes writes the recording's copies")?;
+    match recording {
+        Some(written) => written?,
+        // The rule ended a run that `stop_after` would have paused.
+        None => write_recording(setup, work, outputs)?,
+    }
     let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options.figures, outputs))?;
     // Published only once every output is on disk: until then, a crash
     // leaves the working directory, and resuming it writes them again.
@@ -404,6 +417,8 @@ struct Saver<'a> {
     synced: std::time::Instant,
     saved: std::time::Instant,
     observer: &'a mut dyn Observer,
+    /// `optimizer.stop`: the iteration that ends the run is saved durably.
+    rule: crate::config::StopConfig,
     /// The checkpoint; its optimizer is the one the run started (or
     /// resumed) with: each save writes the executor's.
     header: Checkpoint,
@@ -418,7 +433,9 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts, a fraction of a millisecond) a
         // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.
-        let last = optimizer.iteration() == self.stop;
+        let streak = if report.mean_succeeded { crate::stop::streak(&self.header.records) + 1 } else { 0 };
+        let ends = self.rule.enabled() && streak >= self.rule.consecutive;
+        let last = optimizer.iteration() == self.stop || ends;
         let save = if last || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {

@@ -73,6 +73,10 @@ pub struct Summary {
     /// How the initial policy mean was chosen (`optimizer.init`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initialization: Option<Initialization>,
+    /// `optimizer.stop`, when it is on: whether it ended the run, and
+    /// when the policy mean first succeeded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop: Option<crate::stop::StopSummary>,
     /// The sections the plant and the task add
     /// ([`Extension::summary`](crate::plant::Extension::summary)),
     /// by key, in their order.
@@ -470,10 +474,21 @@ pub fn build(
         measured_on: Some(measured_on),
         executed_initial,
         initialization: Some(initialization(setup, checkpoint)),
+        stop: stop_summary(setup, checkpoint),
         sections,
         warnings: setup.warnings.clone(),
         degenerate: degenerate(setup, &executions.initial.outcome, &checkpoint.records),
     })
+}
+
+/// The `stop` section of a run with `optimizer.stop` on.
+fn stop_summary(setup: &Setup, checkpoint: &Checkpoint) -> Option<crate::stop::StopSummary> {
+    let o = &setup.loaded.config.optimizer;
+    let warm = checkpoint.warm_start.as_ref().map_or(0, |w| w.result.rollouts);
+    let iterations = crate::stop::Iterations { asked: o.iterations, samples: o.samples, warm };
+    o.stop
+        .enabled()
+        .then(|| crate::stop::StopSummary::of(&o.stop, setup.task.success(), &checkpoint.records, iterations))
 }
 
 /// Target `index` of the run as the summary describes it.

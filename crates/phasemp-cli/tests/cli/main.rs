@@ -765,6 +765,7 @@ mod golden;
 mod putt;
 mod recordings;
 mod rundirs;
+mod stop;
 mod sweep;
 mod throw;
 

@@ -53,4 +53,12 @@ impl Task for Energy {
         }
         outcome
     }
+
+    fn succeeded(&self, measured: &Measured) -> bool {
+        self.task.succeeded(measured)
+    }
+
+    fn success(&self) -> Option<String> {
+        self.task.success()
+    }
 }

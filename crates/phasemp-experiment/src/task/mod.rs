@@ -33,6 +33,24 @@ pub trait Task: Send + Sync {
     /// failed measurement scores 0.
     fn score(&self, measured: Measured) -> Outcome;
 
+    /// Whether `measured` is a success by the task's own test, the one
+    /// `optimizer.stop` counts (default: never).
+    fn succeeded(&self, _measured: &Measured) -> bool {
+        false
+    }
+
+    /// What success means, for the summary; `None` for a task that never
+    /// succeeds (the default).
+    fn success(&self) -> Option<String> {
+        None
+    }
+
+    /// `measured` scored, with [`Task::succeeded`] in the outcome.
+    fn outcome(&self, measured: Measured) -> Outcome {
+        let succeeded = self.succeeded(&measured);
+        Outcome { succeeded, ..self.score(measured) }
+    }
+
     /// What the task adds to a run's outputs.
     fn extension(&self) -> Option<&dyn Extension> {
         None

@@ -58,4 +58,12 @@ impl Task for Putt {
         }
         outcome
     }
+
+    fn succeeded(&self, measured: &Measured) -> bool {
+        measured.signals.get::<PuttResult>().is_some_and(PuttResult::holed)
+    }
+
+    fn success(&self) -> Option<String> {
+        Some("the ball holed".into())
+    }
 }
