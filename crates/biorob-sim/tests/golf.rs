@@ -218,3 +218,45 @@ fn the_strike_is_resolved_at_the_physics_step_whatever_the_link_step() {
     assert!((aim(&other) - aim(&every)).abs() < 4e-5);
     assert!((other.final_distance - every.final_distance).abs() < 3e-4);
 }
+
+/// The warm start's launch-speed estimate: a ball launched without spin at
+/// `launch_speed_for(d)` stops `d` metres on, in the simulated green.
+#[test]
+fn the_launch_speed_estimate_sends_a_sliding_ball_its_distance() {
+    let putt = lab_putt(11.0);
+    for d in [0.5, 1.5, 4.0] {
+        let v0 = putt.launch_speed_for(d);
+        assert!((putt.sliding_distance(v0) / d - 1.0).abs() < 1e-12);
+        let mut lab = BallLab::new(&putt);
+        lab.launch_sliding(v0);
+        let r = lab.run(20.0);
+        let travelled = travelled(&putt, r.final_position);
+        assert!((travelled / d - 1.0).abs() < 0.003, "{v0} m/s for {d} m travelled {travelled} m");
+    }
+    // The rolling ball alone would go further: the skid costs distance.
+    let v = putt.launch_speed_for(2.0);
+    assert!(v * v / (2.0 * putt.green().deceleration()) > 2.0 * 1.5);
+}
+
+/// The head-speed estimate: a free head of mass `M` at `head_speed_for(v,
+/// M)` launches the ball at `v`; the mass a measured ratio implies gives
+/// that ratio back.
+#[test]
+fn the_head_speed_estimate_launches_the_ball_at_the_asked_speed() {
+    let putt = lab_putt(11.0);
+    for (mass, v) in [(0.3, 1.0), (1.0, 1.8), (5.0, 2.5)] {
+        let speed = putt.head_speed_for(v, mass);
+        let mut lab = BallLab::new(&putt);
+        lab.add_head(mass, speed, 0.002);
+        let mut fastest: f64 = 0.0;
+        for _ in 0..60 {
+            lab.step();
+            fastest = fastest.max(lab.ball_speed());
+        }
+        assert!((fastest / v - 1.0).abs() < 0.001, "M = {mass}: {fastest} m/s, asked {v}");
+        let implied = putt.effective_head_mass(v / speed).unwrap();
+        assert!((implied / mass - 1.0).abs() < 1e-9, "{implied} kg from the ratio, {mass} kg");
+    }
+    let e = putt.ball().restitution;
+    assert_eq!(putt.effective_head_mass(1.0 + e), None);
+}

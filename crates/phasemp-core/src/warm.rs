@@ -283,6 +283,28 @@ impl WarmStartResult {
     pub fn reward(&self, beta: f64) -> f64 {
         (-beta * self.error).exp()
     }
+
+    /// The corrected plan's `theta` for `problem`, the warm start's problem
+    /// with other target velocities: planned at this result's `lambda`
+    /// with each target's joint asked this result's ratio times its
+    /// velocity, without a rollout. A plant's crossing velocity follows the
+    /// asked one near the corrected point, so a target scaled by `s` gives
+    /// a `theta` whose measured velocity is about `s` times this one's.
+    pub fn replanned(&self, problem: &PlanProblem, settings: &PlanSettings) -> Result<Vec<f64>, WarmError> {
+        let mut targets = problem.targets.clone();
+        let ratios = std::iter::once(self.ratio).chain(self.later_ratios.iter().copied());
+        for (target, rho) in targets.iter_mut().zip(ratios) {
+            target.velocity[target.joint] *= rho;
+        }
+        let asked = PlanProblem { lambda: self.lambda, targets, ..problem.clone() };
+        match plan(&asked, settings) {
+            Ok(plan) => Ok(plan.theta),
+            Err(source) => {
+                let velocities = asked.targets.iter().map(|t| t.velocity[t.joint]).collect();
+                Err(WarmError::Plan { lambda: self.lambda, velocities, source })
+            }
+        }
+    }
 }
 
 /// A point of the correction: `u = (lambda, rho_1, ..., rho_K)` and its

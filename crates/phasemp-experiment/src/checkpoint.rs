@@ -21,6 +21,35 @@ pub struct WarmRecord {
     /// flagged, by cause.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flags: Option<Flags>,
+    /// A plant's goal (`plant::WarmGoal`): how the planned velocity was
+    /// derived and the secant steps on the measured quantity that
+    /// followed the correction (their rollouts are in `rollouts`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal: Option<GoalRecord>,
+}
+
+/// The secant steps of a warm start towards a plant's goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GoalRecord {
+    /// How the plant derived the crossing velocity planned for.
+    pub estimate: serde_json::Value,
+    /// The value of the measured quantity wanted.
+    pub wanted: f64,
+    /// Each step: the planned velocity's scale and what the rollout
+    /// measured there (`null`: nothing), in order; the first is the
+    /// corrected plan itself.
+    pub steps: Vec<GoalStep>,
+    /// The step whose `theta` the optimizer starts from (0-based).
+    pub chosen: usize,
+}
+
+/// One step towards a plant's goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GoalStep {
+    /// The planned velocity over the estimate's.
+    pub scale: f64,
+    /// What the rollout measured.
+    pub measured: Option<f64>,
 }
 
 /// How [`Checkpoint::append`] saves an iteration.

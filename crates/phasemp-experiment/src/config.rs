@@ -497,14 +497,7 @@ impl StopConfig {
 
     /// The first setting out of range: its key under `optimizer.stop` and
     /// what is wrong.
-    pub fn check(&self, iterations: usize) -> Result<(), (&'static str, String)> {
-        if self.consecutive > iterations.max(1) {
-            let message = format!(
-                "is {}, expected at most optimizer.iterations ({iterations}): the run would never stop early",
-                self.consecutive
-            );
-            return Err(("consecutive", message));
-        }
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if !(self.target_error.is_finite() && self.target_error > 0.0) {
             return Err(("target_error", format!("is {}, expected a finite number > 0", self.target_error)));
         }
@@ -1037,7 +1030,7 @@ impl LoadedConfig {
             )?;
         }
         self.positive("optimizer.cmaes.sigma", o.cmaes.sigma)?;
-        if let Err((key, message)) = o.stop.check(o.iterations) {
+        if let Err((key, message)) = o.stop.check() {
             return Err(self.error_at(&format!("optimizer.stop.{key}"), message));
         }
         if o.method == Method::Cmaes {

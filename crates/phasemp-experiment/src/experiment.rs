@@ -4,12 +4,12 @@
 //! default), the mode, the plant and the task of the config; [`crate::run`] then runs
 //! RWR with checkpoints and writes the run directory (§5).
 
-use crate::checkpoint::WarmRecord;
+use crate::checkpoint::{GoalRecord, GoalStep, WarmRecord};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::demonstration::Demonstration;
 use crate::error::{Error, core};
 use crate::mode::{AnyParam, WarmPhase, multi_phase_settings, param};
-use crate::plant::{Execution, Extension, Plant, PlantContext};
+use crate::plant::{Execution, Extension, Plant, PlantContext, WarmGoal};
 use crate::registry::Registry;
 use crate::task::{self, Task, TaskContext};
 use nalgebra::{DMatrix, DVector};
@@ -204,7 +204,7 @@ impl Setup {
             plant: &*plant,
         })?;
         let planned = match c.optimizer.init {
-            Init::Convex => Some(plan_target(&loaded, &demo, &targets)?),
+            Init::Convex => Some(plan_target(&loaded, &demo, &warm_targets(&targets, &*plant))?),
             Init::Paper => None,
         };
         Ok(Self {
@@ -265,13 +265,77 @@ impl Setup {
         let mut settings = self.loaded.config.warm_start.clone();
         let phase_parameters = self.loaded.config.phase.m + 1;
         settings.max_variance.get_or_insert_with(|| self.cold_variance()[..phase_parameters].to_vec());
-        let problem = plan_problem(&self.loaded, &self.demo, &self.targets);
-        let start = WarmStart::new(problem, self.loaded.config.plan.clone(), settings)
+        let targets = warm_targets(&self.targets, &*self.plant);
+        let problem = plan_problem(&self.loaded, &self.demo, &targets);
+        let start = WarmStart::new(problem.clone(), self.loaded.config.plan.clone(), settings)
             .map_err(core("starting the warm start"))?;
         // The plan sets the phase parameters; a shape offset stays at 0.
         let rollouts = ZeroOffset { rollouts: self, dim: self.param().dim() };
-        let result = warm_start(start, &rollouts).map_err(core("warm-starting from the plan"))?;
-        Ok(Some(WarmRecord { result, flags: self.plant.take_flags() }))
+        let mut result = warm_start(start, &rollouts).map_err(core("warm-starting from the plan"))?;
+        let goal = match self.plant.warm_goal() {
+            Some(goal) => Some(self.towards_goal(goal, &problem, &mut result)?),
+            None => None,
+        };
+        Ok(Some(WarmRecord { result, flags: self.plant.take_flags(), goal }))
+    }
+
+    /// Secant steps from the corrected plan `result` towards the plant's
+    /// `goal` (docs/method.md §4.2): the planned velocity scaled by `s`,
+    /// replanned at the corrected amplitude and ratio, one rollout a step,
+    /// until the measured quantity is within [`GOAL_TOLERANCE`] of the
+    /// wanted one or [`GOAL_STEPS`] steps have run; `result` then holds
+    /// the step nearest the goal and counts their rollouts.
+    fn towards_goal(
+        &self,
+        goal: &dyn WarmGoal,
+        problem: &PlanProblem,
+        result: &mut WarmStartResult,
+    ) -> Result<GoalRecord, Error> {
+        let wanted = goal.wanted();
+        let dim = self.param().dim();
+        let measure = |theta: &[f64]| {
+            let mut padded = theta.to_vec();
+            padded.resize(dim.max(theta.len()), 0.0);
+            goal.measure(&self.plant.rollout(&padded))
+        };
+        let scaled = |scale: f64| {
+            let mut problem = problem.clone();
+            for v in problem.targets[0].velocity.iter_mut() {
+                *v *= scale;
+            }
+            result.replanned(&problem, &self.loaded.config.plan).map_err(core("replanning for the goal"))
+        };
+        let mut thetas = vec![result.theta.clone()];
+        let mut steps = vec![GoalStep { scale: 1.0, measured: measure(&result.theta) }];
+        while steps.len() <= GOAL_STEPS {
+            let last = &steps[steps.len() - 1];
+            let Some(m) = last.measured else { break };
+            if (m / wanted - 1.0).abs() < GOAL_TOLERANCE {
+                break;
+            }
+            // The quantity grows with the scale: proportional at first,
+            // then along the secant of the last two measured steps.
+            let previous = steps.iter().rev().nth(1).and_then(|p| p.measured.map(|pm| (p.scale, pm)));
+            let next = match previous {
+                Some((ps, pm)) if (m - pm).abs() > 1e-9 * wanted => {
+                    last.scale + (wanted - m) * (last.scale - ps) / (m - pm)
+                }
+                _ => last.scale * wanted / m,
+            };
+            if !(next.is_finite() && next > 0.0) {
+                break;
+            }
+            let theta = scaled(next)?;
+            steps.push(GoalStep { scale: next, measured: measure(&theta) });
+            thetas.push(theta);
+        }
+        let miss = |s: &GoalStep| s.measured.map_or(f64::INFINITY, |m| (m / wanted - 1.0).abs());
+        let chosen =
+            (0..steps.len()).min_by(|&a, &b| miss(&steps[a]).total_cmp(&miss(&steps[b]))).unwrap_or(0);
+        result.theta = thetas.swap_remove(chosen);
+        result.rollouts += steps.len();
+        let (_, estimate) = goal.velocity();
+        Ok(GoalRecord { estimate, wanted, steps, chosen })
     }
 
     /// The initial policy mean and covariance diagonal: the paper's (the
@@ -341,6 +405,24 @@ pub struct Scored {
     pub execution: Execution,
     /// The task's reward of it.
     pub outcome: Outcome,
+}
+
+/// Largest number of secant steps towards a plant's goal after the
+/// corrected plan's own rollout.
+pub const GOAL_STEPS: usize = 3;
+
+/// A measured quantity within this of the goal, relative, ends the steps.
+pub const GOAL_TOLERANCE: f64 = 0.01;
+
+/// The targets the warm start plans for: the first one's velocity replaced
+/// by the plant's goal's, if it has one.
+fn warm_targets(targets: &[Target], plant: &dyn Plant) -> Vec<Target> {
+    let mut targets = targets.to_vec();
+    if let Some(goal) = plant.warm_goal() {
+        let (velocity, _) = goal.velocity();
+        targets[0].velocity = DVector::from_vec(velocity);
+    }
+    targets
 }
 
 /// A run's rollouts on the phase parameters alone: every `theta` gets a

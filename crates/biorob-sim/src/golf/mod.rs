@@ -261,6 +261,50 @@ impl Putt {
         if f > 0.0 { self.golf.ball.capture_speed * f.sqrt() } else { 0.0 }
     }
 
+    /// How far a ball launched at `speed` m/s without spin travels
+    /// (docs/arm.md §5, the warm start): it skids until friction `mu m g`
+    /// has spun it up, at `t* = v0 / (7/2 mu g)` with `v1 = v0 - (mu g + a)
+    /// t*`, then rolls `v1^2 / (2 a)`: `c v0^2` in all, for the constant
+    /// `c` of [`Putt::sliding_coefficient`].
+    pub fn sliding_distance(&self, speed: f64) -> f64 {
+        self.sliding_coefficient() * speed * speed
+    }
+
+    /// The launch speed, m/s, that sends a ball without spin `distance`
+    /// metres: `sqrt(distance / c)` (the inverse of
+    /// [`Putt::sliding_distance`]).
+    pub fn launch_speed_for(&self, distance: f64) -> f64 {
+        (distance.max(0.0) / self.sliding_coefficient()).sqrt()
+    }
+
+    /// `c` with `d = c v0^2` for a ball launched without spin:
+    /// `(1 - (mu g + a) / (7 mu g)) / (7/2 mu g) + ((5/2 mu g - a) / (7/2
+    /// mu g))^2 / (2 a)`.
+    fn sliding_coefficient(&self) -> f64 {
+        let a = self.green.deceleration();
+        let mu_g = self.golf.ball.green_friction * self.gravity[2].abs();
+        let skid = (1.0 - (mu_g + a) / (7.0 * mu_g)) / (3.5 * mu_g);
+        let roll = ((2.5 * mu_g - a) / (3.5 * mu_g)).powi(2) / (2.0 * a);
+        skid + roll
+    }
+
+    /// The head speed, m/s, at which a head of `head_mass` kg launches the
+    /// ball at `ball_speed`: a central strike with restitution `e` gives the
+    /// ball `(1 + e) M / (M + m)` times the head's speed.
+    pub fn head_speed_for(&self, ball_speed: f64, head_mass: f64) -> f64 {
+        let (m, e) = (self.golf.ball.mass, self.golf.ball.restitution);
+        ball_speed * (head_mass + m) / ((1.0 + e) * head_mass)
+    }
+
+    /// The head mass, kg, that a strike launching the ball at `ratio` times
+    /// the head's speed implies: `M = m k / (1 + e - k)`, the inverse of
+    /// [`Putt::head_speed_for`]'s ratio (`None` for a ratio no free head
+    /// gives, `k >= 1 + e`: the arm behind the head pushes on).
+    pub fn effective_head_mass(&self, ratio: f64) -> Option<f64> {
+        let (m, e) = (self.golf.ball.mass, self.golf.ball.restitution);
+        (ratio > 0.0 && ratio < 1.0 + e).then(|| m * ratio / (1.0 + e - ratio))
+    }
+
     /// `p` in the putt's frame: along the putt from the ball, and across it
     /// (positive to the left), m.
     pub fn along_across(&self, p: [f64; 2]) -> (f64, f64) {

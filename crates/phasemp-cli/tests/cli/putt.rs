@@ -23,7 +23,66 @@ fn shipped_putt(t: &Tmp, name: &str, edit: impl Fn(String) -> String) -> PathBuf
 }
 
 fn short(text: String) -> String {
-    text.replace("iterations = 10", "iterations = 2").replace("samples = 20", "samples = 4")
+    text.replace("iterations = 12", "iterations = 2").replace("samples = 10", "samples = 4")
+}
+
+/// The warm start (docs/arm.md §5) from the shipped config at two hole
+/// distances: the launch speed it asks for is the closed form's for where
+/// it aims, the strike and the joint velocity follow from the original
+/// putt's measured ratios, the secant steps end near the wanted launch
+/// speed, every rollout is counted, and the first putt of the warm policy
+/// ends within 15 % of the hole's distance from the hole.
+#[test]
+fn the_warm_start_s_first_putt_lands_within_15_percent_of_the_hole() {
+    let t = Tmp::new();
+    for distance in [1.0, 3.0] {
+        let name = format!("warm_{distance}.toml");
+        let config = shipped_putt(&t, &name, |text| {
+            short(text).replace("hole_distance = 1.5", &format!("hole_distance = {distance}"))
+        });
+        let out = t.path(&format!("warm_{distance}"));
+        phasemp(&["optimize", "--config", s(&config), "--out", s(&out), "--quiet"]).success();
+        let summary = json(&out.join("summary.json"));
+        let warm = &summary["initialization"]["warm_start"];
+        let goal = &warm["goal"];
+        let e = &goal["estimate"];
+        let get = |k: &str| e[k].as_f64().unwrap();
+        // Closed forms: the aim past the hole, the skid-then-roll distance
+        // of the launch speed (green friction 0.3, Stimpmeter 3.05 m).
+        assert!((get("aim_distance") - (distance * 1.05 + 0.054)).abs() < 1e-12);
+        let (a, mu_g) = (1.83f64.powi(2) / (2.0 * 3.05), 0.3 * 9.81);
+        let v0 = get("launch_speed");
+        let t_star = v0 / (3.5 * mu_g);
+        let v1 = v0 - (mu_g + a) * t_star;
+        let rolled = v0 * t_star - 0.5 * (mu_g + a) * t_star * t_star + v1 * v1 / (2.0 * a);
+        assert!((rolled / get("aim_distance") - 1.0).abs() < 1e-3, "{v0} m/s rolls {rolled} m");
+        // The original putt's ratios carry the launch speed to the joint.
+        let original = &summary["putt"]["original"];
+        assert_eq!(get("original_launch_speed"), original["launch_speed"].as_f64().unwrap());
+        let ratio = get("original_launch_speed") / get("original_head_speed");
+        assert!((get("head_speed") - v0 / ratio).abs() < 1e-9 * v0);
+        let joint = get("head_speed") / get("head_speed_per_joint_velocity");
+        assert!((get("joint_velocity") - joint).abs() < 1e-9 * joint);
+        // The plan is of that velocity.
+        let plan = &summary["initialization"]["plan"];
+        assert!((plan["velocity"].as_f64().unwrap() - joint).abs() < 1e-9 * joint, "{plan}");
+        // The chosen step's launch speed is the nearest to the wanted one.
+        let wanted = goal["wanted"].as_f64().unwrap();
+        let steps = goal["steps"].as_array().unwrap();
+        let measured: Vec<f64> = steps.iter().map(|s| s["measured"].as_f64().unwrap()).collect();
+        let chosen = goal["chosen"].as_u64().unwrap() as usize;
+        let miss = |m: f64| (m / wanted - 1.0).abs();
+        assert!(measured.iter().all(|m| miss(*m) >= miss(measured[chosen])), "{goal}");
+        assert!(miss(measured[chosen]) < 0.03, "{goal}");
+        let rounds: u64 =
+            warm["rounds"].as_array().unwrap().iter().map(|r| r["rollouts"].as_u64().unwrap()).sum();
+        assert_eq!(warm["rollouts"].as_u64().unwrap(), rounds + 10 + steps.len() as u64);
+        // The warm policy's first putt is iteration 1's policy mean: its
+        // reward exp(-8 d) (1 when holed) gives its distance to the hole.
+        let reward = summary["initialization"]["reward"].as_f64().unwrap();
+        let d = -reward.ln() / 8.0;
+        assert!(d <= 0.15 * distance, "{distance} m: the warm putt ends {d} m from the hole");
+    }
 }
 
 /// The `PointStamped` messages on `/ball`: time and point, decoded by hand
@@ -150,11 +209,11 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
             "task.kind: is \"putt\", which needs the ball's roll on a green (signal \"ball\"); rollout.kind = \"arm\" reports motor_energy",
         ),
         (
-            "beta_distance = 2.0",
+            "beta_distance = 8.0",
             "beta_distance = 0.0",
             "task.options.beta_distance: is 0, expected a finite number > 0",
         ),
-        ("beta_distance = 2.0", "beta = 2.0", "task.options.beta: unknown field `beta`"),
+        ("beta_distance = 8.0", "beta = 8.0", "task.options.beta: unknown field `beta`"),
         (
             "kind = \"putt\"\n\n[task.options]",
             "kind = \"golf\"\n\n[task.options]",
@@ -166,7 +225,7 @@ fn bad_green_settings_and_rewards_are_errors_naming_their_key() {
             "task.options.beta_distance: unknown field `beta_distance`",
         ),
         (
-            "kind = \"putt\"\n\n[task.options]\nbeta_distance = 2.0",
+            "kind = \"putt\"\n\n[task.options]\nbeta_distance = 8.0",
             "energy_weight = 1.0",
             "which needs the motors' torques and work (signal \"motor_energy\"); rollout.kind = \"ideal\" reports none",
         ),
@@ -193,7 +252,7 @@ fn a_plant_without_settings_refuses_every_rollout_option() {
         let config = shipped_putt(&t, &format!("{kind}_options.toml"), |text| {
             let start = text.find("[rollout]").unwrap();
             let head = text[..start]
-                .replace("kind = \"putt\"\n\n[task.options]\nbeta_distance = 2.0", "kind = \"velocity\"");
+                .replace("kind = \"putt\"\n\n[task.options]\nbeta_distance = 8.0", "kind = \"velocity\"");
             format!("{head}[rollout]\nkind = \"{kind}\"{model}\n\n[rollout.options]\nhole_distance = 1.5\n")
         });
         phasemp(&["check", "--config", s(&config)])

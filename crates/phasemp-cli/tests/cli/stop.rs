@@ -101,7 +101,8 @@ fn bad_stop_settings_are_errors_naming_the_key() {
     let t = Tmp::new();
     let demo = t.csv_demo();
     for (stop, says) in [
-        ("consecutive = 7", "optimizer.stop.consecutive: is 7, expected at most optimizer.iterations (5)"),
+        ("consecutive = -1", "optimizer.stop.consecutive: invalid value: integer `-1`"),
+        ("target_error = inf", "optimizer.stop.target_error: is inf, expected a finite number > 0"),
         ("target_error = 0.0", "optimizer.stop.target_error: is 0, expected a finite number > 0"),
         ("holed = 3", "unknown field `holed`"),
     ] {

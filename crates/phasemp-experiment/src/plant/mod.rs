@@ -19,6 +19,9 @@
 //! the tests and the Python package do). Its own settings are the `[rollout.options]` table of the
 //! config, read with [`PlantContext::options`].
 //!
+//! A plant may give the warm start a goal beyond the crossing velocity
+//! ([`WarmGoal`]: the putt's launch speed).
+//!
 //! A robot that cannot be called from Rust drives the optimizer from the
 //! outside instead, through the ask/tell interface of
 //! `phasemp_core::rwr::Rwr` (see `examples/python/ask_tell.py`).
@@ -28,6 +31,7 @@ pub mod execution;
 pub mod extension;
 pub mod ideal;
 pub mod putt;
+pub mod putt_goal;
 pub mod signal;
 pub mod throw;
 
@@ -83,6 +87,28 @@ pub trait Plant: Send + Sync {
     fn model_file(&self) -> Option<&ModelFile> {
         None
     }
+
+    /// What the warm start (`optimizer.init = "convex"`) aims at on this
+    /// plant beyond the configured target, if anything.
+    fn warm_goal(&self) -> Option<&dyn WarmGoal> {
+        None
+    }
+}
+
+/// A plant's goal for the warm start (docs/method.md §4.2): a quantity the
+/// plant measures that the speed of the first target's joint sets (the
+/// putt's launch speed), the value the task wants, and the crossing
+/// velocity that closed forms say gives it. The warm start plans and
+/// corrects for that velocity, then scales it by secant steps on the
+/// measured quantity, each one rollout.
+pub trait WarmGoal: Send + Sync {
+    /// The first target's crossing velocity (every joint's) to plan for,
+    /// and how it was derived (in `summary.json`'s warm start, `goal`).
+    fn velocity(&self) -> (Vec<f64>, serde_json::Value);
+    /// The value of the measured quantity the task wants.
+    fn wanted(&self) -> f64;
+    /// The quantity in what a rollout measured (`None`: not measured).
+    fn measure(&self, measured: &Measured) -> Option<f64>;
 }
 
 /// A plant's model file and its digest.

@@ -7,9 +7,11 @@
 
 use super::arm::{ArmParts, sim_error};
 use super::extension::{Column, Extension, FinishedRun, Iteration, SweepColumn};
+use super::putt_goal::PuttGoal;
 use super::signal::{MotorEnergy, Signal};
-use super::{Execution, Flags, Measured, ModelFile, Plant, PlantContext};
+use super::{Execution, Flags, Measured, ModelFile, Plant, PlantContext, WarmGoal};
 use crate::atomic::{self, Durability};
+use crate::config::Init;
 use crate::error::Error;
 use crate::formats;
 use crate::mcap_io::PointTopic;
@@ -24,6 +26,8 @@ use std::path::Path;
 pub struct Putting {
     parts: ArmParts,
     putt: Putt,
+    /// `optimizer.init = "convex"`: what the warm start aims at.
+    goal: Option<PuttGoal>,
     /// The task rewards the whole movement: rollouts run to its end.
     whole: bool,
 }
@@ -59,10 +63,24 @@ pub fn build(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
     let (rate, joint, position) = (context.demo.rate, target.joint, target.position);
     let putt = Putt::at_crossing(&model, green, &recording, rate, joint, position, target.crossing)
         .map_err(sim_error("placing the ball"))?;
-    let mut plant = Putting { parts, putt, whole: context.whole };
+    let mut plant = Putting { parts, putt, goal: None, whole: context.whole };
     let mu0 = context.param.initial_mean();
-    let (_, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
+    let (executed, result) = plant.putt_of(&mu0, "the original movement (mu_0)", true)?;
     plant.putt = plant.putt.aimed_along(&result);
+    if loaded.config.optimizer.init == Init::Convex {
+        let measured = plant.parts.measured(&executed);
+        let crossing = match &measured.crossings {
+            Ok(c) => c.first().cloned().flatten().map(|c| c.velocity.iter().copied().collect::<Vec<_>>()),
+            Err(_) => None,
+        };
+        let goal = crossing
+            .ok_or_else(|| "the original movement (mu_0) does not cross the target on the arm".to_string())
+            .and_then(|c| PuttGoal::of(&model, &plant.putt, &executed, &result, &c, joint));
+        let goal = goal.map_err(|why| {
+            loaded.error_at("optimizer.init", format!("is \"convex\", but the putt's warm start needs {why}"))
+        })?;
+        plant.goal = Some(goal);
+    }
     Ok(Box::new(plant))
 }
 
@@ -122,6 +140,10 @@ impl Plant for Putting {
 
     fn extension(&self) -> Option<&dyn Extension> {
         Some(self)
+    }
+
+    fn warm_goal(&self) -> Option<&dyn WarmGoal> {
+        self.goal.as_ref().map(|g| g as &dyn WarmGoal)
     }
 }
 
