@@ -379,11 +379,22 @@ impl Setup {
 /// A run's rollouts: `theta` executed by the plant, rewarded by the task.
 impl Evaluator for Setup {
     fn evaluate(&self, theta: &[f64]) -> Outcome {
-        self.task.outcome(self.plant.rollout(theta))
+        self.scored(self.plant.rollout(theta))
     }
 }
 
 impl Setup {
+    /// `measured` scored by the task, tested for success only where
+    /// `optimizer.stop` counts it (so that records without the rule hold
+    /// no success flag).
+    fn scored(&self, measured: crate::plant::Measured) -> Outcome {
+        if self.loaded.config.optimizer.stop.enabled() {
+            self.task.outcome(measured)
+        } else {
+            self.task.score(measured)
+        }
+    }
+
     /// What the plant and the task add to the run's outputs.
     pub fn extensions(&self) -> Vec<&dyn Extension> {
         self.plant.extension().into_iter().chain(self.task.extension()).collect()
@@ -393,7 +404,7 @@ impl Setup {
     /// errors name it `what`.
     pub fn execute(&self, theta: &[f64], what: &str) -> Result<Scored, Error> {
         let execution = self.plant.execute(theta, what)?;
-        let outcome = self.task.outcome(execution.measured.clone());
+        let outcome = self.scored(execution.measured.clone());
         Ok(Scored { execution, outcome })
     }
 }
