@@ -497,6 +497,24 @@ fn absolute(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
+/// The run's result: the final policy mean (projected onto the bounds),
+/// or, when `optimizer.stop` ended the run, the mean its last iteration
+/// evaluated and found successful (the update after it is untested).
+fn result_mean(setup: &Setup, checkpoint: &Checkpoint) -> Vec<f64> {
+    let records = &checkpoint.records;
+    let total = setup.loaded.config.optimizer.iterations;
+    if !(crate::stop::reached(&setup.loaded.config.optimizer.stop, records) && records.len() < total) {
+        return checkpoint.optimizer.projected_mean();
+    }
+    // The mean an iteration evaluates is the one the previous left.
+    let mut theta = match records.len().checked_sub(2) {
+        Some(k) => records[k].mean.clone(),
+        None => setup.initial_policy(checkpoint.warm_start.as_ref().map(|w| &w.result)).0,
+    };
+    setup.param().bounds().project(&mut theta);
+    theta
+}
+
 /// Writes every output of a finished run into `work` and returns its summary.
 fn write_outputs(
     setup: &Setup,
@@ -505,7 +523,7 @@ fn write_outputs(
     figures: Option<DrawFigures>,
     durability: Durability,
 ) -> Result<Summary, Error> {
-    let theta = checkpoint.optimizer.projected_mean();
+    let theta = result_mean(setup, checkpoint);
     let param = setup.param();
     let dt = param.dt();
     let optimized = param.trajectory(&theta).map_err(core("the optimized trajectory"))?;

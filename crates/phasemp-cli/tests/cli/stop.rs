@@ -58,6 +58,20 @@ fn a_run_stops_after_its_mean_met_the_target_in_consecutive_iterations_and_resum
     assert_eq!(stop["rollouts"].as_u64().unwrap() as usize, done * 13);
     assert!(stop["reason"].as_str().unwrap().contains("2 consecutive iterations"), "{stop}");
     assert_eq!(fs::read_to_string(out.join("history.csv")).unwrap().lines().count(), done + 1);
+    // The result is the mean the last iteration found successful (the one
+    // the iteration before left), not the untested update after it.
+    let text = fs::read_to_string(out.join("records.jsonl")).unwrap();
+    let records: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let tested = f64s(&records[done - 2]["mean"]);
+    let theta = summary["optimized"]["theta"].as_object().unwrap();
+    assert_eq!(theta.len(), tested.len());
+    for ((name, value), mean) in theta.iter().zip(&tested) {
+        // Projected onto the bounds: T to its nearest integer.
+        let projected = if name == "T" { mean.round() } else { *mean };
+        assert_eq!(value.as_f64().unwrap(), projected, "{name}");
+    }
+    let error = summary["optimized"]["target_error"].as_f64().unwrap();
+    assert!(error < 0.05 && (error - errors[done - 1]).abs() < 1e-12, "{error} against {errors:?}");
     // Paused before the end and resumed: the same run, byte for byte.
     let parts = t.path("parts");
     let pause = (done - 1).to_string();
