@@ -1,19 +1,24 @@
 #!/usr/bin/env python3
 """The README's golf table from a run of experiments/sweeps/putt_distances.toml.
 
-    python3 experiments/sweeps/putt_table.py runs/putt_distances
+    python3 experiments/sweeps/putt_table.py runs/putt_distances [TIME_LOG]
 
-Reads every case's summary.json, config.toml and times/<case>.json (the
-standard library only) and prints Markdown: per mode and hole distance the
-seeds whose final policy mean holed and the median putts (rollouts, the warm
-start's included) to the first holed policy mean; per mode the positive work
-and torque effort of the holed runs (median and range) and the wall time; and
-the warm start's first putt, its distance to the hole over the hole's
-distance (the largest over the seeds), per distance.
+Reads every case's summary.json and config.toml and the sweep's sweep.csv
+(the standard library only) and prints Markdown: per mode and hole distance
+the seeds whose final policy mean holed and the median putts (rollouts, the
+warm start's included) to the first holed policy mean; per mode the
+positive work and torque effort of the holed runs (median and range), the
+rollouts a run and the cases that failed (sweep.csv's error); the warm
+start's first putt, its distance to the hole over the hole's distance (the
+largest over the seeds), per distance; and, given the output of
+`/usr/bin/time -v phasemp sweep ...` as TIME_LOG, the sweep's wall and CPU
+time.
 """
 
+import csv
 import json
 import math
+import re
 import statistics
 import sys
 import tomllib
@@ -46,7 +51,6 @@ def main(sweep):
     for case, summary, config in cases(sweep):
         distance = config["rollout"]["options"]["hole_distance"]
         beta = config["task"]["options"]["beta_distance"]
-        times = json.loads((sweep / "times" / f"{case.name}.json").read_text())
         init = summary["initialization"]
         warm_error = None
         if init["init"] == "convex":
@@ -63,7 +67,6 @@ def main(sweep):
                 "rollouts": summary["stop"]["rollouts"],
                 "work": summary["energy"]["optimized"]["positive_work"],
                 "effort": summary["energy"]["optimized"]["torque_squared"],
-                "wall": times["wall_s"],
                 "warm_error": warm_error,
             }
         )
@@ -88,16 +91,20 @@ def main(sweep):
         cells.append(f"**{holed}/{len(runs[m])}**, {median}")
     print("| all | " + " | ".join(cells) + " |")
     print()
-    print("| mode | positive work W of the holed runs, J | torque effort of the holed runs, N^2 m^2 s | rollouts a run | wall a run, s | wall of all, s |")
-    print("|---|---|---|---|---|---|")
+    failed = defaultdict(list)
+    with open(sweep / "sweep.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            if row["error"]:
+                failed[row["optimizer.mode"] or "multi_phase"].append(row["error"])
+    print("| mode | positive work W of the holed runs, J | torque effort of the holed runs, N^2 m^2 s | rollouts a run | failed runs |")
+    print("|---|---|---|---|---|")
     for m in modes:
         holed = [r for r in runs[m] if r["holed"]]
         work = span([r["work"] for r in holed], lambda x: f"{x:.3f}")
         effort = span([r["effort"] for r in holed], lambda x: f"{x:.0f}")
         rollouts = span([r["rollouts"] for r in runs[m]], lambda x: f"{x:.0f}")
-        wall = span([r["wall"] for r in runs[m]], lambda x: f"{x:.0f}")
-        total = sum(r["wall"] for r in runs[m])
-        print(f"| `{m}` | {work} | {effort} | {rollouts} | {wall} | {total:.0f} |")
+        errors = "; ".join(failed[m]) or "none"
+        print(f"| `{m}` | {work} | {effort} | {rollouts} | {len(failed[m])}: {errors} |")
     warm = [r for rs in runs.values() for r in rs if r["warm_error"] is not None]
     if warm:
         print()
@@ -110,7 +117,18 @@ def main(sweep):
         print("| warm start's first putt: distance to the hole over the hole's distance, largest of the seeds | " + " | ".join(worst) + " |")
 
 
+def timing(log):
+    """The wall and CPU time of `/usr/bin/time -v`'s output."""
+    text = Path(log).read_text()
+    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\S+)", text).group(1)
+    cpu = sum(float(re.search(rf"{k} time \(seconds\): (\S+)", text).group(1)) for k in ["User", "System"])
+    print()
+    print(f"The sweep: {wall} wall, {cpu:.0f} s of CPU.")
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) not in (2, 3):
         sys.exit(__doc__)
     main(sys.argv[1])
+    if len(sys.argv) == 3:
+        timing(sys.argv[2])
