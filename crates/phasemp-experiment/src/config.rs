@@ -414,8 +414,10 @@ pub enum Init {
     /// The convex phase plan for the run's target, corrected on
     /// the run's rollouts (`[warm_start]`, `phasemp_core::warm`): `mu_0` is
     /// the corrected plan's `theta`, the covariance is scaled by how much
-    /// each parameter moves the crossing velocity there. Multi-phase mode
-    /// only.
+    /// each parameter moves the crossing velocity there. On a plant with a
+    /// warm-start goal (the putt's launch speed, docs/arm.md §5) the plan
+    /// is for the velocity the goal derives, then corrected on the goal.
+    /// Multi-phase mode only.
     Convex,
 }
 

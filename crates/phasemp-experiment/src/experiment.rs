@@ -280,7 +280,7 @@ impl Setup {
     }
 
     /// Secant steps from the corrected plan `result` towards the plant's
-    /// `goal` (docs/method.md §4.2): the planned velocity scaled by `s`,
+    /// `goal` (docs/arm.md §5, the warm start): the planned velocity scaled by `s`,
     /// replanned at the corrected amplitude and ratio, one rollout a step,
     /// until the measured quantity is within [`GOAL_TOLERANCE`] of the
     /// wanted one or [`GOAL_STEPS`] steps have run; `result` then holds

@@ -95,7 +95,7 @@ pub trait Plant: Send + Sync {
     }
 }
 
-/// A plant's goal for the warm start (docs/method.md §4.2): a quantity the
+/// A plant's goal for the warm start (docs/arm.md §5, the warm start): a quantity the
 /// plant measures that the speed of the first target's joint sets (the
 /// putt's launch speed), the value the task wants, and the crossing
 /// velocity that closed forms say gives it. The warm start plans and
