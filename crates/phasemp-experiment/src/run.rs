@@ -350,10 +350,15 @@ fn continue_run(
     (lock, syncer): (rundir::Lock, Syncer),
 ) -> Result<Finished, Error> {
     let total = setup.loaded.config.optimizer.iterations;
-    let stop = options.stop_after.unwrap_or(total).min(total);
+    let rule = &setup.loaded.config.optimizer.stop;
+    // A run the rule has ended (killed before its outputs were written)
+    // runs no further iteration.
+    let solved = crate::stop::reached(rule, &checkpoint.records);
+    let done = checkpoint.optimizer.iteration();
+    let stop = if solved { done } else { options.stop_after.unwrap_or(total).min(total) };
     let one_thread = if setup.plant.parallel() { None } else { Some(thread_pool(Some(1), observer)?) };
     let pool = one_thread.as_ref().unwrap_or(pool);
-    observer.start(checkpoint.optimizer.iteration(), total);
+    observer.start(done, total);
     let mut optimizer = checkpoint.optimizer.clone();
     let mut saver = Saver {
         setup,
@@ -363,6 +368,7 @@ fn continue_run(
         synced: std::time::Instant::now(),
         saved: std::time::Instant::now(),
         observer: &mut *observer,
+        rule: rule.clone(),
         header: checkpoint,
     };
     let outputs = Durability::Background(&syncer);
@@ -370,9 +376,11 @@ fn continue_run(
         // The recording's copies depend on nothing the optimizer does: a
         // run that will finish writes them meanwhile, on a thread that
         // only takes the cores the rollouts leave idle.
-        let recording = (stop == total).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
+        let recording =
+            (stop == total || solved).then(|| scope.spawn(|| write_recording(setup, work, outputs)));
+        let rule = crate::stop::Rule::new(&saver.rule, &saver.header.records);
         let optimized = pool
-            .install(|| Executor::new(setup).checkpoint(&mut saver).run(&mut optimizer, stop))
+            .install(|| Executor::new(setup).checkpoint(&mut saver).observer(rule).run(&mut optimizer, stop))
             .map_err(|e| match e {
                 ExecutorError::Optimizer(e) => core("running the optimizer")(e),
                 ExecutorError::Checkpoint(e) => e,
@@ -383,13 +391,18 @@ fn continue_run(
     let checkpoint = Checkpoint { optimizer, ..saver.header };
     observer.finish();
     let done = checkpoint.optimizer.iteration();
-    if done < total {
+    let solved = crate::stop::reached(rule, &checkpoint.records);
+    if done < total && !solved {
         // Stopped between two checkpoints: save where it stopped.
         checkpoint.write(work, Durability::Synced)?;
         syncer.finish()?;
         return Ok(Finished::Stopped { work: work.to_path_buf(), done });
     }
-    recording.expect("a run that finishes writes the recording's copies")?;
+    match recording {
+        Some(written) => written?,
+        // The rule ended a run that `stop_after` would have paused.
+        None => write_recording(setup, work, outputs)?,
+    }
     let summary = pool.install(|| write_outputs(setup, &checkpoint, work, options, outputs))?;
     // Published only once every output is on disk: until then, a crash
     // leaves the working directory, and resuming it writes them again.
@@ -410,6 +423,8 @@ struct Saver<'a> {
     synced: std::time::Instant,
     saved: std::time::Instant,
     observer: &'a mut dyn Observer,
+    /// `optimizer.stop`: the iteration that ends the run is saved durably.
+    rule: crate::config::StopConfig,
     /// The checkpoint; its optimizer is the one the run started (or
     /// resumed) with: each save writes the executor's.
     header: Checkpoint,
@@ -427,7 +442,9 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts, a fraction of a millisecond) a
         // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.
-        let last = optimizer.iteration() == self.stop;
+        let streak = if report.mean_succeeded { crate::stop::streak(&self.header.records) + 1 } else { 0 };
+        let ends = self.rule.enabled() && streak >= self.rule.consecutive;
+        let last = optimizer.iteration() == self.stop || ends;
         let save = if last || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {
@@ -489,6 +506,24 @@ fn absolute(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
+/// The run's result: the final policy mean (projected onto the bounds),
+/// or, when `optimizer.stop` ended the run, the mean its last iteration
+/// evaluated and found successful (the update after it is untested).
+fn result_mean(setup: &Setup, checkpoint: &Checkpoint) -> Vec<f64> {
+    let records = &checkpoint.records;
+    let total = setup.loaded.config.optimizer.iterations;
+    if !(crate::stop::reached(&setup.loaded.config.optimizer.stop, records) && records.len() < total) {
+        return checkpoint.optimizer.projected_mean();
+    }
+    // The mean an iteration evaluates is the one the previous left.
+    let mut theta = match records.len().checked_sub(2) {
+        Some(k) => records[k].mean.clone(),
+        None => setup.initial_policy(checkpoint.warm_start.as_ref().map(|w| &w.result)).0,
+    };
+    setup.param().bounds().project(&mut theta);
+    theta
+}
+
 /// Writes every output of a finished run into `work` and returns its summary.
 fn write_outputs(
     setup: &Setup,
@@ -497,7 +532,7 @@ fn write_outputs(
     options: &RunOptions,
     durability: Durability,
 ) -> Result<Summary, Error> {
-    let theta = checkpoint.optimizer.projected_mean();
+    let theta = result_mean(setup, checkpoint);
     let param = setup.param();
     let dt = param.dt();
     let optimized = param.trajectory(&theta).map_err(core("the optimized trajectory"))?;
