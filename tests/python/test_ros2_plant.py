@@ -18,7 +18,8 @@ is not allowed the tests are skipped, never run on the host network.
   controller's error code; joint states that stop stop the run with exit 1
   and keep its checkpoint.
 
-Needs: cyclonedds, numpy, scipy, pytest, `ip` and the `phasemp` binary
+Needs: cyclonedds, numpy, scipy, pytest, `ip` and the `phasemp` binary built
+with `--features ros2`
 ($PHASEMP_BIN, or target/{release,debug}/phasemp under $CARGO_TARGET_DIR or
 the workspace root).
 """

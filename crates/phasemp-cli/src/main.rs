@@ -7,6 +7,8 @@ use phasemp_experiment::checkpoint::{Record, WarmRecord};
 use phasemp_experiment::config::{ConfigError, LoadedConfig};
 use phasemp_experiment::error::Error;
 use phasemp_experiment::formats;
+use phasemp_experiment::plant::{Plant, PlantContext};
+use phasemp_experiment::registry::Registry;
 use phasemp_experiment::run::{self, Finished, Observer, RunOptions};
 use phasemp_experiment::{arm, summary, trajectory};
 use std::io::IsTerminal;
@@ -306,11 +308,8 @@ fn run() -> anyhow::Result<()> {
         Command::Check { config } => {
             // The setup of a run: every check `optimize` makes before its first
             // rollout (the demonstration, the fit, the target, the plant, the plan).
-            let registry = phasemp_ros2::register(Default::default());
-            let setup = phasemp_experiment::experiment::Setup::with_registry(
-                LoadedConfig::read(&config)?,
-                &registry,
-            )?;
+            let setup =
+                phasemp_experiment::experiment::Setup::with_registry(LoadedConfig::read(&config)?, &kinds())?;
             setup.warnings.iter().for_each(|w| eprintln!("warning: {w}"));
             let demo = std::fs::canonicalize(&setup.demo.path).unwrap_or_else(|_| setup.demo.path.clone());
             let model = setup.plant.model_file().map(|m| m.path.as_path());
@@ -320,6 +319,30 @@ fn run() -> anyhow::Result<()> {
     }
 }
 
+/// The plant and task kinds the command runs: the library's and, built
+/// with the `ros2` feature, the ROS 2 plant (`rollout.kind = "ros2"`);
+/// without it, a config of that kind is an error that says how to build it.
+fn kinds() -> Registry {
+    #[cfg(feature = "ros2")]
+    let kinds = phasemp_ros2::register(Registry::builtin());
+    #[cfg(not(feature = "ros2"))]
+    let kinds = Registry::builtin().with_plant(ROS2, without_ros2);
+    kinds
+}
+
+/// The ROS 2 plant's `rollout.kind`.
+const ROS2: &str = "ros2";
+
+/// The plant `ros2` in a command built without it.
+#[cfg_attr(feature = "ros2", allow(dead_code))]
+fn without_ros2(context: &PlantContext) -> Result<Box<dyn Plant>, Error> {
+    let message = format!(
+        "is \"{ROS2}\", but this phasemp is built without the ROS 2 plant: build it with \
+         `cargo build --release -p phasemp-cli --features ros2` (docs/robot.md)"
+    );
+    Err(context.loaded.error_at("rollout.kind", message).into())
+}
+
 fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
     let options = |out: PathBuf| RunOptions {
         out,
@@ -327,7 +350,7 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         force: args.force,
         stop_after: args.stop_after,
         figures: Some(figures::draw_run),
-        registry: phasemp_ros2::register(Default::default()),
+        registry: kinds(),
     };
     let mut progress = Progress::new(args.quiet);
     let started = std::time::Instant::now();
@@ -364,7 +387,8 @@ fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} cases, {elapsed} {msg}").expect("template"),
     );
-    let options = RunOptions { threads: args.threads.map(usize::from), ..Default::default() };
+    let options =
+        RunOptions { threads: args.threads.map(usize::from), registry: kinds(), ..Default::default() };
     let started = std::time::Instant::now();
     let report = sweep::run(&plan, &out, usize::from(args.jobs), &options, &|case, outcome| {
         let what = match outcome {
@@ -606,5 +630,25 @@ impl Observer for Progress {
         if let Progress::Bar(Some(bar)) = self {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Built with or without the feature, the placeholder the command
+    /// registers without it says how to build the plant in.
+    #[test]
+    fn a_ros2_config_without_the_ros2_plant_says_how_to_build_it() {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/original_trajectory.mcap");
+        let text =
+            format!("[demonstration]\npath = {:?}\n[rollout]\nkind = \"ros2\"\n", data.display().to_string());
+        let loaded = LoadedConfig::parse(Path::new("robot.toml"), text).unwrap();
+        let registry = Registry::builtin().with_plant(ROS2, without_ros2);
+        let e = phasemp_experiment::experiment::Setup::with_registry(loaded, &registry).err().unwrap();
+        let message = e.to_string();
+        assert!(message.contains("robot.toml:4:8: rollout.kind: is \"ros2\""), "{message}");
+        assert!(message.contains("--features ros2"), "{message}");
     }
 }
