@@ -37,6 +37,8 @@ import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests" / "python"))
+from test_rosbag_demonstration import phasemp_binary  # noqa: E402
 FAKE_ROBOT = ROOT / "tests" / "python" / "fake_robot.py"
 JOINTS = ["shoulder_yaw", "shoulder", "elbow", "wrist"]
 RATE = 480.0
@@ -55,17 +57,6 @@ pytestmark = [
         "the fake robot runs only inside a network namespace of its own, never on the host network",
     ),
 ]
-
-
-def phasemp_binary():
-    if os.environ.get("PHASEMP_BIN"):
-        return os.environ["PHASEMP_BIN"]
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    for profile in ("release", "debug"):
-        candidate = target / profile / "phasemp"
-        if candidate.exists():
-            return str(candidate)
-    raise FileNotFoundError("build the CLI first: cargo build -p phasemp-cli")
 
 
 def write_demo(path, duration=0.6):

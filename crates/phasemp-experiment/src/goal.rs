@@ -18,7 +18,7 @@
 //! ```
 
 use crate::atomic::{self, Durability, IoError};
-use crate::mcap_io;
+use crate::mcap_io::{self, header_schema};
 use nalgebra::DMatrix;
 use phasemp_core::spline::{NaturalCubicSpline, SplineError};
 use std::fmt::Write as _;
@@ -32,20 +32,14 @@ pub const SCHEMA_NAME: &str = "trajectory_msgs/msg/JointTrajectory";
 
 /// The `ros2msg` schema text of `trajectory_msgs/msg/JointTrajectory` with
 /// its dependencies, in the layout rosbag2 writes.
-pub const SCHEMA_TEXT: &str = "std_msgs/Header header
+pub const SCHEMA_TEXT: &str = concat!(
+    "std_msgs/Header header
 string[] joint_names
 JointTrajectoryPoint[] points
 
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-
+",
+    header_schema!(),
+    "
 ================================================================================
 MSG: trajectory_msgs/JointTrajectoryPoint
 float64[] positions
@@ -58,7 +52,8 @@ builtin_interfaces/Duration time_from_start
 MSG: builtin_interfaces/Duration
 int32 sec
 uint32 nanosec
-";
+"
+);
 
 /// Trajectory points: positions and velocities at times from the start.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,52 +12,60 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Seek, Write};
 use std::path::Path;
 
+/// The `ros2msg` schema text of `std_msgs/Header` and its
+/// `builtin_interfaces/Time`, as rosbag2 appends them to a message's own
+/// definition (a macro, so that `concat!` can build the schema constants).
+macro_rules! header_schema {
+    () => {
+        "================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+"
+    };
+}
+pub(crate) use header_schema;
+
 /// Schema name of the messages.
 pub const SCHEMA_NAME: &str = "sensor_msgs/msg/JointState";
 
 /// The `ros2msg` schema text of `sensor_msgs/msg/JointState` with its
 /// dependencies, in the layout rosbag2 writes.
-pub const SCHEMA_TEXT: &str = "std_msgs/Header header
+pub const SCHEMA_TEXT: &str = concat!(
+    "std_msgs/Header header
 
 string[] name
 float64[] position
 float64[] velocity
 float64[] effort
 
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-";
+",
+    header_schema!()
+);
 
 /// Schema name of point messages (the golf ball's centre).
 pub const POINT_SCHEMA_NAME: &str = "geometry_msgs/msg/PointStamped";
 
 /// The `ros2msg` schema text of `geometry_msgs/msg/PointStamped`.
-pub const POINT_SCHEMA_TEXT: &str = "std_msgs/Header header
+pub const POINT_SCHEMA_TEXT: &str = concat!(
+    "std_msgs/Header header
 geometry_msgs/Point point
 
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-
+",
+    header_schema!(),
+    "
 ================================================================================
 MSG: geometry_msgs/Point
 float64 x
 float64 y
 float64 z
-";
+"
+);
 
 /// One decoded `JointState` message.
 #[derive(Debug, Clone, PartialEq)]
