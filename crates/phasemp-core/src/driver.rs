@@ -99,12 +99,50 @@ where
 }
 
 /// Saves the optimizer after an iteration, so that a stopped run can
-/// resume from there.
+/// resume from there; and, for rollouts run one at a time, after each
+/// rollout, so that a run stopped mid-iteration executes no finished
+/// rollout again.
+///
+/// An iteration's rollouts are numbered from 0: the samples of the ask in
+/// order, then the policy mean. The optimizer's ask is a function of its
+/// state (random generator included), so a resumed optimizer asks the same
+/// `theta`s again; [`Checkpoint::saved`] gives back the outcomes saved for
+/// them, and only the others are evaluated.
 pub trait Checkpoint<O = Rwr> {
     /// Why saving failed.
     type Error;
     /// Saves `optimizer`, which has just completed the iteration of `report`.
     fn save(&mut self, optimizer: &O, report: &IterationReport) -> Result<(), Self::Error>;
+
+    /// True to evaluate each iteration's rollouts one at a time, in order,
+    /// with [`Checkpoint::rollout`] after each (default: in parallel, with
+    /// no call).
+    fn one_at_a_time(&self) -> bool {
+        false
+    }
+
+    /// The outcome saved for rollout `index` of `theta` in the iteration
+    /// `optimizer` has asked for, or `None` to evaluate it.
+    fn saved(
+        &mut self,
+        _optimizer: &O,
+        _index: usize,
+        _theta: &[f64],
+    ) -> Result<Option<Outcome>, Self::Error> {
+        Ok(None)
+    }
+
+    /// Rollout `index` of `theta` in the iteration `optimizer` has asked
+    /// for has just been evaluated (only when [`Checkpoint::one_at_a_time`]).
+    fn rollout(
+        &mut self,
+        _optimizer: &O,
+        _index: usize,
+        _theta: &[f64],
+        _outcome: &Outcome,
+    ) -> Result<(), Self::Error> {
+        Ok(())
+    }
 }
 
 impl<O, F, Err> Checkpoint<O> for F
@@ -199,7 +237,7 @@ impl<'a, E: Evaluator + ?Sized, C: Checkpoint<O>, O: AskTell> Executor<'a, E, C,
     ) -> Result<Ended, ExecutorError<C::Error, O::Error>> {
         let mut ended = Ended { iterations: 0, stopped: false };
         while optimizer.iteration() < iterations && !ended.stopped {
-            let report = step(optimizer, self.evaluator).map_err(ExecutorError::Optimizer)?;
+            let report = step_with(optimizer, self.evaluator, &mut self.checkpoint)?;
             ended.iterations += 1;
             self.checkpoint.save(optimizer, &report).map_err(ExecutorError::Checkpoint)?;
             for observer in &mut self.observers {
@@ -216,13 +254,26 @@ pub fn step<O: AskTell, E: Evaluator + ?Sized>(
     optimizer: &mut O,
     evaluator: &E,
 ) -> Result<IterationReport, O::Error> {
-    let samples = optimizer.ask()?;
+    step_with(optimizer, evaluator, &mut NoCheckpoint).map_err(|e| match e {
+        ExecutorError::Optimizer(e) => e,
+        ExecutorError::Checkpoint(never) => match never {},
+    })
+}
+
+/// One iteration whose rollouts `checkpoint` may have saved and sees one
+/// by one when it runs them one at a time.
+fn step_with<O: AskTell, E: Evaluator + ?Sized, C: Checkpoint<O>>(
+    optimizer: &mut O,
+    evaluator: &E,
+    checkpoint: &mut C,
+) -> Result<IterationReport, ExecutorError<C::Error, O::Error>> {
+    let samples = optimizer.ask().map_err(ExecutorError::Optimizer)?;
     let mut batch: Vec<Vec<f64>> = samples.row_iter().map(|r| r.iter().copied().collect()).collect();
     batch.push(optimizer.projected_mean());
-    let mut outcomes = evaluate_all(evaluator, &batch);
+    let mut outcomes = evaluate_missing(optimizer, evaluator, checkpoint, &batch)?;
     let mean_outcome = outcomes.pop().expect("the batch holds the mean");
     let rewards: Vec<f64> = outcomes.iter().map(|o| o.reward).collect();
-    let stats = optimizer.tell(&rewards, Some(mean_outcome.reward))?;
+    let stats = optimizer.tell(&rewards, Some(mean_outcome.reward)).map_err(ExecutorError::Optimizer)?;
     let count = |f: fn(&Status) -> bool| outcomes.iter().filter(|o| f(&o.status)).count();
     Ok(IterationReport {
         stats,
@@ -232,4 +283,31 @@ pub fn step<O: AskTell, E: Evaluator + ?Sized>(
         mean_succeeded: mean_outcome.succeeded,
         mean_crossings: mean_outcome.crossings(),
     })
+}
+
+/// The outcome of every row of `batch`: the ones `checkpoint` saved, the
+/// others evaluated, in parallel or one at a time as it asks. In row
+/// order, whatever the thread count.
+fn evaluate_missing<O: AskTell, E: Evaluator + ?Sized, C: Checkpoint<O>>(
+    optimizer: &O,
+    evaluator: &E,
+    checkpoint: &mut C,
+    batch: &[Vec<f64>],
+) -> Result<Vec<Outcome>, ExecutorError<C::Error, O::Error>> {
+    let mut outcomes = Vec::with_capacity(batch.len());
+    for (index, theta) in batch.iter().enumerate() {
+        outcomes.push(checkpoint.saved(optimizer, index, theta).map_err(ExecutorError::Checkpoint)?);
+    }
+    let missing: Vec<usize> = (0..batch.len()).filter(|&k| outcomes[k].is_none()).collect();
+    if checkpoint.one_at_a_time() {
+        for k in missing {
+            let outcome = evaluator.evaluate(&batch[k]);
+            checkpoint.rollout(optimizer, k, &batch[k], &outcome).map_err(ExecutorError::Checkpoint)?;
+            outcomes[k] = Some(outcome);
+        }
+    } else {
+        let evaluated: Vec<Outcome> = missing.par_iter().map(|&k| evaluator.evaluate(&batch[k])).collect();
+        missing.into_iter().zip(evaluated).for_each(|(k, o)| outcomes[k] = Some(o));
+    }
+    Ok(outcomes.into_iter().map(|o| o.expect("every rollout saved or evaluated")).collect())
 }

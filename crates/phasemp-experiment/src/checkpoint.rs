@@ -107,9 +107,40 @@ pub struct Checkpoint {
     /// FNV-1a digest of the first `optimizer.iteration()` lines of
     /// `records.jsonl`, continued line by line.
     pub records_digest: String,
+    /// The finished rollouts of the iteration the optimizer is at (asked
+    /// for, not told yet), saved after each by a run whose rollouts run
+    /// one at a time; empty between iterations.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rollouts: Vec<SavedRollout>,
     /// Every completed iteration (in `records.jsonl`).
     #[serde(skip)]
     pub records: Vec<Record>,
+}
+
+/// One finished rollout of an iteration in progress, as the checkpoint
+/// holds it: what the iteration's record and the optimizer's tell need
+/// from it, so that a resumed run does not execute it again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedRollout {
+    /// Its place in the iteration (0-based: the samples in the order asked,
+    /// then the policy mean).
+    pub index: usize,
+    /// [`theta_digest`] of the `theta` it executed, which the resumed
+    /// optimizer's ask must give again.
+    pub theta: String,
+    /// How the task scored it.
+    pub outcome: Outcome,
+    /// What the plant flagged in it, by cause (plants that flag rollouts).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flags: Option<Flags>,
+}
+
+/// The FNV-1a digest of `theta`'s bits (little-endian), which tells a
+/// rollout's `theta` apart from any other, to the last bit.
+pub fn theta_digest(theta: &[f64]) -> String {
+    let bytes: Vec<u8> = theta.iter().flat_map(|v| v.to_bits().to_le_bytes()).collect();
+    digest::digest(&bytes)
 }
 
 /// `checkpoint.json` as written, before the optimizer is told apart: one
@@ -130,6 +161,8 @@ struct CheckpointFile {
     #[serde(default)]
     cmaes: Option<Cmaes>,
     records_digest: String,
+    #[serde(default)]
+    rollouts: Vec<SavedRollout>,
 }
 
 impl TryFrom<CheckpointFile> for Checkpoint {
@@ -152,6 +185,7 @@ impl TryFrom<CheckpointFile> for Checkpoint {
             warm_start: f.warm_start,
             optimizer,
             records_digest: f.records_digest,
+            rollouts: f.rollouts,
             records: Vec::new(),
         })
     }
@@ -245,7 +279,12 @@ impl Checkpoint {
 
     /// [`Checkpoint::write`] with `optimizer`, saved without its history
     /// (the records hold it): the file's size does not grow.
-    fn write_with(&self, optimizer: &Optimizer, dir: &Path, durability: Durability) -> Result<(), Error> {
+    pub(crate) fn write_with(
+        &self,
+        optimizer: &Optimizer,
+        dir: &Path,
+        durability: Durability,
+    ) -> Result<(), Error> {
         let records = dir.join(RECORDS);
         if !records.exists() {
             atomic::write_bytes_with(&records, durability, b"")?;
@@ -262,6 +301,8 @@ impl Checkpoint {
             #[serde(flatten)]
             optimizer: phasemp_core::optimizer::Lean<'a>,
             records_digest: &'a str,
+            #[serde(skip_serializing_if = "<[SavedRollout]>::is_empty")]
+            rollouts: &'a [SavedRollout],
         }
         let file = File {
             format: self.format,
@@ -271,6 +312,7 @@ impl Checkpoint {
             warm_start: &self.warm_start,
             optimizer: optimizer.lean(),
             records_digest: &self.records_digest,
+            rollouts: &self.rollouts,
         };
         let json = serde_json::to_vec(&file).expect("checkpoints serialize");
         // The marker first: until the new file replaces the old, both are the run's.

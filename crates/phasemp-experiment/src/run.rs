@@ -11,7 +11,7 @@
 //! kept for `--resume`.
 
 use crate::atomic::{self, Durability, IoError, Syncer};
-use crate::checkpoint::{Checkpoint, Record, Save, WarmRecord};
+use crate::checkpoint::{Checkpoint, Record, Save, SavedRollout, WarmRecord, theta_digest};
 use crate::config::{Init, LoadedConfig};
 use crate::error::{Error, core};
 use crate::experiment::Setup;
@@ -20,7 +20,7 @@ use crate::formats;
 use crate::goal::{self, Points};
 use crate::mcap_io::{self, Topic};
 use crate::plant::extension::{Column, FinishedRun, Iteration};
-use crate::plant::{Execution, Extension, SectionFigure};
+use crate::plant::{Execution, Extension, Flags, SectionFigure};
 use crate::registry::Registry;
 use crate::rundir::{self, Found, Holder, Maker, Marker};
 use crate::summary::{self, Summary};
@@ -164,6 +164,7 @@ pub fn start(
         warm_start,
         optimizer,
         records_digest: Checkpoint::no_records(),
+        rollouts: Vec::new(),
         records: Vec::new(),
     };
     checkpoint.write(&work, Durability::Background(&syncer))?;
@@ -369,6 +370,9 @@ fn continue_run(
         saved: std::time::Instant::now(),
         observer: &mut *observer,
         rule: rule.clone(),
+        one_at_a_time: !setup.plant.parallel() || pool.current_num_threads() == 1,
+        asked: checkpoint.optimizer.clone(),
+        rollout_flags: None,
         header: checkpoint,
     };
     let outputs = Durability::Background(&syncer);
@@ -425,20 +429,110 @@ struct Saver<'a> {
     observer: &'a mut dyn Observer,
     /// `optimizer.stop`: the iteration that ends the run is saved durably.
     rule: crate::config::StopConfig,
+    /// Rollouts run one at a time (a plant that is not parallel, or one
+    /// thread): each is saved in the checkpoint once it is finished.
+    one_at_a_time: bool,
+    /// The optimizer before the ask of the iteration in progress, which
+    /// the checkpoint of a rollout holds (a resume asks it again).
+    asked: Optimizer,
+    /// What the plant flagged in this iteration's rollouts one at a time.
+    rollout_flags: Option<Flags>,
     /// The checkpoint; its optimizer is the one the run started (or
-    /// resumed) with: each save writes the executor's.
+    /// resumed) with: each save writes the executor's. Its `rollouts` are
+    /// the finished rollouts of the iteration in progress.
     header: Checkpoint,
+}
+
+/// `a` and `b` added cause by cause; `None` when neither flags anything.
+fn plus_flags(a: Option<Flags>, b: Option<Flags>) -> Option<Flags> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.plus(&b)),
+        (a, b) => a.or(b),
+    }
+}
+
+impl Saver<'_> {
+    /// The error that stops the run once the plant cannot go on.
+    fn fault(&self, when: String) -> Result<(), Error> {
+        match self.setup.plant.fault() {
+            Some(message) => Err(Error::Plant { what: when, message }),
+            None => Ok(()),
+        }
+    }
 }
 
 impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
     type Error = Error;
 
-    fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
-        if let Some(message) = self.setup.plant.fault() {
-            return Err(Error::Plant { what: format!("iteration {}", optimizer.iteration()), message });
+    fn one_at_a_time(&self) -> bool {
+        self.one_at_a_time
+    }
+
+    /// The outcome the checkpoint holds for rollout `index` of this
+    /// iteration, its flags counted as if it had run now; a saved rollout
+    /// whose `theta` the ask no longer gives is refused.
+    fn saved(
+        &mut self,
+        optimizer: &Optimizer,
+        index: usize,
+        theta: &[f64],
+    ) -> Result<Option<Outcome>, Error> {
+        let Some(saved) = self.header.rollouts.iter().find(|r| r.index == index) else {
+            return Ok(None);
+        };
+        if saved.theta != theta_digest(theta) {
+            let message = format!(
+                "rollout {} of iteration {} was saved for a theta (digest {}) that the optimizer no longer asks                  for (digest {}); the run cannot be resumed; start a new run (--force)",
+                index + 1,
+                optimizer.iteration() + 1,
+                saved.theta,
+                theta_digest(theta)
+            );
+            return Err(Error::run_file(&self.work.join(crate::files::CHECKPOINT), message));
         }
-        let mean = optimizer.mean().iter().copied().collect();
+        let (outcome, flags) = (saved.outcome.clone(), saved.flags.clone());
+        self.rollout_flags = plus_flags(self.rollout_flags.take(), flags);
+        Ok(Some(outcome))
+    }
+
+    /// Saves the rollout just finished into the checkpoint (fsynced for a
+    /// plant whose rollouts are not parallel, a robot's; else as often as
+    /// the iterations' checkpoints), unless the plant cannot go on.
+    fn rollout(
+        &mut self,
+        optimizer: &Optimizer,
+        index: usize,
+        theta: &[f64],
+        outcome: &Outcome,
+    ) -> Result<(), Error> {
+        self.fault(format!("iteration {}, rollout {}", optimizer.iteration() + 1, index + 1))?;
         let flags = self.setup.plant.take_flags();
+        self.rollout_flags = plus_flags(self.rollout_flags.take(), flags.clone());
+        let theta = theta_digest(theta);
+        self.header.rollouts.push(SavedRollout { index, theta, outcome: outcome.clone(), flags });
+        let robot = !self.setup.plant.parallel();
+        let synced = robot || self.synced.elapsed() >= DURABLE_INTERVAL;
+        if !synced && self.saved.elapsed() < SAVE_INTERVAL {
+            return Ok(());
+        }
+        let durability = if synced { Durability::Synced } else { Durability::Unsynced };
+        self.header.write_with(&self.asked, self.work, durability)?;
+        let now = std::time::Instant::now();
+        self.saved = now;
+        if synced {
+            self.synced = now;
+        }
+        Ok(())
+    }
+
+    fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
+        self.fault(format!("iteration {}", optimizer.iteration()))?;
+        let mean = optimizer.mean().iter().copied().collect();
+        let flags = plus_flags(self.rollout_flags.take(), self.setup.plant.take_flags());
+        self.header.rollouts.clear();
+        if self.one_at_a_time {
+            self.asked = optimizer.clone();
+        }
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
         // each; fast ones (ideal rollouts, a fraction of a millisecond) a
         // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.

@@ -284,3 +284,86 @@ fn arm_runs_keep_the_motor_topic_for_the_motors() {
     run.fails(2, "e.toml:15:9: output.topic: /motor_states carries the motor angles of arm runs");
     assert!(!t.path("run").exists() && !t.path("run.partial").exists());
 }
+
+/// Every file of the run directory `dir`, by name.
+fn files_of(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| (e.file_name().into_string().unwrap(), fs::read(e.path()).unwrap()))
+        .collect();
+    files.sort();
+    files
+}
+
+/// A column of `history.csv` in `dir`, one value per iteration.
+fn history_column(dir: &Path, name: &str) -> Vec<f64> {
+    let history = fs::read_to_string(dir.join("history.csv")).unwrap();
+    let mut lines = history.lines();
+    let column = lines.next().unwrap().split(',').position(|h| h == name).unwrap();
+    lines.map(|l| l.split(',').nth(column).unwrap().parse().unwrap()).collect()
+}
+
+/// An arm run on one thread saves every rollout it finishes in its
+/// checkpoint: killed (SIGKILL) mid-iteration, it resumes at the next
+/// rollout and is, file for file, the uninterrupted run (on two threads,
+/// which saves none). The finished rollouts are read back, not executed
+/// again: a resume from the same checkpoint with one saved reward changed
+/// (its digest recorded as the run's) learns from the changed reward.
+#[test]
+fn an_arm_run_killed_mid_iteration_resumes_at_the_next_rollout_bit_for_bit() {
+    let t = Tmp::new();
+    let data = short_demo(&t, "data");
+    let recording = data.join("original_trajectory.mcap");
+    let config = arm_config(&t, "e.toml", &recording, &model_file(), "[output]\nfigures = false\n");
+    let (whole, killed, forged) = (t.path("whole"), t.path("killed"), t.path("forged"));
+    phasemp(&["optimize", "--config", s(&config), "--out", s(&whole), "--quiet", "--threads", "2"]).success();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_phasemp"))
+        .args(["optimize", "--config", s(&config), "--out", s(&killed), "--quiet", "--threads", "1"])
+        .spawn()
+        .unwrap();
+    let work = t.path("killed.partial");
+    let saved = |dir: &Path| {
+        let text = fs::read_to_string(dir.join("checkpoint.json")).unwrap_or_default();
+        let checkpoint: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        checkpoint["rollouts"].as_array().map_or(0, Vec::len)
+    };
+    let started = std::time::Instant::now();
+    while saved(&work) < 2 {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before two rollouts were saved");
+        assert!(started.elapsed().as_secs() < 120, "no rollout was saved");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.exists(), "the run finished before it could be killed");
+    let checkpoint = json(&work.join("checkpoint.json"));
+    let (iteration, rollouts) = (checkpoint["rwr"]["iteration"].as_u64().unwrap() as usize, saved(&work));
+    assert!((2..5).contains(&rollouts), "{rollouts} of the iteration's 5 rollouts saved at the kill");
+    // The same checkpoint, its first saved reward changed.
+    let forged_work = t.path("forged.partial");
+    fs::create_dir(&forged_work).unwrap();
+    for (name, bytes) in files_of(&work) {
+        fs::write(forged_work.join(name), bytes).unwrap();
+    }
+    let mut edited = checkpoint.clone();
+    let reward = edited["rollouts"][0]["outcome"]["reward"].as_f64().unwrap();
+    edited["rollouts"][0]["outcome"]["reward"] = serde_json::json!(reward + 0.25);
+    let bytes = serde_json::to_vec(&edited).unwrap();
+    use phasemp_experiment::{atomic::Durability, rundir};
+    rundir::record_checkpoint(&forged_work, &bytes, Durability::Unsynced).unwrap();
+    fs::write(forged_work.join("checkpoint.json"), &bytes).unwrap();
+
+    phasemp(&["optimize", "--resume", s(&killed), "--quiet", "--threads", "1"]).success();
+    let (a, b) = (files_of(&whole), files_of(&killed));
+    assert_eq!(a.iter().map(|f| &f.0).collect::<Vec<_>>(), b.iter().map(|f| &f.0).collect::<Vec<_>>());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{name} differs from the uninterrupted run's");
+    }
+    phasemp(&["optimize", "--resume", s(&forged), "--quiet", "--threads", "1"]).success();
+    let (before, after) = (history_column(&whole, "mean_reward"), history_column(&forged, "mean_reward"));
+    assert_eq!(before[..iteration], after[..iteration], "the iterations before the kill are the records'");
+    // The mean reward of the 4 samples moves by a quarter of the change.
+    let moved = after[iteration] - before[iteration];
+    assert!((moved - 0.25 / 4.0).abs() < 1e-12, "the saved reward was not read back: moved by {moved}");
+}
