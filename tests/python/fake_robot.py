@@ -21,17 +21,27 @@ with rmw_cyclonedds speaks on the wire.
 
 Modes: `normal`; `reject` (every goal is rejected); `abort` (every goal is
 aborted halfway with PATH_TOLERANCE_VIOLATED); `silent` (the joint states
-stop after `--silent-after` goals). `--log` gets one JSON line per goal: its
-points and the joint states published while it executed (in the goal's joint
-order), so that a test can measure what the robot executed on its own.
+stop after `--silent-after` goals). `--log` gets one JSON line per goal: the
+SHA-256 of its trajectory as received (`digest`, so that a test can tell
+whether a goal was sent again), its points and the joint states published
+while it executed (in the goal's joint order), so that a test can measure
+what the robot executed on its own.
+
+The camera (`--measure TOPIC`): `--measure-delay` s after each trajectory
+(a goal of more than one point) succeeded, a `std_msgs/msg/Float64` on
+TOPIC: the distance of the pose the arm ended at to `--measure-pose`
+(Euclidean, rad, over the goal's joints), also logged as
+`{"measurement": ..., "after_goal": ...}`.
 """
 
 import argparse
 from dataclasses import dataclass
+import hashlib
 import json
 import math
 import random
 import signal
+import struct
 import sys
 import time
 
@@ -73,6 +83,11 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     position: t.sequence[t.float64]
     velocity: t.sequence[t.float64]
     effort: t.sequence[t.float64]
+
+
+@dataclass
+class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
+    data: t.float64
 
 
 @dataclass
@@ -285,6 +300,17 @@ def hermite(t, knots):
     return list(knots[-1][1])
 
 
+def goal_digest(goal):
+    """SHA-256 of a goal's trajectory as received: its joint names and every
+    point's time, positions and velocities, to the last bit."""
+    trajectory = goal.trajectory
+    digest = hashlib.sha256(json.dumps(list(trajectory.joint_names)).encode())
+    for p in trajectory.points:
+        values = [*p.positions, *p.velocities]
+        digest.update(struct.pack(f"<iI{len(values)}d", p.time_from_start.sec, p.time_from_start.nanosec, *values))
+    return digest.hexdigest()
+
+
 class Executing:
     """A goal being executed."""
 
@@ -292,6 +318,7 @@ class Executing:
         trajectory = goal.trajectory
         self.number = number
         self.goal_id = goal_id
+        self.digest = goal_digest(goal)
         self.start = start_time
         # Trajectory joints -> the robot's joint index.
         self.columns = [order.index(name) for name in trajectory.joint_names]
@@ -340,6 +367,11 @@ class FakeRobot:
         self.status = DataWriter(
             self.participant, Topic(self.participant, f"rt/{base}status", GoalStatusArray), qos=status_qos
         )
+        self.measurement = None
+        if args.measure:
+            topic = Topic(self.participant, "rt/" + args.measure.strip("/"), Float64)
+            self.measurement = DataWriter(self.participant, topic, qos=qos)
+        self.measurements = []  # (robot time due, value) not published yet
         states = Topic(self.participant, "rt/" + args.joint_states.strip("/"), JointState)
         self.states = DataWriter(self.participant, states, qos=qos)
         # The robot's joint order: the arm's joints reversed after a gripper.
@@ -372,7 +404,7 @@ class FakeRobot:
                 self.executing = Executing(self.goal_count, key, request.goal, now, self.pose, self.order)
                 self.publish_status(request.goal_id, now, STATUS_EXECUTING)
             else:
-                self.write_log({"goal": self.goal_count, "accepted": False})
+                self.write_log({"goal": self.goal_count, "accepted": False, "digest": goal_digest(request.goal)})
 
     def serve_results(self):
         self.waiting.extend(valid(self.results.take(N=100)))
@@ -410,16 +442,39 @@ class FakeRobot:
         self.finished[goal.goal_id] = (status, result)
         uuid = UUID(uuid=list(goal.goal_id))
         self.publish_status(uuid, now, status)
+        if self.measurement is not None and len(goal.knots) > 2 and status == STATUS_SUCCEEDED:
+            self.measure(now, goal)
         self.write_log(
             {
                 "goal": goal.number,
                 "accepted": True,
+                "digest": goal.digest,
                 "status": status,
                 "error_code": result.error_code,
                 "points": goal.points,
                 "samples": goal.samples,
             }
         )
+
+    def measure(self, now, goal):
+        """The camera: `--measure-delay` s after a trajectory (a goal of more
+        than one point) succeeded, the distance of the pose it ended at to
+        `--measure-pose` over the goal's joints, on `--measure` (the
+        `--measure-skip` first ones are never published)."""
+        self.trajectories = getattr(self, "trajectories", 0) + 1
+        if self.trajectories <= self.args.measure_skip:
+            return
+        end = [self.pose[c] for c in goal.columns]
+        value = math.dist(end, self.args.measure_pose)
+        self.measurements.append((now + self.args.measure_delay, value))
+        if self.log:
+            self.log.write(json.dumps({"measurement": value, "after_goal": goal.number}) + "\n")
+
+    def publish_measurements(self, now):
+        due = [m for m in self.measurements if m[0] <= now]
+        self.measurements = [m for m in self.measurements if m[0] > now]
+        for _, value in due:
+            self.measurement.write(Float64(data=value))
 
     def write_log(self, entry):
         if self.log:
@@ -488,6 +543,8 @@ class FakeRobot:
                 steps += 1
                 robot_time = self.args.clock_start + steps * STEP
                 self.step(robot_time)
+                if self.measurements:
+                    self.publish_measurements(robot_time)
                 while self.args.clock_start + published / RATE_HZ <= robot_time:
                     self.publish(self.args.clock_start + published / RATE_HZ)
                     published += 1
@@ -512,7 +569,13 @@ def main():
     parser.add_argument("--log", help="a JSON line per goal")
     parser.add_argument("--states-log", help="a CSV line (stamp, the arm's positions) per joint state published")
     parser.add_argument("--ready", help="a file written once the robot is up")
+    parser.add_argument("--measure", help="a std_msgs/msg/Float64 topic for the camera's distance after each trajectory")
+    parser.add_argument("--measure-pose", nargs="+", type=float, default=None, help="the pose measured from, rad")
+    parser.add_argument("--measure-delay", type=float, default=0.05, help="the camera's latency, s")
+    parser.add_argument("--measure-skip", type=int, default=0, help="trajectories measured but not published")
     args = parser.parse_args()
+    if args.measure_pose is None:
+        args.measure_pose = [0.0] * len(args.joints)
     if args.start is None:
         args.start = [0.0] * len(args.joints)
     if len(args.start) != len(args.joints):

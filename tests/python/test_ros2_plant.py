@@ -100,14 +100,35 @@ class Ran:
         self.stderr = (dir / "phasemp.err").read_text()
         self.robot = (dir / "robot.err").read_text()
         log = dir / "goals.jsonl"
-        self.goals = [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
+        lines = [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
+        self.goals = [line for line in lines if "goal" in line]
+        self.measurements = [line for line in lines if "measurement" in line]
         states = dir / "states.csv"
         self.states = np.loadtxt(states, delimiter=",", ndmin=2) if states.stat().st_size else np.zeros((0, 5))
 
 
-def run_in_netns(dir, phasemp_args, robot_args=(), timeout=600):
+# Kills `phasemp` (its pid in argv[2], SIGKILL) once the checkpoint
+# argv[1] saves argv[3] rollouts of an iteration in progress.
+KILLER = """
+import json, os, signal, sys, time
+path, pid, wanted = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+while True:
+    try:
+        saved = len(json.load(open(path)).get("rollouts", []))
+    except (OSError, ValueError):
+        saved = 0
+    if saved >= wanted:
+        os.kill(pid, signal.SIGKILL)
+        break
+    time.sleep(0.005)
+"""
+
+
+def run_in_netns(dir, phasemp_args, robot_args=(), timeout=600, kill_at=None):
     """The fake robot and `phasemp <phasemp_args>` in a network namespace
-    of their own with only loopback (multicast routed to it)."""
+    of their own with only loopback (multicast routed to it); with
+    `kill_at = (checkpoint, k)`, phasemp is killed (SIGKILL) once
+    `checkpoint` saves `k` rollouts of an iteration in progress."""
     q = shlex.quote
     ready = dir / "robot.ready"
     robot = " ".join(
@@ -116,6 +137,11 @@ def run_in_netns(dir, phasemp_args, robot_args=(), timeout=600):
                   "--ready", ready, "--log", dir / "goals.jsonl", "--states-log", dir / "states.csv", *robot_args]
     )
     phasemp = " ".join(q(str(a)) for a in [phasemp_binary(), *phasemp_args])
+    killer = ""
+    if kill_at is not None:
+        checkpoint, k = kill_at
+        killer = " ".join(q(str(a)) for a in [sys.executable, "-c", KILLER, checkpoint, "$phasemp", k])
+        killer = killer.replace("'$phasemp'", '"$phasemp"')
     script = f"""
 set -e
 ip link set lo up
@@ -125,7 +151,10 @@ ip route add 224.0.0.0/4 dev lo
 robot=$!
 for i in $(seq 1200); do [ -e {q(str(ready))} ] && break; sleep 0.05; done
 set +e
-{phasemp} > {q(str(dir / "phasemp.out"))} 2> {q(str(dir / "phasemp.err"))}
+{phasemp} > {q(str(dir / "phasemp.out"))} 2> {q(str(dir / "phasemp.err"))} &
+phasemp=$!
+{killer}
+wait $phasemp
 code=$?
 kill $robot
 wait $robot
@@ -266,10 +295,64 @@ def test_joint_states_that_stop_stop_the_run_with_exit_1_and_keep_its_checkpoint
         ["--mode", "silent", "--silent-after", "7"],
     )
     assert ran.code == 1, ran.stderr
-    assert "no joint states with the joints shoulder_yaw, shoulder, elbow, wrist on /joint_states for 1 s" in ran.stderr
     assert not out.exists()
     assert len(history_of(out)) == 1, "the first iteration's record is kept"
-    assert "iteration 2: " in ran.stderr, ran.stderr
     # The second iteration's first rollout (goals 7 and 8) found the robot
-    # silent; the rest of the iteration sends nothing.
+    # silent during its trajectory: the run stops there, that rollout not
+    # saved (a resume runs it again), nothing more sent.
+    assert "iteration 2, rollout 1: " in ran.stderr, ran.stderr
+    said = "0 joint states with every joint were recorded during the execution; at least 2 are needed on /joint_states"
+    assert said in ran.stderr, ran.stderr
+    state = json.loads((out.parent / "run.partial" / "checkpoint.json").read_text())
+    assert state["rwr"]["iteration"] == 1 and "rollouts" not in state, state
     assert len(ran.goals) == 8, ran.goals
+
+
+def trajectory_goals(goals):
+    """The digests of the trajectories the robot received (goals of more
+    than one point; each rollout's move to its start pose is one point)."""
+    return [g["digest"] for g in goals if len(g.get("points", [])) > 2]
+
+
+def test_a_run_killed_mid_iteration_resumes_without_sending_a_finished_rollouts_goal_again(tmp_path):
+    # Uninterrupted: 2 iterations of 4 samples and the mean.
+    config = write_config(tmp_path, iterations=2, samples=4)
+    whole_dir = tmp_path / "whole"
+    whole_dir.mkdir()
+    whole = run_in_netns(whole_dir, ["optimize", "--config", config, "--out", whole_dir / "run", "--quiet"])
+    assert whole.code == 0, whole.stderr + whole.robot
+    # The same run killed (SIGKILL) once its checkpoint holds 2 finished
+    # rollouts of the first iteration, then resumed (a fresh fake robot).
+    dir = tmp_path / "killed"
+    dir.mkdir()
+    out = dir / "run"
+    checkpoint = dir / "run.partial" / "checkpoint.json"
+    killed = run_in_netns(dir, ["optimize", "--config", config, "--out", out, "--quiet"], kill_at=(checkpoint, 2))
+    assert killed.code == -9 or killed.code == 137, killed.stderr
+    state = json.loads(checkpoint.read_text())
+    saved = state["rollouts"]
+    assert state["rwr"]["iteration"] == 0 and [r["index"] for r in saved] == [0, 1], saved
+    before = trajectory_goals(killed.goals)
+    # The two saved rollouts' goals, and perhaps the third's, under way at the kill.
+    assert 2 <= len(before) <= 3, killed.goals
+    (dir / "goals.jsonl").rename(dir / "goals_killed.jsonl")
+    resumed = run_in_netns(dir, ["optimize", "--resume", out, "--quiet"])
+    assert resumed.code == 0, resumed.stderr + resumed.robot
+    after = trajectory_goals(resumed.goals)
+    assert not set(before[:2]) & set(after), "a finished rollout's goal was sent again"
+    # The resumed run sends the rest of the first iteration exactly as the
+    # uninterrupted one did: its ask is the checkpointed optimizer's, to the bit.
+    uninterrupted = trajectory_goals(whole.goals)
+    assert before[:2] == uninterrupted[:2]
+    assert after[:3] == uninterrupted[2:5]
+    assert len(before[:2]) + len(after) == len(uninterrupted), "every other rollout once, then the outputs"
+    # Later rollouts depend on the first iteration's rewards, which the
+    # fake robot repeats only as well as its timing: the goal starts on
+    # its next 1 ms step, and the 480 Hz states fall where the wall clock
+    # puts them, so a crossing velocity moves by up to one sample's
+    # difference. The results agree to that.
+    a = json.loads((whole_dir / "run" / "summary.json").read_text())
+    b = json.loads((out / "summary.json").read_text())
+    np.testing.assert_allclose(b["optimized"]["crossing_velocity"], a["optimized"]["crossing_velocity"], rtol=0.05, atol=0.02)
+    assert abs(b["optimized"]["reward"] - a["optimized"]["reward"]) < 0.1, (a["optimized"], b["optimized"])
+    assert b["robot"]["rollouts"]["executed"] == a["robot"]["rollouts"]["executed"] == 10

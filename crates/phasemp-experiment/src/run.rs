@@ -534,12 +534,14 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
             self.asked = optimizer.clone();
         }
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
-        // each; fast ones (ideal rollouts, a fraction of a millisecond) a
+        // each (a robot's always); fast ones (ideal rollouts, a fraction of a millisecond) a
         // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.
         let streak = if report.mean_succeeded { crate::stop::streak(&self.header.records) + 1 } else { 0 };
         let ends = self.rule.enabled() && streak >= self.rule.consecutive;
         let last = optimizer.iteration() == self.stop || ends;
-        let save = if last || self.synced.elapsed() >= DURABLE_INTERVAL {
+        // A robot's iteration (rollouts of seconds) is always saved whole.
+        let robot = !self.setup.plant.parallel();
+        let save = if last || robot || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {
             Save::Checkpoint

@@ -146,6 +146,13 @@ impl Ros2Plant {
                 self.set_fault(r.to_string());
                 causes::FAILED
             }
+            // A robot that published (almost) no joint state while it
+            // executed a goal has gone silent: a fault, not a rollout's score.
+            RolloutError::Recording(RecordingError::TooShort(_)) => {
+                let silent = format!("{e} on {}: stopping the run", self.settings.joint_states);
+                self.set_fault(silent);
+                causes::FAILED
+            }
             _ => causes::FAILED,
         };
         self.count(cause, 1);
