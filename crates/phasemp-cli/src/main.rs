@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod commands;
+mod prompt;
 
 use phasemp_cli::figures;
 
@@ -118,6 +119,10 @@ struct OptimizeArgs {
     /// Stop after this many iterations, keeping the checkpoint for --resume.
     #[arg(long, value_name = "N")]
     stop_after: Option<usize>,
+    /// task.kind = "measured": ask on the terminal for each rollout's value
+    /// (the reward or the distance) after it is executed.
+    #[arg(long)]
+    interactive: bool,
 }
 
 #[derive(Args)]
@@ -330,6 +335,13 @@ fn kinds() -> Registry {
     kinds
 }
 
+/// `registry` with `task.kind = "measured"` asking on the terminal.
+fn prompted(registry: Registry) -> Registry {
+    use phasemp_experiment::task::measured;
+    registry
+        .with_task(measured::KIND, |context| measured::build_with_prompt(context, Box::new(prompt::Terminal)))
+}
+
 /// The ROS 2 plant's `rollout.kind`.
 const ROS2: &str = "ros2";
 
@@ -350,9 +362,13 @@ fn optimize(args: OptimizeArgs) -> anyhow::Result<()> {
         force: args.force,
         stop_after: args.stop_after,
         figures: Some(figures::draw_run),
-        registry: kinds(),
+        registry: if args.interactive { prompted(kinds()) } else { kinds() },
     };
-    let mut progress = Progress::new(args.quiet);
+    // The prompt's lines, not a bar drawn over them.
+    let mut progress = match Progress::new(args.quiet) {
+        Progress::Bar(_) if args.interactive => Progress::Lines,
+        progress => progress,
+    };
     let started = std::time::Instant::now();
     let finished = match (&args.resume, &args.config) {
         (Some(dir), _) => run::resume(dir, &options(dir.clone()), &mut progress)?,

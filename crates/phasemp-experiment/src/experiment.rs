@@ -395,6 +395,19 @@ impl Setup {
         }
     }
 
+    /// True when the rollouts run one at a time, each saved in the
+    /// checkpoint once finished: a plant or a task that may not run them
+    /// in parallel (a robot, a person at the prompt).
+    pub fn one_at_a_time(&self) -> bool {
+        !self.plant.parallel() || !self.task.parallel()
+    }
+
+    /// Why the run cannot go on (the plant's fault, then the task's), once
+    /// it cannot.
+    pub fn fault(&self) -> Option<String> {
+        self.plant.fault().or_else(|| self.task.fault())
+    }
+
     /// What the plant and the task add to the run's outputs.
     pub fn extensions(&self) -> Vec<&dyn Extension> {
         self.plant.extension().into_iter().chain(self.task.extension()).collect()
@@ -405,6 +418,9 @@ impl Setup {
     pub fn execute(&self, theta: &[f64], what: &str) -> Result<Scored, Error> {
         let execution = self.plant.execute(theta, what)?;
         let outcome = self.scored(execution.measured.clone());
+        if let Some(message) = self.task.fault() {
+            return Err(Error::Plant { what: format!("measuring {what}"), message });
+        }
         Ok(Scored { execution, outcome })
     }
 }

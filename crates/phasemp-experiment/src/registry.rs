@@ -10,7 +10,7 @@
 //! use phasemp_experiment::registry::Registry;
 //! let registry = Registry::builtin();
 //! assert_eq!(registry.plant_kinds(), ["ideal", "arm", "putt", "throw"]);
-//! assert_eq!(registry.task_kinds(), ["velocity", "putt", "throw"]);
+//! assert_eq!(registry.task_kinds(), ["velocity", "putt", "throw", "measured"]);
 //! // The arm's plants share the motors' figure, registered once.
 //! let sections: Vec<&str> = registry.figures().iter().map(|f| f.section).collect();
 //! assert_eq!(sections, ["energy", "putt", "throw"]);
@@ -85,7 +85,7 @@ impl Registry {
     }
 
     /// The built-in kinds: the plants `ideal`, `arm`, `putt` and `throw`,
-    /// the tasks `velocity`, `putt` and `throw`.
+    /// the tasks `velocity`, `putt`, `throw` and `measured`.
     pub fn builtin() -> Self {
         BUILTIN_PLANTS
             .iter()
@@ -93,6 +93,7 @@ impl Registry {
             .with_task("velocity", task::velocity::build)
             .with_task("putt", task::putt::build)
             .with_task("throw", task::throw::build)
+            .with_task(task::measured::KIND, task::measured::build)
     }
 
     /// These kinds and the plant kind `kind` (replacing one of its name),

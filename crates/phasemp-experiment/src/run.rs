@@ -357,7 +357,7 @@ fn continue_run(
     let solved = crate::stop::reached(rule, &checkpoint.records);
     let done = checkpoint.optimizer.iteration();
     let stop = if solved { done } else { options.stop_after.unwrap_or(total).min(total) };
-    let one_thread = if setup.plant.parallel() { None } else { Some(thread_pool(Some(1), observer)?) };
+    let one_thread = if setup.one_at_a_time() { Some(thread_pool(Some(1), observer)?) } else { None };
     let pool = one_thread.as_ref().unwrap_or(pool);
     observer.start(done, total);
     let mut optimizer = checkpoint.optimizer.clone();
@@ -370,7 +370,7 @@ fn continue_run(
         saved: std::time::Instant::now(),
         observer: &mut *observer,
         rule: rule.clone(),
-        one_at_a_time: !setup.plant.parallel() || pool.current_num_threads() == 1,
+        one_at_a_time: setup.one_at_a_time() || pool.current_num_threads() == 1,
         asked: checkpoint.optimizer.clone(),
         rollout_flags: None,
         header: checkpoint,
@@ -454,7 +454,7 @@ fn plus_flags(a: Option<Flags>, b: Option<Flags>) -> Option<Flags> {
 impl Saver<'_> {
     /// The error that stops the run once the plant cannot go on.
     fn fault(&self, when: String) -> Result<(), Error> {
-        match self.setup.plant.fault() {
+        match self.setup.fault() {
             Some(message) => Err(Error::Plant { what: when, message }),
             None => Ok(()),
         }
@@ -510,7 +510,7 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         self.rollout_flags = plus_flags(self.rollout_flags.take(), flags.clone());
         let theta = theta_digest(theta);
         self.header.rollouts.push(SavedRollout { index, theta, outcome: outcome.clone(), flags });
-        let robot = !self.setup.plant.parallel();
+        let robot = self.setup.one_at_a_time();
         let synced = robot || self.synced.elapsed() >= DURABLE_INTERVAL;
         if !synced && self.saved.elapsed() < SAVE_INTERVAL {
             return Ok(());
@@ -540,7 +540,7 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         let ends = self.rule.enabled() && streak >= self.rule.consecutive;
         let last = optimizer.iteration() == self.stop || ends;
         // A robot's iteration (rollouts of seconds) is always saved whole.
-        let robot = !self.setup.plant.parallel();
+        let robot = self.setup.one_at_a_time();
         let save = if last || robot || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {
@@ -636,8 +636,11 @@ fn write_outputs(
     let demo = &setup.demo;
     let names = demo.names().to_vec();
     let mu0 = param.initial_mean();
-    let (initial, executed) =
-        rayon::join(|| setup.execute(&mu0, "mu_0"), || setup.execute(&theta, "the optimized theta"));
+    let (initial, executed) = if setup.one_at_a_time() {
+        (setup.execute(&mu0, "mu_0"), setup.execute(&theta, "the optimized theta"))
+    } else {
+        rayon::join(|| setup.execute(&mu0, "mu_0"), || setup.execute(&theta, "the optimized theta"))
+    };
     let executions = summary::Executions { initial: initial?, optimized: executed? };
     let (initial, executed) = (&executions.initial.execution, &executions.optimized.execution);
     let extensions = setup.extensions();

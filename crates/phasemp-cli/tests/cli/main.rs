@@ -762,6 +762,7 @@ mod cmaes;
 mod config_space;
 mod degenerate;
 mod golden;
+mod interactive;
 mod putt;
 mod recordings;
 mod rundirs;

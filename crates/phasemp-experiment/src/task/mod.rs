@@ -3,8 +3,10 @@
 //! its signals); the task turns that into the reward (docs/method.md §2.5).
 //! The tasks are the velocity targets ([`velocity`]: one or several, any
 //! crossing), the putt ([`putt`]: the ball's final distance to the hole),
-//! the throw ([`throw`]: the landing point's distance to the target), and
-//! the energy term ([`energy`]), which multiplies any task's reward.
+//! the throw ([`throw`]: the landing point's distance to the target), a
+//! value measured outside ([`measured`]: a camera's topic, or typed in at a
+//! prompt), and the energy term ([`energy`]), which multiplies any task's
+//! reward.
 //!
 //! Every plant gets every task: a task needs the crossings every plant
 //! measures, and names the signal it needs beyond them, so that a plant
@@ -16,6 +18,7 @@
 //! `[task.options]` table, read with [`TaskContext::options`].
 
 pub mod energy;
+pub mod measured;
 pub mod putt;
 pub mod throw;
 pub mod velocity;
@@ -53,6 +56,20 @@ pub trait Task: Send + Sync {
 
     /// What the task adds to a run's outputs.
     fn extension(&self) -> Option<&dyn Extension> {
+        None
+    }
+
+    /// False for a task that scores rollouts one at a time (a person
+    /// typing in each reward): the run then evaluates them on one thread,
+    /// in order, and saves each in its checkpoint.
+    fn parallel(&self) -> bool {
+        true
+    }
+
+    /// Why the task cannot score any more rollouts (no value came at its
+    /// prompt), once it cannot: the run then stops with its checkpoint
+    /// before saving the rollout.
+    fn fault(&self) -> Option<String> {
         None
     }
 }
