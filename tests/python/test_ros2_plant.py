@@ -70,7 +70,7 @@ def write_demo(path, duration=0.6):
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_config(dir, iterations=2, samples=4, options=""):
+def write_config(dir, iterations=2, samples=4, options="", extra=""):
     demo = dir / "demo.csv"
     write_demo(demo)
     config = dir / "robot.toml"
@@ -87,6 +87,7 @@ def write_config(dir, iterations=2, samples=4, options=""):
         f"joints = {json.dumps(JOINTS)}\nmove_time = 0.3\nsettle_time = 0.1\npoint_rate = 100.0\n"
         f"{limits}{speeds}joint_state_timeout = 1.0\nserver_timeout = 10.0\n{options}"
         "[output]\nfigures = false\n"
+        f"{extra}"
     )
     return config
 
@@ -356,3 +357,45 @@ def test_a_run_killed_mid_iteration_resumes_without_sending_a_finished_rollouts_
     np.testing.assert_allclose(b["optimized"]["crossing_velocity"], a["optimized"]["crossing_velocity"], rtol=0.05, atol=0.02)
     assert abs(b["optimized"]["reward"] - a["optimized"]["reward"]) < 0.1, (a["optimized"], b["optimized"])
     assert b["robot"]["rollouts"]["executed"] == a["robot"]["rollouts"]["executed"] == 10
+
+
+MEASURED = '[task]\nkind = "measured"\n[task.options]\nwhat = "distance"\nbeta_distance = 2.0\n'
+CAMERA = ["--measure", "/ball_distance", "--measure-pose", "0.3", "0.6", "0.5", "0.35"]
+
+
+def test_a_distance_measured_on_a_topic_after_each_rollout_is_its_reward(tmp_path):
+    config = write_config(
+        tmp_path, options='measure_topic = "/ball_distance"\nmeasure_timeout = 2.0\n', extra=MEASURED
+    )
+    out = tmp_path / "run"
+    ran = run_in_netns(tmp_path, ["optimize", "--config", config, "--out", out, "--quiet", "--stop-after", "1"], CAMERA)
+    assert ran.code == 0, ran.stderr + ran.robot
+    # The camera's distances after the iteration's 5 trajectories (4
+    # samples, then the policy mean), each exp(-2 d) as the reward.
+    distances = [m["measurement"] for m in ran.measurements]
+    assert len(distances) == 5, ran.measurements
+    rewards = [math.exp(-2.0 * d) for d in distances]
+    (record,) = history_of(out)
+    stats = record["report"]["stats"]
+    assert abs(stats["policy_mean_reward"] - rewards[4]) < 1e-12, (stats, rewards)
+    assert abs(stats["mean_reward"] - sum(rewards[:4]) / 4) < 1e-12, (stats, rewards)
+    assert abs(stats["max_reward"] - max(rewards[:4])) < 1e-12, (stats, rewards)
+
+
+def test_no_measurement_in_time_stops_the_run_naming_the_topic_and_the_setting(tmp_path):
+    config = write_config(
+        tmp_path, options='measure_topic = "/ball_distance"\nmeasure_timeout = 1.0\n', extra=MEASURED
+    )
+    out = tmp_path / "run"
+    ran = run_in_netns(
+        tmp_path, ["optimize", "--config", config, "--out", out, "--quiet"], [*CAMERA, "--measure-skip", "1"]
+    )
+    assert ran.code == 1, ran.stderr
+    said = (
+        "iteration 1, rollout 1: no measurement (std_msgs/msg/Float64) on /ball_distance within 1 s of the "
+        "trajectory's end (rollout.options.measure_timeout): stopping the run"
+    )
+    assert said in ran.stderr, ran.stderr
+    assert len(ran.goals) == 2, "nothing is sent after the missing measurement"
+    state = json.loads((out.parent / "run.partial" / "checkpoint.json").read_text())
+    assert state["rwr"]["iteration"] == 0 and "rollouts" not in state, state

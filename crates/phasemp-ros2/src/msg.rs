@@ -71,6 +71,14 @@ pub struct JointState {
 }
 impl Message for JointState {}
 
+/// `std_msgs/msg/Float64`: what a camera node measured after an execution.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float64 {
+    /// The value.
+    pub data: f64,
+}
+impl Message for Float64 {}
+
 /// `trajectory_msgs/msg/JointTrajectoryPoint`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointTrajectoryPoint {

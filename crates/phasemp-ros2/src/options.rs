@@ -35,6 +35,13 @@ pub struct Ros2Options {
     /// Seconds to wait for the action server and each of its answers
     /// (beyond the movement's own duration).
     pub server_timeout: f64,
+    /// A `std_msgs/msg/Float64` topic on which a value is measured after
+    /// each execution (a camera node's distance), reported as the
+    /// `measurement` signal for `task.kind = "measured"`; empty: none.
+    pub measure_topic: String,
+    /// Seconds after a trajectory's result within which its value must
+    /// come on `measure_topic`.
+    pub measure_timeout: f64,
 }
 
 impl Default for Ros2Options {
@@ -52,6 +59,8 @@ impl Default for Ros2Options {
             velocity_limits: Vec::new(),
             joint_state_timeout: 1.0,
             server_timeout: 10.0,
+            measure_topic: String::new(),
+            measure_timeout: 10.0,
         }
     }
 }
@@ -109,6 +118,10 @@ pub struct Checked {
     pub joint_state_timeout: f64,
     /// Seconds.
     pub server_timeout: f64,
+    /// The measurement's topic, if any.
+    pub measure_topic: Option<String>,
+    /// Seconds.
+    pub measure_timeout: f64,
 }
 
 /// The highest domain id whose ports the DDS port mapping can give.
@@ -153,6 +166,11 @@ impl Ros2Options {
         }
         positive("joint_state_timeout", self.joint_state_timeout)?;
         positive("server_timeout", self.server_timeout)?;
+        positive("measure_timeout", self.measure_timeout)?;
+        let measure_topic = (!self.measure_topic.is_empty()).then(|| self.measure_topic.clone());
+        if let Some(topic) = &measure_topic {
+            check_name("measure_topic", topic)?;
+        }
         let limits = crate::safety::Limits::new(&self.position_limits, &self.velocity_limits, joints.len())?;
         Ok(Checked {
             action: self.action.clone(),
@@ -166,6 +184,8 @@ impl Ros2Options {
             limits,
             joint_state_timeout: self.joint_state_timeout,
             server_timeout: self.server_timeout,
+            measure_topic,
+            measure_timeout: self.measure_timeout,
         })
     }
 }

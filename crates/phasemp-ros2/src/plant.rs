@@ -11,10 +11,12 @@ use nalgebra::DMatrix;
 use phasemp_core::prelude::*;
 use phasemp_experiment::error::Error;
 use phasemp_experiment::mode::AnyParam;
+use phasemp_experiment::plant::Signal;
 use phasemp_experiment::plant::extension::{Column, FinishedRun, Iteration};
 use phasemp_experiment::plant::{
     Execution, Extension, Failure, Flags, GoalForm, Measured, Plant, PlantContext,
 };
+use phasemp_experiment::task::measured::Measurement;
 use phasemp_experiment::trajectory::Trajectory;
 use std::sync::Mutex;
 
@@ -61,6 +63,26 @@ enum RolloutError {
     Recording(#[from] RecordingError),
 }
 
+/// One execution on the robot.
+struct Run {
+    /// The recorded positions, resampled by stamp.
+    positions: DMatrix<f64>,
+    /// Their step, s.
+    dt: f64,
+    /// The value measured after it on `measure_topic`.
+    measured: Option<f64>,
+}
+
+impl Run {
+    /// `measured` with this execution's measurement among its signals.
+    fn with_measurement(&self, measured: Measured) -> Measured {
+        match self.measured {
+            Some(value) => measured.with(Measurement(value)),
+            None => measured,
+        }
+    }
+}
+
 /// The robot plant.
 pub struct Ros2Plant {
     param: AnyParam,
@@ -99,8 +121,9 @@ fn empty_flags() -> Flags {
 }
 
 impl Ros2Plant {
-    /// `theta` executed on the robot: its recorded positions and their step.
-    fn run(&self, theta: &[f64]) -> Result<(DMatrix<f64>, f64), RolloutError> {
+    /// `theta` executed on the robot: its recorded positions, their step,
+    /// and the value measured after it (with a `measure_topic`).
+    fn run(&self, theta: &[f64]) -> Result<Run, RolloutError> {
         let desired = self.param.trajectory(theta).map_err(|e| RolloutError::Trajectory(e.to_string()))?;
         let dt = self.param.dt();
         let spline = |e: phasemp_core::spline::SplineError| RolloutError::Trajectory(e.to_string());
@@ -114,14 +137,15 @@ impl Ros2Plant {
             Some(robot) => robot,
             empty => empty.insert(Robot::open(&self.settings)?),
         };
-        let recording = robot.execute(&points)?;
+        let (recording, measured) = robot.execute(&points)?;
         self.count(causes::SKIPPED_STATES, recording.skipped as u64);
-        Ok(recording.resampled()?)
+        let (positions, dt) = recording.resampled()?;
+        Ok(Run { positions, dt, measured })
     }
 
     /// The run of `theta`, or why it failed, counted by cause; a failure
     /// that stops the run is kept as the plant's fault.
-    fn counted(&self, theta: &[f64]) -> Result<(DMatrix<f64>, f64), String> {
+    fn counted(&self, theta: &[f64]) -> Result<Run, String> {
         if let Some(fault) = self.fault() {
             return Err(format!("not run: {fault}"));
         }
@@ -172,7 +196,7 @@ impl Ros2Plant {
 impl Plant for Ros2Plant {
     fn rollout(&self, theta: &[f64]) -> Measured {
         match self.counted(theta) {
-            Ok((q, dt)) => Measured::on(&q, dt, &self.targets),
+            Ok(run) => run.with_measurement(Measured::on(&run.positions, run.dt, &self.targets)),
             Err(e) => Measured::failed(Failure::Failed(e)),
         }
     }
@@ -183,10 +207,12 @@ impl Plant for Ros2Plant {
         if let Some(fault) = self.fault() {
             return Err(plant(fault));
         }
-        let (positions, dt) = self.run(theta).map_err(|e| plant(e.to_string()))?;
-        let times = (0..positions.nrows()).map(|i| i as f64 * dt).collect();
-        let trajectory = Trajectory { names: self.names.clone(), times, positions };
-        Ok(Execution::recorded(trajectory, dt, &self.targets))
+        let run = self.run(theta).map_err(|e| plant(e.to_string()))?;
+        let times = (0..run.positions.nrows()).map(|i| i as f64 * run.dt).collect();
+        let trajectory = Trajectory { names: self.names.clone(), times, positions: run.positions.clone() };
+        let mut execution = Execution::recorded(trajectory, run.dt, &self.targets);
+        execution.measured = run.with_measurement(execution.measured);
+        Ok(execution)
     }
 
     fn describe(&self, what: &str) -> String {
@@ -194,6 +220,13 @@ impl Plant for Ros2Plant {
             "{what} executed by the robot through {} and recorded from {}",
             self.settings.action, self.settings.joint_states
         )
+    }
+
+    fn signals(&self) -> Vec<&'static str> {
+        match self.settings.measure_topic {
+            Some(_) => vec![Measurement::NAME],
+            None => Vec::new(),
+        }
     }
 
     fn take_flags(&self) -> Option<Flags> {

@@ -5,8 +5,8 @@
 //! joint states recorded.
 
 use crate::msg::{
-    FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult, JointState,
-    JointTrajectory, JointTrajectoryPoint,
+    Float64, FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult,
+    JointState, JointTrajectory, JointTrajectoryPoint,
 };
 use crate::options::{Checked, Rmw};
 use crate::points::{Points, Recording};
@@ -68,6 +68,17 @@ pub enum RobotError {
         /// What it did not do.
         problem: String,
     },
+    /// No value on the measurement's topic in time: the run stops.
+    #[error(
+        "no measurement (std_msgs/msg/Float64) on {topic} within {seconds} s of the trajectory's end \
+         (rollout.options.measure_timeout): stopping the run"
+    )]
+    NoMeasurement {
+        /// The topic.
+        topic: String,
+        /// The timeout.
+        seconds: f64,
+    },
     /// The DDS layer failed: the run stops.
     #[error("ROS 2 ({what}): {message}")]
     Dds {
@@ -82,7 +93,13 @@ impl RobotError {
     /// True for the errors that stop the run (the robot cannot be relied
     /// on any more), false for a failed rollout.
     pub fn stops_run(&self) -> bool {
-        matches!(self, RobotError::Silent { .. } | RobotError::Server { .. } | RobotError::Dds { .. })
+        matches!(
+            self,
+            RobotError::Silent { .. }
+                | RobotError::Server { .. }
+                | RobotError::NoMeasurement { .. }
+                | RobotError::Dds { .. }
+        )
     }
 }
 
@@ -102,6 +119,8 @@ pub(crate) struct Robot {
     settings: Checked,
     client: Client,
     states: Subscription<JointState>,
+    /// `measure_topic`'s subscription.
+    measurements: Option<Subscription<Float64>>,
     /// Found the action server already.
     connected: bool,
     /// When a joint state with the robot's joints last came.
@@ -134,13 +153,17 @@ impl Robot {
             .map_err(|e| dds("starting the node's thread")(e.to_string()))?;
         let client = action_client(&mut node, &settings.action, settings.rmw)?;
         let states = joint_states(&mut node, &settings.joint_states)?;
+        let measurements = match &settings.measure_topic {
+            Some(topic) => Some(measurements(&mut node, topic)?),
+            None => None,
+        };
         let settings = settings.clone();
-        Ok(Self { settings, client, states, connected: false, heard: Instant::now(), node })
+        Ok(Self { settings, client, states, measurements, connected: false, heard: Instant::now(), node })
     }
 
     /// Runs `points`: to its start pose, settled there, then the trajectory
     /// with the joint states recorded from the goal until its result.
-    pub fn execute(&mut self, points: &Points) -> Result<Recording, RobotError> {
+    pub fn execute(&mut self, points: &Points) -> Result<(Recording, Option<f64>), RobotError> {
         self.connect()?;
         let start: Vec<f64> = points.positions.row(0).iter().copied().collect();
         let mut scratch = Recording::new(&self.settings.joints);
@@ -162,8 +185,38 @@ impl Robot {
             Ok((settled.elapsed().as_secs_f64() >= settle).then_some(()))
         })?;
         let mut recording = Recording::new(&self.settings.joints);
+        // A value measured before this trajectory is not its own.
+        while self.next_measurement().is_some() {}
         self.follow(points, "the trajectory", &mut recording)?;
-        Ok(recording)
+        let measured = self.measurement(&mut scratch)?;
+        Ok((recording, measured))
+    }
+
+    /// The value measured on `measure_topic` after the trajectory, waited
+    /// for up to `measure_timeout` s (joint states meanwhile into
+    /// `scratch`); `None` without a topic.
+    fn measurement(&mut self, scratch: &mut Recording) -> Result<Option<f64>, RobotError> {
+        let Some(topic) = self.settings.measure_topic.clone() else { return Ok(None) };
+        let seconds = self.settings.measure_timeout;
+        let deadline = Instant::now() + Duration::from_secs_f64(seconds);
+        loop {
+            self.drain(scratch);
+            if let Some(value) = self.next_measurement() {
+                return Ok(Some(value));
+            }
+            if Instant::now() > deadline {
+                return Err(RobotError::NoMeasurement { topic, seconds });
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// The next value that came on `measure_topic`, if any.
+    fn next_measurement(&mut self) -> Option<f64> {
+        match self.measurements.as_ref()?.take() {
+            Ok(Some((value, _))) => Some(value.data),
+            _ => None,
+        }
     }
 
     /// Waits for the action server (once).
@@ -354,6 +407,22 @@ fn joint_states(node: &mut Node, topic: &str) -> Result<Subscription<JointState>
         .map_err(|e| dds("creating the joint-state topic")(e.to_string()))?;
     node.create_subscription(&topic, Some(qos))
         .map_err(|e| dds("subscribing to the joint states")(e.to_string()))
+}
+
+/// The measurement's subscription: reliable, as a measurement lost would
+/// stop the run.
+fn measurements(node: &mut Node, topic: &str) -> Result<Subscription<Float64>, RobotError> {
+    let name = Name::parse(topic).map_err(|e| dds("parsing the measurement topic")(format!("{e:?}")))?;
+    let qos = QosProfile::subscription_default()
+        .reliability(ros2_client::qos::Reliability::Reliable {
+            when_full: ros2_client::qos::WhenFull::DEFAULT,
+        })
+        .history(ros2_client::qos::History::KeepLast { depth: 10 });
+    let topic = node
+        .create_topic(&name, MessageTypeName::new("std_msgs", "Float64"), &qos)
+        .map_err(|e| dds("creating the measurement topic")(e.to_string()))?;
+    node.create_subscription(&topic, Some(qos))
+        .map_err(|e| dds("subscribing to the measurements")(e.to_string()))
 }
 
 /// `future`'s output, or `None` after `timeout`.
