@@ -23,7 +23,8 @@ Modes: `normal`; `reject` (every goal is rejected); `abort` (every goal is
 aborted halfway with PATH_TOLERANCE_VIOLATED); `silent` (the joint states
 stop after `--silent-after` goals). `--log` gets one JSON line per goal: the
 SHA-256 of its trajectory as received (`digest`, so that a test can tell
-whether a goal was sent again), its points and the joint states published
+whether a goal was sent again), when it arrived and when it finished on
+the robot's clock (`received`, `finished`), its points and the joint states published
 while it executed (in the goal's joint order), so that a test can measure
 what the robot executed on its own.
 
@@ -449,6 +450,8 @@ class FakeRobot:
                 "goal": goal.number,
                 "accepted": True,
                 "digest": goal.digest,
+                "received": goal.start,
+                "finished": now,
                 "status": status,
                 "error_code": result.error_code,
                 "points": goal.points,
