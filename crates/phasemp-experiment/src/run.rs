@@ -372,6 +372,8 @@ fn continue_run(
         rule: rule.clone(),
         one_at_a_time: setup.one_at_a_time() || pool.current_num_threads() == 1,
         asked: checkpoint.optimizer.clone(),
+        robot: setup.one_at_a_time(),
+        unsaved: Vec::new(),
         rollout_flags: None,
         header: checkpoint,
     };
@@ -435,6 +437,12 @@ struct Saver<'a> {
     /// The optimizer before the ask of the iteration in progress, which
     /// the checkpoint of a rollout holds (a resume asks it again).
     asked: Optimizer,
+    /// The plant or the task runs rollouts one at a time (a robot, a
+    /// person): each rollout is saved, fsynced, and each iteration.
+    robot: bool,
+    /// This iteration's rollouts finished since the last write (index,
+    /// theta, outcome, flags).
+    unsaved: Vec<(usize, Vec<f64>, Outcome, Option<Flags>)>,
     /// What the plant flagged in this iteration's rollouts one at a time.
     rollout_flags: Option<Flags>,
     /// The checkpoint; its optimizer is the one the run started (or
@@ -453,9 +461,9 @@ fn plus_flags(a: Option<Flags>, b: Option<Flags>) -> Option<Flags> {
 
 impl Saver<'_> {
     /// The error that stops the run once the plant cannot go on.
-    fn fault(&self, when: String) -> Result<(), Error> {
+    fn fault(&self, when: impl FnOnce() -> String) -> Result<(), Error> {
         match self.setup.fault() {
-            Some(message) => Err(Error::Plant { what: when, message }),
+            Some(message) => Err(Error::Plant { what: when(), message }),
             None => Ok(()),
         }
     }
@@ -495,9 +503,10 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         Ok(Some(outcome))
     }
 
-    /// Saves the rollout just finished into the checkpoint (fsynced for a
-    /// plant whose rollouts are not parallel, a robot's; else as often as
-    /// the iterations' checkpoints), unless the plant cannot go on.
+    /// Saves the rollout just finished into the checkpoint (at once and
+    /// fsynced when the plant or the task runs rollouts one at a time, a
+    /// robot's or a person's; else with the rollouts after it, as often as
+    /// the iterations' checkpoints), unless the run cannot go on.
     fn rollout(
         &mut self,
         optimizer: &Optimizer,
@@ -505,16 +514,22 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         theta: &[f64],
         outcome: &Outcome,
     ) -> Result<(), Error> {
-        self.fault(format!("iteration {}, rollout {}", optimizer.iteration() + 1, index + 1))?;
+        self.fault(|| format!("iteration {}, rollout {}", optimizer.iteration() + 1, index + 1))?;
         let flags = self.setup.plant.take_flags();
         self.rollout_flags = plus_flags(self.rollout_flags.take(), flags.clone());
-        let theta = theta_digest(theta);
-        self.header.rollouts.push(SavedRollout { index, theta, outcome: outcome.clone(), flags });
-        let robot = self.setup.one_at_a_time();
-        let synced = robot || self.synced.elapsed() >= DURABLE_INTERVAL;
+        // Kept as they are until written: fast rollouts share a write.
+        self.unsaved.push((index, theta.to_vec(), outcome.clone(), flags));
+        let synced = self.robot || self.synced.elapsed() >= DURABLE_INTERVAL;
         if !synced && self.saved.elapsed() < SAVE_INTERVAL {
             return Ok(());
         }
+        let unsaved = self.unsaved.drain(..).map(|(index, theta, outcome, flags)| SavedRollout {
+            index,
+            theta: theta_digest(&theta),
+            outcome,
+            flags,
+        });
+        self.header.rollouts.extend(unsaved);
         let durability = if synced { Durability::Synced } else { Durability::Unsynced };
         self.header.write_with(&self.asked, self.work, durability)?;
         let now = std::time::Instant::now();
@@ -526,10 +541,11 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
     }
 
     fn save(&mut self, optimizer: &Optimizer, report: &IterationReport) -> Result<(), Error> {
-        self.fault(format!("iteration {}", optimizer.iteration()))?;
+        self.fault(|| format!("iteration {}", optimizer.iteration()))?;
         let mean = optimizer.mean().iter().copied().collect();
         let flags = plus_flags(self.rollout_flags.take(), self.setup.plant.take_flags());
         self.header.rollouts.clear();
+        self.unsaved.clear();
         if self.one_at_a_time {
             self.asked = optimizer.clone();
         }
@@ -540,8 +556,7 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         let ends = self.rule.enabled() && streak >= self.rule.consecutive;
         let last = optimizer.iteration() == self.stop || ends;
         // A robot's iteration (rollouts of seconds) is always saved whole.
-        let robot = self.setup.one_at_a_time();
-        let save = if last || robot || self.synced.elapsed() >= DURABLE_INTERVAL {
+        let save = if last || self.robot || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {
             Save::Checkpoint

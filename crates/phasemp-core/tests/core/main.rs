@@ -6,6 +6,7 @@ mod common;
 mod basis;
 mod cmaes;
 mod crossing;
+mod driver;
 mod experiment;
 mod fit;
 mod limits;
