@@ -42,7 +42,7 @@ struct Log {
     seen: Vec<(usize, usize)>,
 }
 
-impl Checkpoint for Log {
+impl Checkpoint for &mut Log {
     type Error = &'static str;
 
     fn save(&mut self, optimizer: &Rwr, _: &IterationReport) -> Result<(), Self::Error> {
