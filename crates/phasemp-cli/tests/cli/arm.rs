@@ -346,13 +346,28 @@ fn an_arm_run_killed_mid_iteration_resumes_at_the_next_rollout_bit_for_bit() {
     for (name, bytes) in files_of(&work) {
         fs::write(forged_work.join(name), bytes).unwrap();
     }
-    let mut edited = checkpoint.clone();
-    let reward = edited["rollouts"][0]["outcome"]["reward"].as_f64().unwrap();
-    edited["rollouts"][0]["outcome"]["reward"] = serde_json::json!(reward + 0.25);
-    let bytes = serde_json::to_vec(&edited).unwrap();
     use phasemp_experiment::{atomic::Durability, rundir};
-    rundir::record_checkpoint(&forged_work, &bytes, Durability::Unsynced).unwrap();
-    fs::write(forged_work.join("checkpoint.json"), &bytes).unwrap();
+    let forge = |edit: &dyn Fn(&mut serde_json::Value), record: bool| {
+        let mut edited = checkpoint.clone();
+        edit(&mut edited);
+        let bytes = serde_json::to_vec(&edited).unwrap();
+        if record {
+            rundir::record_checkpoint(&forged_work, &bytes, Durability::Unsynced).unwrap();
+        }
+        fs::write(forged_work.join("checkpoint.json"), &bytes).unwrap();
+    };
+    // A saved rollout edited is refused by the digests, like any checkpoint.
+    let other_theta = |c: &mut serde_json::Value| c["rollouts"][1]["theta"] = "0123456789abcdef".into();
+    forge(&other_theta, false);
+    let resume = ["optimize", "--resume", s(&forged), "--quiet", "--threads", "1"];
+    phasemp(&resume).fails(1, "is not the checkpoint this run wrote");
+    // One whose theta the optimizer does not ask for is refused, naming it.
+    forge(&other_theta, true);
+    let says =
+        format!("rollout 2 of iteration {} was saved for a theta (digest 0123456789abcdef)", iteration + 1);
+    phasemp(&resume).fails(1, &says);
+    let reward = checkpoint["rollouts"][0]["outcome"]["reward"].as_f64().unwrap();
+    forge(&|c| c["rollouts"][0]["outcome"]["reward"] = serde_json::json!(reward + 0.25), true);
 
     phasemp(&["optimize", "--resume", s(&killed), "--quiet", "--threads", "1"]).success();
     let (a, b) = (files_of(&whole), files_of(&killed));
