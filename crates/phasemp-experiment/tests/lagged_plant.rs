@@ -487,8 +487,9 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
     // 4 iterations of 8 samples and the mean, and mu_0 for the summary.
     assert_eq!(counts.done.load(SeqCst), 4 * 9 + 1);
 
-    // A fault in the second iteration: the run stops with the plant's
-    // message, the first iteration's checkpoint kept.
+    // A fault in the second iteration, after its third rollout: the run
+    // stops there with the plant's message, the first iteration's
+    // checkpoint kept with the two rollouts of the second before the fault.
     let counts = Arc::new(InFlight::default());
     let out = dir.path().join("faulty");
     let options = RunOptions {
@@ -498,10 +499,16 @@ fn a_plant_that_may_not_run_in_parallel_gets_one_rollout_at_a_time_and_its_fault
         ..Default::default()
     };
     let e = run::start(config(dir.path(), ""), &options, &mut Silent).unwrap_err();
-    assert!(e.to_string().contains("iteration 2: the robot went silent after 18 rollouts"), "{e}");
+    assert!(e.to_string().contains("iteration 2, rollout 3: the robot went silent after 12 rollouts"), "{e}");
+    assert_eq!(counts.done.load(SeqCst), 12, "nothing runs after the fault");
     // A plant error: the command exits with 1.
     assert!(matches!(e, Error::Plant { .. }), "{e:?}");
     assert!(!out.exists());
     let records = std::fs::read_to_string(run::work_dir(&out).join("records.jsonl")).unwrap();
     assert_eq!(records.lines().count(), 1, "{records}");
+    let checkpoint = std::fs::read_to_string(run::work_dir(&out).join("checkpoint.json")).unwrap();
+    let checkpoint: serde_json::Value = serde_json::from_str(&checkpoint).unwrap();
+    let saved: Vec<u64> =
+        checkpoint["rollouts"].as_array().unwrap().iter().map(|r| r["index"].as_u64().unwrap()).collect();
+    assert_eq!(saved, [0, 1], "{checkpoint}");
 }
