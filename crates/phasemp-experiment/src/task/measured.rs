@@ -195,3 +195,25 @@ impl Task for MeasuredTask {
         self.fault.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_distance_is_rewarded_by_its_exponential_and_a_reward_is_itself() {
+        let distance = MeasuredOptions { what: What::Distance, beta_distance: 2.0, timeout: 1.0 };
+        assert_eq!(distance.reward(0.0), Ok(1.0));
+        assert_eq!(distance.reward(0.35), Ok((-0.7f64).exp()));
+        assert!(distance.reward(-0.1).unwrap_err().contains("not a distance"));
+        assert!(distance.reward(f64::INFINITY).is_err());
+        let reward = MeasuredOptions { what: What::Reward, ..distance };
+        assert_eq!(reward.reward(0.25), Ok(0.25));
+        assert!(reward.reward(1.5).unwrap_err().contains("expected a number from 0 to 1"));
+        assert!(reward.reward(f64::NAN).is_err());
+        let bad = MeasuredOptions { beta_distance: 0.0, ..distance };
+        assert_eq!(bad.check().unwrap_err().0, "beta_distance");
+        let bad = MeasuredOptions { timeout: f64::NAN, ..distance };
+        assert_eq!(bad.check().unwrap_err().0, "timeout");
+    }
+}

@@ -43,6 +43,8 @@ fn each_bad_value_is_an_error_naming_its_key() {
         (|o| o.point_rate = 1e12, "point_rate", "expected at most 10000"),
         (|o| o.joint_state_timeout = 0.0, "joint_state_timeout", "expected > 0"),
         (|o| o.server_timeout = -2.0, "server_timeout", "expected > 0"),
+        (|o| o.measure_topic = "ball distance".into(), "measure_topic", "expected an absolute ROS name"),
+        (|o| o.measure_timeout = 0.0, "measure_timeout", "is 0, expected > 0"),
         (|o| o.position_limits.pop().map(drop).unwrap(), "position_limits", "has 1 [lower, upper] pairs"),
         (|o| o.position_limits[1] = [2.0, 2.0], "position_limits[2]", "is [2, 2], expected finite"),
         (|o| o.velocity_limits = vec![1.0], "velocity_limits", "has 1 values, expected one per joint (2)"),
