@@ -347,22 +347,12 @@ def test_a_run_killed_mid_iteration_resumes_without_sending_a_finished_rollouts_
     assert before[:2] == uninterrupted[:2]
     assert after[:3] == uninterrupted[2:5]
     assert len(before[:2]) + len(after) == len(uninterrupted), "every other rollout once, then the outputs"
-    # The first iteration, across the kill, executed the same thetas as the
-    # uninterrupted run's; its rewards agree as far as the fake robot
-    # repeats a movement: a goal starts on its next 1 ms step, the 480 Hz
-    # states fall where the wall clock puts them, and the resumed robot
-    # starts from its initial pose, not from where the killed run's last
-    # rollout left it (the lag leaves a little of the move to the start
-    # pose). That moves a measured crossing velocity by up to about
-    # 0.1 rad/s, and the reward exp(-10 |v - target|) by that times 10 in
-    # its logarithm (0.23 and 0.56 in two runs measured). The later
-    # iterations' samples are drawn by updates of those rewards, which RWR
-    # of 4 samples amplifies: they are not compared.
-    first = [json.loads(run.read_text().splitlines()[0])["report"]["stats"]
-             for run in (whole_dir / "run" / "records.jsonl", out / "records.jsonl")]
-    for key in ["mean_reward", "policy_mean_reward", "max_reward"]:
-        a, b = first[0][key], first[1][key]
-        assert abs(math.log(a / b)) < 1.0, (key, a, b)
+    # The fake robot is deterministic in what it is sent, not in what it
+    # executes: a goal starts on its next 1 ms step, the 480 Hz states fall
+    # where the wall clock puts them, and the resumed robot starts from its
+    # initial pose, not where the killed run left it. So the comparison is
+    # of what phasemp decides: the sent trajectories above, bit for bit,
+    # and the rollouts counted (the saved ones' flags are read back).
     a = json.loads((whole_dir / "run" / "summary.json").read_text())
     b = json.loads((out / "summary.json").read_text())
     assert b["robot"]["rollouts"]["executed"] == a["robot"]["rollouts"]["executed"] == 10
