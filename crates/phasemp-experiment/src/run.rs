@@ -490,7 +490,8 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         };
         if saved.theta != theta_digest(theta) {
             let message = format!(
-                "rollout {} of iteration {} was saved for a theta (digest {}) that the optimizer no longer asks                  for (digest {}); the run cannot be resumed; start a new run (--force)",
+                "rollout {} of iteration {} was saved for a theta (digest {}) that the optimizer no longer asks \
+                 for (digest {}); the run cannot be resumed; start a new run (--force)",
                 index + 1,
                 optimizer.iteration() + 1,
                 saved.theta,
