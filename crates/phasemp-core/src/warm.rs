@@ -79,6 +79,16 @@ pub enum WarmError {
         /// What it must be.
         expected: &'static str,
     },
+    /// A list setting with another number of entries than the parameters.
+    #[error("warm start setting {what} has {got} entries, expected {expected} (one per parameter)")]
+    Length {
+        /// The setting.
+        what: &'static str,
+        /// Entries given.
+        got: usize,
+        /// Parameters.
+        expected: usize,
+    },
     /// The problem to start from has no target.
     #[error("a warm start corrects the plan of at least one velocity target, the problem has none")]
     NoTarget,
@@ -215,7 +225,7 @@ impl WarmStartSettings {
         }
         if let Some(v) = &self.max_variance {
             if v.len() != dim {
-                return bad("max_variance", v.len() as f64, "one entry per parameter");
+                return Err(WarmError::Length { what: "max_variance", got: v.len(), expected: dim });
             }
             if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
                 return bad("max_variance", *x, "finite and > 0");

@@ -177,7 +177,8 @@ fn bad_settings_are_named() {
     let spread = WarmStartSettings { velocity_spread: 0.0, ..WarmStartSettings::default() };
     assert!(matches!(new(spread), Err(WarmError::BadSetting { what: "velocity_spread", .. })));
     let cap = WarmStartSettings { max_variance: Some(vec![1.0; 3]), ..WarmStartSettings::default() };
-    assert!(matches!(new(cap), Err(WarmError::BadSetting { what: "max_variance", .. })));
+    let e = new(cap);
+    assert!(matches!(e, Err(WarmError::Length { what: "max_variance", got: 3, expected: 10 })), "{e:?}");
     // At least one target: there is nothing to correct without one.
     let none = PlanProblem::new(s.demo.clone(), vec![]);
     let e = WarmStart::new(none, PlanSettings::default(), WarmStartSettings::default()).unwrap_err();

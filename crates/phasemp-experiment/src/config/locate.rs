@@ -7,16 +7,31 @@ use super::MAX_SAMPLES;
 /// holding it, for an offset on a key), if the text parses as TOML.
 pub(super) fn key_at(source: &str, offset: usize) -> Option<String> {
     let doc = toml::de::DeTable::parse(source).ok()?;
-    key_in(doc.get_ref(), offset, &[])
+    key_in(doc.get_ref(), offset, &[]).map(|at| at.holder)
 }
 
-fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option<String> {
+/// The dotted key that byte `offset` of `source` is on: the key itself for
+/// an offset on a key's name, the key whose value holds it otherwise.
+pub(super) fn key_named_at(source: &str, offset: usize) -> Option<String> {
+    let doc = toml::de::DeTable::parse(source).ok()?;
+    key_in(doc.get_ref(), offset, &[]).map(|at| at.named.unwrap_or(at.holder))
+}
+
+/// Where an offset is: the key whose value holds it (the table, for an
+/// offset on a key's name) and, on a name, that key.
+struct At {
+    holder: String,
+    named: Option<String>,
+}
+
+fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option<At> {
     for (k, v) in table.iter() {
         let mut path = prefix.to_vec();
-        if k.span().contains(&offset) {
-            return (!prefix.is_empty()).then(|| prefix.join("."));
-        }
         path.push(k.get_ref().to_string());
+        if k.span().contains(&offset) {
+            return (!prefix.is_empty())
+                .then(|| At { holder: prefix.join("."), named: Some(path.join(".")) });
+        }
         if let toml::de::DeValue::Table(t) = v.get_ref()
             && let Some(found) = key_in(t, offset, &path)
         {
@@ -34,10 +49,62 @@ fn key_in(table: &toml::de::DeTable, offset: usize, prefix: &[String]) -> Option
             }
         }
         if v.span().contains(&offset) {
-            return Some(path.join("."));
+            return Some(At { holder: path.join("."), named: None });
         }
     }
     None
+}
+
+/// The value at dotted `key` (`name[i]` the i-th table, from 1, of an
+/// array of tables) in the parsed `doc`.
+pub(super) fn value_at<'a, 'i>(
+    doc: &'a toml::de::DeTable<'i>,
+    key: &str,
+) -> Option<&'a toml::Spanned<toml::de::DeValue<'i>>> {
+    let mut table = doc;
+    let mut parts = key.split('.').peekable();
+    while let Some(part) = parts.next() {
+        let (name, index) = match part.strip_suffix(']').and_then(|p| p.split_once('[')) {
+            Some((name, i)) => (name, Some(i.parse::<usize>().ok()?.checked_sub(1)?)),
+            None => (part, None),
+        };
+        let (_, mut value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+        if let (Some(i), toml::de::DeValue::Array(items)) = (index, value.get_ref()) {
+            value = items.get(i)?;
+        }
+        if parts.peek().is_none() {
+            return Some(value);
+        }
+        match value.get_ref() {
+            toml::de::DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// The error of deserializing the value at dotted `key` of `source` as a
+/// `T`, with the byte span it is about, if the text parses, has the key
+/// and does not deserialize.
+pub(super) fn error_of<T: serde::de::DeserializeOwned>(source: &str, key: &str) -> Option<toml::de::Error> {
+    let doc = toml::de::DeTable::parse(source).ok()?;
+    let value = value_at(doc.get_ref(), key)?.clone();
+    T::deserialize(toml::de::ValueDeserializer::from(value)).err()
+}
+
+/// The dotted key of a key/value line of a text that does not parse as
+/// TOML, if byte `span` of `source` is within the key before its `=`:
+/// the table of the header above it and the key as written.
+pub(super) fn key_written_at(source: &str, span: &std::ops::Range<usize>) -> Option<String> {
+    let line_start = source.get(..span.start)?.rfind('\n').map_or(0, |i| i + 1);
+    let line = source.get(line_start..)?.lines().next()?;
+    let (name, _) = line.split_once('=')?;
+    if span.end > line_start + name.len() {
+        return None;
+    }
+    let name = name.trim().trim_matches('"');
+    (!name.is_empty() && !name.starts_with('['))
+        .then(|| table_above(source, line_start).map_or(name.to_string(), |t| format!("{t}.{name}")))
 }
 
 /// The table whose header is the last one before byte `offset` of

@@ -28,7 +28,7 @@ pub use rollout::{DEFAULT_MODEL, RolloutConfig};
 pub use target::{DEFAULT_RATIO, Reference, TargetConfig, TargetVelocity, Targets};
 pub use task::{TaskConfig, VELOCITY_TASK};
 
-use locate::{integer_range, key_at, plain_types, table_above};
+use locate::{integer_range, key_at, key_named_at, key_written_at, plain_types};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use task::moved_reward_table;
@@ -123,15 +123,12 @@ impl LoadedConfig {
         let config: Config = toml::from_str(&source).map_err(|e| {
             let offset = e.span().map(|s| s.start);
             let message = plain_types(e.message().trim_end());
-            let key = offset.and_then(|o| key_at(&source, o));
-            // A key set twice: the error's span is the second key; the text
-            // does not parse as TOML, so its table is the header above it.
-            let key = match (e.span(), message.starts_with("duplicate key")) {
-                (Some(span), true) => {
-                    let name = source.get(span.clone()).unwrap_or_default().trim().trim_matches('"');
-                    Some(table_above(&source, span.start).map_or(name.to_string(), |t| format!("{t}.{name}")))
-                }
-                _ => key,
+            // A text that does not parse as TOML (a key set twice among
+            // them: the span is its second place) has no parsed keys: the
+            // key is the one written on the span's line, under its header.
+            let key = match toml::de::DeTable::parse(&source) {
+                Ok(_) => offset.and_then(|o| key_at(&source, o)),
+                Err(_) => e.span().and_then(|span| key_written_at(&source, &span)),
             };
             // A wrong type at an integer key with bounds says the bounds.
             let message = match key.as_deref().and_then(integer_range) {
@@ -168,40 +165,30 @@ impl LoadedConfig {
         key: &str,
         table: &toml::Table,
     ) -> Result<T, ConfigError> {
-        toml::Value::Table(table.clone()).try_into().map_err(|e: toml::de::Error| {
-            let message = e.message().trim_end().to_string();
-            let at = message
-                .split('`')
-                .nth(1)
-                .filter(|_| message.starts_with("unknown field"))
-                .map_or(key.to_string(), |k| format!("{key}.{k}"));
-            self.error_at(&at, message)
+        let e = match toml::Value::Table(table.clone()).try_into::<T>() {
+            Ok(options) => return Ok(options),
+            Err(e) => e,
+        };
+        // The same table read from the config's text says where the error
+        // is: the key it is on (an unknown key, a value of the wrong type).
+        let located = locate::error_of::<T>(&self.source, key)
+            .and_then(|e| Some((e.span()?, e.message().trim_end().to_string())));
+        Err(match located {
+            Some((span, message)) => ConfigError {
+                file: self.file.clone(),
+                place: Some(line_column(&self.source, span.start)),
+                message: format!(
+                    "{}: {message}",
+                    key_named_at(&self.source, span.start).unwrap_or_else(|| key.to_string())
+                ),
+            },
+            None => self.error_at(key, e.message().trim_end()),
         })
     }
 
     fn place_of(&self, key: &str) -> Option<(usize, usize)> {
         let doc = toml::de::DeTable::parse(&self.source).ok()?;
-        let mut table = doc.get_ref();
-        let mut parts = key.split('.').peekable();
-        while let Some(part) = parts.next() {
-            // `name[i]`: the i-th (from 1) table of an array of tables.
-            let (name, index) = match part.strip_suffix(']').and_then(|p| p.split_once('[')) {
-                Some((name, i)) => (name, Some(i.parse::<usize>().ok()?.checked_sub(1)?)),
-                None => (part, None),
-            };
-            let (_, mut value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
-            if let (Some(i), toml::de::DeValue::Array(items)) = (index, value.get_ref()) {
-                value = items.get(i)?;
-            }
-            if parts.peek().is_none() {
-                return Some(line_column(&self.source, value.span().start));
-            }
-            match value.get_ref() {
-                toml::de::DeValue::Table(t) => table = t,
-                _ => return None,
-            }
-        }
-        None
+        locate::value_at(doc.get_ref(), key).map(|value| line_column(&self.source, value.span().start))
     }
 
     /// The directory relative paths in the config are resolved against.

@@ -3,6 +3,7 @@
 
 use super::{ConfigError, LoadedConfig};
 pub use phasemp_core::optimizer::Method;
+use phasemp_core::warm::WarmError;
 use serde::{Deserialize, Serialize};
 
 /// What `theta` is.
@@ -318,16 +319,20 @@ impl LoadedConfig {
             ),
         )?;
         let dim = self.config.phase.m + 1;
-        if let Err(e) = self.config.warm_start.check(dim) {
-            let phasemp_core::warm::WarmError::BadSetting { what, value, expected } = e else {
-                return Err(self.error_at("warm_start", e.to_string()));
-            };
-            let message = if what == "max_variance" && expected.starts_with("one entry") {
-                format!("has {value} entries, expected {expected}: {dim} (alpha_2..alpha_M, T, lambda)")
-            } else {
-                format!("is {value}, expected {expected}")
-            };
-            return Err(self.error_at(&format!("warm_start.{what}"), message));
+        match self.config.warm_start.check(dim) {
+            Ok(()) => {}
+            Err(WarmError::BadSetting { what, value, expected }) => {
+                return Err(
+                    self.error_at(&format!("warm_start.{what}"), format!("is {value}, expected {expected}"))
+                );
+            }
+            Err(WarmError::Length { what, got, expected }) => {
+                let message = format!(
+                    "has {got} entries, expected one entry per parameter: {expected} (alpha_2..alpha_M, T, lambda)"
+                );
+                return Err(self.error_at(&format!("warm_start.{what}"), message));
+            }
+            Err(e) => return Err(self.error_at("warm_start", e.to_string())),
         }
         let p = &self.config.plan;
         self.require(

@@ -540,3 +540,81 @@ fn cmaes_needs_two_samples_positive_variances_and_no_rwr_setting() {
 fn line_column_counts_characters() {
     assert_eq!(line_column("ab\ncé d", 7), (2, 4));
 }
+
+/// The options of a plant or task in these tests.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct SomeOptions {
+    speed: f64,
+    #[serde(default)]
+    inner: Option<InnerOptions>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct InnerOptions {
+    depth: usize,
+}
+
+fn options_error(text: &str, key: &str) -> ConfigError {
+    let loaded = parse(text).unwrap();
+    let table = match key {
+        "rollout.options" => &loaded.config.rollout.options,
+        _ => &loaded.config.task.options,
+    };
+    loaded.options_at::<SomeOptions>(key, table).unwrap_err()
+}
+
+#[test]
+fn an_options_error_names_the_key_it_is_on_from_the_text() {
+    // An unknown key, in a table or inline, is named at its own place.
+    let e = options_error("[rollout.options]\nspeed = 1.0\nsped = 2.0\n", "rollout.options");
+    assert_eq!(
+        e.to_string(),
+        "e.toml:3:1: rollout.options.sped: unknown field `sped`, expected `speed` or `inner`"
+    );
+    let e = options_error("[task]\noptions = { speed = 1.0, spede = 2 }\n", "task.options");
+    assert_eq!((e.place, e.message.split(':').next()), (Some((2, 26)), Some("task.options.spede")), "{e}");
+    // A value of the wrong type, nested too, is named at the value.
+    let e = options_error("# options\n[task.options]\nspeed = \"fast\"\n", "task.options");
+    assert_eq!((e.place, e.message.split(':').next()), (Some((3, 9)), Some("task.options.speed")), "{e}");
+    let e = options_error(
+        "[rollout.options]\nspeed = 1.0\n[rollout.options.inner]\ndepth = -3\n",
+        "rollout.options",
+    );
+    assert_eq!(
+        (e.place, e.message.split(':').next()),
+        (Some((4, 9)), Some("rollout.options.inner.depth")),
+        "{e}"
+    );
+    let e = options_error("[rollout.options]\nspeed = 1.0\ninner = { deep = 3 }\n", "rollout.options");
+    assert_eq!(e.message.split(':').next(), Some("rollout.options.inner.deep"), "{e}");
+    // A missing key is the table's: at the table, or at no place without one.
+    let e = options_error("[rollout.options]\ninner = { depth = 3 }\n", "rollout.options");
+    assert_eq!(
+        (e.place, e.message.as_str()),
+        (Some((1, 1)), "rollout.options: missing field `speed`"),
+        "{e}"
+    );
+    let e = options_error("", "task.options");
+    assert_eq!((e.place, e.message.as_str()), (None, "task.options: missing field `speed`"), "{e}");
+}
+
+#[test]
+fn a_key_set_twice_is_named_from_the_line_it_is_on() {
+    for (text, key, place) in [
+        ("[phase]\nm = 9\n\"m\" = 10\n", "phase.m", (3, 1)),
+        ("[[target]]\njoint = 1\n[[target]]\njoint = 2\n  joint = 3\n", "target.joint", (5, 3)),
+        ("seed = 1\n[optimizer]\nseed = 2\nseed = 3\n", "optimizer.seed", (4, 1)),
+        ("m = 1\nm = 2\n", "m", (2, 1)),
+    ] {
+        let e = parse(text).unwrap_err();
+        assert_eq!(e.place, Some(place), "{e}");
+        assert!(e.message.starts_with(&format!("{key}: duplicate key")), "{e}");
+    }
+    // Another error in a text that does not parse, not on a key, names none.
+    let e = parse("[phase]\nm = 9 9\n").unwrap_err();
+    assert!(!e.message.starts_with("phase"), "{e}");
+}
