@@ -1,4 +1,7 @@
-//! The library's error type. The command maps its variants to exit codes.
+//! The library's error type. Its variants say what failed: what the user
+//! asked for (a config, a sweep file, a command's use) or what happened
+//! when it ran; a front end decides what each means to its caller (the
+//! command's exit codes are in its `main.rs`).
 
 use crate::atomic::IoError;
 use crate::config::ConfigError;
@@ -8,19 +11,21 @@ use std::path::PathBuf;
 /// Everything that can stop a command.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A bad config (exit code 2).
+    /// A bad config: what the user wrote.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// Bad command-line use (exit code 2).
+    /// A request that cannot be carried out as asked: what the user asked
+    /// for (an output directory in the way, a run in progress, a resume of
+    /// another run).
     #[error("{0}")]
     Usage(String),
-    /// A trajectory file that cannot be read or used (exit code 1).
+    /// A trajectory file that cannot be read or used.
     #[error(transparent)]
     Trajectory(#[from] TrajectoryError),
-    /// A file that cannot be read or written (exit code 1).
+    /// A file that cannot be read or written.
     #[error(transparent)]
     Io(#[from] IoError),
-    /// The computation failed (exit code 1).
+    /// The computation failed.
     #[error("{what}")]
     Core {
         /// What was being computed.
@@ -30,7 +35,7 @@ pub enum Error {
         source: phasemp_core::Error,
     },
     /// The arm simulation failed, or its model file is missing or invalid
-    /// (exit code 1; the message names the file).
+    /// (the message names the file).
     #[error("{what}: {source}")]
     Sim {
         /// What was being done.
@@ -39,7 +44,7 @@ pub enum Error {
         #[source]
         source: biorob_sim::RolloutError,
     },
-    /// A plant could not execute a trajectory (exit code 1): a plant of
+    /// A plant could not execute a trajectory: a plant of
     /// the caller's, e.g. a Python callable, that failed.
     #[error("{what}: {message}")]
     Plant {
@@ -48,7 +53,7 @@ pub enum Error {
         /// Why it failed.
         message: String,
     },
-    /// A checkpoint or run-directory file that cannot be used (exit code 1).
+    /// A checkpoint or run-directory file that cannot be used.
     #[error("{}: {message}", path.display())]
     RunFile {
         /// The file.
@@ -56,7 +61,7 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
-    /// A bad sweep file or case (exit code 2).
+    /// A bad sweep file or case: what the user wrote.
     #[error("{}: {message}", file.display())]
     Sweep {
         /// The sweep file.
@@ -64,7 +69,7 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
-    /// A figure could not be drawn (exit code 1).
+    /// A figure could not be drawn.
     #[error("{}: cannot draw the figure: {message}", path.display())]
     Figure {
         /// The SVG file.
