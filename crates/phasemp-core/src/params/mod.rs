@@ -283,19 +283,7 @@ impl MultiPhaseSettings {
         demo: &FittedDemo,
         cache: Arc<PhaseCache>,
     ) -> Result<MultiPhase, ParamError> {
-        if self.m == 0 {
-            return Err(BasisError::NoFunctions.into());
-        }
-        positive("k_phi", self.k_phi)?;
-        positive("alpha_min", self.alpha_min)?;
-        positive("lambda_min", self.lambda_min)?;
-        if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
-            return Err(ParamError::BadSetting {
-                what: "lambda_max",
-                value: self.lambda_max,
-                expected: "finite and >= lambda_min",
-            });
-        }
+        self.check_values()?;
         let (t_min, t_max) = self.step_range(demo.t0());
         let steps = StepRange::new(t_min, t_max)?;
         let amplitude = self.amplitude_of(demo.primitive())?;
@@ -309,6 +297,26 @@ impl MultiPhaseSettings {
         let screen = Screen::new(demo.primitive());
         let settings = self.clone();
         Ok(MultiPhase { demo: demo.clone(), m: self.m, settings, steps, amplitude, cache, screen })
+    }
+
+    /// Checks the settings that do not depend on the demonstration: the
+    /// basis (`m`, `k_phi`) and the feasible set of `alpha` and `lambda`.
+    /// The range of `T` is checked by [`check_step_range`] once resolved.
+    pub fn check_values(&self) -> Result<(), ParamError> {
+        if self.m == 0 {
+            return Err(ParamError::BadSetting { what: "m", value: 0.0, expected: "an integer >= 1" });
+        }
+        positive("k_phi", self.k_phi)?;
+        positive("alpha_min", self.alpha_min)?;
+        positive("lambda_min", self.lambda_min)?;
+        if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
+            return Err(ParamError::BadSetting {
+                what: "lambda_max",
+                value: self.lambda_max,
+                expected: "a finite number >= lambda_min",
+            });
+        }
+        Ok(())
     }
 
     /// The amplitude these settings give `primitive`'s trajectories.
@@ -623,10 +631,18 @@ struct StepRange {
 impl StepRange {
     fn new(min: usize, max: usize) -> Result<Self, ParamError> {
         if min < 2 {
-            return Err(ParamError::BadSetting { what: "t_min", value: min as f64, expected: ">= 2" });
+            return Err(ParamError::BadSetting {
+                what: "t_min",
+                value: min as f64,
+                expected: "an integer >= 2",
+            });
         }
         if max < min {
-            return Err(ParamError::BadSetting { what: "t_max", value: max as f64, expected: ">= t_min" });
+            return Err(ParamError::BadSetting {
+                what: "t_max",
+                value: max as f64,
+                expected: "an integer >= t_min",
+            });
         }
         Ok(Self { min, max })
     }
@@ -649,6 +665,11 @@ impl StepRange {
     }
 }
 
+/// Checks a resolved range `[t_min, t_max]` of `T`: `t_min >= 2`, `t_max >= t_min`.
+pub fn check_step_range(t_min: usize, t_max: usize) -> Result<(), ParamError> {
+    StepRange::new(t_min, t_max).map(|_| ())
+}
+
 /// Joint numbers from 1 as 0-based joints of a demonstration of `joints`
 /// joints; `None` if one is 0, beyond `joints` or listed twice.
 fn zero_based(numbers: &[usize], joints: usize) -> Option<Vec<usize>> {
@@ -661,7 +682,7 @@ fn positive(what: &'static str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ParamError::BadSetting { what, value, expected: "finite and > 0" })
+        Err(ParamError::BadSetting { what, value, expected: "a finite number > 0" })
     }
 }
 

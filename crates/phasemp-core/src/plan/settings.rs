@@ -37,7 +37,7 @@ pub struct PlanSettings {
     /// Half-width, in time steps at the target rate, of the window around
     /// each target's crossing where the joint's velocity is held (default 1.5).
     pub hold_steps: f64,
-    /// Largest number of corrections of the targets (default 6).
+    /// Largest number of corrections of the targets (default 6, at most 1000).
     pub refine_iterations: usize,
     /// Relative velocity error at which corrections stop (default 1e-4).
     pub refine_tolerance: f64,
@@ -68,6 +68,9 @@ impl Default for PlanSettings {
 /// Largest grid: the program has a few variables and rows per point.
 const MAX_GRID: usize = 1_000_000;
 
+/// Most refinements: each solves the program once more.
+const MAX_REFINE_ITERATIONS: usize = 1000;
+
 impl PlanSettings {
     /// Checks every setting that does not depend on the problem (the
     /// limits' lengths do: [`plan`](super::plan) checks them).
@@ -97,6 +100,9 @@ impl PlanSettings {
         }
         if !(self.fit_steps_range.is_finite() && (0.0..=0.9).contains(&self.fit_steps_range)) {
             return bad("fit_steps_range", self.fit_steps_range, "from 0 to 0.9");
+        }
+        if self.refine_iterations > MAX_REFINE_ITERATIONS {
+            return bad("refine_iterations", self.refine_iterations as f64, "at most 1000");
         }
         if !(self.refine_tolerance.is_finite() && self.refine_tolerance > 0.0) {
             return bad("refine_tolerance", self.refine_tolerance, "finite and > 0");

@@ -3,6 +3,7 @@ use nalgebra::DMatrix;
 use phasemp_core::crossing::first_crossing;
 use phasemp_core::params::{
     MultiPhaseSettings, ParamError, Parameterization, ShapeOffsetSettings, ShapeOnly, UniformPhaseSettings,
+    check_step_range,
 };
 use phasemp_core::phase::uniform_phase;
 use phasemp_core::primitive::AmplitudeForm;
@@ -507,8 +508,25 @@ fn multi_phase_settings_that_must_be_positive_and_finite() {
                 matches!(e, ParamError::BadSetting { what: w, .. } if w == what),
                 "{what} = {value}: {e}"
             );
+            // The same check without a demonstration, as a config makes it.
+            let without = settings.check_values().unwrap_err();
+            assert_eq!(without.to_string(), e.to_string(), "{what} = {value}");
         }
     }
+    let none = MultiPhaseSettings { m: 0, ..Default::default() };
+    assert!(matches!(none.check_values(), Err(ParamError::BadSetting { what: "m", .. })));
+    assert!(matches!(none.check(&s.demo), Err(ParamError::BadSetting { what: "m", .. })));
+    assert_eq!(MultiPhaseSettings::default().check_values(), Ok(()));
+}
+
+#[test]
+fn a_step_range_from_two_up() {
+    assert_eq!(check_step_range(2, 2), Ok(()));
+    assert!(matches!(check_step_range(1, 5), Err(ParamError::BadSetting { what: "t_min", .. })));
+    assert!(matches!(check_step_range(10, 9), Err(ParamError::BadSetting { what: "t_max", .. })));
+    let s = paper_setup();
+    let uniform = UniformPhaseSettings { t_min: Some(20), t_max: Some(19) };
+    assert!(matches!(uniform.check(&s.demo), Err(ParamError::BadSetting { what: "t_max", .. })));
 }
 
 /// Where the screen cannot certify the last samples or several samples in a

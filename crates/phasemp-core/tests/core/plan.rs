@@ -363,9 +363,11 @@ fn generous_limits_are_respected_and_bad_settings_rejected() {
         PlanSettings { accel_weight: -1.0, ..PlanSettings::default() },
         PlanSettings { rate_weight: 0.0, smooth_weight: 0.0, ..PlanSettings::default() },
         PlanSettings { speed_limits: Some(vec![0.0; 4]), ..PlanSettings::default() },
+        PlanSettings { refine_iterations: 1001, ..PlanSettings::default() },
     ] {
         assert!(matches!(bad.check(), Err(PlanError::BadSetting { .. })), "{bad:?}");
     }
+    assert_eq!(PlanSettings { refine_iterations: 1000, ..PlanSettings::default() }.check(), Ok(()));
     let short = PlanSettings { speed_limits: Some(vec![1.0; 3]), ..PlanSettings::default() };
     let e = plan(&one, &short).unwrap_err();
     assert!(matches!(e, PlanError::LimitLength { got: 3, expected: 4, .. }), "{e}");

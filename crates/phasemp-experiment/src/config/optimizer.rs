@@ -2,7 +2,9 @@
 //! convex warm start's `[plan]` and `[warm_start]`.
 
 use super::{ConfigError, LoadedConfig};
+use phasemp_core::cmaes::{CmaesError, CmaesSettings};
 pub use phasemp_core::optimizer::Method;
+use phasemp_core::rwr::{RwrError, RwrSettings};
 use phasemp_core::warm::WarmError;
 use serde::{Deserialize, Serialize};
 
@@ -244,27 +246,16 @@ impl LoadedConfig {
             format!("is {}, expected an integer from 1 to {MAX_SAMPLES}", o.samples),
         )?;
         self.require(o.iterations <= 1_000_000, "optimizer.iterations", "expected at most 1000000")?;
-        let v = &o.variance;
-        for (key, value) in [
-            ("alpha", v.alpha),
-            ("t", v.t),
-            ("lambda", v.lambda),
-            ("w", v.w),
-            ("offset", v.offset),
-            ("min_variance", o.min_variance),
-        ] {
-            let key = if key == "min_variance" {
-                "optimizer.min_variance".to_string()
-            } else {
-                format!("optimizer.variance.{key}")
-            };
-            self.require(
-                value.is_finite() && value >= 0.0,
-                &key,
-                format!("is {value}, expected a finite number >= 0"),
-            )?;
-        }
-        self.positive("optimizer.cmaes.sigma", o.cmaes.sigma)?;
+        // RWR's checks of every initial variance and the minimum variance,
+        // and CMA-ES's of its step size, whichever method runs.
+        let variances = self.variances();
+        let rwr = RwrSettings {
+            min_variance: o.min_variance,
+            ..RwrSettings::new(vec![0.0; variances.len()], variances.iter().map(|v| v.1).collect(), 1, 0)
+        };
+        rwr.check().map_err(|e| self.search_error(e, &variances, ""))?;
+        let step = CmaesSettings { sigma: o.cmaes.sigma, ..CmaesSettings::new(vec![0.0], vec![1.0], 2, 0) };
+        step.check().map_err(|e| self.cmaes_error(e, &[], ""))?;
         if let Err((key, message)) = o.stop.check() {
             return Err(self.error_at(&format!("optimizer.stop.{key}"), message));
         }
@@ -274,38 +265,63 @@ impl LoadedConfig {
         Ok(())
     }
 
-    /// What CMA-ES needs beyond RWR: two samples to rank, a covariance
-    /// matrix with no zero variance, and no RWR-only setting.
+    /// What CMA-ES needs beyond RWR (its own checks of the mode's initial
+    /// variances, two samples to rank), and no RWR-only setting.
     pub(super) fn check_cmaes(&self) -> Result<(), ConfigError> {
         let o = &self.config.optimizer;
         let uses = "with optimizer.method = \"cmaes\"";
-        self.require(
-            o.samples >= 2,
-            "optimizer.samples",
-            format!("is {}, expected at least 2 {uses} (the best half is recombined)", o.samples),
-        )?;
         self.require(
             o.min_variance == 0.0,
             "optimizer.min_variance",
             format!("is {}, expected 0 {uses}: it is RWR's; CMA-ES adapts its own step size", o.min_variance),
         )?;
-        let v = &o.variance;
-        let used: &[(&str, f64)] = match o.mode {
-            Mode::MultiPhase => &[("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda)],
-            Mode::UniformPhase => &[("t", v.t)],
-            Mode::ShapeOnly => &[("w", v.w)],
-            Mode::MultiPhaseShape => {
-                &[("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda), ("offset", v.offset)]
-            }
+        let used: Vec<(&str, f64)> =
+            self.variances().into_iter().filter(|(key, _)| used_by(o.mode, key)).collect();
+        let cmaes = CmaesSettings {
+            sigma: o.cmaes.sigma,
+            ..CmaesSettings::new(vec![0.0; used.len()], used.iter().map(|v| v.1).collect(), o.samples, o.seed)
         };
-        for (key, value) in used {
-            self.require(
-                *value > 0.0,
-                &format!("optimizer.variance.{key}"),
-                format!("is {value}, expected > 0 {uses} (its covariance matrix must be positive definite)"),
-            )?;
+        let why = format!(" {uses} (its covariance matrix must be positive definite)");
+        cmaes.check().map(|_| ()).map_err(|e| self.cmaes_error(e, &used, &why))
+    }
+
+    /// Every `[optimizer.variance]` key and its value, in order.
+    fn variances(&self) -> Vec<(&'static str, f64)> {
+        let v = &self.config.optimizer.variance;
+        vec![("alpha", v.alpha), ("t", v.t), ("lambda", v.lambda), ("w", v.w), ("offset", v.offset)]
+    }
+
+    /// A core error of the optimizer's settings at its key; `variances`
+    /// are the keys of the initial variances the settings were given, and
+    /// `why` ends a message about one of them.
+    fn search_error(&self, e: RwrError, variances: &[(&str, f64)], why: &str) -> ConfigError {
+        match e {
+            RwrError::BadValue { what: "variance", index, value, expected } => {
+                let key = format!("optimizer.variance.{}", variances[index].0);
+                self.error_at(&key, format!("is {value}, expected {expected}{why}"))
+            }
+            RwrError::BadValue { what, value, expected, .. } => {
+                let key = match what {
+                    "sigma" => "optimizer.cmaes.sigma",
+                    "min_variance" => "optimizer.min_variance",
+                    _ => "optimizer",
+                };
+                self.error_at(key, format!("is {value}, expected {expected}"))
+            }
+            RwrError::NoSamples => self.error_at("optimizer.samples", "is 0, expected an integer >= 1"),
+            e => self.error_at("optimizer", e.to_string()),
         }
-        Ok(())
+    }
+
+    fn cmaes_error(&self, e: CmaesError, variances: &[(&str, f64)], why: &str) -> ConfigError {
+        match e {
+            CmaesError::TooFewSamples(n) => self.error_at(
+                "optimizer.samples",
+                format!("is {n}, expected at least 2 with optimizer.method = \"cmaes\" (the best half is recombined)"),
+            ),
+            CmaesError::Rwr(e) => self.search_error(e, variances, why),
+            e => self.error_at("optimizer", e.to_string()),
+        }
     }
 
     pub(super) fn check_plan(&self) -> Result<(), ConfigError> {
@@ -335,11 +351,6 @@ impl LoadedConfig {
             Err(e) => return Err(self.error_at("warm_start", e.to_string())),
         }
         let p = &self.config.plan;
-        self.require(
-            p.refine_iterations <= 1000,
-            "plan.refine_iterations",
-            format!("is {}, expected at most 1000", p.refine_iterations),
-        )?;
         match p.check() {
             Ok(()) => Ok(()),
             Err(phasemp_core::plan::PlanError::BadSetting { what, value, expected }) => {
@@ -347,5 +358,16 @@ impl LoadedConfig {
             }
             Err(e) => Err(self.error_at("plan", e.to_string())),
         }
+    }
+}
+
+/// Whether `mode`'s `theta` has parameters with the initial variance
+/// `optimizer.variance.<key>`.
+fn used_by(mode: Mode, key: &str) -> bool {
+    match mode {
+        Mode::MultiPhase => ["alpha", "t", "lambda"].contains(&key),
+        Mode::UniformPhase => key == "t",
+        Mode::ShapeOnly => key == "w",
+        Mode::MultiPhaseShape => ["alpha", "t", "lambda", "offset"].contains(&key),
     }
 }

@@ -2,6 +2,7 @@
 //! phase basis and its feasible set, and the shape offset.
 
 use super::{ConfigError, LoadedConfig, Mode};
+use phasemp_core::params::{ParamError, check_step_range};
 
 /// `[phase]`: the phase basis and the feasible set of the phase parameters,
 /// the core's multi-phase settings (`m` 9, `k_phi` 1, `alpha_min` 1e-3,
@@ -28,39 +29,41 @@ impl LoadedConfig {
 
     pub(super) fn check_phase(&self) -> Result<(), ConfigError> {
         let ph = &self.config.phase;
-        self.require(ph.m >= 1, "phase.m", "is 0, expected an integer >= 1")?;
-        self.positive("phase.k_phi", ph.k_phi)?;
-        self.positive("phase.alpha_min", ph.alpha_min)?;
-        self.positive("phase.lambda_min", ph.lambda_min)?;
-        self.require(
-            ph.lambda_max.is_finite() && ph.lambda_max >= ph.lambda_min,
-            "phase.lambda_max",
-            format!("is {}, expected a finite number >= phase.lambda_min = {}", ph.lambda_max, ph.lambda_min),
-        )?;
+        ph.check_values().map_err(|e| self.phase_error(e))?;
         let (t_min, t_max) = self.step_range();
         let t0 = self.config.demonstration.resample;
         // A default `t_min` of `M + 1` comes from `phase.m`: name the key the user set.
         let from_m =
             ph.t_min.is_none() && self.config.optimizer.mode.has_phase_parameters() && t_min == ph.m + 1;
-        if from_m && t_min > t0.min(t_max) {
+        if from_m && t_min > t0 {
             let message = format!(
                 "is {}, so the default phase.t_min = phase.m + 1 = {t_min} exceeds demonstration.resample = {t0}; expected phase.m below demonstration.resample",
                 ph.m
             );
             return Err(self.error_at("phase.m", message));
         }
-        self.require(t_min >= 2, "phase.t_min", format!("is {t_min}, expected an integer >= 2"))?;
-        self.require(
-            t_max >= t_min,
-            "phase.t_max",
-            format!("is {t_max}, expected an integer >= phase.t_min = {t_min}"),
-        )?;
+        check_step_range(t_min, t_max).map_err(|e| self.phase_error(e))?;
         self.require(
             t_max >= t0 && t_min <= t0,
             if t_max < t0 { "phase.t_max" } else { "phase.t_min" },
             format!("the range {t_min}..={t_max} must hold demonstration.resample = {t0}"),
         )?;
         self.check_amplitude()
+    }
+
+    /// A core error of the phase settings at its key: a bound set by
+    /// another setting says that setting's value.
+    fn phase_error(&self, e: ParamError) -> ConfigError {
+        let ParamError::BadSetting { what, value, expected } = e else {
+            return self.error_at("phase", e.to_string());
+        };
+        let (t_min, _) = self.step_range();
+        let bound = match what {
+            "lambda_max" => format!(" (phase.lambda_min = {})", self.config.phase.lambda_min),
+            "t_max" => format!(" (phase.t_min = {t_min})"),
+            _ => String::new(),
+        };
+        self.error_at(&format!("phase.{what}"), format!("is {value}, expected {expected}{bound}"))
     }
 
     /// `phase.amplitude` and `phase.amplitude_joints`; that the joints exist

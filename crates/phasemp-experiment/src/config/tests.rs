@@ -293,9 +293,10 @@ const BAD_VALUES: &[(&str, &str, &str, &str)] = &[
     ("phase", "k_phi", "-1.0", "expected a finite number > 0"),
     ("phase", "alpha_min", "0.0", "expected a finite number > 0"),
     ("phase", "lambda_min", "0.0", "expected a finite number > 0"),
-    ("phase", "lambda_max", "1e-4", "expected a finite number >= phase.lambda_min"),
+    ("phase", "lambda_max", "1e-4", "expected a finite number >= lambda_min (phase.lambda_min = 0.001)"),
     ("phase", "t_min", "1", "is 1, expected an integer >= 2"),
     ("phase", "t_max", "499", "must hold demonstration.resample = 500"),
+    ("phase", "t_max", "5", "is 5, expected an integer >= t_min (phase.t_min = 10)"),
     ("phase", "t_min", "501", "must hold demonstration.resample = 500"),
     ("phase", "amplitude", "\"pose\"", "unknown variant `pose`, expected `zero` or `start`"),
     ("phase", "amplitude_joints", "[0]", "joint numbers count from 1"),
@@ -518,7 +519,11 @@ fn cmaes_needs_two_samples_positive_variances_and_no_rwr_setting() {
             "optimizer.samples: is 1, expected at least 2 with optimizer.method = \"cmaes\"",
         ),
         ("min_variance = 0.5\n", (3, 16), "optimizer.min_variance: is 0.5, expected 0 with"),
-        ("[optimizer.variance]\nt = 0.0\n", (4, 5), "optimizer.variance.t: is 0, expected > 0 with"),
+        (
+            "[optimizer.variance]\nt = 0.0\n",
+            (4, 5),
+            "optimizer.variance.t: is 0, expected a finite number > 0 with",
+        ),
     ] {
         let e = parse(&format!("{cmaes}{extra}")).unwrap_err();
         assert_eq!(e.place, Some(place), "{e}");
