@@ -53,6 +53,9 @@ pub struct ShapeOffsetSettings {
     pub bound: f64,
 }
 
+/// Most offset functions per joint: each adds a parameter per joint.
+const MAX_SHAPE_FUNCTIONS: usize = 100;
+
 impl Default for ShapeOffsetSettings {
     fn default() -> Self {
         Self { joints: Vec::new(), functions: 5, bound: 0.05 }
@@ -74,23 +77,30 @@ impl ShapeOffsetSettings {
             .ok_or_else(|| ParamError::ShapeJoints { joints, given: self.joints.clone() })
     }
 
-    /// `multi` with this offset: the `multi_phase_shape` mode.
-    pub fn check(&self, multi: MultiPhase) -> Result<MultiPhaseShape, ParamError> {
-        if self.functions < 2 {
-            // One function is a constant, which the start anchor cancels.
+    /// Checks the settings that do not depend on the demonstration: the
+    /// number of offset functions and their bound.
+    pub fn check_values(&self) -> Result<(), ParamError> {
+        // One function is a constant, which the start anchor cancels.
+        if !(2..=MAX_SHAPE_FUNCTIONS).contains(&self.functions) {
             return Err(ParamError::BadSetting {
                 what: "shape functions",
                 value: self.functions as f64,
-                expected: "an integer >= 2",
+                expected: "an integer from 2 to 100",
             });
         }
         if !(self.bound.is_finite() && self.bound > 0.0) {
             return Err(ParamError::BadSetting {
                 what: "shape bound",
                 value: self.bound,
-                expected: "finite and > 0",
+                expected: "a finite number > 0",
             });
         }
+        Ok(())
+    }
+
+    /// `multi` with this offset: the `multi_phase_shape` mode.
+    pub fn check(&self, multi: MultiPhase) -> Result<MultiPhaseShape, ParamError> {
+        self.check_values()?;
         let joints = self.joints_of(multi.joints())?;
         let spacing = PHASE_RANGE / (self.functions - 1) as f64;
         let basis = GaussianBasis::new(0.0, spacing, self.functions, spacing * spacing)?;

@@ -386,8 +386,11 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
     ));
     assert!(matches!(
         bad(ShapeOffsetSettings { bound: 0.0, ..Default::default() }),
-        ParamError::BadSetting { .. }
+        ParamError::BadSetting { what: "shape bound", .. }
     ));
+    let many = ShapeOffsetSettings { functions: 101, ..Default::default() };
+    assert!(matches!(many.check_values(), Err(ParamError::BadSetting { what: "shape functions", .. })));
+    assert_eq!(ShapeOffsetSettings { functions: 100, ..Default::default() }.check_values(), Ok(()));
     for joints in [vec![0], vec![5], vec![2, 2]] {
         let e = bad(ShapeOffsetSettings { joints, ..Default::default() });
         assert!(matches!(e, ParamError::ShapeJoints { joints: 4, .. }), "{e}");

@@ -89,12 +89,13 @@ impl LoadedConfig {
     pub(super) fn check_shape(&self) -> Result<(), ConfigError> {
         let sh = &self.config.shape;
         self.check_joint_numbers("shape.joints", &sh.joints)?;
-        self.require(
-            (2..=100).contains(&sh.functions),
-            "shape.functions",
-            format!("is {}, expected an integer from 2 to 100", sh.functions),
-        )?;
-        self.positive("shape.bound", sh.bound)?;
+        sh.check_values().map_err(|e| match e {
+            ParamError::BadSetting { what, value, expected } => {
+                let key = if what == "shape bound" { "shape.bound" } else { "shape.functions" };
+                self.error_at(key, format!("is {value}, expected {expected}"))
+            }
+            e => self.error_at("shape", e.to_string()),
+        })?;
         let mode = self.config.optimizer.mode;
         self.require(
             sh.is_default() || mode == Mode::MultiPhaseShape,
