@@ -232,7 +232,8 @@ fn an_unknown_kind_or_plant_option_is_a_located_config_error() {
     )
     .err()
     .unwrap();
-    assert!(e.to_string().contains("lagged.toml:16:7: rollout.options.log: unknown field `log`"), "{e}");
+    // At the unknown key itself, as an unknown key of the config's own tables is.
+    assert!(e.to_string().contains("lagged.toml:16:1: rollout.options.log: unknown field `log`"), "{e}");
     let e =
         phasemp_experiment::experiment::Setup::with_registry(config(dir.path(), ""), &Registry::builtin())
             .err()
