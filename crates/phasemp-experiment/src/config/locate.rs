@@ -119,7 +119,6 @@ pub(super) fn table_above(source: &str, offset: usize) -> Option<String> {
     })
 }
 
-/// Serde's Rust type names in words.
 /// What the integer keys whose bounds are not just `>= 0` accept, in the
 /// words of their checks.
 pub(super) fn integer_range(key: &str) -> Option<String> {
@@ -142,6 +141,7 @@ pub(super) fn integer_range(key: &str) -> Option<String> {
     })
 }
 
+/// Serde's Rust type names in words.
 pub(super) fn plain_types(message: &str) -> String {
     let mut m = message.to_string();
     for (rust, plain) in [

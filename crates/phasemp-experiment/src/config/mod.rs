@@ -170,9 +170,13 @@ impl LoadedConfig {
             Err(e) => e,
         };
         // The same table read from the config's text says where the error
-        // is: the key it is on (an unknown key, a value of the wrong type).
+        // is: the key it is on (an unknown key, a value of the wrong type);
+        // a text that says otherwise (a config changed after it was read)
+        // does not.
+        let message = e.message().trim_end();
         let located = locate::error_of::<T>(&self.source, key)
-            .and_then(|e| Some((e.span()?, e.message().trim_end().to_string())));
+            .filter(|located| located.message().trim_end() == message)
+            .and_then(|located| Some((located.span()?, message.to_string())));
         Err(match located {
             Some((span, message)) => ConfigError {
                 file: self.file.clone(),
@@ -182,7 +186,7 @@ impl LoadedConfig {
                     key_named_at(&self.source, span.start).unwrap_or_else(|| key.to_string())
                 ),
             },
-            None => self.error_at(key, e.message().trim_end()),
+            None => self.error_at(key, message),
         })
     }
 

@@ -623,3 +623,12 @@ fn a_key_set_twice_is_named_from_the_line_it_is_on() {
     let e = parse("[phase]\nm = 9 9\n").unwrap_err();
     assert!(!e.message.starts_with("phase"), "{e}");
 }
+
+#[test]
+fn options_changed_after_reading_are_named_by_their_table() {
+    let mut loaded = parse("[rollout.options]\nspeed = 1.0\n").unwrap();
+    loaded.config.rollout.options.insert("sped".into(), toml::Value::Float(2.0));
+    let e = loaded.options_at::<SomeOptions>("rollout.options", &loaded.config.rollout.options).unwrap_err();
+    assert_eq!((e.place, e.message.split(':').next()), (Some((1, 1)), Some("rollout.options")), "{e}");
+    assert!(e.message.contains("unknown field `sped`"), "{e}");
+}
