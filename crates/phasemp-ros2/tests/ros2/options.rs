@@ -94,7 +94,7 @@ fn a_bad_option_in_a_config_is_a_config_error_located_at_its_line_and_column() {
         ),
         (
             "velocity_limit = [1, 1]\n",
-            "robot.toml:11:18: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
+            "robot.toml:11:1: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
         ),
         ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
     ];
