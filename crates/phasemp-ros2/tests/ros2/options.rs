@@ -96,7 +96,7 @@ fn a_bad_option_in_a_config_is_a_config_error_located_at_its_line_and_column() {
             "velocity_limit = [1, 1]\n",
             "robot.toml:11:1: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
         ),
-        ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
+        ("domain_id = -1\n", "robot.toml:11:13: rollout.options.domain_id: invalid value: integer `-1`"),
     ];
     for (options, expected) in cases {
         let e = phasemp_experiment::experiment::Setup::with_registry(config(dir.path(), options), &registry)
