@@ -43,6 +43,8 @@ fn each_bad_value_is_an_error_naming_its_key() {
         (|o| o.point_rate = 1e12, "point_rate", "expected at most 10000"),
         (|o| o.joint_state_timeout = 0.0, "joint_state_timeout", "expected > 0"),
         (|o| o.server_timeout = -2.0, "server_timeout", "expected > 0"),
+        (|o| o.measure_topic = "ball distance".into(), "measure_topic", "expected an absolute ROS name"),
+        (|o| o.measure_timeout = 0.0, "measure_timeout", "is 0, expected > 0"),
         (|o| o.position_limits.pop().map(drop).unwrap(), "position_limits", "has 1 [lower, upper] pairs"),
         (|o| o.position_limits[1] = [2.0, 2.0], "position_limits[2]", "is [2, 2], expected finite"),
         (|o| o.velocity_limits = vec![1.0], "velocity_limits", "has 1 values, expected one per joint (2)"),
@@ -92,9 +94,9 @@ fn a_bad_option_in_a_config_is_a_config_error_located_at_its_line_and_column() {
         ),
         (
             "velocity_limit = [1, 1]\n",
-            "robot.toml:11:18: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
+            "robot.toml:11:1: rollout.options.velocity_limit: unknown field `velocity_limit`, expected one of `action`",
         ),
-        ("domain_id = -1\n", "rollout.options: invalid value: integer `-1`"),
+        ("domain_id = -1\n", "robot.toml:11:13: rollout.options.domain_id: invalid value: integer `-1`"),
     ];
     for (options, expected) in cases {
         let e = phasemp_experiment::experiment::Setup::with_registry(config(dir.path(), options), &registry)
