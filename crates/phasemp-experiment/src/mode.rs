@@ -89,13 +89,18 @@ pub(crate) fn param(
     };
     let boxed: Box<dyn Parameterization> = match loaded.config.optimizer.mode {
         Mode::MultiPhase => Box::new(multi_phase()?),
-        Mode::MultiPhaseShape => Box::new(
-            loaded
-                .config
-                .shape
-                .check(multi_phase()?)
-                .map_err(|e| joints_error(e, "building the multi-phase shape mode"))?,
-        ),
+        Mode::MultiPhaseShape => {
+            // `shape.around_target` centres its bump on the first target.
+            let t = loaded.config.target.first();
+            let target = Some((t.joint.saturating_sub(1), t.position));
+            Box::new(
+                loaded
+                    .config
+                    .shape
+                    .check_at(multi_phase()?, target)
+                    .map_err(|e| joints_error(e, "building the multi-phase shape mode"))?,
+            )
+        }
         Mode::UniformPhase => {
             let (t_min, t_max) = loaded.step_range();
             let s = UniformPhaseSettings { t_min: Some(t_min), t_max: Some(t_max) };

@@ -6,7 +6,7 @@
 //! (docs/method.md §4.4).
 
 mod with_shape;
-pub use with_shape::{MultiPhaseShape, ShapeOffsetSettings};
+pub use with_shape::{ImpactBump, MultiPhaseShape, ShapeOffsetSettings};
 
 use crate::basis::BasisError;
 use crate::crossing::{Crossing, CrossingError, check_target, crosses};

@@ -51,11 +51,16 @@ pub struct ShapeOffsetSettings {
     /// Every offset weight is kept in `[-bound, bound]`, rad (default 0.05),
     /// so the offset moves a joint by at most `2 * bound`.
     pub bound: f64,
+    /// `Some(w)`: instead of the `K` functions, one weight per joint times
+    /// a bump of half-width `w` (phase units of the range `[0, 100]`)
+    /// around the phase where the first target is crossed
+    /// ([`ImpactBump`]); the offset then moves a joint by at most `bound`.
+    pub around_target: Option<f64>,
 }
 
 impl Default for ShapeOffsetSettings {
     fn default() -> Self {
-        Self { joints: Vec::new(), functions: 5, bound: 0.05 }
+        Self { joints: Vec::new(), functions: 5, bound: 0.05, around_target: None }
     }
 }
 
@@ -74,16 +79,20 @@ impl ShapeOffsetSettings {
             .ok_or_else(|| ParamError::ShapeJoints { joints, given: self.joints.clone() })
     }
 
-    /// `multi` with this offset: the `multi_phase_shape` mode.
+    /// `multi` with this offset: the `multi_phase_shape` mode (without
+    /// `around_target`, which needs [`ShapeOffsetSettings::check_at`]).
     pub fn check(&self, multi: MultiPhase) -> Result<MultiPhaseShape, ParamError> {
-        if self.functions < 2 {
-            // One function is a constant, which the start anchor cancels.
-            return Err(ParamError::BadSetting {
-                what: "shape functions",
-                value: self.functions as f64,
-                expected: "an integer >= 2",
-            });
-        }
+        self.check_at(multi, None)
+    }
+
+    /// [`ShapeOffsetSettings::check`], with the first target (0-based joint,
+    /// position) that `around_target` centres its bump on: the phase where
+    /// `multi`'s initial mean first crosses it.
+    pub fn check_at(
+        &self,
+        multi: MultiPhase,
+        target: Option<(usize, f64)>,
+    ) -> Result<MultiPhaseShape, ParamError> {
         if !(self.bound.is_finite() && self.bound > 0.0) {
             return Err(ParamError::BadSetting {
                 what: "shape bound",
@@ -92,11 +101,117 @@ impl ShapeOffsetSettings {
             });
         }
         let joints = self.joints_of(multi.joints())?;
+        let offset = match self.around_target {
+            Some(width) => Offset::Bump(ImpactBump::at_target(&multi, target, width)?),
+            None => Offset::Basis(self.basis()?),
+        };
+        Ok(MultiPhaseShape { multi, offset, joints, bound: self.bound })
+    }
+
+    /// The `K` functions over the phase range and their values at the start.
+    fn basis(&self) -> Result<(GaussianBasis, Vec<f64>), ParamError> {
+        if self.functions < 2 {
+            // One function is a constant, which the start anchor cancels.
+            return Err(ParamError::BadSetting {
+                what: "shape functions",
+                value: self.functions as f64,
+                expected: "an integer >= 2",
+            });
+        }
         let spacing = PHASE_RANGE / (self.functions - 1) as f64;
         let basis = GaussianBasis::new(0.0, spacing, self.functions, spacing * spacing)?;
         let mut at_start = vec![0.0; self.functions];
         basis.row(0.0, &mut at_start);
-        Ok(MultiPhaseShape { multi, basis, joints, bound: self.bound, at_start })
+        Ok((basis, at_start))
+    }
+}
+
+/// The offset of `around_target`: one weight `a` per joint times
+///
+/// ```text
+/// b(z) = (1 - u^2)^3,   u = (z - z_c) / w,   |u| < 1   (0 elsewhere)
+/// ```
+///
+/// around the phase `z_c` where the initial mean first crosses the first
+/// target: the joint is moved by `a` at the crossing (the putt's impact)
+/// and by less around it, so `|a| <= bound` bounds the offset. It is twice
+/// continuously differentiable and 0 outside `|u| < 1`, so the start and
+/// the end of the movement are kept (docs/arm.md §5, aim).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImpactBump {
+    /// `z_c`, the bump's centre in phase.
+    pub centre: f64,
+    /// `w`, its half-width in phase.
+    pub width: f64,
+}
+
+impl ImpactBump {
+    /// `b(z)`.
+    pub fn value(&self, z: f64) -> f64 {
+        let u = (z - self.centre) / self.width;
+        if u.abs() >= 1.0 { 0.0 } else { (1.0 - u * u).powi(3) }
+    }
+
+    /// The bump of half-width `width` around `target`'s first crossing by
+    /// `multi`'s initial mean (its phase linearly interpolated).
+    fn at_target(multi: &MultiPhase, target: Option<(usize, f64)>, width: f64) -> Result<Self, ParamError> {
+        if !(width.is_finite() && width > 0.0 && width <= PHASE_RANGE) {
+            return Err(ParamError::BadSetting {
+                what: "shape.around_target",
+                value: width,
+                expected: "a half-width in phase from 0 (excluded) to 100",
+            });
+        }
+        let no_crossing = |value: f64| ParamError::BadSetting {
+            what: "shape.around_target's target",
+            value,
+            expected: "a target the initial mean crosses",
+        };
+        let (joint, position) = target.ok_or(no_crossing(f64::NAN))?;
+        let mean = multi.initial_mean();
+        let q = multi.trajectory(&mean)?;
+        let z = multi.phase(&mean)?;
+        if joint >= q.ncols() {
+            return Err(no_crossing(joint as f64 + 1.0));
+        }
+        let column: Vec<f64> = q.column(joint).iter().copied().collect();
+        let crossing = crate::crossing::first_crossing(&q, multi.dt(), joint, position)?
+            .ok_or(no_crossing(position))?;
+        let i = crossing.index;
+        let (a, b) = (column[i], column[(i + 1).min(column.len() - 1)]);
+        let u = if b == a { 0.0 } else { (position - a) / (b - a) };
+        let centre = z[i] + u * (z[(i + 1).min(z.len() - 1)] - z[i]);
+        Ok(Self { centre, width })
+    }
+}
+
+/// What the offset weights multiply.
+#[derive(Debug, Clone)]
+enum Offset {
+    /// `phi_k(z) - phi_k(0)` of `K` functions.
+    Basis((GaussianBasis, Vec<f64>)),
+    /// One bump around the target's crossing.
+    Bump(ImpactBump),
+}
+
+impl Offset {
+    /// Functions per joint.
+    fn len(&self) -> usize {
+        match self {
+            Offset::Basis((basis, _)) => basis.len(),
+            Offset::Bump(_) => 1,
+        }
+    }
+
+    /// The functions' values at phase `z` into `row`.
+    fn row(&self, z: f64, row: &mut [f64]) {
+        match self {
+            Offset::Basis((basis, at_start)) => {
+                basis.row(z, row);
+                row.iter_mut().zip(at_start).for_each(|(r, s)| *r -= s);
+            }
+            Offset::Bump(bump) => row[0] = bump.value(z),
+        }
     }
 }
 
@@ -105,12 +220,10 @@ impl ShapeOffsetSettings {
 #[derive(Debug, Clone)]
 pub struct MultiPhaseShape {
     multi: MultiPhase,
-    basis: GaussianBasis,
+    offset: Offset,
     /// 0-based joints the offset moves.
     joints: Vec<usize>,
     bound: f64,
-    /// `phi(0)`: the offset is measured from the start.
-    at_start: Vec<f64>,
 }
 
 impl MultiPhaseShape {
@@ -124,6 +237,14 @@ impl MultiPhaseShape {
         &self.joints
     }
 
+    /// The bump of `around_target`, if that is the offset.
+    pub fn bump(&self) -> Option<ImpactBump> {
+        match self.offset {
+            Offset::Bump(b) => Some(b),
+            Offset::Basis(_) => None,
+        }
+    }
+
     /// The offset weights of `theta`, `K x` (chosen joints).
     pub fn offsets(&self, theta: &[f64]) -> Result<DMatrix<f64>, ParamError> {
         self.check_len(theta)?;
@@ -131,7 +252,7 @@ impl MultiPhaseShape {
         if let Some(v) = d.iter().find(|v| !v.is_finite()) {
             return Err(ParamError::BadSetting { what: "shape offset", value: *v, expected: "finite" });
         }
-        Ok(DMatrix::from_column_slice(self.basis.len(), self.joints.len(), d))
+        Ok(DMatrix::from_column_slice(self.offset.len(), self.joints.len(), d))
     }
 
     /// Entries of `theta` that are the multi-phase mode's.
@@ -140,7 +261,7 @@ impl MultiPhaseShape {
     }
 
     fn check_len(&self, theta: &[f64]) -> Result<(), ParamError> {
-        check_theta_len(theta, self.phase_len() + self.basis.len() * self.joints.len(), || self.names())
+        check_theta_len(theta, self.phase_len() + self.offset.len() * self.joints.len(), || self.names())
     }
 }
 
@@ -148,7 +269,7 @@ impl Parameterization for MultiPhaseShape {
     fn names(&self) -> Vec<String> {
         let mut names = self.multi.names();
         for &j in &self.joints {
-            names.extend((1..=self.basis.len()).map(|k| format!("offset[{k},{}]", j + 1)));
+            names.extend((1..=self.offset.len()).map(|k| format!("offset[{k},{}]", j + 1)));
         }
         names
     }
@@ -185,10 +306,9 @@ impl Parameterization for MultiPhaseShape {
         let d = self.offsets(theta)?;
         let (z, lambda) = self.multi.phase_and_amplitude(&theta[..self.phase_len()])?;
         let mut q = self.multi.primitive().trajectory_with(&z, lambda, self.multi.amplitude())?;
-        let mut row = vec![0.0; self.basis.len()];
+        let mut row = vec![0.0; self.offset.len()];
         for (t, &zt) in z.iter().enumerate() {
-            self.basis.row(zt, &mut row);
-            row.iter_mut().zip(&self.at_start).for_each(|(r, s)| *r -= s);
+            self.offset.row(zt, &mut row);
             for (c, &j) in self.joints.iter().enumerate() {
                 q[(t, j)] += row.iter().zip(d.column(c).iter()).map(|(r, d)| r * d).sum::<f64>();
             }

@@ -323,7 +323,7 @@ fn the_shape_offset_is_the_documented_sum_added_to_the_multi_phase_movement() {
     for form in [AmplitudeForm::Zero, AmplitudeForm::Start] {
         let settings = MultiPhaseSettings { amplitude: form, ..Default::default() };
         let multi = settings.check(&s.demo).unwrap();
-        let shape = ShapeOffsetSettings { joints: vec![3, 2], functions: 6, bound: 0.08 };
+        let shape = ShapeOffsetSettings { joints: vec![3, 2], functions: 6, bound: 0.08, ..Default::default() };
         let mode = shape.check(settings.check(&s.demo).unwrap()).unwrap();
         assert_eq!(mode.dim(), 10 + 2 * 6);
         assert_eq!(mode.names()[10], "offset[1,3]");
@@ -376,7 +376,8 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
         multi().trajectory(&multi().initial_mean()).unwrap()
     );
     // The edges of what is accepted: the last joint, two functions.
-    let edge = ShapeOffsetSettings { joints: vec![4], functions: 2, bound: 1e-9 }.check(multi()).unwrap();
+    let edge = ShapeOffsetSettings { joints: vec![4], functions: 2, bound: 1e-9, ..Default::default() };
+    let edge = edge.check(multi()).unwrap();
     assert_eq!((edge.offset_joints(), edge.dim()), (&[3][..], 12));
     let bad = |shape: ShapeOffsetSettings| shape.check(multi()).unwrap_err();
     assert!(matches!(
@@ -395,6 +396,70 @@ fn the_shape_offset_has_its_bounds_and_rejects_bad_settings() {
     theta[12] = f64::NAN;
     assert!(matches!(mode.trajectory(&theta), Err(ParamError::BadSetting { what: "shape offset", .. })));
     assert!(matches!(mode.trajectory(&theta[..29]), Err(ParamError::ThetaLength { expected: 30, .. })));
+}
+
+/// The bump of `shape.around_target` (docs/arm.md §5, aim), written from
+/// its doc: `a (1 - u^2)^3` for `u = (z - z_c) / w` inside `|u| < 1`.
+fn direct_bump(z: f64, centre: f64, width: f64, a: f64) -> f64 {
+    let u = (z - centre) / width;
+    if u.abs() < 1.0 { a * (1.0 - u * u).powi(3) } else { 0.0 }
+}
+
+#[test]
+fn the_offset_around_the_target_is_one_bounded_bump_centred_on_its_crossing() {
+    let s = paper_setup();
+    let multi = || MultiPhaseSettings::default().check(&s.demo).unwrap();
+    // Joint 1 through 0.1 rad, as the putt's impact.
+    let target = Some((0, 0.1));
+    let shape = ShapeOffsetSettings { joints: vec![2], bound: 0.15, around_target: Some(3.0), ..Default::default() };
+    let mode = shape.check_at(multi(), target).unwrap();
+    assert_eq!(mode.dim(), 11);
+    assert_eq!(mode.names()[10], "offset[1,2]");
+    let b = mode.bounds();
+    assert_eq!((b.lower[10], b.upper[10], b.integer[10]), (-0.15, 0.15, false));
+    assert_eq!(mode.initial_mean()[10], 0.0);
+    // The centre: the phase where the initial mean's joint 1 passes 0.1 rad,
+    // interpolated between the samples around it.
+    let base = multi();
+    let mean = base.initial_mean();
+    let q0 = base.trajectory(&mean).unwrap();
+    let z = base.phase(&mean).unwrap();
+    let c = first_crossing(&q0, base.dt(), 0, 0.1).unwrap().unwrap().index;
+    let u = (0.1 - q0[(c, 0)]) / (q0[(c + 1, 0)] - q0[(c, 0)]);
+    let centre = z[c] + u * (z[c + 1] - z[c]);
+    let bump = mode.bump().expect("a bump");
+    assert!((bump.centre - centre).abs() < 1e-12, "{} against {centre}", bump.centre);
+    assert_eq!(bump.width, 3.0);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    for a in [0.15, -0.15, 0.07] {
+        let mut theta = mean.clone();
+        theta.push(a);
+        // A timing that is not the initial one: the bump follows the phase.
+        theta[..8].iter_mut().for_each(|x| *x = rng.random_range(0.5..2.0));
+        let q = mode.trajectory(&theta).unwrap();
+        let plain = base.trajectory(&theta[..10]).unwrap();
+        let z = mode.phase(&theta).unwrap();
+        let mut largest: f64 = 0.0;
+        for t in 0..q.nrows() {
+            for j in [0, 2, 3] {
+                assert_eq!(q[(t, j)], plain[(t, j)], "joint {} moved", j + 1);
+            }
+            let offset = q[(t, 1)] - plain[(t, 1)];
+            assert!((offset - direct_bump(z[t], centre, 3.0, a)).abs() < 1e-12, "t = {t}");
+            largest = largest.max(offset.abs());
+        }
+        // The bound bounds the offset, which reaches the weight at the centre.
+        assert!(largest <= a.abs() + 1e-15 && largest > 0.99 * a.abs(), "{largest} for {a}");
+        assert_eq!((q.row(0), q.row(q.nrows() - 1)), (plain.row(0), plain.row(q.nrows() - 1)));
+    }
+    // Without the target, or one never crossed, or a bad width: errors.
+    let bad = |shape: &ShapeOffsetSettings, target| shape.check_at(multi(), target).unwrap_err();
+    assert!(matches!(bad(&shape, None), ParamError::BadSetting { .. }));
+    assert!(matches!(bad(&shape, Some((0, 50.0))), ParamError::BadSetting { .. }));
+    for w in [0.0, -1.0, f64::NAN, 101.0] {
+        let e = bad(&ShapeOffsetSettings { around_target: Some(w), ..shape.clone() }, target);
+        assert!(matches!(e, ParamError::BadSetting { what: "shape.around_target", .. }), "{e}");
+    }
 }
 
 /// Everything a mode says about `theta`, through the trait (generic, so
