@@ -82,6 +82,65 @@ fn a_strike_transfers_momentum_as_restitution_says() {
     }
 }
 
+/// The aim (docs/arm.md §5): a head of mass `M` striking along its face's
+/// normal at `V_n` while sliding across the ball at `V_t` gives it the
+/// normal impulse `J_n = (1 + e) V_n m M / (M + m)` and the friction
+/// impulse that stops the slip, `J_t = V_t / (7 / (2 m) + 1 / M)` (the
+/// ball's contact point speeds up by `(1/m + r^2 / I) J_t`, `I = 2/5 m
+/// r^2`, the head's slows by `J_t / M`), at most `mu J_n`; the ball
+/// leaves `atan(J_t / J_n)` off the normal, towards the slide.
+#[test]
+fn a_face_sliding_across_the_ball_turns_it_as_the_impulses_say() {
+    let putt = lab_putt(11.0);
+    let (e, m, mu) = (putt.ball().restitution, putt.ball().mass, 0.3);
+    let (mass, speed) = (0.31, 1.5);
+    for across in [0.0, 0.05, 0.15, -0.15, 0.6] {
+        let mut lab = BallLab::new(&putt);
+        lab.add_sliding_head(mass, speed, across, 0.002);
+        let r = lab.run(0.3);
+        let aim = r.aim_error.expect("the ball moved");
+        let normal = (1.0 + e) * speed * m * mass / (mass + m);
+        let stick = across / (3.5 / m + 1.0 / mass);
+        let tangential = stick.signum() * stick.abs().min(mu * normal);
+        let expected = (tangential / normal).atan();
+        assert!(
+            (aim - expected).abs() < 0.1 * expected.abs() + 2e-4,
+            "across {across} m/s: {:.3} deg, expected {:.3} deg",
+            aim.to_degrees(),
+            expected.to_degrees()
+        );
+    }
+}
+
+/// The face's normal is the head's y axis, which joints 2-4 (pitch about
+/// parallel y axes) do not turn: by the forward kinematics only joint 1
+/// (the yaw) turns it, one for one. The ball's aim that joint 2 moves at
+/// the impact (docs/arm.md §5, aim) is the face sliding across the ball,
+/// not the face turning.
+#[test]
+fn only_joint_1_turns_the_face_s_normal() {
+    let (_, rec) = recording();
+    let t = rec.crossing(0, 0.1).unwrap();
+    let q = rec.link[t];
+    let normal = |q: &[f64; 4]| model().putter_head_pose(q).unwrap().rotation * nalgebra::Vector3::y();
+    let n0 = normal(&q);
+    assert!(n0.z.abs() < 1e-12, "the face is vertical: {n0}");
+    for j in 1..4 {
+        for delta in [-0.15, 0.05, 0.15] {
+            let mut moved = q;
+            moved[j] += delta;
+            assert!((normal(&moved) - n0).norm() < 1e-12, "joint {} by {delta} turned the face", j + 1);
+        }
+    }
+    for delta in [-0.02, 0.01] {
+        let mut turned = q;
+        turned[0] += delta;
+        let n = normal(&turned);
+        let angle = (n0.x * n.y - n0.y * n.x).atan2(n0.dot(&n));
+        assert!((angle - delta).abs() < 1e-12, "joint 1 by {delta} turned the face by {angle}");
+    }
+}
+
 /// Launches a rolling ball so that its centre's path passes `offset`
 /// metres beside the hole's centre and comes over the hole at `arrival` m/s.
 fn roll_to_hole(arrival: f64, offset: f64) -> biorob_sim::golf::PuttResult {

@@ -74,7 +74,15 @@ impl<'a> BallLab<'a> {
     /// `speed` m/s with its face square to the putt and centred on the
     /// ball.
     pub fn add_head(&mut self, mass: f64, speed: f64, gap: f64) {
+        self.add_sliding_head(mass, speed, 0.0, gap);
+    }
+
+    /// As [`BallLab::add_head`], the head also sliding `across` m/s along
+    /// its face, horizontally (positive to the left of the putt): the
+    /// strike of a face that moves across the ball (docs/arm.md §5, aim).
+    pub fn add_sliding_head(&mut self, mass: f64, speed: f64, across: f64, gap: f64) {
         let d = self.putt.layout().direction;
+        let v = [speed * d[0] - across * d[1], speed * d[1] + across * d[0]];
         let b = self.putt.layout().ball;
         let [_, hy, _] = self.putt.golf.head.half_extents;
         let back = hy + self.putt.ball().radius + gap;
@@ -89,7 +97,7 @@ impl<'a> BallLab<'a> {
         );
         let body = RigidBodyBuilder::dynamic()
             .pose(pose)
-            .linvel(Vector::new((speed * d[0]) as Real, (speed * d[1]) as Real, 0.0))
+            .linvel(Vector::new(v[0] as Real, v[1] as Real, 0.0))
             .gravity_scale(0.0)
             .can_sleep(false);
         let w = &mut self.world;
