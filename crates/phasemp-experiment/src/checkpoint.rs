@@ -41,6 +41,30 @@ pub struct GoalRecord {
     pub steps: Vec<GoalStep>,
     /// The step whose `theta` the optimizer starts from (0-based).
     pub chosen: usize,
+    /// The secant steps of the offset that steers the plant's second
+    /// quantity to 0 (the putt's aim), after the steps above.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steer: Option<SteerRecord>,
+}
+
+/// The secant steps of a one-joint shape offset around the target
+/// (`shape.around_target`) on a quantity the plant wants at 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SteerRecord {
+    /// Each step: the offset's weight and what the rollout measured; the
+    /// first is the chosen goal step's (weight 0).
+    pub steps: Vec<SteerStep>,
+    /// The step whose weight the optimizer starts from (0-based).
+    pub chosen: usize,
+}
+
+/// One step of the steering offset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SteerStep {
+    /// The offset's weight, rad.
+    pub offset: f64,
+    /// What the rollout measured.
+    pub measured: Option<f64>,
 }
 
 /// One step towards a plant's goal.

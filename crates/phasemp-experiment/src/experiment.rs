@@ -4,7 +4,7 @@
 //! default), the mode, the plant and the task of the config; [`crate::run`] then runs
 //! RWR with checkpoints and writes the run directory (§5).
 
-use crate::checkpoint::{GoalRecord, GoalStep, WarmRecord};
+use crate::checkpoint::{GoalRecord, GoalStep, SteerRecord, SteerStep, WarmRecord};
 use crate::config::{Init, LoadedConfig, Method, Mode, Reference};
 use crate::demonstration::Demonstration;
 use crate::error::{Error, core};
@@ -293,10 +293,14 @@ impl Setup {
     ) -> Result<GoalRecord, Error> {
         let wanted = goal.wanted();
         let dim = self.param().dim();
+        // Each step's steered quantity too, where the steering starts.
+        let steered = std::cell::RefCell::new(Vec::new());
         let measure = |theta: &[f64]| {
             let mut padded = theta.to_vec();
             padded.resize(dim.max(theta.len()), 0.0);
-            goal.measure(&self.plant.rollout(&padded))
+            let measured = self.plant.rollout(&padded);
+            steered.borrow_mut().push(goal.steer(&measured));
+            goal.measure(&measured)
         };
         let scaled = |scale: f64| {
             let mut problem = problem.clone();
@@ -335,7 +339,49 @@ impl Setup {
         result.theta = thetas.swap_remove(chosen);
         result.rollouts += steps.len();
         let (_, estimate) = goal.velocity();
-        Ok(GoalRecord { estimate, wanted, steps, chosen })
+        let first = steered.borrow()[chosen];
+        let steer = self.steer(goal, result, first)?;
+        Ok(GoalRecord { estimate, wanted, steps, chosen, steer })
+    }
+
+    /// The weight of a one-joint shape offset around the target
+    /// (`shape.around_target`, the last entry of `theta`) that brings the
+    /// plant's steered quantity (the putt's aim error) to 0 (docs/arm.md
+    /// §5, aim): from `first`, measured at weight 0, a probe at a third of
+    /// `shape.bound`, then secant steps, one rollout each, until the
+    /// quantity is within the goal's tolerance or [`GOAL_STEPS`] steps
+    /// have run, each weight within the bound; `result.theta` gets the
+    /// weight nearest 0 and counts the rollouts. `None` for another mode.
+    fn steer(
+        &self,
+        goal: &dyn WarmGoal,
+        result: &mut WarmStartResult,
+        first: Option<f64>,
+    ) -> Result<Option<SteerRecord>, Error> {
+        let shape = &self.loaded.config.shape;
+        let one_bump = self.loaded.config.optimizer.mode == Mode::MultiPhaseShape
+            && shape.around_target.is_some()
+            && shape.joints.len() == 1;
+        let dim = self.param().dim();
+        if !one_bump || first.is_none() {
+            return Ok(None);
+        }
+        let mut theta = result.theta.clone();
+        theta.resize(dim, 0.0);
+        let measure = |weight: f64| {
+            let mut t = theta.clone();
+            t[dim - 1] = weight;
+            goal.steer(&self.plant.rollout(&t))
+        };
+        let tolerance = goal.steer_tolerance();
+        let steps = secant_to_zero(first, shape.bound, tolerance, measure);
+        let miss = |s: &SteerStep| s.measured.map_or(f64::INFINITY, f64::abs);
+        let chosen =
+            (0..steps.len()).min_by(|&a, &b| miss(&steps[a]).total_cmp(&miss(&steps[b]))).unwrap_or(0);
+        theta[dim - 1] = steps[chosen].offset;
+        result.theta = theta;
+        result.rollouts += steps.len() - 1;
+        Ok(Some(SteerRecord { steps, chosen }))
     }
 
     /// The initial policy mean and covariance diagonal: the paper's (the
@@ -424,6 +470,41 @@ pub const GOAL_STEPS: usize = 3;
 
 /// A measured quantity within this of the goal, relative, ends the steps.
 pub const GOAL_TOLERANCE: f64 = 0.01;
+
+/// Secant steps of a weight in `[-bound, bound]` on `measure`'s quantity
+/// towards 0: the first step is `first`, measured at weight 0, the second
+/// a probe at `bound / 3` (the response's slope is the plant's; a long
+/// baseline, against the simulator's steps of the response), then along
+/// the secant of the last two measured steps (clamped to the bound), until
+/// a step measures within `tolerance` of 0 or [`GOAL_STEPS`] steps have
+/// followed the first. Each step after the first is one call of `measure`.
+pub(crate) fn secant_to_zero(
+    first: Option<f64>,
+    bound: f64,
+    tolerance: f64,
+    mut measure: impl FnMut(f64) -> Option<f64>,
+) -> Vec<SteerStep> {
+    let mut steps = vec![SteerStep { offset: 0.0, measured: first }];
+    while steps.len() <= GOAL_STEPS {
+        let last = &steps[steps.len() - 1];
+        let Some(m) = last.measured else { break };
+        if m.abs() <= tolerance {
+            break;
+        }
+        let previous = steps.iter().rev().nth(1).and_then(|p| p.measured.map(|pm| (p.offset, pm)));
+        let next = match previous {
+            Some((po, pm)) if m != pm => last.offset - m * (last.offset - po) / (m - pm),
+            Some(_) => break,
+            None => bound / 3.0,
+        };
+        let next = next.clamp(-bound, bound);
+        if !next.is_finite() || steps.iter().any(|s| s.offset == next) {
+            break;
+        }
+        steps.push(SteerStep { offset: next, measured: measure(next) });
+    }
+    steps
+}
 
 /// The targets the warm start plans for: the first one's velocity replaced
 /// by the plant's goal's, if it has one.
@@ -653,4 +734,44 @@ fn wanted_velocity(
         }
     }
     Ok(target)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::secant_to_zero;
+
+    /// A response linear in the weight, `e0 + k a`: the probe and one
+    /// secant step find its root `-e0 / k` (to rounding), in three steps.
+    #[test]
+    fn the_steering_steps_find_the_root_of_a_linear_response() {
+        let (e0, k, bound) = (-0.02, 0.25, 0.15);
+        let mut calls = Vec::new();
+        let steps = secant_to_zero(Some(e0), bound, 1e-9, |a| {
+            calls.push(a);
+            Some(e0 + k * a)
+        });
+        let offsets: Vec<f64> = steps.iter().map(|s| s.offset).collect();
+        assert_eq!(offsets.len(), 3, "{offsets:?}");
+        assert_eq!((offsets[0], offsets[1]), (0.0, bound / 3.0));
+        assert!((offsets[2] - 0.08).abs() < 1e-12, "{offsets:?}");
+        assert!(steps[2].measured.unwrap().abs() < 1e-12);
+        assert_eq!(calls, offsets[1..]);
+    }
+
+    /// A root beyond the bound: the weight stops at the bound; a quantity
+    /// within the tolerance at first, or not measured, takes no step.
+    #[test]
+    fn the_steering_stays_within_the_bound_and_stops_when_near_enough() {
+        let (e0, k, bound) = (-0.05, 0.25, 0.15);
+        let steps = secant_to_zero(Some(e0), bound, 1e-9, |a| Some(e0 + k * a));
+        let offsets: Vec<f64> = steps.iter().map(|s| s.offset).collect();
+        assert_eq!(offsets, [0.0, bound / 3.0, bound]);
+        let steps = secant_to_zero(Some(-e0), bound, 1e-9, |a| Some(-e0 - k * a));
+        assert_eq!(steps.last().unwrap().offset, 0.15);
+        let never = |_: f64| -> Option<f64> { panic!("no step was needed") };
+        assert_eq!(secant_to_zero(Some(0.001), bound, 0.002, never).len(), 1);
+        assert_eq!(secant_to_zero(None, bound, 0.002, never).len(), 1);
+        // A probe that measures nothing ends the steps there.
+        assert_eq!(secant_to_zero(Some(0.01), bound, 0.002, |_| None).len(), 2);
+    }
 }

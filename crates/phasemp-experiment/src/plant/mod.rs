@@ -140,6 +140,16 @@ pub trait WarmGoal: Send + Sync {
     fn wanted(&self) -> f64;
     /// The quantity in what a rollout measured (`None`: not measured).
     fn measure(&self, measured: &Measured) -> Option<f64>;
+    /// A second measured quantity the task wants at 0, which a one-joint
+    /// shape offset around the target (`shape.around_target`) steers (the
+    /// putt's aim error, rad); `None`: not measured, or none.
+    fn steer(&self, _measured: &Measured) -> Option<f64> {
+        None
+    }
+    /// How near 0 the steered quantity is near enough.
+    fn steer_tolerance(&self) -> f64 {
+        0.0
+    }
 }
 
 /// A plant's model file and its digest.

@@ -51,6 +51,8 @@ pub struct PuttEstimate {
 pub struct PuttGoal {
     pub(crate) estimate: PuttEstimate,
     velocity: Vec<f64>,
+    /// `R / D`, rad: the largest aim error whose line still crosses the hole.
+    aim_allowance: f64,
 }
 
 impl PuttGoal {
@@ -99,7 +101,8 @@ impl PuttGoal {
             joint_velocity,
             ratio,
         };
-        Ok(Self { estimate, velocity: crossing.iter().map(|v| v * ratio).collect() })
+        let aim_allowance = putt.ball().hole_diameter / 2.0 / distance;
+        Ok(Self { estimate, velocity: crossing.iter().map(|v| v * ratio).collect(), aim_allowance })
     }
 }
 
@@ -122,5 +125,16 @@ impl WarmGoal for PuttGoal {
 
     fn measure(&self, measured: &Measured) -> Option<f64> {
         measured.signals.get::<PuttResult>().map(|r| r.launch_speed).filter(|v| *v > 0.0)
+    }
+
+    fn steer(&self, measured: &Measured) -> Option<f64> {
+        measured.signals.get::<PuttResult>().and_then(|r| r.aim_error).filter(|a| a.is_finite())
+    }
+
+    /// A quarter of what the hole allows, `R / (4 D)`: the capture speed
+    /// of a path `b` off the centre falls with `sqrt(1 - (b / R)^2)`, 3 %
+    /// at `R / 4`.
+    fn steer_tolerance(&self) -> f64 {
+        self.aim_allowance / 4.0
     }
 }
