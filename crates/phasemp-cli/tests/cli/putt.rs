@@ -30,8 +30,9 @@ fn short(text: String) -> String {
 /// distances: the launch speed it asks for is the closed form's for where
 /// it aims, the strike and the joint velocity follow from the original
 /// putt's measured ratios, the secant steps end near the wanted launch
-/// speed, every rollout is counted, and the first putt of the warm policy
-/// ends within 15 % of the hole's distance from the hole.
+/// speed, the aim offset's steps end nearest the line, every rollout is
+/// counted, and the first putt of the warm policy ends within 15 % of the
+/// hole's distance from the hole.
 #[test]
 fn the_warm_start_s_first_putt_lands_within_15_percent_of_the_hole() {
     let t = Tmp::new();
@@ -74,9 +75,27 @@ fn the_warm_start_s_first_putt_lands_within_15_percent_of_the_hole() {
         let miss = |m: f64| (m / wanted - 1.0).abs();
         assert!(measured.iter().all(|m| miss(*m) >= miss(measured[chosen])), "{goal}");
         assert!(miss(measured[chosen]) < 0.03, "{goal}");
+        // The aim (docs/arm.md §5): the offset's steps start at 0 from the
+        // chosen step's putt, stay within shape.bound, and the optimizer
+        // starts from the one nearest the line; each step after the first
+        // is one more putt.
+        let steer = &goal["steer"];
+        let aims = steer["steps"].as_array().unwrap();
+        let offset = |s: &serde_json::Value| s["offset"].as_f64().unwrap();
+        let aim = |s: &serde_json::Value| s["measured"].as_f64().unwrap().abs();
+        assert_eq!(offset(&aims[0]), 0.0);
+        assert!(aims.iter().all(|s| offset(s).abs() <= 0.15), "{steer}");
+        let steered = &aims[steer["chosen"].as_u64().unwrap() as usize];
+        assert!(aims.iter().all(|s| aim(s) >= aim(steered)), "{steer}");
+        let theta = warm["theta"].as_array().unwrap();
+        assert_eq!(theta.len(), 11);
+        assert_eq!(theta[10].as_f64().unwrap(), offset(steered));
+        // Within what the hole allows, R / D.
+        assert!(aim(steered) < 0.054 / distance, "{distance} m: {steer}");
         let rounds: u64 =
             warm["rounds"].as_array().unwrap().iter().map(|r| r["rollouts"].as_u64().unwrap()).sum();
-        assert_eq!(warm["rollouts"].as_u64().unwrap(), rounds + 10 + steps.len() as u64);
+        let putts = steps.len() + aims.len() - 1;
+        assert_eq!(warm["rollouts"].as_u64().unwrap(), rounds + 10 + putts as u64);
         // The warm policy's first putt is iteration 1's policy mean: its
         // reward exp(-8 d) (1 when holed) gives its distance to the hole.
         let reward = summary["initialization"]["reward"].as_f64().unwrap();

@@ -9,6 +9,8 @@
 //! phase range. The offset is zero at the start (the movement starts in
 //! the demonstration's pose) and, because each `phi(z)` row sums to 1, it
 //! moves a joint by at most `max_k d_k,j - min_k d_k,j <= 2 * bound`.
+//! With `around_target`, one weight per joint times a bump around the
+//! first target's crossing ([`ImpactBump`]) replaces the `K` functions.
 
 use super::{MultiPhase, ParamError, Parameterization, check_theta_len, zero_based};
 use crate::basis::{GaussianBasis, PHASE_RANGE};
@@ -175,8 +177,8 @@ impl ImpactBump {
             return Err(no_crossing(joint as f64 + 1.0));
         }
         let column: Vec<f64> = q.column(joint).iter().copied().collect();
-        let crossing = crate::crossing::first_crossing(&q, multi.dt(), joint, position)?
-            .ok_or(no_crossing(position))?;
+        let crossing =
+            crate::crossing::first_crossing(&q, multi.dt(), joint, position)?.ok_or(no_crossing(position))?;
         let i = crossing.index;
         let (a, b) = (column[i], column[(i + 1).min(column.len() - 1)]);
         let u = if b == a { 0.0 } else { (position - a) / (b - a) };

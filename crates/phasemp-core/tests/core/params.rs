@@ -323,7 +323,8 @@ fn the_shape_offset_is_the_documented_sum_added_to_the_multi_phase_movement() {
     for form in [AmplitudeForm::Zero, AmplitudeForm::Start] {
         let settings = MultiPhaseSettings { amplitude: form, ..Default::default() };
         let multi = settings.check(&s.demo).unwrap();
-        let shape = ShapeOffsetSettings { joints: vec![3, 2], functions: 6, bound: 0.08, ..Default::default() };
+        let shape =
+            ShapeOffsetSettings { joints: vec![3, 2], functions: 6, bound: 0.08, ..Default::default() };
         let mode = shape.check(settings.check(&s.demo).unwrap()).unwrap();
         assert_eq!(mode.dim(), 10 + 2 * 6);
         assert_eq!(mode.names()[10], "offset[1,3]");
@@ -411,7 +412,8 @@ fn the_offset_around_the_target_is_one_bounded_bump_centred_on_its_crossing() {
     let multi = || MultiPhaseSettings::default().check(&s.demo).unwrap();
     // Joint 1 through 0.1 rad, as the putt's impact.
     let target = Some((0, 0.1));
-    let shape = ShapeOffsetSettings { joints: vec![2], bound: 0.15, around_target: Some(3.0), ..Default::default() };
+    let shape =
+        ShapeOffsetSettings { joints: vec![2], bound: 0.15, around_target: Some(3.0), ..Default::default() };
     let mode = shape.check_at(multi(), target).unwrap();
     assert_eq!(mode.dim(), 11);
     assert_eq!(mode.names()[10], "offset[1,2]");
