@@ -10,7 +10,7 @@ warm start's included) to the first holed policy mean; per mode the
 positive work and torque effort of the holed runs (median and range), the
 rollouts a run and the cases that failed (sweep.csv's error); the warm
 start's first putt, its distance to the hole over the hole's distance (the
-largest over the seeds), per distance; and, given the output of
+largest over the seeds), per warm-started mode and distance; and, given the output of
 `/usr/bin/time -v phasemp sweep ...` as TIME_LOG, the sweep's wall and CPU
 time.
 """
@@ -25,7 +25,7 @@ import tomllib
 from collections import defaultdict
 from pathlib import Path
 
-MODES = ["multi_phase", "uniform_phase", "shape_only"]
+MODES = ["multi_phase_shape", "multi_phase", "uniform_phase", "shape_only"]
 
 
 def cases(sweep):
@@ -95,7 +95,7 @@ def main(sweep):
     with open(sweep / "sweep.csv", newline="") as f:
         for row in csv.DictReader(f):
             if row["error"]:
-                failed[row["optimizer.mode"] or "multi_phase"].append(row["error"])
+                failed[row["optimizer.mode"] or "multi_phase_shape"].append(row["error"])
     print("| mode | positive work W of the holed runs, J | torque effort of the holed runs, N^2 m^2 s | rollouts a run | failed runs |")
     print("|---|---|---|---|---|")
     for m in modes:
@@ -105,16 +105,19 @@ def main(sweep):
         rollouts = span([r["rollouts"] for r in runs[m]], lambda x: f"{x:.0f}")
         errors = "; ".join(failed[m]) or "none"
         print(f"| `{m}` | {work} | {effort} | {rollouts} | {len(failed[m])}: {errors} |")
-    warm = [r for rs in runs.values() for r in rs if r["warm_error"] is not None]
-    if warm:
+    warm = {m: [r for r in runs[m] if r["warm_error"] is not None] for m in modes}
+    if any(warm.values()):
         print()
-        print("| hole distance | " + " | ".join(f"{d:.1f} m" for d in distances) + " |")
+        print("| warm start's first putt: distance to the hole over the hole's distance, largest of the seeds | " + " | ".join(f"{d:.1f} m" for d in distances) + " |")
         print("|---|" + "---|" * len(distances))
-        worst = []
-        for d in distances:
-            errors = [r["warm_error"] for r in warm if r["distance"] == d]
-            worst.append(f"{100 * max(errors):.1f} %" if errors else "-")
-        print("| warm start's first putt: distance to the hole over the hole's distance, largest of the seeds | " + " | ".join(worst) + " |")
+        for m in modes:
+            if not warm[m]:
+                continue
+            worst = []
+            for d in distances:
+                errors = [r["warm_error"] for r in warm[m] if r["distance"] == d]
+                worst.append(f"{100 * max(errors):.1f} %" if errors else "-")
+            print(f"| `{m}` | " + " | ".join(worst) + " |")
 
 
 def timing(log):
