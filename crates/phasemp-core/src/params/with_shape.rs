@@ -60,6 +60,9 @@ pub struct ShapeOffsetSettings {
     pub around_target: Option<f64>,
 }
 
+/// Most offset functions per joint: each adds a parameter per joint.
+const MAX_SHAPE_FUNCTIONS: usize = 100;
+
 impl Default for ShapeOffsetSettings {
     fn default() -> Self {
         Self { joints: Vec::new(), functions: 5, bound: 0.05, around_target: None }
@@ -81,6 +84,27 @@ impl ShapeOffsetSettings {
             .ok_or_else(|| ParamError::ShapeJoints { joints, given: self.joints.clone() })
     }
 
+    /// Checks the settings that do not depend on the demonstration: the
+    /// number of offset functions and their bound.
+    pub fn check_values(&self) -> Result<(), ParamError> {
+        // One function is a constant, which the start anchor cancels.
+        if !(2..=MAX_SHAPE_FUNCTIONS).contains(&self.functions) {
+            return Err(ParamError::BadSetting {
+                what: "shape functions",
+                value: self.functions as f64,
+                expected: "an integer from 2 to 100",
+            });
+        }
+        if !(self.bound.is_finite() && self.bound > 0.0) {
+            return Err(ParamError::BadSetting {
+                what: "shape bound",
+                value: self.bound,
+                expected: "a finite number > 0",
+            });
+        }
+        Ok(())
+    }
+
     /// `multi` with this offset: the `multi_phase_shape` mode (without
     /// `around_target`, which needs [`ShapeOffsetSettings::check_at`]).
     pub fn check(&self, multi: MultiPhase) -> Result<MultiPhaseShape, ParamError> {
@@ -95,13 +119,7 @@ impl ShapeOffsetSettings {
         multi: MultiPhase,
         target: Option<(usize, f64)>,
     ) -> Result<MultiPhaseShape, ParamError> {
-        if !(self.bound.is_finite() && self.bound > 0.0) {
-            return Err(ParamError::BadSetting {
-                what: "shape bound",
-                value: self.bound,
-                expected: "finite and > 0",
-            });
-        }
+        self.check_values()?;
         let joints = self.joints_of(multi.joints())?;
         let offset = match self.around_target {
             Some(width) => Offset::Bump(ImpactBump::at_target(&multi, target, width)?),
@@ -112,14 +130,6 @@ impl ShapeOffsetSettings {
 
     /// The `K` functions over the phase range and their values at the start.
     fn basis(&self) -> Result<(GaussianBasis, Vec<f64>), ParamError> {
-        if self.functions < 2 {
-            // One function is a constant, which the start anchor cancels.
-            return Err(ParamError::BadSetting {
-                what: "shape functions",
-                value: self.functions as f64,
-                expected: "an integer >= 2",
-            });
-        }
         let spacing = PHASE_RANGE / (self.functions - 1) as f64;
         let basis = GaussianBasis::new(0.0, spacing, self.functions, spacing * spacing)?;
         let mut at_start = vec![0.0; self.functions];
