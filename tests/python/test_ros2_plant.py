@@ -240,6 +240,31 @@ def test_a_short_sec_v_b_run_measures_what_the_robot_executed(tmp_path):
     assert [p["positions"] for p in sent["points"]] == [s[1:] for s in optimum["points"]], "not the goal sent"
 
 
+def test_a_short_sec_v_b_run_over_the_robot_meets_its_target(tmp_path):
+    # Half the original velocity at joint 1's crossing (Sec. V-B's 0.5x),
+    # from the convex warm start, stopped once the policy mean's crossing
+    # is within 5 % of the target: every rollout executed by the robot.
+    config = write_config(tmp_path, iterations=10, samples=4)
+    text = config.read_text()
+    config.write_text(
+        text.replace("seed = 1\n", 'seed = 1\ninit = "convex"\n[optimizer.stop]\nconsecutive = 1\ntarget_error = 0.05\n')
+    )
+    out = tmp_path / "run"
+    ran = run_in_netns(tmp_path, ["optimize", "--config", config, "--out", out, "--quiet"])
+    assert ran.code == 0, ran.stderr + ran.robot
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop"]["stopped_early"], summary["stop"]
+    wanted = summary["target"]["velocity"][0]
+    assert wanted == pytest.approx(0.5 * summary["target"]["original_velocity"]["recording"][0], rel=1e-12)
+    # The policy mean of the iteration the rule stopped at, as the robot
+    # executed it then: within 5 % of the target. (Its execution once more
+    # for the outputs repeats it only as well as the fake robot does, §5.)
+    records = [json.loads(line) for line in (out / "records.jsonl").read_text().splitlines()]
+    assert len(records) == summary["stop"]["iteration"] < 10
+    reached = records[-1]["report"]["mean_crossings"][0]["velocity"][0][0]
+    assert abs(reached - wanted) < 0.05 * abs(wanted), (reached, wanted)
+
+
 def history_of(out):
     work = out.parent / (out.name + ".partial")
     records = work / "records.jsonl"
