@@ -73,7 +73,7 @@ pub struct Panel {
     pub points: Vec<(f64, f64, RGBColor, String)>,
     /// Horizontal reference lines.
     pub hlines: Vec<(f64, RGBColor)>,
-    /// The abscissa counts (iterations): label whole numbers only.
+    /// The abscissa counts (iterations): label integers only.
     pub integer_x: bool,
 }
 
@@ -140,11 +140,11 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, x_label: &str, panel: &Pane
         .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
-    let whole = |x: &f64| if x.fract() == 0.0 { format!("{x:.0}") } else { String::new() };
+    let integer = |x: &f64| if x.fract() == 0.0 { format!("{x:.0}") } else { String::new() };
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(x_label).y_desc(&panel.y_label).light_line_style(WHITE.mix(0.0));
     if panel.integer_x {
-        mesh.x_labels(((x1 - x0).round() as usize + 1).min(11)).x_label_formatter(&whole);
+        mesh.x_labels(((x1 - x0).round() as usize + 1).min(11)).x_label_formatter(&integer);
     }
     mesh.draw().map_err(|e| e.to_string())?;
     for (color, band) in &panel.bands {

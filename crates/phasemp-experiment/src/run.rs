@@ -372,7 +372,7 @@ fn continue_run(
         rule: rule.clone(),
         one_at_a_time: setup.one_at_a_time() || pool.current_num_threads() == 1,
         asked: checkpoint.optimizer.clone(),
-        robot: setup.one_at_a_time(),
+        sequential: setup.one_at_a_time(),
         unsaved: Vec::new(),
         rollout_flags: None,
         header: checkpoint,
@@ -437,9 +437,9 @@ struct Saver<'a> {
     /// The optimizer before the ask of the iteration in progress, which
     /// the checkpoint of a rollout holds (a resume asks it again).
     asked: Optimizer,
-    /// The plant or the task runs rollouts one at a time (a robot, a
+    /// The plant or the task runs rollouts one at a time (a real arm, a
     /// person): each rollout is saved, fsynced, and each iteration.
-    robot: bool,
+    sequential: bool,
     /// This iteration's rollouts finished since the last write (index,
     /// theta, outcome, flags).
     unsaved: Vec<(usize, Vec<f64>, Outcome, Option<Flags>)>,
@@ -520,7 +520,7 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
         self.rollout_flags = plus_flags(self.rollout_flags.take(), flags.clone());
         // Kept as they are until written: fast rollouts share a write.
         self.unsaved.push((index, theta.to_vec(), outcome.clone(), flags));
-        let synced = self.robot || self.synced.elapsed() >= DURABLE_INTERVAL;
+        let synced = self.sequential || self.synced.elapsed() >= DURABLE_INTERVAL;
         if !synced && self.saved.elapsed() < SAVE_INTERVAL {
             return Ok(());
         }
@@ -551,13 +551,13 @@ impl phasemp_core::driver::Checkpoint<Optimizer> for &mut Saver<'_> {
             self.asked = optimizer.clone();
         }
         // Slow iterations (real or simulated rollouts) get a durable checkpoint
-        // each (a robot's always); fast ones (ideal rollouts, a fraction of a millisecond) a
+        // each (a sequential plant's always); fast ones (ideal rollouts, a fraction of a millisecond) a
         // checkpoint every SAVE_INTERVAL, a durable one a second, and the last.
         let streak = if report.mean_succeeded { crate::stop::streak(&self.header.records) + 1 } else { 0 };
         let ends = self.rule.enabled() && streak >= self.rule.consecutive;
         let last = optimizer.iteration() == self.stop || ends;
-        // A robot's iteration (rollouts of seconds) is always saved whole.
-        let save = if last || self.robot || self.synced.elapsed() >= DURABLE_INTERVAL {
+        // A sequential plant's iteration (rollouts of seconds) is always saved in full.
+        let save = if last || self.sequential || self.synced.elapsed() >= DURABLE_INTERVAL {
             Save::Durable
         } else if self.saved.elapsed() >= SAVE_INTERVAL {
             Save::Checkpoint

@@ -152,7 +152,7 @@ pub struct Initialization {
     pub warm_start: Option<WarmRecord>,
 }
 
-/// The convex plan of a `convex` run, in short (`phasemp plan` writes it whole).
+/// The convex plan of a `convex` run, in short (`phasemp plan` writes it in full).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanSummary {
     /// Joint of the target, 1-based.
@@ -213,7 +213,7 @@ pub struct MeasuredOn {
 }
 
 /// `mu_0` and the final policy mean executed by the run's plant over their
-/// whole trajectories.
+/// entire trajectories.
 pub struct Executions {
     /// `mu_0` executed.
     pub initial: Scored,
@@ -314,7 +314,7 @@ pub struct Optimized {
     /// `|v - v*| / |v*|` (`null`: never crosses).
     pub target_error: Option<f64>,
     /// When the target gives every joint's velocity (`target.velocity` a
-    /// list): the relative error of the whole crossing velocity,
+    /// list): the relative error of the full crossing velocity,
     /// `||v - v*|| / ||v*||` (`null`: never crosses). Not written otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity_error: Option<Option<f64>>,
