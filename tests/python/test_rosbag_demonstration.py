@@ -9,7 +9,6 @@ the workspace root.
 """
 
 import json
-import os
 import pathlib
 import subprocess
 import sys
@@ -21,19 +20,11 @@ from scipy.interpolate import CubicSpline
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from make_bag import GRIPPER, make_bag  # noqa: E402
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "crates" / "phasemp-cli" / "tests" / "python"))
+from cli_binary import phasemp_binary  # noqa: E402,F401
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 JOINTS = ["joint1", "joint2", "joint3", "joint4"]
-
-
-def phasemp_binary():
-    if os.environ.get("PHASEMP_BIN"):
-        return os.environ["PHASEMP_BIN"]
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    for profile in ("release", "debug"):
-        candidate = target / profile / "phasemp"
-        if candidate.exists():
-            return str(candidate)
-    raise FileNotFoundError("build the CLI first: cargo build -p phasemp-cli")
 
 
 def phasemp(*args, ok=True):
